@@ -1,0 +1,214 @@
+"""Hybrid flight/stance simulator of the monopod (SPEC section 3)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import terrain as terrain_mod
+from ..errors import ParameterError, check_range
+from ..model import _generated as gen
+from ..params import RobotParams
+from . import core
+from .controller import CompiledController, PythonController, _external, passive
+from .result import FAILURES, SimulationResult
+
+__all__ = [
+    "CompiledController", "PythonController", "SimulationResult", "State", "simulate", "passive",
+]
+
+
+@dataclass(frozen=True)
+class State:
+    """Initial state: q = [x, y, phi, alpha, l], q', motor positions u, contact phase."""
+
+    q: tuple
+    qd: tuple = (0.0,) * 5
+    u: tuple = (0.0, 0.0)
+    phase: str = "flight"
+
+    @classmethod
+    def apex(cls, height: float = 1.3, speed: float = 0.0, x: float = 0.0, phi: float = 0.0,
+             alpha: float = 0.0, terrain: terrain_mod.Terrain | None = None) -> State:
+        """Flight at rest length, hip `height` above the terrain under it, moving at `speed`."""
+        check_range("height", height, 0.5, 10.0, unit="l0")
+        check_range("speed", speed, -5.0, 5.0, unit="sqrt(g l0)")
+        z0 = terrain.height(x) if terrain is not None else 0.0
+        return cls(q=(x, z0 + height, phi, alpha, 1.0), qd=(speed, 0.0, 0.0, 0.0, 0.0))
+
+    def vector(self) -> np.ndarray:
+        z = np.zeros(core.NZ)
+        for name, val, n, off in (("q", self.q, 5, core.IQ), ("qd", self.qd, 5, core.IQD),
+                                  ("u", self.u, 2, core.IU)):
+            a = np.asarray(val, dtype=float)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise ParameterError(f"initial_state.{name}", val, f"must be {n} finite numbers")
+            z[off:off + n] = a
+        return z
+
+
+_CHUNKS: dict = {}
+
+
+def _run_chunk_for(step):
+    fn = _CHUNKS.get(step)
+    if fn is None:
+        fn = _CHUNKS[step] = core.make_run_chunk(step)
+    return fn
+
+
+def simulate(
+    params: RobotParams | None = None,
+    terrain: terrain_mod.Terrain | None = None,
+    controller: CompiledController | PythonController | None = None,
+    *,
+    duration: float | None = None,
+    duration_s: float | None = None,
+    initial_state: State | None = None,
+    control_rate_hz: float = 1000.0,
+    saturate: bool = False,
+    friction: float | None = None,
+    rtol: float = 1e-9,
+    atol: float = 1e-10,
+    progress: bool = False,
+    chunk_s: float = 1.0,
+) -> SimulationResult:
+    """Simulate the monopod; a fall ends the run and is reported in the result.
+
+    duration (normalized time) or duration_s (seconds); control_rate_hz is physical.
+    controller: a CompiledController (runs in the compiled loop), a PythonController, or
+    None for a passive hopper with the motors held at initial_state.u.
+    """
+    params = params if params is not None else RobotParams.reference()
+    if not isinstance(params, RobotParams):
+        raise ParameterError("params", params, "must be a monopod.RobotParams")
+    terrain = terrain if terrain is not None else terrain_mod.Flat()
+    if not isinstance(terrain, terrain_mod.Terrain):
+        raise ParameterError("terrain", terrain, "must be a monopod.terrain terrain")
+    units = params.units
+    if (duration is None) == (duration_s is None):
+        raise ParameterError("duration", duration, "give exactly one of duration, duration_s")
+    T = check_range("duration", duration if duration is not None else duration_s / units.time_s,
+                    0.0, 1e7, lo_open=True, unit="time units")
+    rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
+    check_range("rtol", rtol, 1e-14, 1e-3)
+    check_range("atol", atol, 1e-16, 1e-3)
+    mu = 0.0 if friction is None else check_range("friction", friction, 0.0, lo_open=True)
+    dt = 1.0 / rate / units.time_s
+    n_ticks = int(math.ceil(T / dt - 1e-9))
+
+    state = initial_state if initial_state is not None else State.apex(terrain=terrain)
+    if not isinstance(state, State):
+        raise ParameterError("initial_state", state, "must be a monopod.simulator.State")
+    if state.phase not in ("flight", "stance"):
+        raise ParameterError("initial_state.phase", state.phase, "must be 'flight' or 'stance'")
+    z = state.vector()
+    p = params.array()
+    xs, zs, tan = terrain.arrays()
+    f = np.empty(2)
+    gen.foot(z[:5], p, f)
+    gap = f[1] - terrain.height(f[0])
+    ist = np.zeros(4, dtype=np.int64)
+    fst = np.zeros(6)
+    fst[core.F_H] = dt
+    if state.phase == "flight":
+        if gap < 0:
+            raise ParameterError("initial_state.q", state.q,
+                                 f"puts the foot {-gap:.3g} l0 below the terrain in flight")
+    else:
+        if abs(gap) > 1e-6:
+            raise ParameterError("initial_state.q", state.q,
+                                 f"must put the foot on the terrain in stance (gap {gap:.3g})")
+        nrm = terrain.normal(f[0])
+        fst[[core.F_PCX, core.F_PCY, core.F_NX, core.F_NY]] = [f[0], terrain.height(f[0]), *nrm]
+        ist[core.S_PHASE] = core.STANCE
+        from ..model.dynamics import project_to_contact
+
+        project_to_contact(z[:5], z[5:10], p, fst[core.F_PCX:core.F_PCY + 1].copy())
+
+    if controller is None:
+        controller = passive(state.u)
+    if not isinstance(controller, (CompiledController, PythonController)):
+        raise ParameterError("controller", controller,
+                             "must be a CompiledController, a PythonController or None")
+    mode = core.FORCE if controller.mode == "force" else core.MOTOR
+    if mode == core.FORCE and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
+        raise ParameterError("damping_ratio_hip/leg", (params.damping_ratio_hip,
+                             params.damping_ratio_leg),
+                             "must be > 0 for a force-level controller (ideal SEA force loop)")
+    lim = params.tau_limits
+    opts = np.array([rtol, atol, mu, 1.0 if saturate else 0.0, mode, lim[0], lim[1], dt,
+                     1e-12 * dt])
+
+    log = np.zeros((n_ticks, core.NCOL))
+    cap = max(256, n_ticks // 20)
+    ev_t = np.zeros(cap)
+    ev_kind = np.zeros(cap, dtype=np.int64)
+    ev_z = np.zeros((cap, core.NZ))
+    ev_info = np.zeros((cap, 5))
+    cmd = np.zeros(4)
+
+    if isinstance(controller, CompiledController):
+        run = _run_chunk_for(controller.step)
+        cparams, cstate = controller.params, controller.state.copy()
+        chunk = max(1, int(round(chunk_s / units.time_s / dt)))
+    else:
+        run = _run_chunk_for(_external)
+        cparams, cstate = np.zeros(4), np.zeros(1)
+        chunk = 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(T * units.time_s, 3), unit="s", desc="simulating",
+                   bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+    try:
+        while ist[core.S_TICK] < n_ticks and ist[core.S_FAIL] == 0:
+            k0 = int(ist[core.S_TICK])
+            if isinstance(controller, PythonController):
+                c = np.asarray(controller.fn(k0 * dt, z[:5].copy(), z[5:10].copy(),
+                                             z[10:12].copy(), int(ist[core.S_PHASE])), float)
+                if c.shape not in ((2,), (4,)) or not np.all(np.isfinite(c)):
+                    raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
+                cparams[:] = 0.0
+                cparams[: c.size] = c
+            status = run(cparams, cstate, z, ist, fst, cmd, min(n_ticks, k0 + chunk), p, xs, zs,
+                         tan, opts, log, ev_t, ev_kind, ev_z, ev_info)
+            if status == core.STATUS_GROW:
+                n = ev_t.size
+                ev_t = np.concatenate([ev_t, np.zeros(n)])
+                ev_kind = np.concatenate([ev_kind, np.zeros(n, dtype=np.int64)])
+                ev_z = np.concatenate([ev_z, np.zeros((n, core.NZ))])
+                ev_info = np.concatenate([ev_info, np.zeros((n, 5))])
+            if bar is not None:
+                bar.update(round(ist[core.S_TICK] * dt * units.time_s, 3) - bar.n)
+    finally:
+        if bar is not None:
+            bar.close()
+
+    n_log = int(ist[core.S_TICK])
+    n_ev = int(ist[core.S_NEV])
+    failed = int(ist[core.S_FAIL])
+    meta = {
+        "controller": {"name": controller.name, "mode": controller.mode, **controller.info},
+        "control_rate_hz": rate,
+        "dt": dt,
+        "duration": T,
+        "end_time": float(fst[core.F_TFAIL]) if failed else n_ticks * dt,
+        "failure_code": failed,
+        "failure": FAILURES[failed],
+        "failure_time": float(fst[core.F_TFAIL]) if failed else None,
+        "saturate": bool(saturate),
+        "friction": friction,
+        "rtol": rtol,
+        "atol": atol,
+        "final_phase": int(ist[core.S_PHASE]),
+    }
+    return SimulationResult(
+        log=log[:n_log].copy() if n_log < n_ticks else log,
+        ev_t=ev_t[:n_ev].copy(), ev_kind=ev_kind[:n_ev].copy(), ev_z=ev_z[:n_ev].copy(),
+        ev_info=ev_info[:n_ev].copy(), final_state=z.copy(), params=params, terrain=terrain,
+        meta=meta,
+    )

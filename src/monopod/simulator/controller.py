@@ -1,0 +1,92 @@
+"""The simulator's controller interface (zero-order hold at a fixed control rate).
+
+A controller sees, at each control tick, the time, joint and body state q, q', the motor
+positions u and the contact phase (0 flight, 1 stance): the paper's only "sensor" besides
+encoders. It answers with a command held until the next tick:
+
+- force level (``mode="force"``): cmd[0:2] = commanded joint torque/force; the ideal SEA
+  force loop drives the motors so that the actuators deliver exactly that (needs b > 0);
+- motor level (``mode="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
+  velocities u' held over the tick (open-loop replay of a gait).
+
+`CompiledController` runs inside the compiled simulation loop (no Python call per tick or
+step). `PythonController` wraps any Python callable (one call per tick, slower).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..errors import ParameterError
+
+MODES = ("force", "motor")
+
+
+def _check_mode(mode: str) -> str:
+    if mode not in MODES:
+        raise ParameterError("mode", mode, f"must be one of {MODES}")
+    return mode
+
+
+@dataclass
+class CompiledController:
+    """A numba-compiled control law `step(t, q, qd, u, phase, params, state, cmd)`.
+
+    `params` and `state` are float64 arrays the law reads and updates (its memory between
+    ticks); `state` is copied at the start of each run so runs are independent.
+    """
+
+    step: Callable
+    params: np.ndarray
+    state: np.ndarray
+    mode: str = "force"
+    name: str = "compiled"
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_mode(self.mode)
+        self.params = np.ascontiguousarray(self.params, dtype=np.float64)
+        self.state = np.ascontiguousarray(self.state, dtype=np.float64)
+        if self.params.ndim != 1 or self.state.ndim != 1:
+            raise ParameterError("controller.params", self.params.shape, "must be 1-D arrays")
+        if self.params.size == 0:
+            self.params = np.zeros(1)
+        if self.state.size == 0:
+            self.state = np.zeros(1)
+
+
+@dataclass
+class PythonController:
+    """A Python callable `fn(t, q, qd, u, phase) -> cmd` (2 torques, or 4 motor values)."""
+
+    fn: Callable
+    mode: str = "force"
+    name: str = "python"
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_mode(self.mode)
+
+
+@njit(cache=True)
+def _hold_motors(t, q, qd, u, phase, params, state, cmd):
+    cmd[0] = params[0]
+    cmd[1] = params[1]
+    cmd[2] = 0.0
+    cmd[3] = 0.0
+
+
+@njit(cache=True)
+def _external(t, q, qd, u, phase, params, state, cmd):
+    for i in range(4):
+        cmd[i] = params[i]
+
+
+def passive(u=(0.0, 0.0)) -> CompiledController:
+    """Motors held still at u: a passive spring-mass hopper."""
+    return CompiledController(_hold_motors, np.asarray(u, float), np.zeros(1), "motor",
+                              "passive", {"u": list(map(float, u))})

@@ -1,0 +1,263 @@
+"""Simulation results: logged channels, events, per-stride summaries, save/load.
+
+File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result", version 1):
+- ``log``: float64 (N, 28), one row per control tick at the tick's start; columns are named
+  in ``meta.columns``: t, q0..q4, qd0..qd4, u0..u1, ud0..ud1, tau0..tau1, lam_t, lam_n (contact
+  force in the terrain frame), phase (0 flight / 1 stance), ke, pe, se0..se1 (spring
+  energies), P0..P1 (motor power), Wpos0..Wpos1 (cumulative positive motor work);
+- ``ev_t``, ``ev_kind`` (1 touch-down, 2 lift-off, 3 apex, 4 failure), ``ev_z`` (state
+  at the event, layout of ``meta.state_layout``), ``ev_info`` (contact x, y, normal x, y,
+  impact loss or failure code);
+- ``final_state``: the state at the end of the run;
+- ``meta``: a JSON string: format, version, params, terrain, controller, control rate,
+  duration, integrator options, failure reason and time.
+All quantities are normalized (SPEC section 2); `summary()` and the CLI report SI.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import terrain as terrain_mod
+from ..errors import MonopodError, ParameterError
+from ..params import RobotParams
+from . import core
+
+FORMAT = "monopod-result"
+VERSION = 1
+COLUMNS = (
+    ["t"] + [f"q{i}" for i in range(5)] + [f"qd{i}" for i in range(5)] + ["u0", "u1", "ud0", "ud1"]
+    + ["tau0", "tau1", "lam_t", "lam_n", "phase", "ke", "pe", "se0", "se1", "P0", "P1"]
+    + ["Wpos0", "Wpos1"]
+)
+assert len(COLUMNS) == core.NCOL
+STATE_LAYOUT = (
+    [f"q{i}" for i in range(5)] + [f"qd{i}" for i in range(5)] + ["u0", "u1"]
+    + ["Wpos0", "Wpos1", "Wnet0", "Wnet1", "Wjoint", "Ddamp", "Eimpact"]
+)
+FAILURES = {
+    core.FAIL_NONE: "",
+    core.FAIL_LOW: "main body less than 0.5 l0 above the terrain",
+    core.FAIL_PITCH: "|phi| > 90 deg",
+    core.FAIL_SHORT: "leg shorter than 0.5 l0",
+    core.FAIL_LONG: "leg longer than 1.5 l0",
+    core.FAIL_NONFINITE: "non-finite state",
+    core.FAIL_SLIP: "foot slipped (|lambda_t| > mu lambda_n)",
+    core.FAIL_ZENO: ("contact chattering: the foot is driven into the ground at zero normal "
+                      "force (the no-slip point contact has no consistent mode; it would slip)"),
+    core.FAIL_STEP: "integrator step size underflow",
+    core.FAIL_SINGULAR: "singular mass matrix",
+}
+EVENT_NAMES = {core.K_TOUCHDOWN: "touchdown", core.K_LIFTOFF: "liftoff", core.K_APEX: "apex",
+               core.K_FAIL: "failure"}
+
+
+def atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the target folder, then rename: never half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+@dataclass
+class SimulationResult:
+    """Everything one run logged. Arrays are views into `log` (normalized units)."""
+
+    log: np.ndarray
+    ev_t: np.ndarray
+    ev_kind: np.ndarray
+    ev_z: np.ndarray
+    ev_info: np.ndarray
+    final_state: np.ndarray
+    params: RobotParams
+    terrain: terrain_mod.Terrain
+    meta: dict = field(default_factory=dict)
+
+    # -- channels -----------------------------------------------------------------------------
+    def _c(self, i, n=1):
+        return self.log[:, i] if n == 1 else self.log[:, i:i + n]
+
+    t = property(lambda s: s._c(core.C_T))
+    q = property(lambda s: s._c(core.C_Q, 5))
+    qd = property(lambda s: s._c(core.C_QD, 5))
+    u = property(lambda s: s._c(core.C_U, 2))
+    ud = property(lambda s: s._c(core.C_UD, 2))
+    tau = property(lambda s: s._c(core.C_TAU, 2))
+    lam = property(lambda s: s._c(core.C_LAM, 2))
+    kinetic = property(lambda s: s._c(core.C_KE))
+    potential = property(lambda s: s._c(core.C_PE))
+    spring = property(lambda s: s._c(core.C_SE, 2))
+    motor_power = property(lambda s: s._c(core.C_P, 2))
+    positive_work = property(lambda s: s._c(core.C_WPOS, 2))
+
+    @property
+    def phase(self) -> np.ndarray:
+        return self.log[:, core.C_PHASE].astype(np.int8)
+
+    @property
+    def energy(self) -> np.ndarray:
+        """Mechanical energy: kinetic + gravitational + springs."""
+        return self.kinetic + self.potential + self.spring.sum(axis=1)
+
+    # -- outcome ------------------------------------------------------------------------------
+    @property
+    def failure_code(self) -> int:
+        return int(self.meta.get("failure_code", 0))
+
+    @property
+    def failed(self) -> bool:
+        return self.failure_code != 0
+
+    @property
+    def failure_reason(self) -> str:
+        return FAILURES.get(self.failure_code, "unknown")
+
+    @property
+    def failure_time(self) -> float | None:
+        return self.meta.get("failure_time")
+
+    @property
+    def end_time(self) -> float:
+        return float(self.meta["end_time"])
+
+    def events(self, kind: str | None = None) -> list[dict]:
+        """Events as dicts (time, kind, state, info); optionally of one kind."""
+        out = []
+        for k in range(self.ev_t.size):
+            name = EVENT_NAMES[int(self.ev_kind[k])]
+            if kind is None or name == kind:
+                out.append({"t": float(self.ev_t[k]), "kind": name, "z": self.ev_z[k],
+                            "info": self.ev_info[k]})
+        return out
+
+    def event_times(self, kind: str) -> np.ndarray:
+        code = {v: k for k, v in EVENT_NAMES.items()}[kind]
+        return self.ev_t[self.ev_kind == code]
+
+    # -- strides ------------------------------------------------------------------------------
+    def strides(self) -> dict[str, np.ndarray]:
+        """Per-stride summaries, a stride running from one touch-down to the next.
+
+        Normalized: duration, distance (between the contact points), average speed, positive
+        motor work (per joint and total), impact loss at the stride's touch-down, COT.
+        """
+        td = np.flatnonzero(self.ev_kind == core.K_TOUCHDOWN)
+        n = max(td.size - 1, 0)
+        a, b = td[:-1], td[1:]
+        dur = self.ev_t[b] - self.ev_t[a]
+        dist = self.ev_info[b, 0] - self.ev_info[a, 0]
+        wpos = (self.ev_z[b][:, [core.W_POS_A, core.W_POS_L]]
+                - self.ev_z[a][:, [core.W_POS_A, core.W_POS_L]])
+        w = wpos.sum(axis=1) if n else np.zeros(0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            speed = np.where(dur > 0, dist / dur, np.nan)
+            cot = np.where(np.abs(dist) > 1e-12, w / np.abs(dist), np.nan)
+        return {
+            "t_start": self.ev_t[a], "duration": dur, "distance": dist, "speed": speed,
+            "positive_work": w, "positive_work_joint": wpos.reshape(n, 2),
+            "impact_loss": self.ev_info[a, 4], "cot": cot,
+        }
+
+    def summary(self) -> dict:
+        """A short SI report of the run."""
+        u = self.params.units
+        s = self.strides()
+        tau_peak = np.abs(self.tau).max(axis=0) if self.log.shape[0] else np.zeros(2)
+        lim = self.params.tau_limits
+        lam = self.lam
+        stance = self.phase == 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fr = np.abs(lam[stance, 0]) / lam[stance, 1]
+        fr = fr[np.isfinite(fr)]
+        x = self.final_state[0] - (self.log[0, core.C_Q] if self.log.shape[0] else 0.0)
+        T = self.end_time
+        return {
+            "duration_s": T * u.time_s,
+            "fell": self.failed,
+            "failure": self.failure_reason,
+            "failure_time_s": None if self.failure_time is None else self.failure_time * u.time_s,
+            "strides": int(s["duration"].size),
+            "touchdowns": int(np.sum(self.ev_kind == core.K_TOUCHDOWN)),
+            "distance_cm": float(x * u.factor("length_cm")),
+            "average_speed_cm_s": float(x / T * u.factor("speed_cm")) if T > 0 else 0.0,
+            "energy_per_stride_J": float(np.mean(s["positive_work"]) * u.energy_J)
+            if s["duration"].size else None,
+            "cot": float(np.nanmean(s["cot"])) if s["duration"].size else None,
+            "positive_motor_work_J": float(self.final_state[core.W_POS_A]
+                                           + self.final_state[core.W_POS_L]) * u.energy_J,
+            "joint_work_J": float(self.final_state[core.W_JOINT] * u.energy_J),
+            "damper_dissipation_J": float(self.final_state[core.D_DAMP] * u.energy_J),
+            "impact_loss_J": float(self.final_state[core.E_IMPACT] * u.energy_J),
+            "peak_tau_hip_Nm": float(tau_peak[0] * u.energy_J),
+            "peak_force_leg_N": float(tau_peak[1] * u.force_N),
+            "limit_violations": {
+                "hip": int(np.sum(np.abs(self.tau[:, 0]) > lim[0] * (1 + 1e-12))),
+                "leg": int(np.sum(np.abs(self.tau[:, 1]) > lim[1] * (1 + 1e-12))),
+            },
+            "max_friction_ratio": float(fr.max()) if fr.size else 0.0,
+        }
+
+    # -- persistence --------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write the result atomically as ``.npz`` (see the module docstring)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise ParameterError("path", str(path), "must end in .npz")
+        meta = dict(self.meta)
+        meta.update(format=FORMAT, version=VERSION, columns=COLUMNS, state_layout=STATE_LAYOUT,
+                    params=self.params.to_dict(), terrain=self.terrain.to_dict())
+
+        def write(tmp):
+            with open(tmp, "wb") as f:
+                np.savez_compressed(
+                    f, log=self.log, ev_t=self.ev_t, ev_kind=self.ev_kind, ev_z=self.ev_z,
+                    ev_info=self.ev_info, final_state=self.final_state,
+                    meta=np.array(json.dumps(meta, default=float)),
+                )
+
+        atomic_write(path, write)
+        return path
+
+    @classmethod
+    def load(cls, path) -> SimulationResult:
+        path = Path(path)
+        if not path.is_file():
+            raise ParameterError("result", str(path), "must be an existing .npz result file")
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                arrays = {k: d[k] for k in d.files}
+            meta = json.loads(str(arrays.pop("meta")))
+        except Exception as e:  # noqa: BLE001 - any decoding failure means a bad file
+            raise MonopodError(f"{path}: not a readable monopod result ({e})") from None
+        if meta.get("format") != FORMAT:
+            raise ParameterError("format", meta.get("format"), f"must be {FORMAT!r}")
+        if meta.get("version") != VERSION:
+            raise ParameterError("version", meta.get("version"), f"must be {VERSION}")
+        missing = {"log", "ev_t", "ev_kind", "ev_z", "ev_info", "final_state"} - set(arrays)
+        if missing:
+            raise ParameterError("arrays", sorted(missing), "are missing from the result file")
+        return cls(
+            log=arrays["log"], ev_t=arrays["ev_t"], ev_kind=arrays["ev_kind"],
+            ev_z=arrays["ev_z"], ev_info=arrays["ev_info"], final_state=arrays["final_state"],
+            params=RobotParams.from_dict(meta["params"]),
+            terrain=terrain_mod.from_dict(meta["terrain"]), meta=meta,
+        )
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.log, self.ev_t, self.ev_kind, self.ev_z, self.ev_info,
+                                      self.final_state))
