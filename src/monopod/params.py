@@ -73,10 +73,14 @@ class Units:
             raise ParameterError("kind", kind, f"must be one of {sorted(f)}") from None
 
     def to_si(self, value, kind: str):
-        return np.asarray(value) * self.factor(kind) if np.ndim(value) else value * self.factor(kind)
+        return (
+            np.asarray(value) * self.factor(kind) if np.ndim(value) else value * self.factor(kind)
+        )
 
     def from_si(self, value, kind: str):
-        return np.asarray(value) / self.factor(kind) if np.ndim(value) else value / self.factor(kind)
+        return (
+            np.asarray(value) / self.factor(kind) if np.ndim(value) else value / self.factor(kind)
+        )
 
 
 @dataclass(frozen=True)
@@ -151,7 +155,9 @@ class RobotParams:
         names = {f.name for f in fields(self)}
         for k in changes:
             if k not in names:
-                raise ParameterError(k, changes[k], f"is not a RobotParams field; fields: {sorted(names)}")
+                raise ParameterError(
+                    k, changes[k], f"is not a RobotParams field; fields: {sorted(names)}"
+                )
         if changes and "name" not in changes:
             changes["name"] = f"{self.name}*" if not self.name.endswith("*") else self.name
         return dataclasses.replace(self, **changes)
@@ -185,11 +191,23 @@ class RobotParams:
         """Flat float64 vector read by the compiled dynamics (layout: the P_* indices)."""
         p = np.zeros(N_P)
         p[[P_M1, P_M2, P_M3, P_J1, P_J2, P_J3, P_L2, P_L3]] = [
-            self.m1, self.m2, self.m3, self.j1, self.j2, self.j3, self.l2, self.l3
+            self.m1,
+            self.m2,
+            self.m3,
+            self.j1,
+            self.j2,
+            self.j3,
+            self.l2,
+            self.l3,
         ]
         p[P_G] = 1.0
         p[[P_KA, P_KL, P_BA, P_BL, P_ALPHA0, P_L0]] = [
-            self.k_alpha, self.k_l, self.b_alpha, self.b_l, self.alpha0, self.l0
+            self.k_alpha,
+            self.k_l,
+            self.b_alpha,
+            self.b_l,
+            self.alpha0,
+            self.l0,
         ]
         return p
 

@@ -98,9 +98,9 @@ class Terrain:
         xa = np.asarray(x, dtype=float)
         if xa.ndim == 0:
             return float(fn(float(xa), self.xs, self.zs, self.tan_slope))
-        return np.array([fn(float(v), self.xs, self.zs, self.tan_slope) for v in xa.ravel()]).reshape(
-            xa.shape
-        )
+        return np.array(
+            [fn(float(v), self.xs, self.zs, self.tan_slope) for v in xa.ravel()]
+        ).reshape(xa.shape)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, float]:
         """(xs, zs, tan_slope) for the compiled simulator."""
@@ -185,8 +185,12 @@ class Rough(Terrain):
 
     def to_dict(self) -> dict:
         return {
-            "type": "rough", "sigma": self.sigma, "spacing": self.spacing, "seed": int(self.seed),
-            "flat_until": self.flat_until, "length": self.length,
+            "type": "rough",
+            "sigma": self.sigma,
+            "spacing": self.spacing,
+            "seed": int(self.seed),
+            "flat_until": self.flat_until,
+            "length": self.length,
         }
 
     def describe(self) -> str:

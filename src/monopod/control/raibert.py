@@ -38,12 +38,23 @@ def raibert_step(t, q, qd, u, phase, prm, state, cmd):
     cmd[3] = 0.0
 
 
-def raibert_hopper(speed: float = 0.1, *, k: float = 0.3, stance_time: float = 0.8,
-                   thrust: float = 0.15, kp_hip: float = 3.0, kd_hip: float = 0.3,
-                   kp_pitch: float = 8.0, kd_pitch: float = 0.8, kp_leg: float = 20.0,
-                   kd_leg: float = 0.8, k_leg: float = 15.0) -> CompiledController:
+def raibert_hopper(
+    speed: float = 0.1,
+    *,
+    k: float = 0.3,
+    stance_time: float = 0.8,
+    thrust: float = 0.15,
+    kp_hip: float = 3.0,
+    kd_hip: float = 0.3,
+    kp_pitch: float = 8.0,
+    kd_pitch: float = 0.8,
+    kp_leg: float = 20.0,
+    kd_leg: float = 0.8,
+    k_leg: float = 15.0,
+) -> CompiledController:
     """Raibert hopper at a target forward speed (normalized units)."""
-    prm = np.array([speed, k, stance_time, kp_hip, kd_hip, kp_pitch, kd_pitch, thrust, kp_leg,
-                    kd_leg, k_leg])
+    prm = np.array(
+        [speed, k, stance_time, kp_hip, kd_hip, kp_pitch, kd_pitch, thrust, kp_leg, kd_leg, k_leg]
+    )
     info = {"speed": speed, "k": k, "stance_time": stance_time, "thrust": thrust}
     return CompiledController(raibert_step, prm, np.zeros(1), "force", "raibert", info)

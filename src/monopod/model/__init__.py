@@ -101,8 +101,9 @@ class Monopod:
     def sea_torque(self, q, qd, u, ud) -> np.ndarray:
         """[tau_alpha, tau_l] of the series elastic actuators at motor state (u, u')."""
         out = np.empty(2)
-        dyn.sea_torque(_vec("q", q, 5), _vec("qd", qd, 5), _vec("u", u, 2),
-                       _vec("ud", ud, 2), self.p, out)
+        dyn.sea_torque(
+            _vec("q", q, 5), _vec("qd", qd, 5), _vec("u", u, 2), _vec("ud", ud, 2), self.p, out
+        )
         return out
 
     def motor_power(self, q, qd, u, ud) -> np.ndarray:
@@ -113,8 +114,9 @@ class Monopod:
         """(q'', lambda): flight (lambda = 0) or stance with the foot pinned."""
         qdd = np.empty(5)
         lam = np.empty(2)
-        ok = dyn.forward_dynamics(_vec("q", q, 5), _vec("qd", qd, 5), _vec("tau", tau, 2),
-                                  self.p, bool(stance), qdd, lam)
+        ok = dyn.forward_dynamics(
+            _vec("q", q, 5), _vec("qd", qd, 5), _vec("tau", tau, 2), self.p, bool(stance), qdd, lam
+        )
         if not ok:
             raise ParameterError("q", q, "gives a mass matrix that is not positive definite")
         return qdd, lam

@@ -13,6 +13,7 @@ thigh (m2, j2) at l2 along e; shank (m3, j3) at l - l3 along e; point foot at l 
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -23,6 +24,7 @@ HERE = Path(__file__).resolve().parent
 PARAM_NAMES = ["m1", "m2", "m3", "j1", "j2", "j3", "l2", "l3", "g"]  # = params.P_* order
 
 
+@functools.cache
 def derive() -> dict[str, object]:
     """Return the named sympy expressions of the model."""
     x, y, phi, alpha, l = sp.symbols("q0:5", real=True)
@@ -76,10 +78,19 @@ def derive() -> dict[str, object]:
     Lc = sp.simplify(sp.expand(Lc))
 
     return {
-        "q": q, "qd": qd, "p": [m1, m2, m3, j1, j2, j3, l2, l3, g],
-        "mass_matrix": M, "bias": h, "foot": foot, "contact_jacobian": Jc,
-        "contact_jacobian_dot_qd": Jcd_qd, "kinetic_energy": T, "potential_energy": V,
-        "com": com, "com_velocity": com_vel, "angular_momentum_com": Lc,
+        "q": q,
+        "qd": qd,
+        "p": [m1, m2, m3, j1, j2, j3, l2, l3, g],
+        "mass_matrix": M,
+        "bias": h,
+        "foot": foot,
+        "contact_jacobian": Jc,
+        "contact_jacobian_dot_qd": Jcd_qd,
+        "kinetic_energy": T,
+        "potential_energy": V,
+        "com": com,
+        "com_velocity": com_vel,
+        "angular_momentum_com": Lc,
     }
 
 

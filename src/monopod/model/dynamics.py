@@ -86,8 +86,18 @@ def spring_energies(q, u, p, out):
 def workspace():
     """Scratch arrays for the *_ws kernels, allocated once per run instead of per call:
     (M, L, J, B, A, h, jd, col, f, y)."""
-    return (np.empty((NQ, NQ)), np.empty((NQ, NQ)), np.empty((2, NQ)), np.empty((NQ, 2)),
-            np.empty((2, 2)), np.empty(NQ), np.empty(2), np.empty(NQ), np.empty(2), np.empty(2))
+    return (
+        np.empty((NQ, NQ)),
+        np.empty((NQ, NQ)),
+        np.empty((2, NQ)),
+        np.empty((NQ, 2)),
+        np.empty((2, 2)),
+        np.empty(NQ),
+        np.empty(2),
+        np.empty(NQ),
+        np.empty(2),
+        np.empty(2),
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -16,7 +16,12 @@ from .controller import CompiledController, PythonController, _external, passive
 from .result import FAILURES, SimulationResult
 
 __all__ = [
-    "CompiledController", "PythonController", "SimulationResult", "State", "simulate", "passive",
+    "CompiledController",
+    "PythonController",
+    "SimulationResult",
+    "State",
+    "simulate",
+    "passive",
 ]
 
 
@@ -30,8 +35,15 @@ class State:
     phase: str = "flight"
 
     @classmethod
-    def apex(cls, height: float = 1.3, speed: float = 0.0, x: float = 0.0, phi: float = 0.0,
-             alpha: float = 0.0, terrain: terrain_mod.Terrain | None = None) -> State:
+    def apex(
+        cls,
+        height: float = 1.3,
+        speed: float = 0.0,
+        x: float = 0.0,
+        phi: float = 0.0,
+        alpha: float = 0.0,
+        terrain: terrain_mod.Terrain | None = None,
+    ) -> State:
         """Flight at rest length, hip `height` above the terrain under it, moving at `speed`."""
         check_range("height", height, 0.5, 10.0, unit="l0")
         check_range("speed", speed, -5.0, 5.0, unit="sqrt(g l0)")
@@ -40,12 +52,15 @@ class State:
 
     def vector(self) -> np.ndarray:
         z = np.zeros(core.NZ)
-        for name, val, n, off in (("q", self.q, 5, core.IQ), ("qd", self.qd, 5, core.IQD),
-                                  ("u", self.u, 2, core.IU)):
+        for name, val, n, off in (
+            ("q", self.q, 5, core.IQ),
+            ("qd", self.qd, 5, core.IQD),
+            ("u", self.u, 2, core.IU),
+        ):
             a = np.asarray(val, dtype=float)
             if a.shape != (n,) or not np.all(np.isfinite(a)):
                 raise ParameterError(f"initial_state.{name}", val, f"must be {n} finite numbers")
-            z[off:off + n] = a
+            z[off : off + n] = a
         return z
 
 
@@ -90,8 +105,14 @@ def simulate(
     units = params.units
     if (duration is None) == (duration_s is None):
         raise ParameterError("duration", duration, "give exactly one of duration, duration_s")
-    T = check_range("duration", duration if duration is not None else duration_s / units.time_s,
-                    0.0, 1e7, lo_open=True, unit="time units")
+    T = check_range(
+        "duration",
+        duration if duration is not None else duration_s / units.time_s,
+        0.0,
+        1e7,
+        lo_open=True,
+        unit="time units",
+    )
     rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
     check_range("rtol", rtol, 1e-14, 1e-3)
     check_range("atol", atol, 1e-16, 1e-3)
@@ -115,32 +136,42 @@ def simulate(
     fst[core.F_H] = dt
     if state.phase == "flight":
         if gap < 0:
-            raise ParameterError("initial_state.q", state.q,
-                                 f"puts the foot {-gap:.3g} l0 below the terrain in flight")
+            raise ParameterError(
+                "initial_state.q",
+                state.q,
+                f"puts the foot {-gap:.3g} l0 below the terrain in flight",
+            )
     else:
         if abs(gap) > 1e-6:
-            raise ParameterError("initial_state.q", state.q,
-                                 f"must put the foot on the terrain in stance (gap {gap:.3g})")
+            raise ParameterError(
+                "initial_state.q",
+                state.q,
+                f"must put the foot on the terrain in stance (gap {gap:.3g})",
+            )
         nrm = terrain.normal(f[0])
         fst[[core.F_PCX, core.F_PCY, core.F_NX, core.F_NY]] = [f[0], terrain.height(f[0]), *nrm]
         ist[core.S_PHASE] = core.STANCE
         from ..model.dynamics import project_to_contact
 
-        project_to_contact(z[:5], z[5:10], p, fst[core.F_PCX:core.F_PCY + 1].copy())
+        project_to_contact(z[:5], z[5:10], p, fst[core.F_PCX : core.F_PCY + 1].copy())
 
     if controller is None:
         controller = passive(state.u)
     if not isinstance(controller, (CompiledController, PythonController)):
-        raise ParameterError("controller", controller,
-                             "must be a CompiledController, a PythonController or None")
+        raise ParameterError(
+            "controller", controller, "must be a CompiledController, a PythonController or None"
+        )
     mode = core.FORCE if controller.mode == "force" else core.MOTOR
     if mode == core.FORCE and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
-        raise ParameterError("damping_ratio_hip/leg", (params.damping_ratio_hip,
-                             params.damping_ratio_leg),
-                             "must be > 0 for a force-level controller (ideal SEA force loop)")
+        raise ParameterError(
+            "damping_ratio_hip/leg",
+            (params.damping_ratio_hip, params.damping_ratio_leg),
+            "must be > 0 for a force-level controller (ideal SEA force loop)",
+        )
     lim = params.tau_limits
-    opts = np.array([rtol, atol, mu, 1.0 if saturate else 0.0, mode, lim[0], lim[1], dt,
-                     1e-12 * dt])
+    opts = np.array(
+        [rtol, atol, mu, 1.0 if saturate else 0.0, mode, lim[0], lim[1], dt, 1e-12 * dt]
+    )
 
     log = np.zeros((n_ticks, core.NCOL))
     cap = max(256, n_ticks // 20)
@@ -162,20 +193,49 @@ def simulate(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(T * units.time_s, 3), unit="s", desc="simulating",
-                   bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+        bar = tqdm(
+            total=round(T * units.time_s, 3),
+            unit="s",
+            desc="simulating",
+            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]",
+        )
     try:
         while ist[core.S_TICK] < n_ticks and ist[core.S_FAIL] == 0:
             k0 = int(ist[core.S_TICK])
             if isinstance(controller, PythonController):
-                c = np.asarray(controller.fn(k0 * dt, z[:5].copy(), z[5:10].copy(),
-                                             z[10:12].copy(), int(ist[core.S_PHASE])), float)
+                c = np.asarray(
+                    controller.fn(
+                        k0 * dt,
+                        z[:5].copy(),
+                        z[5:10].copy(),
+                        z[10:12].copy(),
+                        int(ist[core.S_PHASE]),
+                    ),
+                    float,
+                )
                 if c.shape not in ((2,), (4,)) or not np.all(np.isfinite(c)):
                     raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
                 cparams[:] = 0.0
                 cparams[: c.size] = c
-            status = run(cparams, cstate, z, ist, fst, cmd, min(n_ticks, k0 + chunk), p, xs, zs,
-                         tan, opts, log, ev_t, ev_kind, ev_z, ev_info)
+            status = run(
+                cparams,
+                cstate,
+                z,
+                ist,
+                fst,
+                cmd,
+                min(n_ticks, k0 + chunk),
+                p,
+                xs,
+                zs,
+                tan,
+                opts,
+                log,
+                ev_t,
+                ev_kind,
+                ev_z,
+                ev_info,
+            )
             if status == core.STATUS_GROW:
                 n = ev_t.size
                 ev_t = np.concatenate([ev_t, np.zeros(n)])
@@ -208,7 +268,12 @@ def simulate(
     }
     return SimulationResult(
         log=log[:n_log].copy() if n_log < n_ticks else log,
-        ev_t=ev_t[:n_ev].copy(), ev_kind=ev_kind[:n_ev].copy(), ev_z=ev_z[:n_ev].copy(),
-        ev_info=ev_info[:n_ev].copy(), final_state=z.copy(), params=params, terrain=terrain,
+        ev_t=ev_t[:n_ev].copy(),
+        ev_kind=ev_kind[:n_ev].copy(),
+        ev_z=ev_z[:n_ev].copy(),
+        ev_info=ev_info[:n_ev].copy(),
+        final_state=z.copy(),
+        params=params,
+        terrain=terrain,
         meta=meta,
     )

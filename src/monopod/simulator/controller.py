@@ -88,5 +88,11 @@ def _external(t, q, qd, u, phase, params, state, cmd):
 
 def passive(u=(0.0, 0.0)) -> CompiledController:
     """Motors held still at u: a passive spring-mass hopper."""
-    return CompiledController(_hold_motors, np.asarray(u, float), np.zeros(1), "motor",
-                              "passive", {"u": list(map(float, u))})
+    return CompiledController(
+        _hold_motors,
+        np.asarray(u, float),
+        np.zeros(1),
+        "motor",
+        "passive",
+        {"u": list(map(float, u))},
+    )

@@ -97,17 +97,31 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 def workspace():
     """Scratch arrays reused through a run (the hot loop allocates nothing):
     (dynamics workspace, K, z1, zerr, zroot, ytmp, zcopy, g0, g1, g, tau, ud, qdd, lam, v2)."""
-    return (dyn_workspace(), np.empty((7, NZ)), np.empty(NZ), np.empty(NZ), np.empty(NZ),
-            np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
-            np.empty(2), np.empty(2), np.empty(5), np.empty(2), np.empty(2))
+    return (
+        dyn_workspace(),
+        np.empty((7, NZ)),
+        np.empty(NZ),
+        np.empty(NZ),
+        np.empty(NZ),
+        np.empty(NZ),
+        np.empty(NZ),
+        np.empty(NEV),
+        np.empty(NEV),
+        np.empty(NEV),
+        np.empty(2),
+        np.empty(2),
+        np.empty(5),
+        np.empty(2),
+        np.empty(2),
+    )
 
 
 @njit(cache=True)
 def actuator(z, cmd, mode, p, tau, ud):
     """Joint torques and motor velocities of the SEAs under the held command."""
-    q = z[IQ:IQ + 5]
-    qd = z[IQD:IQD + 5]
-    u = z[IU:IU + 2]
+    q = z[IQ : IQ + 5]
+    qd = z[IQD : IQD + 5]
+    u = z[IU : IU + 2]
     if mode == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
@@ -122,7 +136,7 @@ def actuator(z, cmd, mode, p, tau, ud):
 def rhs(z, cmd, mode, stance, p, dz, ws):
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
     actuator(z, cmd, mode, p, tau, ud)
-    ok = forward_dynamics_ws(z[IQ:IQ + 5], z[IQD:IQD + 5], tau, p, stance, qdd, lam, ws[0])
+    ok = forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, stance, qdd, lam, ws[0])
     for i in range(5):
         dz[IQ + i] = z[IQD + i]
         dz[IQD + i] = qdd[i]
@@ -162,7 +176,7 @@ def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws):
             e += _E[s] * K[s, i]
         zerr[i] = h * e
     if stance:
-        project_to_contact_ws(z1[IQ:IQ + 5], z1[IQD:IQD + 5], p, pc, ws[0])
+        project_to_contact_ws(z1[IQ : IQ + 5], z1[IQD : IQD + 5], p, pc, ws[0])
     return ok
 
 
@@ -182,14 +196,14 @@ def contact_force_terrain(z, cmd, mode, p, nrm, out, ws):
     """Stance contact force in the terrain frame: (tangential, normal)."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
     actuator(z, cmd, mode, p, tau, ud)
-    forward_dynamics_ws(z[IQ:IQ + 5], z[IQD:IQD + 5], tau, p, True, qdd, lam, ws[0])
+    forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, True, qdd, lam, ws[0])
     out[0] = lam[0] * nrm[1] - lam[1] * nrm[0]
     out[1] = lam[0] * nrm[0] + lam[1] * nrm[1]
 
 
 @njit(cache=True)
 def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws):
-    q = z[IQ:IQ + 5]
+    q = z[IQ : IQ + 5]
     v = ws[14]
     for i in range(NEV):
         g[i] = 1.0
@@ -197,7 +211,7 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws):
         foot(q, p, v)
         # the tolerance re-arms touch-down right after a lift-off at zero gap
         g[EV_TD] = v[1] - tr.height(v[0], xs, zs, tan) + TD_TOL
-        com_velocity(q, z[IQD:IQD + 5], p, v)
+        com_velocity(q, z[IQD : IQD + 5], p, v)
         g[EV_APEX] = v[1]
     else:
         contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
@@ -260,8 +274,8 @@ def _record(kind, t, z, info0, info1, info2, info3, info4, ist, ev_t, ev_kind, e
 @njit(cache=True)
 def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """Plastic impact: pin the foot where it meets the terrain, project the velocities."""
-    q = z[IQ:IQ + 5]
-    qd = z[IQD:IQD + 5]
+    q = z[IQ : IQ + 5]
+    qd = z[IQD : IQD + 5]
     f = ws[14]
     foot(q, p, f)
     fst[F_PCX] = f[0]
@@ -274,13 +288,26 @@ def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws)
     qd_tmp = ws[12]
     for i in range(5):
         qd_tmp[i] = qd[i]
-    project_to_contact_ws(q, qd_tmp, p, fst[F_PCX:F_PCY + 1], ws[0])
+    project_to_contact_ws(q, qd_tmp, p, fst[F_PCX : F_PCY + 1], ws[0])
     contact_projection_ws(q, qd, p, qd, ws[13], ws[0])
     loss = ke_before - kinetic_energy(q, qd, p)
     z[E_IMPACT] += loss
     ist[S_PHASE] = STANCE
-    _record(K_TOUCHDOWN, t, z, fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], loss, ist, ev_t,
-            ev_kind, ev_z, ev_info)
+    _record(
+        K_TOUCHDOWN,
+        t,
+        z,
+        fst[F_PCX],
+        fst[F_PCY],
+        fst[F_NX],
+        fst[F_NY],
+        loss,
+        ist,
+        ev_t,
+        ev_kind,
+        ev_z,
+        ev_info,
+    )
 
 
 @njit(cache=True)
@@ -299,8 +326,18 @@ def _finite(z):
 
 
 @njit(cache=True)
-def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z,
-                     ev_info, ws):
+def _failing(g):
+    """The first failure condition already met (0 if none)."""
+    for i in range(EV_SLIP, NEV):
+        if g[i] <= 0.0:
+            return _EV_FAIL[i]
+    return FAIL_NONE
+
+
+@njit(cache=True)
+def advance_interval(
+    z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws
+):
     """Integrate the hybrid system over one control interval with the command held."""
     mode = int(opts[O_MODE])
     dt = opts[O_DT]
@@ -309,17 +346,34 @@ def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_ki
     mu = opts[O_MU]
     z1, zerr, zroot = ws[2], ws[3], ws[4]
     g0, g1 = ws[7], ws[8]
-    pc = fst[F_PCX:F_PCY + 1]
-    nrm = fst[F_NX:F_NY + 1]
+    pc = fst[F_PCX : F_PCY + 1]
+    nrm = fst[F_NX : F_NY + 1]
     phase = ist[S_PHASE]
     event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
     if phase == STANCE and g0[EV_LO] < 0.0:
         # the new command pulls the foot off the ground at once
         ist[S_PHASE] = FLIGHT
         phase = FLIGHT
-        _record(K_LIFTOFF, t_tick, z, pc[0], pc[1], nrm[0], nrm[1], 0.0, ist, ev_t, ev_kind,
-                ev_z, ev_info)
+        _record(
+            K_LIFTOFF,
+            t_tick,
+            z,
+            pc[0],
+            pc[1],
+            nrm[0],
+            nrm[1],
+            0.0,
+            ist,
+            ev_t,
+            ev_kind,
+            ev_z,
+            ev_info,
+        )
         event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
+    code = _failing(g0)
+    if code != FAIL_NONE:  # e.g. a new command that breaks the friction limit at once
+        _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return
     t = 0.0
     n_switch = 0
     while dt - t > 1e-14:
@@ -335,12 +389,12 @@ def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_ki
                 break
             if not math.isfinite(err):
                 err = 1e10
-            h *= max(0.1, 0.9 * err ** -0.2)
+            h *= max(0.1, 0.9 * err**-0.2)
             if h < opts[O_HMIN]:
                 code = FAIL_NONFINITE if not _finite(z1) else FAIL_STEP
                 _fail(code, t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
                 return
-        fac = 5.0 if err < 1e-10 else min(5.0, 0.9 * err ** -0.2)
+        fac = 5.0 if err < 1e-10 else min(5.0, 0.9 * err**-0.2)
         h_next = h * fac
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
@@ -353,17 +407,48 @@ def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_ki
             if i == EV_APEX:
                 continue
             if g0[i] > 0.0 and g1[i] <= 0.0:
-                s = _locate(z, h, i, g0[i], g1[i], phase, cmd, mode, p, pc, xs, zs, tan, nrm,
-                            mu, zroot, ws)
+                s = _locate(
+                    z, h, i, g0[i], g1[i], phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zroot, ws
+                )
                 if ev < 0 or s < s_ev:
                     ev = i
                     s_ev = s
         if phase == FLIGHT and g0[EV_APEX] > 0.0 and g1[EV_APEX] <= 0.0:
-            s = _locate(z, h, EV_APEX, g0[EV_APEX], g1[EV_APEX], phase, cmd, mode, p, pc, xs,
-                        zs, tan, nrm, mu, zroot, ws)
+            s = _locate(
+                z,
+                h,
+                EV_APEX,
+                g0[EV_APEX],
+                g1[EV_APEX],
+                phase,
+                cmd,
+                mode,
+                p,
+                pc,
+                xs,
+                zs,
+                tan,
+                nrm,
+                mu,
+                zroot,
+                ws,
+            )
             if ev < 0 or s <= s_ev:
-                _record(K_APEX, t_tick + t + s, zroot, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
-                        ev_kind, ev_z, ev_info)
+                _record(
+                    K_APEX,
+                    t_tick + t + s,
+                    zroot,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    ist,
+                    ev_t,
+                    ev_kind,
+                    ev_z,
+                    ev_info,
+                )
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
@@ -385,13 +470,39 @@ def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_ki
             if ft[1] <= 0.0:  # touch-and-go: the impact leaves no compressive force
                 phase = FLIGHT
                 ist[S_PHASE] = FLIGHT
-                _record(K_LIFTOFF, te, z, pc[0], pc[1], nrm[0], nrm[1], 0.0, ist, ev_t,
-                        ev_kind, ev_z, ev_info)
+                _record(
+                    K_LIFTOFF,
+                    te,
+                    z,
+                    pc[0],
+                    pc[1],
+                    nrm[0],
+                    nrm[1],
+                    0.0,
+                    ist,
+                    ev_t,
+                    ev_kind,
+                    ev_z,
+                    ev_info,
+                )
         elif ev == EV_LO:
             phase = FLIGHT
             ist[S_PHASE] = FLIGHT
-            _record(K_LIFTOFF, te, z, pc[0], pc[1], nrm[0], nrm[1], 0.0, ist, ev_t, ev_kind,
-                    ev_z, ev_info)
+            _record(
+                K_LIFTOFF,
+                te,
+                z,
+                pc[0],
+                pc[1],
+                nrm[0],
+                nrm[1],
+                0.0,
+                ist,
+                ev_t,
+                ev_kind,
+                ev_z,
+                ev_info,
+            )
         else:
             _fail(_EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
@@ -400,13 +511,17 @@ def advance_interval(z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_ki
             _fail(FAIL_ZENO, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
         event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
+        code = _failing(g0)
+        if code != FAIL_NONE:  # e.g. the impact leaves the contact force outside the cone
+            _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
 
 
 @njit(cache=True)
 def log_row(z, phase, cmd, mode, t, p, nrm, row, ws):
-    q = z[IQ:IQ + 5]
-    qd = z[IQD:IQD + 5]
-    u = z[IU:IU + 2]
+    q = z[IQ : IQ + 5]
+    qd = z[IQD : IQD + 5]
+    u = z[IU : IU + 2]
     tau, ud, v = ws[10], ws[11], ws[14]
     actuator(z, cmd, mode, p, tau, ud)
     row[C_T] = t
@@ -455,13 +570,30 @@ def make_run_chunk(controller_step):
     """
 
     @njit
-    def run_chunk(cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, ev_t,
-                  ev_kind, ev_z, ev_info):
+    def run_chunk(
+        cparams,
+        cstate,
+        z,
+        ist,
+        fst,
+        cmd,
+        k_end,
+        p,
+        xs,
+        zs,
+        tan,
+        opts,
+        log,
+        ev_t,
+        ev_kind,
+        ev_z,
+        ev_info,
+    ):
         dt = opts[O_DT]
         mode = int(opts[O_MODE])
         cap = ev_t.shape[0]
         ws = workspace()
-        nrm = fst[F_NX:F_NY + 1]
+        nrm = fst[F_NX : F_NY + 1]
         while ist[S_TICK] < k_end:
             if ist[S_FAIL] != FAIL_NONE:
                 return STATUS_OK
@@ -469,12 +601,21 @@ def make_run_chunk(controller_step):
                 return STATUS_GROW
             k = ist[S_TICK]
             t = k * dt
-            controller_step(t, z[IQ:IQ + 5], z[IQD:IQD + 5], z[IU:IU + 2], ist[S_PHASE],
-                            cparams, cstate, cmd)
+            controller_step(
+                t,
+                z[IQ : IQ + 5],
+                z[IQD : IQD + 5],
+                z[IU : IU + 2],
+                ist[S_PHASE],
+                cparams,
+                cstate,
+                cmd,
+            )
             apply_command(z, cmd, opts)
             log_row(z, ist[S_PHASE], cmd, mode, t, p, nrm, log[k], ws)
-            advance_interval(z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z,
-                             ev_info, ws)
+            advance_interval(
+                z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws
+            )
             ist[S_TICK] = k + 1
         return STATUS_OK
 

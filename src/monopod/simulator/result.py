@@ -32,13 +32,18 @@ from . import core
 FORMAT = "monopod-result"
 VERSION = 1
 COLUMNS = (
-    ["t"] + [f"q{i}" for i in range(5)] + [f"qd{i}" for i in range(5)] + ["u0", "u1", "ud0", "ud1"]
+    ["t"]
+    + [f"q{i}" for i in range(5)]
+    + [f"qd{i}" for i in range(5)]
+    + ["u0", "u1", "ud0", "ud1"]
     + ["tau0", "tau1", "lam_t", "lam_n", "phase", "ke", "pe", "se0", "se1", "P0", "P1"]
     + ["Wpos0", "Wpos1"]
 )
 assert len(COLUMNS) == core.NCOL
 STATE_LAYOUT = (
-    [f"q{i}" for i in range(5)] + [f"qd{i}" for i in range(5)] + ["u0", "u1"]
+    [f"q{i}" for i in range(5)]
+    + [f"qd{i}" for i in range(5)]
+    + ["u0", "u1"]
     + ["Wpos0", "Wpos1", "Wnet0", "Wnet1", "Wjoint", "Ddamp", "Eimpact"]
 )
 FAILURES = {
@@ -49,20 +54,26 @@ FAILURES = {
     core.FAIL_LONG: "leg longer than 1.5 l0",
     core.FAIL_NONFINITE: "non-finite state",
     core.FAIL_SLIP: "foot slipped (|lambda_t| > mu lambda_n)",
-    core.FAIL_ZENO: ("contact chattering: the foot is driven into the ground at zero normal "
-                      "force (the no-slip point contact has no consistent mode; it would slip)"),
+    core.FAIL_ZENO: (
+        "contact chattering: the foot is driven into the ground at zero normal "
+        "force (the no-slip point contact has no consistent mode; it would slip)"
+    ),
     core.FAIL_STEP: "integrator step size underflow",
     core.FAIL_SINGULAR: "singular mass matrix",
 }
-EVENT_NAMES = {core.K_TOUCHDOWN: "touchdown", core.K_LIFTOFF: "liftoff", core.K_APEX: "apex",
-               core.K_FAIL: "failure"}
+EVENT_NAMES = {
+    core.K_TOUCHDOWN: "touchdown",
+    core.K_LIFTOFF: "liftoff",
+    core.K_APEX: "apex",
+    core.K_FAIL: "failure",
+}
 
 
 def atomic_write(path: Path, write) -> None:
     """Write through a temporary file in the target folder, then rename: never half a file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.tmp-", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
         write(tmp)
@@ -89,7 +100,7 @@ class SimulationResult:
 
     # -- channels -----------------------------------------------------------------------------
     def _c(self, i, n=1):
-        return self.log[:, i] if n == 1 else self.log[:, i:i + n]
+        return self.log[:, i] if n == 1 else self.log[:, i : i + n]
 
     t = property(lambda s: s._c(core.C_T))
     q = property(lambda s: s._c(core.C_Q, 5))
@@ -140,8 +151,14 @@ class SimulationResult:
         for k in range(self.ev_t.size):
             name = EVENT_NAMES[int(self.ev_kind[k])]
             if kind is None or name == kind:
-                out.append({"t": float(self.ev_t[k]), "kind": name, "z": self.ev_z[k],
-                            "info": self.ev_info[k]})
+                out.append(
+                    {
+                        "t": float(self.ev_t[k]),
+                        "kind": name,
+                        "z": self.ev_z[k],
+                        "info": self.ev_info[k],
+                    }
+                )
         return out
 
     def event_times(self, kind: str) -> np.ndarray:
@@ -152,24 +169,39 @@ class SimulationResult:
     def strides(self) -> dict[str, np.ndarray]:
         """Per-stride summaries, a stride running from one touch-down to the next.
 
-        Normalized: duration, distance (between the contact points), average speed, positive
-        motor work (per joint and total), impact loss at the stride's touch-down, COT.
+        A touch-down whose impact leaves no compressive force (an immediate lift-off, a
+        "touch-and-go") does not start a stride. Normalized: duration, distance (between the
+        contact points), average speed, positive motor work (per joint and total), impact loss
+        at the stride's touch-down, COT.
         """
         td = np.flatnonzero(self.ev_kind == core.K_TOUCHDOWN)
+        # a touch-and-go (lift-off at the impact instant) does not start a stride
+        nxt = np.minimum(td + 1, self.ev_kind.size - 1)
+        tag = (
+            (self.ev_kind[nxt] == core.K_LIFTOFF) & (self.ev_t[nxt] == self.ev_t[td]) & (nxt != td)
+        )
+        td = td[~tag]
         n = max(td.size - 1, 0)
         a, b = td[:-1], td[1:]
         dur = self.ev_t[b] - self.ev_t[a]
         dist = self.ev_info[b, 0] - self.ev_info[a, 0]
-        wpos = (self.ev_z[b][:, [core.W_POS_A, core.W_POS_L]]
-                - self.ev_z[a][:, [core.W_POS_A, core.W_POS_L]])
+        wpos = (
+            self.ev_z[b][:, [core.W_POS_A, core.W_POS_L]]
+            - self.ev_z[a][:, [core.W_POS_A, core.W_POS_L]]
+        )
         w = wpos.sum(axis=1) if n else np.zeros(0)
         with np.errstate(divide="ignore", invalid="ignore"):
             speed = np.where(dur > 0, dist / dur, np.nan)
             cot = np.where(np.abs(dist) > 1e-12, w / np.abs(dist), np.nan)
         return {
-            "t_start": self.ev_t[a], "duration": dur, "distance": dist, "speed": speed,
-            "positive_work": w, "positive_work_joint": wpos.reshape(n, 2),
-            "impact_loss": self.ev_info[a, 4], "cot": cot,
+            "t_start": self.ev_t[a],
+            "duration": dur,
+            "distance": dist,
+            "speed": speed,
+            "positive_work": w,
+            "positive_work_joint": wpos.reshape(n, 2),
+            "impact_loss": self.ev_info[a, 4],
+            "cot": cot,
         }
 
     def summary(self) -> dict:
@@ -195,10 +227,13 @@ class SimulationResult:
             "distance_cm": float(x * u.factor("length_cm")),
             "average_speed_cm_s": float(x / T * u.factor("speed_cm")) if T > 0 else 0.0,
             "energy_per_stride_J": float(np.mean(s["positive_work"]) * u.energy_J)
-            if s["duration"].size else None,
+            if s["duration"].size
+            else None,
             "cot": float(np.nanmean(s["cot"])) if s["duration"].size else None,
-            "positive_motor_work_J": float(self.final_state[core.W_POS_A]
-                                           + self.final_state[core.W_POS_L]) * u.energy_J,
+            "positive_motor_work_J": float(
+                self.final_state[core.W_POS_A] + self.final_state[core.W_POS_L]
+            )
+            * u.energy_J,
             "joint_work_J": float(self.final_state[core.W_JOINT] * u.energy_J),
             "damper_dissipation_J": float(self.final_state[core.D_DAMP] * u.energy_J),
             "impact_loss_J": float(self.final_state[core.E_IMPACT] * u.energy_J),
@@ -218,14 +253,25 @@ class SimulationResult:
         if path.suffix != ".npz":
             raise ParameterError("path", str(path), "must end in .npz")
         meta = dict(self.meta)
-        meta.update(format=FORMAT, version=VERSION, columns=COLUMNS, state_layout=STATE_LAYOUT,
-                    params=self.params.to_dict(), terrain=self.terrain.to_dict())
+        meta.update(
+            format=FORMAT,
+            version=VERSION,
+            columns=COLUMNS,
+            state_layout=STATE_LAYOUT,
+            params=self.params.to_dict(),
+            terrain=self.terrain.to_dict(),
+        )
 
         def write(tmp):
             with open(tmp, "wb") as f:
                 np.savez_compressed(
-                    f, log=self.log, ev_t=self.ev_t, ev_kind=self.ev_kind, ev_z=self.ev_z,
-                    ev_info=self.ev_info, final_state=self.final_state,
+                    f,
+                    log=self.log,
+                    ev_t=self.ev_t,
+                    ev_kind=self.ev_kind,
+                    ev_z=self.ev_z,
+                    ev_info=self.ev_info,
+                    final_state=self.final_state,
                     meta=np.array(json.dumps(meta, default=float)),
                 )
 
@@ -251,13 +297,20 @@ class SimulationResult:
         if missing:
             raise ParameterError("arrays", sorted(missing), "are missing from the result file")
         return cls(
-            log=arrays["log"], ev_t=arrays["ev_t"], ev_kind=arrays["ev_kind"],
-            ev_z=arrays["ev_z"], ev_info=arrays["ev_info"], final_state=arrays["final_state"],
+            log=arrays["log"],
+            ev_t=arrays["ev_t"],
+            ev_kind=arrays["ev_kind"],
+            ev_z=arrays["ev_z"],
+            ev_info=arrays["ev_info"],
+            final_state=arrays["final_state"],
             params=RobotParams.from_dict(meta["params"]),
-            terrain=terrain_mod.from_dict(meta["terrain"]), meta=meta,
+            terrain=terrain_mod.from_dict(meta["terrain"]),
+            meta=meta,
         )
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.log, self.ev_t, self.ev_kind, self.ev_z, self.ev_info,
-                                      self.final_state))
+        return sum(
+            a.nbytes
+            for a in (self.log, self.ev_t, self.ev_kind, self.ev_z, self.ev_info, self.final_state)
+        )

@@ -1,0 +1,29 @@
+"""Off-line energy-optimal periodic gaits (SPEC section 4): optimizer, gait files, library."""
+
+from __future__ import annotations
+
+from .gait import (
+    FORMAT,
+    FORMAT_VERSION,
+    Gait,
+    GaitFileError,
+    PhaseSamples,
+    gait_motor_command,
+    load_gait,
+    save_gait,
+)
+from .optimize import GaitOptimizationError, GaitOptions, optimize_gait
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "Gait",
+    "GaitFileError",
+    "GaitOptimizationError",
+    "GaitOptions",
+    "PhaseSamples",
+    "gait_motor_command",
+    "load_gait",
+    "optimize_gait",
+    "save_gait",
+]
