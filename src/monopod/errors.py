@@ -39,9 +39,8 @@ def check_range(
 ) -> float:
     """Return float(value) or raise ParameterError naming the field and its range."""
     v = check_finite(field, value)
-    bad = (
-        (lo is not None and (v <= lo if lo_open else v < lo))
-        or (hi is not None and (v >= hi if hi_open else v > hi))
+    bad = (lo is not None and (v <= lo if lo_open else v < lo)) or (
+        hi is not None and (v >= hi if hi_open else v > hi)
     )
     if bad:
         u = f" {unit}" if unit else ""
