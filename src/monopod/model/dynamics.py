@@ -188,17 +188,30 @@ def contact_projection(q, qd, p, qd_out, impulse):
 @njit(cache=True, error_model="numpy", inline="always")
 def project_to_contact_ws(q, qd, p, pc, ws):
     """Put the foot back on the contact point pc with zero velocity (Gauss-Newton in the
-    mass metric), removing the integrator's drift off the stance constraint in place."""
+    mass metric), removing the integrator's drift off the stance constraint in place.
+
+    The drift per step is ~1e-12, so one Newton step usually suffices; the velocity
+    projection reuses that step's factorization (its Jacobian is off by the drift only)."""
     M, L, J, B, A, _, imp, col, f, y = ws
-    for _ in range(2):
+    for it in range(4):
         foot(q, p, f)
+        e0 = f[0] - pc[0]
+        e1 = f[1] - pc[1]
+        if it > 0 and abs(e0) < 1e-14 and abs(e1) < 1e-14:
+            break
         mass_matrix(q, p, M)
         cholesky5(M, L)
         _constraint_terms(q, p, L, J, B, A, col)
-        _solve2(A, f[0] - pc[0], f[1] - pc[1], y)
+        _solve2(A, e0, e1, y)
         for i in range(NQ):
             q[i] -= B[i, 0] * y[0] + B[i, 1] * y[1]
-    contact_projection_ws(q, qd, p, qd, imp, ws)
+    v0 = v1 = 0.0
+    for i in range(NQ):
+        v0 += J[0, i] * qd[i]
+        v1 += J[1, i] * qd[i]
+    _solve2(A, v0, v1, imp)
+    for i in range(NQ):
+        qd[i] -= B[i, 0] * imp[0] + B[i, 1] * imp[1]
 
 
 @njit(cache=True, error_model="numpy")

@@ -192,17 +192,25 @@ def error_norm(z0, z1, zerr, rtol, atol):
 
 
 @njit(cache=True)
-def contact_force_terrain(z, cmd, mode, p, nrm, out, ws):
-    """Stance contact force in the terrain frame: (tangential, normal)."""
-    tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
-    actuator(z, cmd, mode, p, tau, ud)
-    forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, True, qdd, lam, ws[0])
+def _to_terrain_frame(lam, nrm, out):
+    """World-frame contact force -> (tangential, normal) of the terrain at the contact."""
     out[0] = lam[0] * nrm[1] - lam[1] * nrm[0]
     out[1] = lam[0] * nrm[0] + lam[1] * nrm[1]
 
 
 @njit(cache=True)
-def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws):
+def contact_force_terrain(z, cmd, mode, p, nrm, out, ws):
+    """Stance contact force in the terrain frame: (tangential, normal)."""
+    tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
+    actuator(z, cmd, mode, p, tau, ud)
+    forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, True, qdd, lam, ws[0])
+    _to_terrain_frame(lam, nrm, out)
+
+
+@njit(cache=True)
+def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step=False):
+    """Event function values at z. after_step: z was just produced by dopri_step, whose last
+    stage left the contact force at z in the workspace (saves one dynamics solve)."""
     q = z[IQ : IQ + 5]
     v = ws[14]
     for i in range(NEV):
@@ -214,7 +222,10 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws):
         com_velocity(q, z[IQD : IQD + 5], p, v)
         g[EV_APEX] = v[1]
     else:
-        contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
+        if after_step:
+            _to_terrain_frame(ws[13], nrm, v)
+        else:
+            contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
         g[EV_LO] = v[1]
         if mu > 0.0:
             g[EV_SLIP] = mu * v[1] - abs(v[0])
@@ -239,7 +250,7 @@ def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs
         if not (a < s < b):
             s = 0.5 * (a + b)
         dopri_step(z0, s, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws)
-        event_values(zs_out, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws)
+        event_values(zs_out, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, True)
         fs = g[ev]
         if fs <= 0.0:
             b, fb = s, fs
@@ -336,9 +347,10 @@ def _failing(g):
 
 @njit(cache=True)
 def advance_interval(
-    z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws
+    z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, row
 ):
-    """Integrate the hybrid system over one control interval with the command held."""
+    """Log the tick's row, then integrate the hybrid system over one control interval with
+    the command held."""
     mode = int(opts[O_MODE])
     dt = opts[O_DT]
     rtol = opts[O_RTOL]
@@ -370,6 +382,7 @@ def advance_interval(
             ev_info,
         )
         event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
+    log_row(z, phase, cmd, mode, t_tick, p, nrm, row, ws, True)
     code = _failing(g0)
     if code != FAIL_NONE:  # e.g. a new command that breaks the friction limit at once
         _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
@@ -399,7 +412,7 @@ def advance_interval(
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
-        event_values(z1, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g1, ws)
+        event_values(z1, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g1, ws, True)
         # earliest state-changing event in this step
         ev = -1
         s_ev = h
@@ -518,11 +531,21 @@ def advance_interval(
 
 
 @njit(cache=True)
-def log_row(z, phase, cmd, mode, t, p, nrm, row, ws):
+def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
+    """One log row at the tick start. lam_ready: event_values just computed the stance
+    contact force (terrain frame) into ws[14]."""
     q = z[IQ : IQ + 5]
     qd = z[IQD : IQD + 5]
     u = z[IU : IU + 2]
     tau, ud, v = ws[10], ws[11], ws[14]
+    if phase == STANCE:
+        if not lam_ready:
+            contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
+        row[C_LAM] = v[0]
+        row[C_LAM + 1] = v[1]
+    else:
+        row[C_LAM] = 0.0
+        row[C_LAM + 1] = 0.0
     actuator(z, cmd, mode, p, tau, ud)
     row[C_T] = t
     for i in range(5):
@@ -535,13 +558,6 @@ def log_row(z, phase, cmd, mode, t, p, nrm, row, ws):
         row[C_P + i] = tau[i] * ud[i]
     row[C_WPOS] = z[W_POS_A]
     row[C_WPOS + 1] = z[W_POS_L]
-    if phase == STANCE:
-        contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
-        row[C_LAM] = v[0]
-        row[C_LAM + 1] = v[1]
-    else:
-        row[C_LAM] = 0.0
-        row[C_LAM + 1] = 0.0
     row[C_PHASE] = phase
     row[C_KE] = kinetic_energy(q, qd, p)
     row[C_PE] = potential_energy(q, p)
@@ -590,10 +606,8 @@ def make_run_chunk(controller_step):
         ev_info,
     ):
         dt = opts[O_DT]
-        mode = int(opts[O_MODE])
         cap = ev_t.shape[0]
         ws = workspace()
-        nrm = fst[F_NX : F_NY + 1]
         while ist[S_TICK] < k_end:
             if ist[S_FAIL] != FAIL_NONE:
                 return STATUS_OK
@@ -612,9 +626,9 @@ def make_run_chunk(controller_step):
                 cmd,
             )
             apply_command(z, cmd, opts)
-            log_row(z, ist[S_PHASE], cmd, mode, t, p, nrm, log[k], ws)
             advance_interval(
-                z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws
+                z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
+                log[k],
             )
             ist[S_TICK] = k + 1
         return STATUS_OK
