@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+from .floquet import (
+    ApexSection,
+    FloquetResult,
+    PoincareMapError,
+    gait_floquet,
+    monodromy,
+    poincare_map,
+)
 from .gait import (
     FORMAT,
     FORMAT_VERSION,
@@ -15,6 +23,12 @@ from .gait import (
 from .optimize import GaitOptimizationError, GaitOptions, optimize_gait
 
 __all__ = [
+    "ApexSection",
+    "FloquetResult",
+    "PoincareMapError",
+    "gait_floquet",
+    "monodromy",
+    "poincare_map",
     "FORMAT",
     "FORMAT_VERSION",
     "Gait",
