@@ -9,57 +9,83 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .. import _jitcache
+from .. import params as _params
 from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 from ._generated import (
-    bias,
     contact_jacobian,
-    contact_jacobian_dot_qd,
+    flight_terms,
     foot,
     mass_matrix,
+    stance_terms,
 )
+
+_jitcache.guard(__file__, _params.__file__, __file__.replace("dynamics.py", "_generated.py"))
 
 NQ = 5
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def cholesky5(M, L):
-    """Lower Cholesky factor of the 5x5 SPD matrix M into L, with the reciprocal of the
-    diagonal stored on L's diagonal (solves then multiply instead of divide).
-    Returns False if M is not positive definite."""
-    for i in range(NQ):
-        for j in range(i + 1):
-            s = M[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                if s <= 0.0:
-                    return False
-                L[i, i] = 1.0 / np.sqrt(s)
-            else:
-                L[i, j] = s * L[j, j]
-    return True
+def factor_mass(M, F):
+    """Factor the mass matrix by its structure M = [[m I2, C], [C^T, D]] (the hip carries
+    the floating base, so the translational block is m_tot I2): a Schur complement onto the
+    joint block and an LDL^T of that 3x3 matrix, with no square roots. Into F (13 entries):
+    [1/m, C row-major (6), l21, l31, l32, 1/d1, 1/d2, 1/d3]. False if M is not SPD."""
+    im = 1.0 / M[0, 0]
+    c00 = M[0, 2]
+    c01 = M[0, 3]
+    c02 = M[0, 4]
+    c10 = M[1, 2]
+    c11 = M[1, 3]
+    c12 = M[1, 4]
+    s11 = M[2, 2] - im * (c00 * c00 + c10 * c10)
+    s21 = M[3, 2] - im * (c01 * c00 + c11 * c10)
+    s31 = M[4, 2] - im * (c02 * c00 + c12 * c10)
+    s22 = M[3, 3] - im * (c01 * c01 + c11 * c11)
+    s32 = M[4, 3] - im * (c02 * c01 + c12 * c11)
+    s33 = M[4, 4] - im * (c02 * c02 + c12 * c12)
+    id1 = 1.0 / s11
+    l21 = s21 * id1
+    l31 = s31 * id1
+    d2 = s22 - l21 * s21
+    id2 = 1.0 / d2
+    l32 = (s32 - l31 * s21) * id2
+    d3 = s33 - l31 * s31 - l32 * l32 * d2
+    F[0] = im
+    F[1] = c00
+    F[2] = c01
+    F[3] = c02
+    F[4] = c10
+    F[5] = c11
+    F[6] = c12
+    F[7] = l21
+    F[8] = l31
+    F[9] = l32
+    F[10] = id1
+    F[11] = id2
+    F[12] = 1.0 / d3
+    return M[0, 0] > 0.0 and s11 > 0.0 and d2 > 0.0 and d3 > 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def cho_solve5(L, b, x):
-    """Solve M x = b with L from cholesky5 (x may alias b)."""
-    for i in range(NQ):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s * L[i, i]
-    for i in range(NQ - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, NQ):
-            s -= L[k, i] * x[k]
-        x[i] = s * L[i, i]
-
-
-@njit(cache=True, error_model="numpy")
-def sea_spring_deflection(q, u, p, out):
-    """Spring deflections [alpha0 + u_a - alpha, l0 + u_l - l]."""
-    out[0] = p[P_ALPHA0] + u[0] - q[3]
-    out[1] = p[P_L0] + u[1] - q[4]
+def solve_mass(F, b, x):
+    """Solve M x = b with F from factor_mass (x may alias b)."""
+    im = F[0]
+    b0 = b[0]
+    b1 = b[1]
+    r0 = b[2] - im * (F[1] * b0 + F[4] * b1)
+    r1 = b[3] - im * (F[2] * b0 + F[5] * b1)
+    r2 = b[4] - im * (F[3] * b0 + F[6] * b1)
+    y1 = r1 - F[7] * r0
+    y2 = r2 - F[8] * r0 - F[9] * y1
+    z2 = y2 * F[12]
+    z1 = y1 * F[11] - F[9] * z2
+    z0 = r0 * F[10] - F[7] * z1 - F[8] * z2
+    x[2] = z0
+    x[3] = z1
+    x[4] = z2
+    x[0] = im * (b0 - F[1] * z0 - F[2] * z1 - F[3] * z2)
+    x[1] = im * (b1 - F[4] * z0 - F[5] * z1 - F[6] * z2)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -85,10 +111,10 @@ def spring_energies(q, u, p, out):
 @njit(cache=True, error_model="numpy")
 def workspace():
     """Scratch arrays for the *_ws kernels, allocated once per run instead of per call:
-    (M, L, J, B, A, h, jd, col, f, y)."""
+    (M, L = factor_mass factor, J, B, A, h, jd, col, f, y)."""
     return (
         np.empty((NQ, NQ)),
-        np.empty((NQ, NQ)),
+        np.empty(13),
         np.empty((2, NQ)),
         np.empty((NQ, 2)),
         np.empty((2, 2)),
@@ -102,12 +128,18 @@ def workspace():
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _constraint_terms(q, p, L, J, B, A, col):
-    """With L the Cholesky factor of M(q): J = Jc(q), B = M^-1 Jc^T, A = Jc M^-1 Jc^T."""
+    """With L the factor_mass factor of M(q): J = Jc(q), B = M^-1 Jc^T, A = Jc M^-1 Jc^T."""
     contact_jacobian(q, p, J)
+    _schur(L, J, B, A, col)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _schur(L, J, B, A, col):
+    """B = M^-1 J^T and A = J M^-1 J^T from the factor L of M (factor_mass)."""
     for c in range(2):
         for i in range(NQ):
             col[i] = J[c, i]
-        cho_solve5(L, col, col)
+        solve_mass(L, col, col)
         for i in range(NQ):
             B[i, c] = col[i]
     for r in range(2):
@@ -126,27 +158,29 @@ def _solve2(A, r0, r1, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
+def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col):
     """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
 
     In stance the foot is pinned: Jc q'' = -Jc' q'. Returns False if M is not SPD.
+    Scratch arrays are explicit arguments: the integrator calls this 7 times a step and
+    unpacking a workspace tuple each time costs more than the dynamics.
     """
-    M, L, J, B, A, h, jd, col, _, _ = ws
-    mass_matrix(q, p, M)
-    bias(q, qd, p, h)
-    if not cholesky5(M, L):
+    if stance:
+        stance_terms(q, qd, p, M, h, J, jd)
+    else:
+        flight_terms(q, qd, p, M, h)
+    if not factor_mass(M, L):
         return False
     for i in range(NQ):
         qdd[i] = -h[i]
     qdd[3] += tau[0]
     qdd[4] += tau[1]
-    cho_solve5(L, qdd, qdd)  # unconstrained acceleration
+    solve_mass(L, qdd, qdd)  # unconstrained acceleration
     if not stance:
         lam[0] = 0.0
         lam[1] = 0.0
         return True
-    _constraint_terms(q, p, L, J, B, A, col)
-    contact_jacobian_dot_qd(q, qd, p, jd)
+    _schur(L, J, B, A, col)
     r0 = -jd[0]
     r1 = -jd[1]
     for i in range(NQ):
@@ -156,6 +190,12 @@ def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
     for i in range(NQ):
         qdd[i] += B[i, 0] * lam[0] + B[i, 1] * lam[1]
     return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
+    M, L, J, B, A, h, jd, col, _, _ = ws
+    return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
 
 
 @njit(cache=True, error_model="numpy")
@@ -169,7 +209,7 @@ def contact_projection_ws(q, qd, p, qd_out, impulse, ws):
     (world frame, on the foot). qd_out may alias qd."""
     M, L, J, B, A, _, _, col, _, _ = ws
     mass_matrix(q, p, M)
-    cholesky5(M, L)
+    factor_mass(M, L)
     _constraint_terms(q, p, L, J, B, A, col)
     v0 = v1 = 0.0
     for i in range(NQ):
@@ -200,7 +240,7 @@ def project_to_contact_ws(q, qd, p, pc, ws):
         if it > 0 and abs(e0) < 1e-14 and abs(e1) < 1e-14:
             break
         mass_matrix(q, p, M)
-        cholesky5(M, L)
+        factor_mass(M, L)
         _constraint_terms(q, p, L, J, B, A, col)
         _solve2(A, e0, e1, y)
         for i in range(NQ):

@@ -18,10 +18,15 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import _jitcache
+from .. import params as _params
 from .. import terrain as tr
+from ..model import _generated as _gen
+from ..model import dynamics as _dyn
 from ..model._generated import com_velocity, foot, kinetic_energy, potential_energy
 from ..model.dynamics import (
     contact_projection_ws,
+    forward_dynamics_flat,
     forward_dynamics_ws,
     project_to_contact_ws,
     sea_motor_velocity_for_torque,
@@ -30,6 +35,8 @@ from ..model.dynamics import (
 )
 from ..model.dynamics import workspace as dyn_workspace
 from ..params import P_BA, P_BL
+
+_jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__)
 
 # state layout
 NZ = 19
@@ -93,35 +100,35 @@ _A = np.array(
 _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def workspace():
     """Scratch arrays reused through a run (the hot loop allocates nothing):
-    (dynamics workspace, K, z1, zerr, zroot, ytmp, zcopy, g0, g1, g, tau, ud, qdd, lam, v2)."""
+    (dynamics workspace, K, z1, zerr, zroot, ytmp, zcopy, g0, g1, g, tau, ud, qdd, lam, v2,
+    q, qd, u). q, qd, u receive copies of the state's parts: slicing z would cost a view and
+    its reference counting on every call."""
     return (
-        dyn_workspace(),
-        np.empty((7, NZ)),
-        np.empty(NZ),
-        np.empty(NZ),
-        np.empty(NZ),
-        np.empty(NZ),
-        np.empty(NZ),
-        np.empty(NEV),
-        np.empty(NEV),
-        np.empty(NEV),
-        np.empty(2),
-        np.empty(2),
-        np.empty(5),
-        np.empty(2),
-        np.empty(2),
-    )
+        dyn_workspace(), np.empty((7, NZ)), np.empty(NZ), np.empty(NZ), np.empty(NZ),
+        np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
+        np.empty(2), np.empty(2), np.empty(5), np.empty(2), np.empty(2),
+        np.empty(5), np.empty(5), np.empty(2),
+    )  # fmt: skip
 
 
-@njit(cache=True)
-def actuator(z, cmd, mode, p, tau, ud):
+@njit(cache=True, error_model="numpy", inline="always")
+def _split(z, ws):
+    """Copy q, q', u out of the state vector into the workspace; returns them."""
+    q, qd, u = ws[15], ws[16], ws[17]
+    for i in range(5):
+        q[i] = z[IQ + i]
+        qd[i] = z[IQD + i]
+    u[0] = z[IU]
+    u[1] = z[IU + 1]
+    return q, qd, u
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def actuator(q, qd, u, cmd, mode, p, tau, ud):
     """Joint torques and motor velocities of the SEAs under the held command."""
-    q = z[IQ : IQ + 5]
-    qd = z[IQD : IQD + 5]
-    u = z[IU : IU + 2]
     if mode == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
@@ -132,13 +139,18 @@ def actuator(z, cmd, mode, p, tau, ud):
         sea_torque(q, qd, u, ud, p, tau)
 
 
-@njit(cache=True)
-def rhs(z, cmd, mode, stance, p, dz, ws):
-    tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
-    actuator(z, cmd, mode, p, tau, ud)
-    ok = forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, stance, qdd, lam, ws[0])
+@njit(cache=True, error_model="numpy", inline="always")
+def rhs_flat(z, cmd, mode, stance, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h, jd, col):
+    """State derivative under the held command (explicit scratch arrays: the hot path)."""
     for i in range(5):
-        dz[IQ + i] = z[IQD + i]
+        q[i] = z[IQ + i]
+        qd[i] = z[IQD + i]
+    u[0] = z[IU]
+    u[1] = z[IU + 1]
+    actuator(q, qd, u, cmd, mode, p, tau, ud)
+    ok = forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
+    for i in range(5):
+        dz[IQ + i] = qd[i]
         dz[IQD + i] = qdd[i]
     dz[IU] = ud[0]
     dz[IU + 1] = ud[1]
@@ -148,27 +160,87 @@ def rhs(z, cmd, mode, stance, p, dz, ws):
     dz[W_POS_L] = pl if pl > 0.0 else 0.0
     dz[W_NET_A] = pa
     dz[W_NET_L] = pl
-    dz[W_JOINT] = tau[0] * z[IQD + 3] + tau[1] * z[IQD + 4]
-    dz[D_DAMP] = p[P_BA] * (ud[0] - z[IQD + 3]) ** 2 + p[P_BL] * (ud[1] - z[IQD + 4]) ** 2
+    dz[W_JOINT] = tau[0] * qd[3] + tau[1] * qd[4]
+    dz[D_DAMP] = p[P_BA] * (ud[0] - qd[3]) ** 2 + p[P_BL] * (ud[1] - qd[4]) ** 2
     dz[E_IMPACT] = 0.0
     return ok
 
 
-@njit(cache=True)
-def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws):
+@njit(cache=True, error_model="numpy", inline="always")
+def rhs(z, cmd, mode, stance, p, dz, ws):
+    M, L, J, B, A, h, jd, col, _, _ = ws[0]
+    return rhs_flat(
+        z,
+        cmd,
+        mode,
+        stance,
+        p,
+        dz,
+        ws[10],
+        ws[11],
+        ws[12],
+        ws[13],
+        ws[15],
+        ws[16],
+        ws[17],
+        M,
+        L,
+        J,
+        B,
+        A,
+        h,
+        jd,
+        col,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws, k0_ready=False):
     """One Dormand-Prince step of size h from z0 into z1 (error estimate into zerr).
 
-    In stance the result is projected onto the contact constraint at pc."""
+    In stance the result is projected onto the contact constraint at pc. k0_ready: K[0]
+    already holds the derivative at z0 (a retry, or first-same-as-last after a step)."""
     K = ws[1]
     ytmp = ws[5]
-    ok = rhs(z0, cmd, mode, stance, p, K[0], ws)
+    tau, ud, qdd, lam, q, qd, u = ws[10], ws[11], ws[12], ws[13], ws[15], ws[16], ws[17]
+    M, L, J, B, A, hh, jd, col, _, _ = ws[0]
+    ok = True
+    if not k0_ready:
+        ok = rhs_flat(
+            z0, cmd, mode, stance, p, K[0], tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, hh, jd, col
+        )
     for s in range(1, 7):
         for i in range(NZ):
             acc = 0.0
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
             ytmp[i] = z0[i] + h * acc
-        ok = rhs(ytmp, cmd, mode, stance, p, K[s], ws) and ok
+        ok = (
+            rhs_flat(
+                ytmp,
+                cmd,
+                mode,
+                stance,
+                p,
+                K[s],
+                tau,
+                ud,
+                qdd,
+                lam,
+                q,
+                qd,
+                u,
+                M,
+                L,
+                J,
+                B,
+                A,
+                hh,
+                jd,
+                col,
+            )
+            and ok
+        )
     for i in range(NZ):
         z1[i] = ytmp[i]  # stage 7 is the 5th-order solution (FSAL)
         e = 0.0
@@ -176,11 +248,15 @@ def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws):
             e += _E[s] * K[s, i]
         zerr[i] = h * e
     if stance:
-        project_to_contact_ws(z1[IQ : IQ + 5], z1[IQD : IQD + 5], p, pc, ws[0])
+        q, qd, _ = _split(z1, ws)
+        project_to_contact_ws(q, qd, p, pc, ws[0])
+        for i in range(5):
+            z1[IQ + i] = q[i]
+            z1[IQD + i] = qd[i]
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def error_norm(z0, z1, zerr, rtol, atol):
     m = 0.0
     for i in range(NERR):
@@ -191,27 +267,28 @@ def error_norm(z0, z1, zerr, rtol, atol):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _to_terrain_frame(lam, nrm, out):
     """World-frame contact force -> (tangential, normal) of the terrain at the contact."""
     out[0] = lam[0] * nrm[1] - lam[1] * nrm[0]
     out[1] = lam[0] * nrm[0] + lam[1] * nrm[1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def contact_force_terrain(z, cmd, mode, p, nrm, out, ws):
     """Stance contact force in the terrain frame: (tangential, normal)."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
-    actuator(z, cmd, mode, p, tau, ud)
-    forward_dynamics_ws(z[IQ : IQ + 5], z[IQD : IQD + 5], tau, p, True, qdd, lam, ws[0])
+    q, qd, u = _split(z, ws)
+    actuator(q, qd, u, cmd, mode, p, tau, ud)
+    forward_dynamics_ws(q, qd, tau, p, True, qdd, lam, ws[0])
     _to_terrain_frame(lam, nrm, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step=False):
     """Event function values at z. after_step: z was just produced by dopri_step, whose last
     stage left the contact force at z in the workspace (saves one dynamics solve)."""
-    q = z[IQ : IQ + 5]
+    q, qd, _ = _split(z, ws)
     v = ws[14]
     for i in range(NEV):
         g[i] = 1.0
@@ -219,7 +296,7 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
         foot(q, p, v)
         # the tolerance re-arms touch-down right after a lift-off at zero gap
         g[EV_TD] = v[1] - tr.height(v[0], xs, zs, tan) + TD_TOL
-        com_velocity(q, z[IQD : IQD + 5], p, v)
+        com_velocity(q, qd, p, v)
         g[EV_APEX] = v[1]
     else:
         if after_step:
@@ -235,7 +312,7 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
     g[EV_LONG] = 1.5 - q[4]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws):
     """Illinois root of event `ev` along the step from z0; returns s with g(s) <= 0."""
     a, fa = 0.0, g0
@@ -267,7 +344,7 @@ def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _record(kind, t, z, info0, info1, info2, info3, info4, ist, ev_t, ev_kind, ev_z, ev_info):
     n = ist[S_NEV]
     ev_t[n] = t
@@ -282,7 +359,7 @@ def _record(kind, t, z, info0, info1, info2, info3, info4, ist, ev_t, ev_kind, e
     ist[S_NEV] = n + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """Plastic impact: pin the foot where it meets the terrain, project the velocities."""
     q = z[IQ : IQ + 5]
@@ -321,14 +398,14 @@ def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws)
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
     ist[S_FAIL] = code
     fst[F_TFAIL] = t
     _record(K_FAIL, t, z, 0.0, 0.0, 0.0, 0.0, float(code), ist, ev_t, ev_kind, ev_z, ev_info)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _finite(z):
     for i in range(NZ):
         if not math.isfinite(z[i]):
@@ -336,7 +413,7 @@ def _finite(z):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _failing(g):
     """The first failure condition already met (0 if none)."""
     for i in range(EV_SLIP, NEV):
@@ -345,7 +422,7 @@ def _failing(g):
     return FAIL_NONE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_interval(
     z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, row
 ):
@@ -389,11 +466,14 @@ def advance_interval(
         return
     t = 0.0
     n_switch = 0
+    fsal = False  # K[0] holds the derivative at z (valid while the command and z stand)
+    K = ws[1]
     while dt - t > 1e-14:
         h = min(fst[F_H], dt - t)
         stance = phase == STANCE
         while True:
-            ok = dopri_step(z, h, cmd, mode, stance, p, pc, z1, zerr, ws)
+            ok = dopri_step(z, h, cmd, mode, stance, p, pc, z1, zerr, ws, fsal)
+            fsal = True
             if not ok:
                 _fail(FAIL_SINGULAR, t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
                 return
@@ -420,6 +500,7 @@ def advance_interval(
             if i == EV_APEX:
                 continue
             if g0[i] > 0.0 and g1[i] <= 0.0:
+                fsal = False  # root finding reuses K
                 s = _locate(
                     z, h, i, g0[i], g1[i], phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zroot, ws
                 )
@@ -427,6 +508,7 @@ def advance_interval(
                     ev = i
                     s_ev = s
         if phase == FLIGHT and g0[EV_APEX] > 0.0 and g1[EV_APEX] <= 0.0:
+            fsal = False
             s = _locate(
                 z,
                 h,
@@ -465,10 +547,13 @@ def advance_interval(
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
+                if fsal:
+                    K[0, i] = K[6, i]  # the last stage is the derivative at z1 (FSAL)
             for i in range(NEV):
                 g0[i] = g1[i]
             t += h
             continue
+        fsal = False
         if s_ev > 0.0:
             dopri_step(z, s_ev, cmd, mode, stance, p, pc, z1, zerr, ws)
             for i in range(NZ):
@@ -530,13 +615,10 @@ def advance_interval(
             return
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
     """One log row at the tick start. lam_ready: event_values just computed the stance
     contact force (terrain frame) into ws[14]."""
-    q = z[IQ : IQ + 5]
-    qd = z[IQD : IQD + 5]
-    u = z[IU : IU + 2]
     tau, ud, v = ws[10], ws[11], ws[14]
     if phase == STANCE:
         if not lam_ready:
@@ -546,7 +628,8 @@ def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
     else:
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
-    actuator(z, cmd, mode, p, tau, ud)
+    q, qd, u = _split(z, ws)
+    actuator(q, qd, u, cmd, mode, p, tau, ud)
     row[C_T] = t
     for i in range(5):
         row[C_Q + i] = q[i]
@@ -566,7 +649,7 @@ def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
     row[C_SE + 1] = v[1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def apply_command(z, cmd, opts):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick). Force level: optional saturation at the actuator limits."""
@@ -627,7 +710,21 @@ def make_run_chunk(controller_step):
             )
             apply_command(z, cmd, opts)
             advance_interval(
-                z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
+                z,
+                ist,
+                fst,
+                cmd,
+                t,
+                p,
+                xs,
+                zs,
+                tan,
+                opts,
+                ev_t,
+                ev_kind,
+                ev_z,
+                ev_info,
+                ws,
                 log[k],
             )
             ist[S_TICK] = k + 1
