@@ -17,13 +17,21 @@ from numba import njit
 from .errors import ParameterError, check_range
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _locate(xs, x):
     """Index i with xs[i] <= x < xs[i+1] (-1 left of xs[0], n-1 right of xs[-1])."""
-    return np.searchsorted(xs, x, side="right") - 1
+    lo = 0
+    hi = xs.shape[0]
+    while lo < hi:  # bisection: first index with xs[index] > x
+        mid = (lo + hi) >> 1
+        if xs[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def height(x, xs, zs, tan_slope):
     n = xs.shape[0]
     i = _locate(xs, x)
