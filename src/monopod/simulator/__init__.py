@@ -131,7 +131,7 @@ def simulate(
     f = np.empty(2)
     gen.foot(z[:5], p, f)
     gap = f[1] - terrain.height(f[0])
-    ist = np.zeros(4, dtype=np.int64)
+    ist = np.zeros(core.N_IST, dtype=np.int64)
     fst = np.zeros(6)
     fst[core.F_H] = dt
     if state.phase == "flight":
@@ -265,6 +265,13 @@ def simulate(
         "rtol": rtol,
         "atol": atol,
         "final_phase": int(ist[core.S_PHASE]),
+        "integrator": {
+            "method": "Dormand-Prince 5(4), adaptive within each control tick",
+            "steps": int(ist[core.S_NSTEP]),
+            "rejected_steps": int(ist[core.S_NREJ]),
+            "derivative_evaluations": int(ist[core.S_NFEV]),
+            "root_finding_iterations": int(ist[core.S_NROOT]),
+        },
     }
     return SimulationResult(
         log=log[:n_log].copy() if n_log < n_ticks else log,

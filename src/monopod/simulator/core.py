@@ -49,6 +49,10 @@ FORCE, MOTOR = 0, 1
 
 # integer run state
 S_PHASE, S_TICK, S_NEV, S_FAIL = range(4)
+# integrator statistics: accepted steps, rejected steps, derivative evaluations, root-finding
+# iterations
+S_NSTEP, S_NREJ, S_NFEV, S_NROOT = range(4, 8)
+N_IST = 8
 # float run state
 F_PCX, F_PCY, F_NX, F_NY, F_TFAIL, F_H = range(6)
 # options
@@ -313,8 +317,9 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws):
-    """Illinois root of event `ev` along the step from z0; returns s with g(s) <= 0."""
+def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist):
+    """Illinois root of event `ev` along the step from z0; returns s with g(s) <= 0.
+    K[0] still holds the derivative at z0 from the step being searched."""
     a, fa = 0.0, g0
     b, fb = h, g1
     zerr = ws[3]
@@ -326,7 +331,9 @@ def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        dopri_step(z0, s, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws)
+        dopri_step(z0, s, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws, True)
+        ist[S_NROOT] += 1
+        ist[S_NFEV] += 6
         event_values(zs_out, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, True)
         fs = g[ev]
         if fs <= 0.0:
@@ -473,13 +480,16 @@ def advance_interval(
         stance = phase == STANCE
         while True:
             ok = dopri_step(z, h, cmd, mode, stance, p, pc, z1, zerr, ws, fsal)
+            ist[S_NFEV] += 6 if fsal else 7
             fsal = True
             if not ok:
                 _fail(FAIL_SINGULAR, t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
                 return
             err = error_norm(z, z1, zerr, rtol, atol)
             if err <= 1.0 and _finite(z1):
+                ist[S_NSTEP] += 1
                 break
+            ist[S_NREJ] += 1
             if not math.isfinite(err):
                 err = 1e10
             h *= max(0.1, 0.9 * err**-0.2)
@@ -502,7 +512,24 @@ def advance_interval(
             if g0[i] > 0.0 and g1[i] <= 0.0:
                 fsal = False  # root finding reuses K
                 s = _locate(
-                    z, h, i, g0[i], g1[i], phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zroot, ws
+                    z,
+                    h,
+                    i,
+                    g0[i],
+                    g1[i],
+                    phase,
+                    cmd,
+                    mode,
+                    p,
+                    pc,
+                    xs,
+                    zs,
+                    tan,
+                    nrm,
+                    mu,
+                    zroot,
+                    ws,
+                    ist,
                 )
                 if ev < 0 or s < s_ev:
                     ev = i
@@ -527,6 +554,7 @@ def advance_interval(
                 mu,
                 zroot,
                 ws,
+                ist,
             )
             if ev < 0 or s <= s_ev:
                 _record(
@@ -555,7 +583,8 @@ def advance_interval(
             continue
         fsal = False
         if s_ev > 0.0:
-            dopri_step(z, s_ev, cmd, mode, stance, p, pc, z1, zerr, ws)
+            dopri_step(z, s_ev, cmd, mode, stance, p, pc, z1, zerr, ws, True)
+            ist[S_NFEV] += 6
             for i in range(NZ):
                 z[i] = z1[i]
         t += s_ev
