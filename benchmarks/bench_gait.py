@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 from monopod import RobotParams
 from monopod.gaits import GaitOptimizationError, GaitOptions, optimize_gait
@@ -85,6 +86,25 @@ def main() -> None:
     g = load_library_gait(14.5)
     print(f"\n14.5 cm/s: optimal W+ {g.work_positive_J:.3f} J per stride vs the paper's "
           f"{PAPER_ENERGY_J} J (ratio {PAPER_ENERGY_J / g.work_positive_J:.1f})")
+
+    # why ours differs: the optimum is the smallest hop the clearance allows, and the SEA
+    # dampers take most of the work; show both dependencies at 14.5 cm/s
+    print("sensitivity at 14.5 cm/s (energy-optimal W+ per stride):")
+    seed = load_library_gait(14.5)
+    for c in (0.04, 0.1, 0.2, 0.35, 0.5):
+        try:
+            gc = optimize_gait(p, v, options=replace(opt, clearance=c), initial=seed)
+            print(f"  foot clearance {c:4.2f} l0 ({c * 29:4.1f} cm): {gc.work_positive_J:.3f} J, "
+                  f"flight {gc.durations['flight'] * p.units.time_s:.3f} s")
+        except GaitOptimizationError as e:
+            print(f"  foot clearance {c:4.2f} l0: did not converge ({e})")
+    for zeta in (0.0, 0.1, 0.2, 0.4):
+        pz = p.replace(damping_ratio_hip=zeta, damping_ratio_leg=zeta)
+        try:
+            gz = optimize_gait(pz, v, options=opt)
+            print(f"  damping ratio {zeta:.1f}: {gz.work_positive_J:.3f} J")
+        except GaitOptimizationError as e:
+            print(f"  damping ratio {zeta:.1f}: did not converge ({e})")
 
 
 if __name__ == "__main__":
