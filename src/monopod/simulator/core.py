@@ -406,6 +406,14 @@ def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws)
 
 
 @njit(cache=True, error_model="numpy")
+def _liftoff(t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
+    """The foot leaves the contact point: flight from here."""
+    ist[S_PHASE] = FLIGHT
+    _record(K_LIFTOFF, t, z, fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], 0.0, ist, ev_t,
+            ev_kind, ev_z, ev_info)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
 def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
     ist[S_FAIL] = code
     fst[F_TFAIL] = t
@@ -448,23 +456,8 @@ def advance_interval(
     event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
     if phase == STANCE and g0[EV_LO] < 0.0:
         # the new command pulls the foot off the ground at once
-        ist[S_PHASE] = FLIGHT
         phase = FLIGHT
-        _record(
-            K_LIFTOFF,
-            t_tick,
-            z,
-            pc[0],
-            pc[1],
-            nrm[0],
-            nrm[1],
-            0.0,
-            ist,
-            ev_t,
-            ev_kind,
-            ev_z,
-            ev_info,
-        )
+        _liftoff(t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
     log_row(z, phase, cmd, mode, t_tick, p, nrm, row, ws, True)
     code = _failing(g0)
@@ -596,40 +589,10 @@ def advance_interval(
             contact_force_terrain(z, cmd, mode, p, nrm, ft, ws)
             if ft[1] <= 0.0:  # touch-and-go: the impact leaves no compressive force
                 phase = FLIGHT
-                ist[S_PHASE] = FLIGHT
-                _record(
-                    K_LIFTOFF,
-                    te,
-                    z,
-                    pc[0],
-                    pc[1],
-                    nrm[0],
-                    nrm[1],
-                    0.0,
-                    ist,
-                    ev_t,
-                    ev_kind,
-                    ev_z,
-                    ev_info,
-                )
+                _liftoff(te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         elif ev == EV_LO:
             phase = FLIGHT
-            ist[S_PHASE] = FLIGHT
-            _record(
-                K_LIFTOFF,
-                te,
-                z,
-                pc[0],
-                pc[1],
-                nrm[0],
-                nrm[1],
-                0.0,
-                ist,
-                ev_t,
-                ev_kind,
-                ev_z,
-                ev_info,
-            )
+            _liftoff(te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         else:
             _fail(_EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
