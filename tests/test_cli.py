@@ -66,3 +66,22 @@ def test_animate_rejects_a_file_that_is_not_a_result(tmp_path, capsys):
     assert main(["animate", str(bad)]) == 2
     assert "not a readable monopod result" in capsys.readouterr().err
     assert not (tmp_path / "bad.gif").exists()
+
+
+def test_simulate_replays_a_library_gait_open_loop(tmp_path, capsys):
+    out = tmp_path / "ol"
+    assert main(["simulate", "--controller", "gait", "--gait-speed", "14.5", "--duration", "0.6",
+                 "--no-plot", "--out", str(out)]) == 0
+    r = SimulationResult.load(out / "result.npz")
+    assert r.meta["controller"]["mode"] == "motor"
+    # the first stride follows the optimal gait: about its period and speed
+    st = r.strides()
+    assert st["duration"].size >= 1
+    assert st["duration"][0] * r.params.units.time_s == pytest.approx(0.3002, abs=0.01)
+    assert st["speed"][0] * r.params.units.factor("speed_cm") == pytest.approx(14.5, abs=1.5)
+
+
+def test_library_gaits_are_for_the_reference_robot(tmp_path, capsys):
+    rc = main(["simulate", "--controller", "gait", "--params", "remy2011", "--out",
+               str(tmp_path / "x")])
+    assert rc == 2 and "--gait-speed" in capsys.readouterr().err

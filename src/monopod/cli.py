@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import terrain as terrain_mod
-from .errors import MonopodError
+from .errors import MonopodError, ParameterError
 from .params import RobotParams
 
 
@@ -154,11 +154,28 @@ def cmd_simulate(a) -> int:
     ter = terrain_from_args(a, p)
     u = p.units
     speed = a.speed / u.factor("speed_cm")
-    state = State.apex(a.height / u.factor("length_cm"), speed, terrain=ter)
+    deg = u.factor("angle_deg")
+    state = State.apex(a.height / u.factor("length_cm"), speed, phi=a.pitch_deg / deg,
+                       alpha=a.hip_deg / deg, terrain=ter)
     if a.controller == "passive":
         ctl = None
-    else:
+    elif a.controller == "raibert":
         ctl = raibert_hopper(speed)
+    else:  # open-loop motor-level replay of a gait, from the gait's own apex state
+        from .gaits import load_gait
+        from .gaits.floquet import gait_apex
+        from .gaits.library import load_library_gait
+        from .gaits.replay import replay_controller
+
+        if a.gait is None and p.physics_hash() != RobotParams.reference().physics_hash():
+            raise ParameterError("--gait-speed", a.gait_speed,
+                                 "library gaits are for the reference robot; give --gait FILE")
+        gait = load_gait(a.gait, p) if a.gait else load_library_gait(a.gait_speed)
+        za = gait_apex(gait)
+        za[1] += ter.height(za[0])
+        state = State(q=tuple(za[:5]), qd=tuple(za[5:10]), u=tuple(za[10:12]))
+        ctl = replay_controller(gait, a.duration / u.time_s, t_start=float(gait.info["t_apex"]),
+                                control_rate_hz=a.control_rate)
     progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
     r = simulate(
         p,
@@ -218,10 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument(
         "--controller",
         default="raibert",
-        choices=["raibert", "passive"],
-        help="raibert: Raibert's thrust/foot-placement/attitude baseline; "
-        "passive: motors held still",
+        choices=["raibert", "passive", "gait"],
+        help="raibert: Raibert's thrust/foot-placement/attitude baseline; passive: motors held "
+        "still; gait: open-loop motor-level replay of a gait from its apex (--gait-speed, --gait)",
     )
+    sp.add_argument("--gait-speed", type=_range_type("--gait-speed", 0, 25, "cm/s"),
+                    default=14.5, help="library gait replayed by --controller gait")
+    sp.add_argument("--gait", metavar="FILE.npz", help="gait file replayed by --controller gait")
     sp.add_argument(
         "--duration",
         type=_range_type("--duration", 0, 1e5, "s", True),
@@ -240,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=34.8,
         help="initial hip height above the terrain, at apex [cm] (default 34.8)",
     )
+    sp.add_argument("--pitch-deg", type=_range_type("--pitch-deg", -89, 89, "deg"), default=0.0,
+                    help="initial body pitch phi [deg]")
+    sp.add_argument("--hip-deg", type=_range_type("--hip-deg", -89, 89, "deg"), default=0.0,
+                    help="initial hip angle alpha [deg]")
     sp.add_argument(
         "--control-rate",
         type=_range_type("--control-rate", 1, 1e6, "Hz"),
