@@ -107,7 +107,7 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 @njit(cache=True, error_model="numpy")
 def workspace():
     """Scratch arrays reused through a run (the hot loop allocates nothing):
-    (dynamics workspace, K, z1, zerr, zroot, ytmp, zcopy, g0, g1, g, tau, ud, qdd, lam, v2,
+    (dynamics workspace, K, z1, zerr, zroot, ytmp, zapex, g0, g1, g, tau, ud, qdd, lam, v2,
     q, qd, u). q, qd, u receive copies of the state's parts: slicing z would cost a view and
     its reference counting on every call."""
     return (
@@ -317,11 +317,11 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(z0, h, ev, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist):
+def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist):
     """Illinois root of event `ev` along the step from z0; returns s with g(s) <= 0.
     K[0] still holds the derivative at z0 from the step being searched."""
-    a, fa = 0.0, g0
-    b, fb = h, g1
+    a, fa = 0.0, g0v[ev]
+    b, fb = h, g1v[ev]
     zerr = ws[3]
     g = ws[9]
     side = 0
@@ -448,7 +448,7 @@ def advance_interval(
     rtol = opts[O_RTOL]
     atol = opts[O_ATOL]
     mu = opts[O_MU]
-    z1, zerr, zroot = ws[2], ws[3], ws[4]
+    z1, zerr, zroot, zapex = ws[2], ws[3], ws[4], ws[6]
     g0, g1 = ws[7], ws[8]
     pc = fst[F_PCX : F_PCY + 1]
     nrm = fst[F_NX : F_NY + 1]
@@ -496,75 +496,24 @@ def advance_interval(
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
         event_values(z1, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g1, ws, True)
-        # earliest state-changing event in this step
+        # earliest state-changing event in this step; the apex is only marked
         ev = -1
         s_ev = h
+        s_apex = -1.0
         for i in range(NEV):
-            if i == EV_APEX:
-                continue
-            if g0[i] > 0.0 and g1[i] <= 0.0:
+            if g0[i] > 0.0 and g1[i] <= 0.0 and (i != EV_APEX or phase == FLIGHT):
                 fsal = False  # root finding reuses K
-                s = _locate(
-                    z,
-                    h,
-                    i,
-                    g0[i],
-                    g1[i],
-                    phase,
-                    cmd,
-                    mode,
-                    p,
-                    pc,
-                    xs,
-                    zs,
-                    tan,
-                    nrm,
-                    mu,
-                    zroot,
-                    ws,
-                    ist,
-                )
-                if ev < 0 or s < s_ev:
+                out = zapex if i == EV_APEX else zroot
+                s = _locate(z, h, i, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, out,
+                            ws, ist)  # fmt: skip
+                if i == EV_APEX:
+                    s_apex = s
+                elif ev < 0 or s < s_ev:
                     ev = i
                     s_ev = s
-        if phase == FLIGHT and g0[EV_APEX] > 0.0 and g1[EV_APEX] <= 0.0:
-            fsal = False
-            s = _locate(
-                z,
-                h,
-                EV_APEX,
-                g0[EV_APEX],
-                g1[EV_APEX],
-                phase,
-                cmd,
-                mode,
-                p,
-                pc,
-                xs,
-                zs,
-                tan,
-                nrm,
-                mu,
-                zroot,
-                ws,
-                ist,
-            )
-            if ev < 0 or s <= s_ev:
-                _record(
-                    K_APEX,
-                    t_tick + t + s,
-                    zroot,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    ist,
-                    ev_t,
-                    ev_kind,
-                    ev_z,
-                    ev_info,
-                )
+        if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
+            _record(K_APEX, t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
+                    ev_kind, ev_z, ev_info)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
