@@ -37,7 +37,7 @@ def test_passive_undamped_hopping_conserves_energy_over_ten_strides():
         UNDAMPED, terrain.Flat(), None, duration=40.0, initial_state=s0, rtol=1e-11, atol=1e-12
     )
     assert not r.failed, r.failure_reason
-    assert r.event_times("touchdown").size >= 11
+    assert r.strides()["duration"].size >= 10
     e0 = energy_account(m, s0.vector())
     states = [e["z"] for e in r.events()] + [r.final_state]
     err = max(abs(energy_account(m, z) - e0) for z in states) / e0

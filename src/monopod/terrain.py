@@ -34,6 +34,8 @@ def _locate(xs, x):
 @njit(cache=True, error_model="numpy", inline="always")
 def height(x, xs, zs, tan_slope):
     n = xs.shape[0]
+    if n == 1:  # flat or a plane: no search
+        return tan_slope * x + zs[0]
     i = _locate(xs, x)
     if i < 0:
         z = zs[0]

@@ -214,7 +214,9 @@ def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws, k0_ready=False):
             z0, cmd, mode, stance, p, K[0], tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, hh, jd, col
         )
     for s in range(1, 7):
-        for i in range(NZ):
+        # the accounts (work, dissipation) feed nothing back: only their final sum is needed
+        n_states = NZ if s == 6 else NERR
+        for i in range(n_states):
             acc = 0.0
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
