@@ -321,3 +321,17 @@ def test_force_level_needs_damping():
     p = RobotParams.reference().replace(damping_ratio_leg=0.0)
     with pytest.raises(ParameterError, match="damping_ratio"):
         simulate(p, terrain.Flat(), raibert_hopper(), duration=1.0)
+
+
+def test_a_run_can_start_in_stance_with_the_foot_on_the_ground():
+    p = RobotParams.reference()
+    ter = terrain.Slope(5.0)
+    x = 0.4
+    q = (x, ter.height(x) + 0.95 + 1e-8, 0.0, 0.0, 0.95)  # a hair above: pinned on start
+    r = simulate(p, ter, raibert_hopper(), duration=0.5, initial_state=State(q=q, phase="stance"))
+    assert r.phase[0] == 1
+    m = Monopod(p)
+    assert np.abs(m.foot(r.q[1]) - [x, ter.height(x)]).max() < 1e-12
+    with pytest.raises(ParameterError, match="on the terrain in stance"):
+        simulate(p, ter, None, duration=0.5,
+                 initial_state=State(q=(x, ter.height(x) + 1.0, 0, 0, 0.95), phase="stance"))

@@ -10,6 +10,7 @@ import numpy as np
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..model import _generated as gen
+from ..model.dynamics import project_to_contact
 from ..params import RobotParams
 from . import core
 from .controller import CompiledController, PythonController, _external, passive
@@ -65,6 +66,26 @@ class State:
 
 
 _CHUNKS: dict = {}
+
+
+def _place_initial_contact(state: State, z, p, terrain, ist, fst) -> None:
+    """Check the initial foot against the terrain; in stance pin it where it stands."""
+    f = np.empty(2)
+    gen.foot(z[:5], p, f)
+    gap = f[1] - terrain.height(f[0])
+    if state.phase == "flight":
+        if gap < 0:
+            raise ParameterError("initial_state.q", state.q,
+                                 f"puts the foot {-gap:.3g} l0 below the terrain in flight")
+        return
+    if abs(gap) > 1e-6:
+        raise ParameterError("initial_state.q", state.q,
+                             f"must put the foot on the terrain in stance (gap {gap:.3g})")
+    pc = np.array([f[0], terrain.height(f[0])])
+    fst[[core.F_PCX, core.F_PCY]] = pc
+    fst[[core.F_NX, core.F_NY]] = terrain.normal(f[0])
+    ist[core.S_PHASE] = core.STANCE
+    project_to_contact(z[:5], z[5:10], p, pc)  # views: z itself is corrected
 
 
 def _run_chunk_for(step):
@@ -128,32 +149,10 @@ def simulate(
     z = state.vector()
     p = params.array()
     xs, zs, tan = terrain.arrays()
-    f = np.empty(2)
-    gen.foot(z[:5], p, f)
-    gap = f[1] - terrain.height(f[0])
     ist = np.zeros(core.N_IST, dtype=np.int64)
     fst = np.zeros(6)
     fst[core.F_H] = dt
-    if state.phase == "flight":
-        if gap < 0:
-            raise ParameterError(
-                "initial_state.q",
-                state.q,
-                f"puts the foot {-gap:.3g} l0 below the terrain in flight",
-            )
-    else:
-        if abs(gap) > 1e-6:
-            raise ParameterError(
-                "initial_state.q",
-                state.q,
-                f"must put the foot on the terrain in stance (gap {gap:.3g})",
-            )
-        nrm = terrain.normal(f[0])
-        fst[[core.F_PCX, core.F_PCY, core.F_NX, core.F_NY]] = [f[0], terrain.height(f[0]), *nrm]
-        ist[core.S_PHASE] = core.STANCE
-        from ..model.dynamics import project_to_contact
-
-        project_to_contact(z[:5], z[5:10], p, fst[core.F_PCX : core.F_PCY + 1].copy())
+    _place_initial_contact(state, z, p, terrain, ist, fst)
 
     if controller is None:
         controller = passive(state.u)
