@@ -64,3 +64,18 @@ def test_bad_parameters_rejected_naming_the_field(fields, name):
 def test_unknown_set_name():
     with pytest.raises(ParameterError, match="params"):
         RobotParams.named("cheetah")
+
+
+def test_public_api_names_of_the_spec():
+    import monopod
+
+    for name in ("RobotParams", "Monopod", "terrain", "simulate"):
+        assert hasattr(monopod, name)
+    for name in ("Flat", "Slope", "Rough"):
+        assert hasattr(monopod.terrain, name)
+    m = monopod.Monopod(monopod.RobotParams.reference())
+    for name in ("mass_matrix", "bias", "foot", "contact_jacobian", "contact_jacobian_dot_qd",
+                 "energy"):
+        assert callable(getattr(m, name))
+    r = monopod.simulate(duration=0.05)
+    assert isinstance(r, monopod.SimulationResult) and len(r.t) > 0

@@ -6,6 +6,17 @@ from . import terrain
 from .errors import MonopodError, ParameterError
 from .model import Monopod
 from .params import RobotParams, Units
+from .simulator import SimulationResult, State, simulate
 
-__all__ = ["Monopod", "MonopodError", "ParameterError", "RobotParams", "Units", "terrain"]
+__all__ = [
+    "Monopod",
+    "MonopodError",
+    "ParameterError",
+    "RobotParams",
+    "SimulationResult",
+    "State",
+    "Units",
+    "simulate",
+    "terrain",
+]
 __version__ = "0.1.0"
