@@ -13,7 +13,13 @@ from ..model import _generated as gen
 from ..model.dynamics import project_to_contact
 from ..params import RobotParams
 from . import core
-from .controller import CompiledController, PythonController, _external, passive
+from .controller import (
+    CompiledController,
+    PythonController,
+    _external,
+    controller_callback,
+    passive,
+)
 from .result import FAILURES, SimulationResult
 
 __all__ = [
@@ -65,9 +71,6 @@ class State:
         return z
 
 
-_CHUNKS: dict = {}
-
-
 def _place_initial_contact(state: State, z, p, terrain, ist, fst) -> None:
     """Check the initial foot against the terrain; in stance pin it where it stands."""
     f = np.empty(2)
@@ -86,13 +89,6 @@ def _place_initial_contact(state: State, z, p, terrain, ist, fst) -> None:
     fst[[core.F_NX, core.F_NY]] = terrain.normal(f[0])
     ist[core.S_PHASE] = core.STANCE
     project_to_contact(z[:5], z[5:10], p, pc)  # views: z itself is corrected
-
-
-def _run_chunk_for(step):
-    fn = _CHUNKS.get(step)
-    if fn is None:
-        fn = _CHUNKS[step] = core.make_run_chunk(step)
-    return fn
 
 
 def simulate(
@@ -181,11 +177,11 @@ def simulate(
     cmd = np.zeros(4)
 
     if isinstance(controller, CompiledController):
-        run = _run_chunk_for(controller.step)
+        ctrl = controller_callback(controller.step)
         cparams, cstate = controller.params, controller.state.copy()
         chunk = max(1, int(round(chunk_s / units.time_s / dt)))
     else:
-        run = _run_chunk_for(_external)
+        ctrl = controller_callback(_external)
         cparams, cstate = np.zeros(4), np.zeros(1)
         chunk = 1
     bar = None
@@ -216,7 +212,8 @@ def simulate(
                     raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
                 cparams[:] = 0.0
                 cparams[: c.size] = c
-            status = run(
+            status = core.run_chunk(
+                ctrl,
                 cparams,
                 cstate,
                 z,

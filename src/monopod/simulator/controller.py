@@ -19,9 +19,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from numba import carray, cfunc, njit
 
 from ..errors import ParameterError
+from .core import CONTROLLER_SIG
 
 MODES = ("force", "motor")
 
@@ -96,3 +97,20 @@ def passive(u=(0.0, 0.0)) -> CompiledController:
         "passive",
         {"u": list(map(float, u))},
     )
+
+
+_CALLBACKS: dict = {}
+
+
+def controller_callback(step: Callable):
+    """The C callback through which the compiled loop calls an @njit control law `step`
+    (compiled once per law and process; the loop itself is cached on disk)."""
+    cb = _CALLBACKS.get(step)
+    if cb is None:
+
+        def call(t, qp, qdp, up, phase, pp, n_params, sp, n_state, cp):
+            step(t, carray(qp, 5), carray(qdp, 5), carray(up, 2), phase, carray(pp, n_params),
+                 carray(sp, n_state), carray(cp, 4))  # fmt: skip
+
+        cb = _CALLBACKS[step] = cfunc(CONTROLLER_SIG)(call)
+    return cb

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from .. import _jitcache
 from .. import params as _params
@@ -604,73 +604,46 @@ def apply_command(z, cmd, opts):
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
 
 
-def make_run_chunk(controller_step):
-    """A compiled loop over control ticks that calls `controller_step` in-loop (no Python).
+_PTR = types.CPointer(types.float64)
+# the controller callback the loop calls (see controller.controller_callback):
+# (t, q*, qd*, u*, phase, params*, n_params, state*, n_state, cmd*)
+CONTROLLER_SIG = types.void(
+    types.float64, _PTR, _PTR, _PTR, types.int64, _PTR, types.int64, _PTR, types.int64, _PTR
+)
 
-    controller_step(t, q, qd, u, phase, cparams, cstate, cmd) is an @njit function; it writes
-    the command (tau[2] at force level, or u[2], u'[2] at motor level) into cmd.
-    """
 
-    @njit
-    def run_chunk(
-        cparams,
-        cstate,
-        z,
-        ist,
-        fst,
-        cmd,
-        k_end,
-        p,
-        xs,
-        zs,
-        tan,
-        opts,
-        log,
-        ev_t,
-        ev_kind,
-        ev_z,
-        ev_info,
-    ):
-        dt = opts[O_DT]
-        cap = ev_t.shape[0]
-        ws = workspace()
-        while ist[S_TICK] < k_end:
-            if ist[S_FAIL] != FAIL_NONE:
-                return STATUS_OK
-            if ist[S_NEV] > cap - EV_MARGIN:
-                return STATUS_GROW
-            k = ist[S_TICK]
-            t = k * dt
-            controller_step(
-                t,
-                z[IQ : IQ + 5],
-                z[IQD : IQD + 5],
-                z[IU : IU + 2],
-                ist[S_PHASE],
-                cparams,
-                cstate,
-                cmd,
-            )
-            apply_command(z, cmd, opts)
-            advance_interval(
-                z,
-                ist,
-                fst,
-                cmd,
-                t,
-                p,
-                xs,
-                zs,
-                tan,
-                opts,
-                ev_t,
-                ev_kind,
-                ev_z,
-                ev_info,
-                ws,
-                log[k],
-            )
-            ist[S_TICK] = k + 1
-        return STATUS_OK
+@njit(cache=True, error_model="numpy")
+def run_chunk(
+    ctrl, cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, ev_t, ev_kind,
+    ev_z, ev_info,
+):  # fmt: skip
+    """Control ticks up to k_end: the controller callback, then one interval of integration.
 
-    return run_chunk
+    `ctrl` is a first-class C function (CONTROLLER_SIG), so this loop is compiled once and
+    cached for every controller; it receives copies of q, q', u, never the state itself."""
+    dt = opts[O_DT]
+    cap = ev_t.shape[0]
+    ws = workspace()
+    qc = np.empty(5)
+    qdc = np.empty(5)
+    uc = np.empty(2)
+    while ist[S_TICK] < k_end:
+        if ist[S_FAIL] != FAIL_NONE:
+            return STATUS_OK
+        if ist[S_NEV] > cap - EV_MARGIN:
+            return STATUS_GROW
+        k = ist[S_TICK]
+        t = k * dt
+        for i in range(5):
+            qc[i] = z[IQ + i]
+            qdc[i] = z[IQD + i]
+        uc[0] = z[IU]
+        uc[1] = z[IU + 1]
+        ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, ist[S_PHASE], cparams.ctypes, cparams.size,
+             cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
+        apply_command(z, cmd, opts)
+        advance_interval(
+            z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, log[k]
+        )
+        ist[S_TICK] = k + 1
+    return STATUS_OK
