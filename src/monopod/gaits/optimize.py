@@ -63,7 +63,9 @@ class GaitOptions:
     clearance: float = 0.04  # peak foot clearance in flight (l0)
     td_speed: float = 0.05  # minimal downward foot speed at touch-down (sqrt(g l0))
     smoothing: float = 1e-4  # weight of mean squared motor acceleration (u'')
-    leg_range: tuple[float, float] = (0.6, 1.3)
+    # the optimum crouches onto whatever lower bound is set (2 % of energy from 0.6 to 0.9):
+    # keep the leg near its rest length, with margin to the 0.5 l0 fall limit
+    leg_range: tuple[float, float] = (0.9, 1.3)
     pitch_max: float = 1.0  # rad
     body_height_min: float = 0.6  # hip above the ground (l0)
     duration_range: tuple[float, float] = (0.1, 4.0)
