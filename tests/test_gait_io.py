@@ -165,3 +165,39 @@ def test_motor_command_is_periodic_smooth_and_consistent(gait):
     np.testing.assert_allclose(uu, s.u[3], atol=1e-12)
     np.testing.assert_allclose(uud, s.ud[3], atol=1e-12)
     assert gait_motor_command(gait, 0.1)[0].shape == (2,)
+
+
+def test_rejects_bare_array_and_corrupt_archives(gait, tmp_path):
+    src = save_gait(gait, tmp_path / "g.npz")
+    npy = tmp_path / "bare.npz"
+    with open(npy, "wb") as f:
+        np.save(f, np.zeros(3))
+    with pytest.raises(GaitFileError, match="bare array"):
+        load_gait(npy)
+    obj = _rewrite(src, tmp_path / "obj.npz",
+                   replace={"stance.t": np.array([object()] * 3, dtype=object)})
+    with pytest.raises(GaitFileError) as e:
+        load_gait(obj)
+    assert e.value.field in ("path", "stance.t")
+    # flip bytes inside one member: the archive opens, the member does not decode
+    raw = bytearray(src.read_bytes())
+    mid = len(raw) // 2
+    raw[mid:mid + 64] = bytes(64)
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(bytes(raw))
+    with pytest.raises(GaitFileError):
+        load_gait(broken)
+
+
+def test_rejects_samples_that_do_not_sit_on_their_phase(gait, tmp_path):
+    src = save_gait(gait, tmp_path / "g.npz")
+    with np.load(src, allow_pickle=False) as z:
+        t = z["stance.t"]
+    shifted = _rewrite(src, tmp_path / "s.npz", replace={"stance.t": t + 0.3})
+    with pytest.raises(GaitFileError) as e:
+        load_gait(shifted)
+    assert e.value.field == "stance.t"
+    no_apex = _rewrite(src, tmp_path / "a.npz", meta_edit=lambda m: m["info"].pop("t_apex"))
+    with pytest.raises(GaitFileError) as e:
+        load_gait(no_apex)
+    assert e.value.field == "info.t_apex"

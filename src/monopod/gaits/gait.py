@@ -263,73 +263,95 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
         raise bad("path", str(path), "must be an existing gait file") from None
     except Exception as exc:  # zipfile/pickle/ValueError: any unreadable content
         raise bad("path", str(path), f"must be a {FORMAT} .npz archive ({exc})") from None
-    with npz:
-        if not hasattr(npz, "files"):
-            raise bad("path", str(path), f"must be a {FORMAT} .npz archive, not a bare array")
-        if "meta" not in npz.files:
-            raise bad("meta", None, "must be present (JSON metadata entry)")
-        try:
-            meta = json.loads(str(npz["meta"][()]))
-        except Exception:
-            raise bad("meta", "<unparsable>", "must be a JSON object") from None
-        if not isinstance(meta, dict):
-            raise bad("meta", type(meta).__name__, "must be a JSON object")
-        for key, typ in _META_REQUIRED.items():
-            if key not in meta:
-                raise bad(key, None, "must be present in the metadata")
-            if not isinstance(meta[key], typ) or isinstance(meta[key], bool):
-                raise bad(key, meta[key], f"must be of type {typ}")
-        if meta["format"] != FORMAT:
-            raise bad("format", meta["format"], f"must be {FORMAT!r}")
-        if meta["format_version"] != FORMAT_VERSION:
-            raise bad("format_version", meta["format_version"],
-                      f"must be {FORMAT_VERSION} (this version of monopod)")
-        if tuple(meta["phases"]) != PHASES:
-            raise bad("phases", meta["phases"], f"must be {list(PHASES)}")
-        try:
-            stored_params = RobotParams.from_dict(meta["params"])
-        except ParameterError as exc:
-            raise bad(f"params.{exc.field}", exc.value, exc.allowed) from None
-        except TypeError as exc:
-            raise bad("params", "<invalid>", f"must be a RobotParams dict ({exc})") from None
-        if stored_params.physics_hash() != meta["physics_hash"]:
-            raise bad("physics_hash", meta["physics_hash"],
-                      f"must match the stored params ({stored_params.physics_hash()})")
-        if params is not None and params.physics_hash() != meta["physics_hash"]:
-            raise bad("physics_hash", meta["physics_hash"],
-                      f"must be {params.physics_hash()} (gait made for other robot parameters)")
-        for key in ("speed", "period"):
-            if not math.isfinite(meta[key]) or meta[key] < 0 or (key == "period"
-                                                                 and meta[key] == 0):
-                raise bad(key, meta[key], "must be finite and positive")
-        phases: dict[str, PhaseSamples] = {}
-        for name in PHASES:
-            d = meta["durations"].get(name)
-            if not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
-                raise bad(f"durations.{name}", d, "must be a positive number")
-            chans: dict[str, np.ndarray] = {}
-            n = None
-            for ch, k in CHANNELS.items():
-                key = f"{name}.{ch}"
-                if key not in npz.files:
-                    raise bad(key, None, "must be present")
-                a = npz[key]
-                if a.dtype != np.float64:
-                    raise bad(key, str(a.dtype), "must be float64")
-                n = a.shape[0] if n is None and a.ndim >= 1 else n
-                want = (n,) if k == 0 else (n, k)
-                if a.shape != want or n is None or n < 3 or n % 2 == 0:
-                    raise bad(key, a.shape, f"must have shape {want} with an odd n >= 3")
-                if not np.all(np.isfinite(a)):
-                    raise bad(key, "non-finite", "must be finite")
-                chans[ch] = a
-            tt = chans["t"]
-            if np.any(np.diff(tt) <= 0) or abs((tt[-1] - tt[0]) - d) > 1e-9 * max(1.0, d):
-                raise bad(f"{name}.t", f"[{tt[0]}, {tt[-1]}]",
-                          f"must increase strictly and span durations.{name} = {d}")
-            phases[name] = PhaseSamples(**chans)
-        if abs(sum(meta["durations"][p] for p in PHASES) - meta["period"]) > 1e-9:
-            raise bad("period", meta["period"], "must equal the sum of the phase durations")
+    if not hasattr(npz, "files"):  # a bare .npy array under an .npz name
+        raise bad("path", str(path), f"must be a {FORMAT} .npz archive, not a bare array")
+    try:
+        with npz:
+            return _read_gait(npz, params, bad)
+    except GaitFileError:
+        raise
+    except Exception as exc:  # corrupt member, object arrays, bad CRC: unreadable content
+        raise bad("path", str(path), f"must be a readable {FORMAT} archive ({exc})") from None
+
+
+def _read_gait(npz, params: RobotParams | None, bad) -> Gait:
+    """The checks of `load_gait` on an open archive."""
+    if "meta" not in npz.files:
+        raise bad("meta", None, "must be present (JSON metadata entry)")
+    try:
+        meta = json.loads(str(npz["meta"][()]))
+    except Exception:
+        raise bad("meta", "<unparsable>", "must be a JSON object") from None
+    if not isinstance(meta, dict):
+        raise bad("meta", type(meta).__name__, "must be a JSON object")
+    for key, typ in _META_REQUIRED.items():
+        if key not in meta:
+            raise bad(key, None, "must be present in the metadata")
+        if not isinstance(meta[key], typ) or isinstance(meta[key], bool):
+            raise bad(key, meta[key], f"must be of type {typ}")
+    if meta["format"] != FORMAT:
+        raise bad("format", meta["format"], f"must be {FORMAT!r}")
+    if meta["format_version"] != FORMAT_VERSION:
+        raise bad("format_version", meta["format_version"],
+                  f"must be {FORMAT_VERSION} (this version of monopod)")
+    if tuple(meta["phases"]) != PHASES:
+        raise bad("phases", meta["phases"], f"must be {list(PHASES)}")
+    try:
+        stored_params = RobotParams.from_dict(meta["params"])
+    except ParameterError as exc:
+        raise bad(f"params.{exc.field}", exc.value, exc.allowed) from None
+    except TypeError as exc:
+        raise bad("params", "<invalid>", f"must be a RobotParams dict ({exc})") from None
+    if stored_params.physics_hash() != meta["physics_hash"]:
+        raise bad("physics_hash", meta["physics_hash"],
+                  f"must match the stored params ({stored_params.physics_hash()})")
+    if params is not None and params.physics_hash() != meta["physics_hash"]:
+        raise bad("physics_hash", meta["physics_hash"],
+                  f"must be {params.physics_hash()} (gait made for other robot parameters)")
+    for key in ("speed", "period"):
+        if not math.isfinite(meta[key]) or meta[key] < 0 or (key == "period"
+                                                             and meta[key] == 0):
+            raise bad(key, meta[key], "must be finite and positive")
+    phases: dict[str, PhaseSamples] = {}
+    for name in PHASES:
+        d = meta["durations"].get(name)
+        if not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
+            raise bad(f"durations.{name}", d, "must be a positive number")
+        chans: dict[str, np.ndarray] = {}
+        n = None
+        for ch, k in CHANNELS.items():
+            key = f"{name}.{ch}"
+            if key not in npz.files:
+                raise bad(key, None, "must be present")
+            a = npz[key]
+            if a.dtype != np.float64:
+                raise bad(key, str(a.dtype), "must be float64")
+            n = a.shape[0] if n is None and a.ndim >= 1 else n
+            want = (n,) if k == 0 else (n, k)
+            if a.shape != want or n is None or n < 3 or n % 2 == 0:
+                raise bad(key, a.shape, f"must have shape {want} with an odd n >= 3")
+            if not np.all(np.isfinite(a)):
+                raise bad(key, "non-finite", "must be finite")
+            chans[ch] = a
+        tt = chans["t"]
+        if np.any(np.diff(tt) <= 0) or abs((tt[-1] - tt[0]) - d) > 1e-9 * max(1.0, d):
+            raise bad(f"{name}.t", f"[{tt[0]}, {tt[-1]}]",
+                      f"must increase strictly and span durations.{name} = {d}")
+        phases[name] = PhaseSamples(**chans)
+    if abs(sum(meta["durations"][p] for p in PHASES) - meta["period"]) > 1e-9:
+        raise bad("period", meta["period"], "must equal the sum of the phase durations")
+    # the samples must sit where the phases are: flight from 0, stance from its end
+    t_f = meta["durations"][PHASES[0]]
+    for name, t0 in ((PHASES[0], 0.0), (PHASES[1], t_f)):
+        tt = phases[name].t
+        if abs(tt[0] - t0) > 1e-9 * max(1.0, t_f) or np.ptp(np.diff(tt)) > 1e-9 * max(1.0, t_f):
+            raise bad(f"{name}.t", f"[{tt[0]}, {tt[-1]}]",
+                      f"must start at {t0:.9g} and be evenly spaced")
+    t_apex = meta["info"].get("t_apex") if isinstance(meta["info"], dict) else None
+    if not isinstance(t_apex, (int, float)) or not 0.0 <= t_apex < t_f:
+        raise bad("info.t_apex", t_apex, f"must be a number in [0, {t_f:.9g})")
+    if not isinstance(meta["cost"], dict) or "work_positive" not in meta["cost"]:
+        raise bad("cost.work_positive", None, "must be present")
     return Gait(
         params=meta["params"],
         physics_hash=meta["physics_hash"],
@@ -339,6 +361,6 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
         phases=phases,
         objective=meta["objective"],
         start_event=meta["start_event"],
-        cost=meta["cost"],
+        cost={k: (math.inf if v is None else v) for k, v in meta["cost"].items()},
         info=meta["info"],
     )

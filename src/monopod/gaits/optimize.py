@@ -69,7 +69,7 @@ class GaitOptions:
     pitch_max: float = 1.0  # rad
     body_height_min: float = 0.6  # hip above the ground (l0)
     duration_range: tuple[float, float] = (0.1, 4.0)
-    friction_mu: float | None = None  # |lambda_t| <= mu lambda_n in stance if given
+    friction_mu: float | None = None  # |lambda_t| <= mu lambda_n (stance, impact)
     cot_max: float = 0.5  # objective "speed": positive work per distance budget
     speed_max: float = 3.0  # bound of the average speed (sqrt(g l0))
     tol: float = 1e-9
@@ -229,6 +229,9 @@ def _build(params: RobotParams, objective: str, opt: GaitOptions) -> _Problem:
     qd_p = Zs[5:10, 0]
     con(gc.mass_matrix(q_td, p) @ (qd_p - qd_m) - Jtd.T @ Lam)
     con(Jtd @ qd_p)
+    if opt.friction_mu is not None:  # a plastic impact needs its impulse inside the cone too
+        con(opt.friction_mu * Lam[1] - Lam[0], 0.0, inf)
+        con(opt.friction_mu * Lam[1] + Lam[0], 0.0, inf)
     # lift-off: the whole contact force vanishes. lambda_n = 0 alone is not enough: a
     # tangential force left at lift-off makes the free foot accelerate (-A lambda_t), here
     # back into the ground, and a simulator then chatters; any finite friction coefficient
