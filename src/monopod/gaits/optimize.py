@@ -43,7 +43,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import ParameterError, check_range
+from ..errors import MonopodError, ParameterError, check_range
 from ..model import Monopod
 from ..model import _generated_casadi as gc
 from ..params import RobotParams
@@ -391,8 +391,8 @@ def optimize_gait(
         raise ParameterError("params", params, "must be a monopod.RobotParams")
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, f"must be one of {list(OBJECTIVES)}")
-    speed = check_range("speed", speed, 0.0, 2.0, unit="sqrt(g l0) (normalized)")
     opt = options if options is not None else GaitOptions()
+    speed = check_range("speed", speed, 0.0, opt.speed_max, unit="sqrt(g l0) (normalized)")
     for f_ in ("n_flight", "n_stance"):
         if not isinstance(getattr(opt, f_), int) or getattr(opt, f_) < 4:
             raise ParameterError(f_, getattr(opt, f_), "must be an integer >= 4")
@@ -427,7 +427,7 @@ def optimize_gait(
     return gait
 
 
-class GaitOptimizationError(RuntimeError):
+class GaitOptimizationError(MonopodError, RuntimeError):
     """IPOPT found no solution of the gait NLP."""
 
 
@@ -471,4 +471,8 @@ def _gait_from_solution(params: RobotParams, objective: str, opt: GaitOptions,
         "impulse": [float(v) for v in sol["Lambda"].ravel()],
         "t_apex": float(vy0 / params.array()[8]),
     }
+    if not 0.0 <= gait.info["t_apex"] < gait.durations["flight"]:
+        raise GaitOptimizationError(
+            f"the solution has no apex inside its flight (t_apex {gait.info['t_apex']:.4g}, "
+            f"flight {gait.durations['flight']:.4g})")
     return gait
