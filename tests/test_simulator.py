@@ -335,3 +335,15 @@ def test_a_run_can_start_in_stance_with_the_foot_on_the_ground():
     with pytest.raises(ParameterError, match="on the terrain in stance"):
         simulate(p, ter, None, duration=0.5,
                  initial_state=State(q=(x, ter.height(x) + 1.0, 0, 0, 0.95), phase="stance"))
+
+
+def test_si_channels_and_friction_ratio():
+    p = RobotParams.reference()
+    r = simulate(p, terrain.Flat(), raibert_hopper(), duration_s=1.0)
+    c = r.si()
+    assert c["t [s]"][-1] == pytest.approx(0.999, abs=1e-9)
+    np.testing.assert_allclose(c["l [cm]"], r.q[:, 4] * 29.0)
+    np.testing.assert_allclose(c["lambda_n [N]"], r.lam[:, 1] * 2.423 * 9.81)
+    fr = r.friction_ratio
+    assert np.all(np.isnan(fr[r.phase == 0])) and np.all(np.isfinite(fr[r.phase == 1]))
+    assert r.summary()["max_friction_ratio"] == pytest.approx(np.nanmax(fr))

@@ -124,6 +124,37 @@ class SimulationResult:
         """Mechanical energy: kinetic + gravitational + springs."""
         return self.kinetic + self.potential + self.spring.sum(axis=1)
 
+    @property
+    def friction_ratio(self) -> np.ndarray:
+        """|lambda_t| / lambda_n per tick (NaN in flight): the friction a no-slip foot needs."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.abs(self.lam[:, 0]) / self.lam[:, 1]
+        return np.where(self.phase == 1, r, np.nan)
+
+    def si(self) -> dict[str, np.ndarray]:
+        """The main channels in SI units, keyed with their unit (for people and plots)."""
+        u = self.params.units
+        cm, deg = u.factor("length_cm"), u.factor("angle_deg")
+        q, qd = self.q, self.qd
+        return {
+            "t [s]": self.t * u.time_s,
+            "x [cm]": q[:, 0] * cm,
+            "y [cm]": q[:, 1] * cm,
+            "phi [deg]": q[:, 2] * deg,
+            "alpha [deg]": q[:, 3] * deg,
+            "l [cm]": q[:, 4] * cm,
+            "x' [cm/s]": qd[:, 0] * u.factor("speed_cm"),
+            "y' [cm/s]": qd[:, 1] * u.factor("speed_cm"),
+            "tau_alpha [N m]": self.tau[:, 0] * u.torque_Nm,
+            "tau_l [N]": self.tau[:, 1] * u.force_N,
+            "lambda_t [N]": self.lam[:, 0] * u.force_N,
+            "lambda_n [N]": self.lam[:, 1] * u.force_N,
+            "energy [J]": self.energy * u.energy_J,
+            "positive motor work [J]": self.positive_work.sum(axis=1) * u.energy_J,
+            "motor power hip [W]": self.motor_power[:, 0] * u.factor("power"),
+            "motor power leg [W]": self.motor_power[:, 1] * u.factor("power"),
+        }
+
     # -- outcome ------------------------------------------------------------------------------
     @property
     def failure_code(self) -> int:
@@ -210,10 +241,7 @@ class SimulationResult:
         s = self.strides()
         tau_peak = np.abs(self.tau).max(axis=0) if self.log.shape[0] else np.zeros(2)
         lim = self.params.tau_limits
-        lam = self.lam
-        stance = self.phase == 1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fr = np.abs(lam[stance, 0]) / lam[stance, 1]
+        fr = self.friction_ratio
         fr = fr[np.isfinite(fr)]
         x = self.final_state[0] - (self.log[0, core.C_Q] if self.log.shape[0] else 0.0)
         T = self.end_time
