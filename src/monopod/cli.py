@@ -222,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="monopod",
         description="Simulate, optimize and control a planar series-elastic monopod hopper.",
     )
+    from . import __version__
+
+    ap.add_argument("--version", action="version", version=f"monopod {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     sp = sub.add_parser(
