@@ -42,46 +42,34 @@ def _probe(t, q, qd, u, phase, prm, st, cmd):
     cmd[3] = 0.0
 
 
-def test_compiled_controller_sees_model_terms_of_the_logged_state():
-    p = RobotParams.reference()
-    n = 400
-    prm = np.concatenate([[3.0, 20.0], p.array()])
-    ctl = CompiledController(_probe, prm, np.zeros(1 + 7 * n), "force", "probe")
-    r = simulate(
-        p,
-        terrain.Flat(),
-        ctl,
-        duration=n * 1e-3 / p.units.time_s,
-        initial_state=State.apex(1.15, 0.05),
-    )
-    assert len(r.t) == n
+P = RobotParams.reference()
+PRM = np.concatenate([[3.0, 20.0], P.array()])
+
+
+def _probe_run(n, height):
+    """n ticks of the probe controller from an apex at `height` (its state sized for n)."""
+    ctl = CompiledController(_probe, PRM, np.zeros(1 + 7 * n), "force", "probe")
+    r = simulate(P, terrain.Flat(), ctl, duration=n * 1e-3 / P.units.time_s,
+                 initial_state=State.apex(height, 0.05))
+    return ctl, r
+
+
+def test_compiled_controller_state_is_per_run():
+    ctl, r = _probe_run(400, 1.15)
+    assert len(r.t) == 400
     # the controller's state lives in the run, not in the object: runs stay independent
     assert ctl.state[0] == 0.0
-    again = simulate(
-        p,
-        terrain.Flat(),
-        ctl,
-        duration=n * 1e-3 / p.units.time_s,
-        initial_state=State.apex(1.15, 0.05),
-    )
+    _, again = _probe_run(400, 1.15)
     assert np.array_equal(again.log, r.log)
     assert r.event_times("touchdown").size >= 1 and (r.phase == 1).any()
 
 
 def test_in_loop_model_terms_agree_with_the_python_model():
-    p = RobotParams.reference()
     n = 300
-    prm = np.concatenate([[3.0, 20.0], p.array()])
-    ctl = CompiledController(_probe, prm, np.zeros(1 + 7 * n), "force", "probe")
+    p, prm = P, PRM
     # rerun the compiled law from Python on the logged states: it must command what the
     # loop logged, and its model terms must equal the Python model's
-    r = simulate(
-        p,
-        terrain.Flat(),
-        ctl,
-        duration=n * 1e-3 / p.units.time_s,
-        initial_state=State.apex(1.02, 0.05),
-    )
+    _, r = _probe_run(n, 1.02)
     m = Monopod(p)
     st = np.zeros(1 + 7 * n)
     cmd = np.zeros(4)
