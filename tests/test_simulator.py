@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -160,6 +161,36 @@ def test_touchdown_on_every_segment_type_is_exact(kind):
     assert td["info"][4] > 0  # kinetic energy lost
 
 
+def test_grazing_touchdown_is_located_to_1e_9():
+    # a foot 1e-4 l0 above the ground arrives at 0.014 sqrt(g l0): a penetration tolerance
+    # of 1e-10 would cost 7e-9 in time; the root is taken on the gap itself
+    r, _ = _drop(terrain.Flat(), 0.0, height=1e-4)
+    assert r.events("touchdown")[0]["t"] == pytest.approx(math.sqrt(2e-4), abs=1e-9)
+
+
+def test_motor_level_energy_account_closes_with_moving_motors():
+    from numba import njit
+
+    from monopod.simulator import CompiledController
+
+    @njit
+    def wave(t, q, qd, u, phase, prm, st, cmd):
+        cmd[0] = 0.1 * math.sin(3.0 * t)
+        cmd[1] = 0.05 * math.sin(5.0 * t)
+        cmd[2] = 0.3 * math.cos(3.0 * t)  # held over the tick: u drifts from the next command
+        cmd[3] = 0.25 * math.cos(5.0 * t)
+
+    p = RobotParams.reference()
+    m = Monopod(p)
+    s0 = State(q=(0.0, 1.25, 0.0, 0.0, 1.0))
+    ctl = CompiledController(wave, np.zeros(1), np.zeros(1), "motor", "wave")
+    r = simulate(p, terrain.Flat(), ctl, duration=10.0, initial_state=s0, rtol=1e-11, atol=1e-12)
+    e0 = energy_account(m, s0.vector())
+    assert r.event_times("touchdown").size >= 2
+    for z in [e["z"] for e in r.events()] + [r.final_state]:
+        assert energy_account(m, z) == pytest.approx(e0, abs=1e-8)
+
+
 def test_touchdown_on_slope_uses_the_slope_normal():
     ter = terrain.Slope(15.0)
     r, zg = _drop(ter, 0.7)
@@ -288,9 +319,10 @@ def test_result_save_load_roundtrip(tmp_path):
     assert back.summary() == r.summary()
 
 
-def test_result_size_150s_under_100MB():
-    # 150 s at 1 kHz: rows x columns x 8 bytes, independent of the run itself
-    assert 150_000 * core.NCOL * 8 < 100e6
+def test_result_memory_scales_to_under_100MB_for_150s():
+    r = simulate(RobotParams.reference(), terrain.Flat(), raibert_hopper(), duration_s=3.0)
+    per_tick = r.nbytes / len(r.t)  # log rows plus this run's events
+    assert per_tick * 150_000 < 100e6
 
 
 @pytest.mark.parametrize(
@@ -347,3 +379,43 @@ def test_si_channels_and_friction_ratio():
     fr = r.friction_ratio
     assert np.all(np.isnan(fr[r.phase == 0])) and np.all(np.isfinite(fr[r.phase == 1]))
     assert r.summary()["max_friction_ratio"] == pytest.approx(np.nanmax(fr))
+
+
+def _forge(src, dst, **changes):
+    with np.load(src, allow_pickle=False) as d:
+        arrays = {k: d[k] for k in d.files}
+    meta = json.loads(str(arrays["meta"]))
+    for k, v in changes.items():
+        if k == "meta":
+            meta = v(meta)
+        else:
+            arrays[k] = v
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(dst, **arrays)
+    return dst
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (dict(meta=lambda m: [m]), "meta"),
+        (dict(meta=lambda m: {k: v for k, v in m.items() if k != "params"}), "meta.params"),
+        (dict(meta=lambda m: {**m, "version": 99}), "version"),
+        (dict(meta=lambda m: {**m, "failure_code": 42}), "meta.failure_code"),
+        (dict(meta=lambda m: {**m, "params": {"m1": "heavy"}}), "m1"),
+        (dict(log=np.zeros(5)), "log"),
+        (dict(log=np.zeros((4, 27))), "log"),
+        (dict(ev_kind=np.array([9, 9, 9])), "ev_kind"),
+        (dict(ev_t=np.zeros(1)), "ev_kind"),
+        (dict(final_state=np.zeros(3)), "final_state"),
+    ],
+)
+def test_malformed_result_files_are_rejected_naming_the_field(tmp_path, change, field):
+    r = simulate(RobotParams.reference(), terrain.Flat(), raibert_hopper(), duration_s=0.5)
+    src = r.save(tmp_path / "ok.npz")
+    if "ev_kind" in change and change["ev_kind"].size != r.ev_t.size:
+        change = dict(ev_kind=np.full(r.ev_t.size, 9))
+    bad = _forge(src, tmp_path / "bad.npz", **change)
+    with pytest.raises(ParameterError) as e:
+        SimulationResult.load(bad)
+    assert e.value.field == field

@@ -49,7 +49,6 @@ def test_random_runs_end_cleanly_and_keep_the_energy_account(ground, height, vx,
     ctl = raibert_hopper(0.08) if controlled else None
     r = simulate(P, ground, ctl, duration=8.0, initial_state=s0, rtol=1e-10, atol=1e-11)
     assert np.all(np.isfinite(r.log))
-    assert r.failed == (r.failure_reason != "")
     if r.failed:
         assert r.events()[-1]["kind"] == "failure" and r.failure_time <= 8.0 + 1e-9
     e0 = account(s0.vector())

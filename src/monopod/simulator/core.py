@@ -3,12 +3,15 @@
 One control interval at a time: the controller's command is held (zero-order hold) while an
 adaptive Dormand-Prince 5(4) integrator advances the state; touch-down, lift-off, apex and
 falls are event functions located by Illinois root finding on the integrator's own step
-(to 1e-12 in time). In stance, every accepted step is projected back onto the contact
-constraint, so constraint drift stays at round-off.
+(bracket 1e-13 in time; events are then exact on the numerical solution, which follows the
+true one to the tolerance). In stance, every accepted step is projected back onto the
+contact constraint, so constraint drift stays at round-off.
 
 State vector z (NZ entries): q[5], q'[5], u[2] (motor positions), then integrated accounts
 (positive motor work per joint, net motor work per joint, joint work, damper dissipation,
-impact losses) so that work and energy balances are exact to the integrator's tolerance.
+impact losses). Net work, joint work and dissipation are smooth and balance the energy to
+the integrator's tolerance; positive work integrates max(0, P), whose kinks are not
+stepped to, so it is accurate to ~1e-6 relative.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from ..model.dynamics import (
     spring_energies,
 )
 from ..model.dynamics import workspace as dyn_workspace
-from ..params import P_BA, P_BL
+from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 
 _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__)
 
@@ -319,25 +322,29 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist):
-    """Illinois root of event `ev` along the step from z0; returns s with g(s) <= 0.
+def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist,
+            offset=0.0):
+    """Illinois root of event `ev` (its value minus `offset`) along the step from z0:
+    returns s with g(s) <= offset, zs_out holding the state there.
     K[0] still holds the derivative at z0 from the step being searched."""
-    a, fa = 0.0, g0v[ev]
-    b, fb = h, g1v[ev]
+    a, fa = 0.0, g0v[ev] - offset
+    b, fb = h, g1v[ev] - offset
     zerr = ws[3]
     g = ws[9]
     side = 0
+    s_done = -1.0  # the step size whose state zs_out holds
     for _ in range(100):
-        if b - a <= 1e-13:
+        if b - a <= 1e-13 or fb == 0.0:
             break
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
         dopri_step(z0, s, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws, True)
+        s_done = s
         ist[S_NROOT] += 1
         ist[S_NFEV] += 6
         event_values(zs_out, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, True)
-        fs = g[ev]
+        fs = g[ev] - offset
         if fs <= 0.0:
             b, fb = s, fs
             if side == -1:
@@ -348,8 +355,9 @@ def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, 
             if side == 1:
                 fb *= 0.5
             side = 1
-        if fs == 0.0:
-            break
+    if s_done != b:
+        dopri_step(z0, b, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws, True)
+        ist[S_NFEV] += 6
     return b
 
 
@@ -456,7 +464,7 @@ def advance_interval(
     nrm = fst[F_NX : F_NY + 1]
     phase = ist[S_PHASE]
     event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
-    if phase == STANCE and g0[EV_LO] < 0.0:
+    if phase == STANCE and g0[EV_LO] <= 0.0:
         # the new command pulls the foot off the ground at once
         phase = FLIGHT
         _liftoff(t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
@@ -506,8 +514,12 @@ def advance_interval(
             if g0[i] > 0.0 and g1[i] <= 0.0 and (i != EV_APEX or phase == FLIGHT):
                 fsal = False  # root finding reuses K
                 out = zapex if i == EV_APEX else zroot
+                # touch-down fires at TD_TOL penetration (so it re-arms after a lift-off at
+                # zero gap) but is located where the gap itself vanishes whenever the step
+                # started clear of the ground
+                off = TD_TOL if i == EV_TD and g0[i] > 2.0 * TD_TOL else 0.0
                 s = _locate(z, h, i, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, out,
-                            ws, ist)  # fmt: skip
+                            ws, ist, off)  # fmt: skip
                 if i == EV_APEX:
                     s_apex = s
                 elif ev < 0 or s < s_ev:
@@ -593,12 +605,19 @@ def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def apply_command(z, cmd, opts):
+def apply_command(z, cmd, opts, p):
     """Motor level: the motors are put at the commanded positions (velocity held over the
-    tick). Force level: optional saturation at the actuator limits."""
+    tick); the spring energy that jump stores or releases is booked as impulsive motor work,
+    so the energy accounts stay closed. Force level: optional saturation at the limits."""
     if int(opts[O_MODE]) == MOTOR:
-        z[IU] = cmd[0]
-        z[IU + 1] = cmd[1]
+        for j, (kk, rest) in enumerate(((P_KA, P_ALPHA0), (P_KL, P_L0))):
+            d_old = p[rest] + z[IU + j] - z[IQ + 3 + j]
+            d_new = p[rest] + cmd[j] - z[IQ + 3 + j]
+            dw = 0.5 * p[kk] * (d_new * d_new - d_old * d_old)
+            z[W_NET_A + j] += dw
+            if dw > 0.0:
+                z[W_POS_A + j] += dw
+            z[IU + j] = cmd[j]
     elif opts[O_SAT] > 0.0:
         cmd[0] = min(max(cmd[0], -opts[O_LIMA]), opts[O_LIMA])
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
@@ -641,7 +660,7 @@ def run_chunk(
         uc[1] = z[IU + 1]
         ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, ist[S_PHASE], cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
-        apply_command(z, cmd, opts)
+        apply_command(z, cmd, opts, p)
         advance_interval(
             z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, log[k]
         )

@@ -257,7 +257,10 @@ class SimulationResult:
             "energy_per_stride_J": float(np.mean(s["positive_work"]) * u.energy_J)
             if s["duration"].size
             else None,
-            "cot": float(np.nanmean(s["cot"])) if s["duration"].size else None,
+            # over all strides: total positive work over total distance (m0 g = 1)
+            "cot": float(s["positive_work"].sum() / np.abs(s["distance"]).sum())
+            if np.abs(s["distance"]).sum() > 1e-12
+            else None,
             "positive_motor_work_J": float(
                 self.final_state[core.W_POS_A] + self.final_state[core.W_POS_L]
             )
@@ -317,13 +320,42 @@ class SimulationResult:
             meta = json.loads(str(arrays.pop("meta")))
         except Exception as e:  # noqa: BLE001 - any decoding failure means a bad file
             raise MonopodError(f"{path}: not a readable monopod result ({e})") from None
+        if not isinstance(meta, dict):
+            raise ParameterError("meta", type(meta).__name__, "must be a JSON object")
         if meta.get("format") != FORMAT:
             raise ParameterError("format", meta.get("format"), f"must be {FORMAT!r}")
         if meta.get("version") != VERSION:
             raise ParameterError("version", meta.get("version"), f"must be {VERSION}")
+        for key in ("params", "terrain", "end_time", "failure_code"):
+            if key not in meta:
+                raise ParameterError(f"meta.{key}", None, "must be present")
         missing = {"log", "ev_t", "ev_kind", "ev_z", "ev_info", "final_state"} - set(arrays)
         if missing:
             raise ParameterError("arrays", sorted(missing), "are missing from the result file")
+        n_ev = arrays["ev_t"].shape[0] if arrays["ev_t"].ndim == 1 else -1
+        shapes = {
+            "log": (arrays["log"].shape[0] if arrays["log"].ndim == 2 else -1, core.NCOL),
+            "ev_t": (n_ev,), "ev_kind": (n_ev,), "ev_z": (n_ev, core.NZ), "ev_info": (n_ev, 5),
+            "final_state": (core.NZ,),
+        }
+        for key, want in shapes.items():
+            a = arrays[key]
+            if a.shape != want or -1 in want or a.dtype.kind not in "fi":
+                raise ParameterError(key, a.shape, f"must be a numeric array of shape {want}")
+        if not set(np.unique(arrays["ev_kind"])) <= set(EVENT_NAMES):
+            raise ParameterError("ev_kind", sorted(set(np.unique(arrays["ev_kind"]))),
+                                 f"must hold event codes {sorted(EVENT_NAMES)}")
+        if meta["failure_code"] not in FAILURES:
+            raise ParameterError("meta.failure_code", meta["failure_code"],
+                                 f"must be one of {sorted(FAILURES)}")
+        for key, build in (("params", RobotParams.from_dict), ("terrain", terrain_mod.from_dict)):
+            try:
+                build(meta[key])
+            except ParameterError:
+                raise
+            except (TypeError, ValueError, AttributeError) as e:
+                raise ParameterError(f"meta.{key}", "<invalid>", f"must describe a {key} ({e})"
+                                     ) from None
         return cls(
             log=arrays["log"],
             ev_t=arrays["ev_t"],
