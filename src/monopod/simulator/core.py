@@ -175,6 +175,7 @@ def rhs_flat(z, cmd, mode, stance, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def rhs(z, cmd, mode, stance, p, dz, ws):
+    """rhs_flat with the workspace tuple (for tools and benchmarks; not the hot path)."""
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
     return rhs_flat(
         z,
