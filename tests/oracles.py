@@ -389,3 +389,13 @@ def random_states(n: int, seed: int = 0):
     thi = np.array([b[1] for b in TAU_BOUNDS])
     tau = rng.uniform(tlo, thi, (n, 2))
     return q, qd, tau
+
+
+def close(a, b, tol=1e-10):  # the oracle tests' tolerance
+    """Assert |a - b| <= tol * max(1, |b|) elementwise-max, with a helpful message."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    err = float(np.max(np.abs(a - b)))
+    scale = max(1.0, float(np.max(np.abs(b))))
+    assert err <= tol * scale, f"max error {err:.3e} (scale {scale:.3g})\n{a}\n{b}"
+    return err

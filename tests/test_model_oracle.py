@@ -15,37 +15,22 @@ pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
 
 from hypothesis import given, settings  # noqa: E402
+from oracles import (  # noqa: E402
+    PinocchioOracle,
+    close,
+    mujoco_bias,
+    mujoco_foot,
+    mujoco_foot_jacobian,
+    mujoco_forward_dynamics,
+    mujoco_mass_matrix,
+    mujoco_model,
+    q_strategy,
+    qd_strategy,
+    tau_strategy,
+)
 
 from monopod import Monopod, RobotParams  # noqa: E402
 
-try:
-    from oracles import (
-        PinocchioOracle,
-        mujoco_bias,
-        mujoco_foot,
-        mujoco_foot_jacobian,
-        mujoco_forward_dynamics,
-        mujoco_mass_matrix,
-        mujoco_model,
-        q_strategy,
-        qd_strategy,
-        tau_strategy,
-    )
-except ImportError:  # tests/ imported as a package
-    from tests.oracles import (
-        PinocchioOracle,
-        mujoco_bias,
-        mujoco_foot,
-        mujoco_foot_jacobian,
-        mujoco_forward_dynamics,
-        mujoco_mass_matrix,
-        mujoco_model,
-        q_strategy,
-        qd_strategy,
-        tau_strategy,
-    )
-
-TOL = 1e-10
 SETTINGS = settings(max_examples=50, deadline=None)
 
 
@@ -63,14 +48,6 @@ def rig(request) -> Rig:
     return Rig(RobotParams.named(request.param))
 
 
-def close(a, b, tol=TOL):
-    """Assert |a - b| <= tol * max(1, |b|) elementwise-max, with a helpful message."""
-    a = np.asarray(a, float)
-    b = np.asarray(b, float)
-    err = float(np.max(np.abs(a - b)))
-    scale = max(1.0, float(np.max(np.abs(b))))
-    assert err <= tol * scale, f"max error {err:.3e} (scale {scale:.3g})\n{a}\n{b}"
-    return err
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,13 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from oracles import close, q_strategy, qd_strategy, tau_strategy
 
 from monopod import Monopod, RobotParams
-
-try:
-    from oracles import q_strategy, qd_strategy, tau_strategy
-except ImportError:  # tests/ imported as a package
-    from tests.oracles import q_strategy, qd_strategy, tau_strategy
 
 TOL = 1e-10  # exact identities
 FD_TOL = 1e-8  # finite-difference checks
@@ -35,13 +31,6 @@ def mp(request) -> Monopod:
     return Monopod(RobotParams.named(request.param))
 
 
-def close(a, b, tol=TOL):
-    a = np.asarray(a, float)
-    b = np.asarray(b, float)
-    err = float(np.max(np.abs(a - b)))
-    scale = max(1.0, float(np.max(np.abs(b))))
-    assert err <= tol * scale, f"max error {err:.3e} (scale {scale:.3g})\n{a}\n{b}"
-    return err
 
 
 def ddt(f, h=FD_H):
