@@ -98,6 +98,10 @@ def main() -> None:
                   f"flight {gc.durations['flight'] * p.units.time_s:.3f} s")
         except GaitOptimizationError as e:
             print(f"  foot clearance {c:4.2f} l0: did not converge ({e})")
+    for lo in (0.6, 0.8, 0.9):
+        gl = optimize_gait(p, v, options=replace(opt, leg_range=(lo, opt.leg_range[1])),
+                           initial=seed)
+        print(f"  leg length >= {lo:.1f} l0: {gl.work_positive_J:.4f} J")
     for zeta in (0.0, 0.1, 0.2, 0.4):
         pz = p.replace(damping_ratio_hip=zeta, damping_ratio_leg=zeta)
         try:
