@@ -26,7 +26,7 @@ def main() -> None:
     def account(z):
         q, qd, u = z[:5], z[5:10], z[10:12]
         return (m.energy(q, qd) + m.spring_energy(q, u).sum() + z[core.E_IMPACT]
-                + z[core.D_DAMP] - z[core.W_NET_A] - z[core.W_NET_L])
+                + z[core.D_DAMP] + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
 
     s0 = State.apex(1.2, 0.05)
     e0 = account(s0.vector())

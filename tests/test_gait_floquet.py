@@ -94,7 +94,9 @@ def closed_form_jacobian(p, z, h=1e-6):
 @pytest.fixture(scope="module")
 def passive():
     sec = ApexSection(UNDAMPED)
-    return sec, monodromy(UNDAMPED, None, R0, section=sec, duration=3.0)
+    # the closed form assumes the pinned foot (mu = inf): with finite friction the
+    # perturbed hops slide as the normal force vanishes at lift-off
+    return sec, monodromy(UNDAMPED, None, R0, section=sec, duration=3.0, friction=math.inf)
 
 
 def test_passive_vertical_hop_map_matches_closed_form(passive):

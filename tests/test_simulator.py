@@ -18,14 +18,15 @@ UNDAMPED = RobotParams.reference().replace(damping_ratio_hip=0.0, damping_ratio_
 
 
 def energy_account(m: Monopod, z: np.ndarray) -> float:
-    """Mechanical + spring energy plus everything that left (impacts, dampers) minus motor
-    work: constant along any run."""
+    """Mechanical + spring energy plus everything that left (impacts, dampers, friction) minus
+    motor work: constant along any run."""
     q, qd, u = z[:5], z[5:10], z[10:12]
     return (
         m.energy(q, qd)
         + m.spring_energy(q, u).sum()
         + z[core.E_IMPACT]
         + z[core.D_DAMP]
+        + z[core.D_FRIC]
         - z[core.W_NET_A]
         - z[core.W_NET_L]
     )
@@ -139,25 +140,34 @@ def _segment_kinds():
 
 
 @pytest.mark.parametrize("kind", ["rising", "falling", "vertex", "start zone"])
-def test_touchdown_on_every_segment_type_is_exact(kind):
+@pytest.mark.parametrize("mu", [math.inf, 1.0])
+def test_touchdown_on_every_segment_type_is_exact(kind, mu):
     x = _segment_kinds()[kind]
-    r, zg = _drop(ROUGH, x)
+    r, zg = _drop(ROUGH, x, friction=mu)
     td = r.events("touchdown")[0]
     # analytic ballistic touch-down time of the foot falling 0.4 l0 from rest
     assert td["t"] == pytest.approx(math.sqrt(2 * 0.4), abs=1e-9)
     pc, nrm = td["info"][:2], td["info"][2:4]
     assert pc[0] == pytest.approx(x, abs=1e-12)
     assert pc[1] == pytest.approx(zg, abs=1e-12)
-    np.testing.assert_allclose(nrm, ROUGH.normal(x), atol=1e-12)
-    if kind == "vertex":
-        i = int(np.searchsorted(ROUGH.xs, x))
-        s_l = (ROUGH.zs[i] - ROUGH.zs[i - 1]) / (ROUGH.xs[i] - ROUGH.xs[i - 1])
-        s_r = (ROUGH.zs[i + 1] - ROUGH.zs[i]) / (ROUGH.xs[i + 1] - ROUGH.xs[i])
-        bis = np.array([-s_l, 1]) / math.hypot(s_l, 1) + np.array([-s_r, 1]) / math.hypot(s_r, 1)
-        np.testing.assert_allclose(nrm, bis / np.linalg.norm(bis), atol=1e-12)
+    # the normal of the segment the foot lands on (at a vertex: the one starting there)
+    i = int(np.searchsorted(ROUGH.xs, x, side="right")) - 1
+    s_seg = (ROUGH.zs[i + 1] - ROUGH.zs[i]) / (ROUGH.xs[i + 1] - ROUGH.xs[i]) if i >= 0 else 0
+    np.testing.assert_allclose(nrm, np.array([-s_seg, 1]) / math.hypot(s_seg, 1), atol=1e-12)
     m = Monopod(UNDAMPED)
     z = td["z"]
-    assert np.abs(m.contact_jacobian(z[:5]) @ z[5:10]).max() < 1e-12  # plastic
+    v = m.contact_jacobian(z[:5]) @ z[5:10]
+    assert abs(v @ nrm) < 1e-12  # plastic in the normal direction
+    t_dir = np.array([nrm[1], -nrm[0]])
+    if math.isinf(mu) or abs(s_seg) < 1e-12:
+        assert np.abs(v).max() < 1e-12  # stopped: the pin, or a level segment
+        assert td["info"][5] == 1  # stick
+    else:
+        # a vertical drop onto a slope steeper than the cone slides downhill
+        assert abs(s_seg) > mu or np.abs(v).max() < 1e-12
+        if abs(s_seg) > mu:
+            assert td["info"][5] == 2 * np.sign(v @ t_dir) and np.sign(v @ t_dir) == -np.sign(
+                s_seg)
     assert td["info"][4] > 0  # kinetic energy lost
 
 
@@ -241,16 +251,6 @@ def test_fall_is_a_result_with_reason_and_time():
     assert r.t[-1] <= r.failure_time
 
 
-def test_friction_limit_turns_slip_into_failure():
-    p = RobotParams.reference()
-    kw = dict(duration_s=5.0, initial_state=State.apex(1.2, 0.05))
-    free = simulate(p, terrain.Flat(), raibert_hopper(), **kw)
-    ratio = free.summary()["max_friction_ratio"]
-    assert ratio > 0.05
-    r = simulate(p, terrain.Flat(), raibert_hopper(), friction=0.5 * ratio, **kw)
-    assert r.failed and "slip" in r.failure_reason
-
-
 def test_identical_inputs_give_bit_identical_results():
     p = RobotParams.reference()
     a = simulate(
@@ -297,7 +297,7 @@ def test_python_controller_gives_the_same_run_as_the_compiled_one():
 
 def test_saturation_clips_commanded_torques():
     p = RobotParams.reference()
-    ctl = raibert_hopper(kp_pitch=80.0, kd_pitch=8.0)
+    ctl = raibert_hopper(kp_pitch=80.0, kd_pitch=8.0, grip=math.inf)
     r = simulate(
         p, terrain.Flat(), ctl, duration_s=1.5, initial_state=State.apex(1.2, 0.05), saturate=True
     )

@@ -16,7 +16,7 @@ M = Monopod(P)
 def account(z):
     q, qd, u = z[:5], z[5:10], z[10:12]
     return (M.energy(q, qd) + M.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
-            - z[core.W_NET_A] - z[core.W_NET_L])
+            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
 
 
 grounds = st.one_of(

@@ -137,7 +137,10 @@ def _print_summary(s: dict, file=None) -> None:
             "limit violations",
             f"hip {s['limit_violations']['hip']}, leg {s['limit_violations']['leg']} control ticks",
         ),
+        ("friction", f"mu = {s['friction']}"),
         ("max friction ratio", f"{s['max_friction_ratio']:.3f}"),
+        ("foot slip", f"{s['slip_distance_cm']:.2f} cm in {s['time_sliding_s']:.3f} s sliding, "
+                      f"{s['friction_dissipation_J']:.3f} J dissipated"),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:
@@ -276,9 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--saturate", action="store_true", help="clip torques at the actuator limits")
     sp.add_argument(
         "--friction",
-        type=_range_type("--friction", 0, 100, "", True),
-        default=None,
-        help="friction coefficient; slipping becomes a fall (default: no slip)",
+        type=_range_type("--friction", 0, float("inf"), "", True),
+        default=1.0,
+        help="Coulomb friction coefficient mu of the foot, in (0, inf]; the foot sticks, "
+        "slides or flies as the contact admits; inf pins it (default 1.0, rubber)",
     )
     sp.add_argument(
         "--rtol",

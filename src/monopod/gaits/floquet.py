@@ -162,6 +162,7 @@ def apex_return(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     saturate: bool = False,
+    friction: float = 1.0,
 ) -> ApexReturn:
     """Simulate from the apex state `z_apex` (reduced coordinates of `section`) until the
     next apex event, which must come after a touch-down and a lift-off within `duration`.
@@ -178,6 +179,7 @@ def apex_return(
         params, terrain, ctrl, duration=duration,
         initial_state=State(q=tuple(z0[:5]), qd=tuple(z0[5:10]), u=tuple(z0[10:12])),
         control_rate_hz=control_rate_hz, rtol=rtol, atol=atol, saturate=saturate,
+        friction=friction,
     )
     evs = res.events()
     t_td = None
@@ -295,13 +297,15 @@ def monodromy(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     saturate: bool = False,
+    friction: float = 1.0,
 ) -> FloquetResult:
     """Monodromy of the apex map at `z_apex` by central differences with step `step` (2n + 1
     map evaluations), its eigenvalues and eigenvectors. Deterministic: the same inputs give
     bit-identical results. `z_apex` need not be a fixed point; `residual` says how far."""
     step = check_range("step", step, 1e-9, 1e-2)
     kw = dict(section=section, duration=duration, terrain=terrain,
-              control_rate_hz=control_rate_hz, rtol=rtol, atol=atol, saturate=saturate)
+              control_rate_hz=control_rate_hz, rtol=rtol, atol=atol, saturate=saturate,
+              friction=friction)
     r0 = np.asarray(z_apex, dtype=float)
     nominal = apex_return(params, controller_factory, r0, **kw)
     n = section.dim
@@ -320,7 +324,8 @@ def monodromy(
     return FloquetResult(
         names=section.names, r0=r0.copy(), r1=nominal.r, return_time=nominal.t,
         monodromy=J, eigenvalues=lam, eigenvectors=vec, step=step, rtol=rtol,
-        info={"control_rate_hz": control_rate_hz, "include_motors": section.include_motors},
+        info={"control_rate_hz": control_rate_hz, "include_motors": section.include_motors,
+              "friction": friction},
     )
 
 
@@ -390,6 +395,7 @@ def gait_floquet(
     refine: bool = True,
     controller_factory: Callable[[], Any] | None = None,
     include_motors: bool | None = None,
+    friction: float = 1.0,
 ) -> FloquetResult:
     """Floquet multipliers of `gait` at its apex: open loop (motor-level replay
     re-synchronized at every apex) unless a closed-loop `controller_factory` is given.
@@ -406,7 +412,7 @@ def gait_floquet(
     section = gait_section(gait, include_motors=include_motors)
     params = gait.robot_params
     kw = dict(section=section, duration=duration, control_rate_hz=control_rate_hz,
-              rtol=rtol, atol=atol)
+              rtol=rtol, atol=atol, friction=friction)
     r_gait = section.reduce(gait_apex(gait))
     residual_gait = float(np.abs(poincare_map(params, factory, r_gait, **kw) - r_gait).max())
     r0, refined, hist, err = r_gait, False, [], ""

@@ -193,6 +193,67 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
+                                col):
+    """q'' and contact force of a foot sliding on a straight segment of unit normal n.
+
+    One constraint, n^T (Jc q'' + Jc' q') = 0, with the force along the fixed direction
+    d = n - mu s t (Coulomb: lam = lam_n d, world frame): lam_n = -n^T b / (n^T W d) with
+    W = Jc M^-1 Jc^T and b = Jc M^-1 (S^T tau - h) + Jc' q'. Returns False if M is not SPD
+    or n^T W d <= 0 (friction beyond the well-posed range: no consistent sliding force).
+    J and jd hold Jc(q) and Jc' q' on return (the caller reads the foot velocity from J).
+    """
+    stance_terms(q, qd, p, M, h, J, jd)
+    if not factor_mass(M, L):
+        return False
+    for i in range(NQ):
+        qdd[i] = -h[i]
+    qdd[3] += tau[0]
+    qdd[4] += tau[1]
+    solve_mass(L, qdd, qdd)
+    _schur(L, J, B, A, col)
+    b0 = jd[0]
+    b1 = jd[1]
+    for i in range(NQ):
+        b0 += J[0, i] * qdd[i]
+        b1 += J[1, i] * qdd[i]
+    den = nx * (A[0, 0] * dx + A[0, 1] * dy) + ny * (A[1, 0] * dx + A[1, 1] * dy)
+    if not den > 0.0:
+        return False
+    ln = -(nx * b0 + ny * b1) / den
+    lam[0] = ln * dx
+    lam[1] = ln * dy
+    for i in range(NQ):
+        qdd[i] += B[i, 0] * lam[0] + B[i, 1] * lam[1]
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def free_foot_terms(q, qd, tau, p, b, ws):
+    """The foot's acceleration at zero contact force, b = Jc M^-1 (S^T tau - h) + Jc' q'
+    (world frame, into b), with W = Jc M^-1 Jc^T left in ws's A and M^-1 Jc^T in its B.
+    The contact-mode tests of the simulator read both. Returns False if M is not SPD."""
+    M, L, J, B, A, h, jd, col, f, y = ws
+    stance_terms(q, qd, p, M, h, J, jd)
+    if not factor_mass(M, L):
+        return False
+    for i in range(NQ):
+        col[i] = -h[i]
+    col[3] += tau[0]
+    col[4] += tau[1]
+    solve_mass(L, col, col)
+    b0 = jd[0]
+    b1 = jd[1]
+    for i in range(NQ):
+        b0 += J[0, i] * col[i]
+        b1 += J[1, i] * col[i]
+    b[0] = b0
+    b[1] = b1
+    _schur(L, J, B, A, col)
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
     M, L, J, B, A, h, jd, col, _, _ = ws
     return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
@@ -252,6 +313,32 @@ def project_to_contact_ws(q, qd, p, pc, ws):
     _solve2(A, v0, v1, imp)
     for i in range(NQ):
         qd[i] -= B[i, 0] * imp[0] + B[i, 1] * imp[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def project_to_line_ws(q, qd, p, pc, nx, ny, ws):
+    """Put the foot back on the line through pc of unit normal n with zero normal velocity
+    (the sliding constraint; Gauss-Newton in the mass metric, as project_to_contact_ws)."""
+    M, L, J, B, A, _, imp, col, f, y = ws
+    w = 1.0
+    for it in range(4):
+        foot(q, p, f)
+        e = nx * (f[0] - pc[0]) + ny * (f[1] - pc[1])
+        if it > 0 and abs(e) < 1e-14:
+            break
+        mass_matrix(q, p, M)
+        factor_mass(M, L)
+        _constraint_terms(q, p, L, J, B, A, col)
+        w = nx * nx * A[0, 0] + nx * ny * (A[0, 1] + A[1, 0]) + ny * ny * A[1, 1]
+        c = e / w
+        for i in range(NQ):
+            q[i] -= (B[i, 0] * nx + B[i, 1] * ny) * c
+    vn = 0.0
+    for i in range(NQ):
+        vn += (nx * J[0, i] + ny * J[1, i]) * qd[i]
+    c = vn / w
+    for i in range(NQ):
+        qd[i] -= (B[i, 0] * nx + B[i, 1] * ny) * c
 
 
 @njit(cache=True, error_model="numpy")

@@ -10,7 +10,6 @@ import numpy as np
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..model import _generated as gen
-from ..model.dynamics import project_to_contact
 from ..params import RobotParams
 from . import core
 from .controller import (
@@ -71,7 +70,7 @@ class State:
         return z
 
 
-def _place_initial_contact(state: State, z, p, terrain, ist, fst) -> None:
+def _place_initial_contact(state: State, z, p, mu, terrain, ist, fst) -> None:
     """Check the initial foot against the terrain; in stance pin it where it stands."""
     f = np.empty(2)
     gen.foot(z[:5], p, f)
@@ -84,11 +83,19 @@ def _place_initial_contact(state: State, z, p, terrain, ist, fst) -> None:
     if abs(gap) > 1e-6:
         raise ParameterError("initial_state.q", state.q,
                              f"must put the foot on the terrain in stance (gap {gap:.3g})")
-    pc = np.array([f[0], terrain.height(f[0])])
-    fst[[core.F_PCX, core.F_PCY]] = pc
-    fst[[core.F_NX, core.F_NY]] = terrain.normal(f[0])
-    ist[core.S_PHASE] = core.STANCE
-    project_to_contact(z[:5], z[5:10], p, pc)  # views: z itself is corrected
+    xs, zs, tan = terrain.arrays()
+    core.place_stance(z, p, mu, xs, zs, tan, ist, fst)
+
+
+def check_friction(mu) -> float:
+    """The friction coefficient of a run: any value in (0, inf]; inf pins the foot."""
+    try:
+        mu = float(mu)
+    except (TypeError, ValueError):
+        raise ParameterError("friction", mu, "must be a number in (0, inf]") from None
+    if not (mu > 0.0):
+        raise ParameterError("friction", mu, "must be in (0, inf] (inf: the no-slip pin)")
+    return mu
 
 
 def simulate(
@@ -101,7 +108,7 @@ def simulate(
     initial_state: State | None = None,
     control_rate_hz: float = 1000.0,
     saturate: bool = False,
-    friction: float | None = None,
+    friction: float = 1.0,
     rtol: float = 1e-9,
     atol: float = 1e-10,
     progress: bool = False,
@@ -112,6 +119,11 @@ def simulate(
     duration (normalized time) or duration_s (seconds); control_rate_hz is physical.
     controller: a CompiledController (runs in the compiled loop), a PythonController, or
     None for a passive hopper with the motors held at initial_state.u.
+    friction: Coulomb coefficient mu of the foot, in (0, inf] (default 1.0, a rubber foot);
+    inf pins the foot (the paper's no-slip contact; a lift-off it cannot resolve ends the run
+    as "inconsistent contact"). Above the well-posed range of the robot
+    (`contact.sliding_well_posed_mu`, about 5.6 for the reference robot) a sliding foot can
+    meet the Painleve paradox, reported the same way; a warning says so.
     """
     params = params if params is not None else RobotParams.reference()
     if not isinstance(params, RobotParams):
@@ -133,7 +145,7 @@ def simulate(
     rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
     check_range("rtol", rtol, 1e-14, 1e-3)
     check_range("atol", atol, 1e-16, 1e-3)
-    mu = 0.0 if friction is None else check_range("friction", friction, 0.0, lo_open=True)
+    mu = check_friction(friction)
     dt = 1.0 / rate / units.time_s
     n_ticks = int(math.ceil(T / dt - 1e-9))
 
@@ -146,9 +158,10 @@ def simulate(
     p = params.array()
     xs, zs, tan = terrain.arrays()
     ist = np.zeros(core.N_IST, dtype=np.int64)
-    fst = np.zeros(6)
+    ist[core.S_VERTEX] = -1
+    fst = np.zeros(core.N_FST)
     fst[core.F_H] = dt
-    _place_initial_contact(state, z, p, terrain, ist, fst)
+    _place_initial_contact(state, z, p, mu, terrain, ist, fst)
 
     if controller is None:
         controller = passive(state.u)
@@ -156,8 +169,8 @@ def simulate(
         raise ParameterError(
             "controller", controller, "must be a CompiledController, a PythonController or None"
         )
-    mode = core.FORCE if controller.mode == "force" else core.MOTOR
-    if mode == core.FORCE and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
+    act = core.FORCE if controller.mode == "force" else core.MOTOR
+    if act == core.FORCE and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
         raise ParameterError(
             "damping_ratio_hip/leg",
             (params.damping_ratio_hip, params.damping_ratio_leg),
@@ -165,7 +178,7 @@ def simulate(
         )
     lim = params.tau_limits
     opts = np.array(
-        [rtol, atol, mu, 1.0 if saturate else 0.0, mode, lim[0], lim[1], dt, 1e-12 * dt]
+        [rtol, atol, mu, 1.0 if saturate else 0.0, act, lim[0], lim[1], dt, 1e-12 * dt]
     )
 
     log = np.zeros((n_ticks, core.NCOL))
@@ -173,7 +186,7 @@ def simulate(
     ev_t = np.zeros(cap)
     ev_kind = np.zeros(cap, dtype=np.int64)
     ev_z = np.zeros((cap, core.NZ))
-    ev_info = np.zeros((cap, 5))
+    ev_info = np.zeros((cap, core.N_EV_INFO))
     cmd = np.zeros(4)
 
     if isinstance(controller, CompiledController):
@@ -204,7 +217,7 @@ def simulate(
                         z[:5].copy(),
                         z[5:10].copy(),
                         z[10:12].copy(),
-                        int(ist[core.S_PHASE]),
+                        int(ist[core.S_CONTACT] != core.FLIGHT),
                     ),
                     float,
                 )
@@ -237,7 +250,7 @@ def simulate(
                 ev_t = np.concatenate([ev_t, np.zeros(n)])
                 ev_kind = np.concatenate([ev_kind, np.zeros(n, dtype=np.int64)])
                 ev_z = np.concatenate([ev_z, np.zeros((n, core.NZ))])
-                ev_info = np.concatenate([ev_info, np.zeros((n, 5))])
+                ev_info = np.concatenate([ev_info, np.zeros((n, core.N_EV_INFO))])
             if bar is not None:
                 bar.update(round(ist[core.S_TICK] * dt * units.time_s, 3) - bar.n)
     finally:
@@ -257,10 +270,11 @@ def simulate(
         "failure": FAILURES[failed],
         "failure_time": float(fst[core.F_TFAIL]) if failed else None,
         "saturate": bool(saturate),
-        "friction": friction,
+        "friction": mu if math.isfinite(mu) else "inf",
         "rtol": rtol,
         "atol": atol,
-        "final_phase": int(ist[core.S_PHASE]),
+        "final_phase": int(ist[core.S_CONTACT] != core.FLIGHT),
+        "final_contact": core.CONTACT_MODES[int(ist[core.S_CONTACT])],
         "integrator": {
             "method": "Dormand-Prince 5(4), adaptive within each control tick",
             "steps": int(ist[core.S_NSTEP]),

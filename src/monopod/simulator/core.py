@@ -1,17 +1,24 @@
-"""Compiled hybrid flight/stance integrator (numba). Normalized units throughout.
+"""Compiled hybrid flight/stick/slide integrator (numba). Normalized units throughout.
 
 One control interval at a time: the controller's command is held (zero-order hold) while an
-adaptive Dormand-Prince 5(4) integrator advances the state; touch-down, lift-off, apex and
-falls are event functions located by Illinois root finding on the integrator's own step
-(bracket 1e-13 in time; events are then exact on the numerical solution, which follows the
-true one to the tolerance). In stance, every accepted step is projected back onto the
-contact constraint, so constraint drift stays at round-off.
+adaptive Dormand-Prince 5(4) integrator advances the state in the current contact mode
+(layout.FLIGHT, STICK, SLIDE; the mode's flow in `contact.contact_dynamics`). Each mode
+watches its own event functions (layout.EV_*): flight the touch-down gap and the apex;
+stick the two edges of the friction cone; slide the normal force, the tangential velocity
+and the segment's end; every mode the falls. Events are located by Illinois root finding on
+the integrator's own step (bracket 1e-13 in time; events are then exact on the numerical
+solution, which follows the true one to the tolerance). At each event the new mode is the
+one the contact complementarity problem admits (`contact.settle`); impacts are plastic with
+Coulomb friction (`contact.plastic_impact`). In contact, every accepted step is projected
+back onto the active constraint (the pin, or the segment's line), so drift stays at
+round-off.
 
-State vector z (NZ entries): q[5], q'[5], u[2] (motor positions), then integrated accounts
-(positive motor work per joint, net motor work per joint, joint work, damper dissipation,
-impact losses). Net work, joint work and dissipation are smooth and balance the energy to
-the integrator's tolerance; positive work integrates max(0, P), whose kinks are not
-stepped to, so it is accurate to ~1e-6 relative.
+State vector z (layout.STATE): q[5], q'[5], u[2] (motor positions), then integrated
+accounts (positive motor work per joint, net motor work per joint, joint work, damper
+dissipation, impact losses, friction dissipation, slip distance, time sliding). Net work,
+joint work and dissipations are smooth and balance the energy to the integrator's
+tolerance; positive work integrates max(0, P), whose kinks are not stepped to, so it is
+accurate to ~1e-6 relative.
 """
 
 from __future__ import annotations
@@ -28,63 +35,128 @@ from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import com_velocity, foot, kinetic_energy, potential_energy
 from ..model.dynamics import (
-    contact_projection_ws,
-    forward_dynamics_flat,
-    forward_dynamics_ws,
     project_to_contact_ws,
-    sea_motor_velocity_for_torque,
-    sea_torque,
+    project_to_line_ws,
     spring_energies,
 )
 from ..model.dynamics import workspace as dyn_workspace
 from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
+from . import contact as _contact
+from . import layout as _layout
+from .contact import (
+    G_NAX,
+    G_NBX,
+    G_NX,
+    G_NY,
+    actuator,
+    contact_dynamics,
+    plastic_impact,
+    segment_geometry,
+    segment_of,
+    segment_range,
+    segment_slope,
+    settle,
+    vertex_geometry,
+)
+from .layout import *  # noqa: F403 - the layouts are part of this module's interface
+from .layout import (
+    C_CONTACT,
+    C_KE,
+    C_LAM,
+    C_P,
+    C_PE,
+    C_PHASE,
+    C_Q,
+    C_QD,
+    C_SE,
+    C_T,
+    C_TAU,
+    C_U,
+    C_UD,
+    C_WPOS,
+    D_DAMP,
+    D_FRIC,
+    E_IMPACT,
+    EV_APEX,
+    EV_CONE_L,
+    EV_CONE_R,
+    EV_FAIL,
+    EV_FIRST_FALL,
+    EV_LO,
+    EV_LONG,
+    EV_LOW,
+    EV_PITCH,
+    EV_SHORT,
+    EV_STOP,
+    EV_TD,
+    EV_VERTEX,
+    F_DX,
+    F_DY,
+    F_ELX,
+    F_ELY,
+    F_ERX,
+    F_ERY,
+    F_H,
+    F_NX,
+    F_NY,
+    F_PCX,
+    F_PCY,
+    F_TFAIL,
+    F_XA,
+    F_XB,
+    FAIL_NONE,
+    FAIL_NONFINITE,
+    FAIL_SINGULAR,
+    FAIL_STEP,
+    FAIL_ZENO,
+    FLIGHT,
+    IQ,
+    IQD,
+    IU,
+    K_APEX,
+    K_FAIL,
+    K_IMPACT,
+    K_LIFTOFF,
+    K_SLIDE,
+    K_STICK,
+    K_TOUCHDOWN,
+    MOTOR,
+    NERR,
+    NEV,
+    NZ,
+    O_ACT,
+    O_ATOL,
+    O_DT,
+    O_HMIN,
+    O_LIMA,
+    O_LIML,
+    O_MU,
+    O_RTOL,
+    O_SAT,
+    S_CONTACT,
+    S_FAIL,
+    S_NEV,
+    S_NFEV,
+    S_NREJ,
+    S_NROOT,
+    S_NSTEP,
+    S_SEG,
+    S_SIGN,
+    S_TICK,
+    S_VERTEX,
+    SLIDE,
+    SLIP,
+    STICK,
+    T_SLIDE,
+    W_JOINT,
+    W_NET_A,
+    W_NET_L,
+    W_POS_A,
+    W_POS_L,
+)
 
-_jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__)
-
-# state layout
-NZ = 19
-IQ, IQD, IU = 0, 5, 10
-W_POS_A, W_POS_L, W_NET_A, W_NET_L, W_JOINT, D_DAMP, E_IMPACT = range(12, 19)
-NERR = 12  # error control on q, q', u only; the accounts follow their accuracy
-
-FLIGHT, STANCE = 0, 1
-FORCE, MOTOR = 0, 1
-
-# integer run state
-S_PHASE, S_TICK, S_NEV, S_FAIL = range(4)
-# integrator statistics: accepted steps, rejected steps, derivative evaluations, root-finding
-# iterations
-S_NSTEP, S_NREJ, S_NFEV, S_NROOT = range(4, 8)
-N_IST = 8
-# float run state
-F_PCX, F_PCY, F_NX, F_NY, F_TFAIL, F_H = range(6)
-# options
-O_RTOL, O_ATOL, O_MU, O_SAT, O_MODE, O_LIMA, O_LIML, O_DT, O_HMIN = range(9)
-
-# event indices; an event fires when its value goes from > 0 to <= 0
-EV_TD, EV_APEX, EV_LO, EV_SLIP, EV_LOW, EV_PITCH, EV_SHORT, EV_LONG = range(8)
-NEV = 8
-# event kinds recorded in the event log
-K_TOUCHDOWN, K_LIFTOFF, K_APEX, K_FAIL = 1, 2, 3, 4
-# failure codes
-FAIL_NONE, FAIL_LOW, FAIL_PITCH, FAIL_SHORT, FAIL_LONG, FAIL_NONFINITE, FAIL_SLIP = range(7)
-FAIL_ZENO, FAIL_STEP, FAIL_SINGULAR = 7, 8, 9
-_EV_FAIL = np.array([0, 0, 0, FAIL_SLIP, FAIL_LOW, FAIL_PITCH, FAIL_SHORT, FAIL_LONG])
-
-# log columns (one row per control tick, at the tick's start)
-C_T = 0
-C_Q = 1
-C_QD = 6
-C_U = 11
-C_UD = 13
-C_TAU = 15
-C_LAM = 17  # terrain frame: tangential, normal
-C_PHASE = 19
-C_KE, C_PE = 20, 21
-C_SE = 22  # spring energies hip, leg
-C_P = 24  # motor power hip, leg
-C_WPOS = 26  # cumulative positive motor work hip, leg
-NCOL = 28
+_jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__,
+                _contact.__file__, _layout.__file__)
 
 STATUS_OK, STATUS_GROW = 0, 1
 TD_TOL = 1e-10  # foot penetration [l0] at which a touch-down is taken
@@ -111,13 +183,14 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 def workspace():
     """Scratch arrays reused through a run (the hot loop allocates nothing):
     (dynamics workspace, K, z1, zerr, zroot, ytmp, zapex, g0, g1, g, tau, ud, qdd, lam, v2,
-    q, qd, u). q, qd, u receive copies of the state's parts: slicing z would cost a view and
-    its reference counting on every call."""
+    q, qd, u, mode-selection scratch, candidate geometry, cone). q, qd, u receive copies of
+    the state's parts: slicing z would cost a view and its reference counting on every call."""
     return (
         dyn_workspace(), np.empty((7, NZ)), np.empty(NZ), np.empty(NZ), np.empty(NZ),
         np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
         np.empty(2), np.empty(2), np.empty(5), np.empty(2), np.empty(2),
-        np.empty(5), np.empty(5), np.empty(2),
+        np.empty(5), np.empty(5), np.empty(2), np.empty(40), np.empty(_contact.N_G),
+        np.zeros(4),
     )  # fmt: skip
 
 
@@ -134,28 +207,18 @@ def _split(z, ws):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def actuator(q, qd, u, cmd, mode, p, tau, ud):
-    """Joint torques and motor velocities of the SEAs under the held command."""
-    if mode == FORCE:
-        tau[0] = cmd[0]
-        tau[1] = cmd[1]
-        sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
-    else:
-        ud[0] = cmd[2]
-        ud[1] = cmd[3]
-        sea_torque(q, qd, u, ud, p, tau)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def rhs_flat(z, cmd, mode, stance, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h, jd, col):
-    """State derivative under the held command (explicit scratch arrays: the hot path)."""
+def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h,
+             jd, col):  # fmt: skip
+    """State derivative under the held command in the given contact mode (explicit scratch
+    arrays: the hot path)."""
     for i in range(5):
         q[i] = z[IQ + i]
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
-    actuator(q, qd, u, cmd, mode, p, tau, ud)
-    ok = forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
+    actuator(q, qd, u, cmd, act, p, tau, ud)
+    ok = contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY],
+                          qdd, lam, M, L, J, B, A, h, jd, col)  # fmt: skip
     for i in range(5):
         dz[IQ + i] = qd[i]
         dz[IQD + i] = qdd[i]
@@ -170,53 +233,45 @@ def rhs_flat(z, cmd, mode, stance, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, 
     dz[W_JOINT] = tau[0] * qd[3] + tau[1] * qd[4]
     dz[D_DAMP] = p[P_BA] * (ud[0] - qd[3]) ** 2 + p[P_BL] * (ud[1] - qd[4]) ** 2
     dz[E_IMPACT] = 0.0
+    if contact == SLIDE:
+        vx = 0.0
+        vy = 0.0
+        for i in range(5):
+            vx += J[0, i] * qd[i]
+            vy += J[1, i] * qd[i]
+        dz[D_FRIC] = -(lam[0] * vx + lam[1] * vy)  # the power the contact force takes out
+        dz[SLIP] = abs(fst[F_NY] * vx - fst[F_NX] * vy)
+        dz[T_SLIDE] = 1.0
+    else:  # a stuck foot does not move: its force does no work
+        dz[D_FRIC] = 0.0
+        dz[SLIP] = 0.0
+        dz[T_SLIDE] = 0.0
     return ok
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rhs(z, cmd, mode, stance, p, dz, ws):
+def rhs(z, cmd, act, contact, fst, p, dz, ws):
     """rhs_flat with the workspace tuple (for tools and benchmarks; not the hot path)."""
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
-    return rhs_flat(
-        z,
-        cmd,
-        mode,
-        stance,
-        p,
-        dz,
-        ws[10],
-        ws[11],
-        ws[12],
-        ws[13],
-        ws[15],
-        ws[16],
-        ws[17],
-        M,
-        L,
-        J,
-        B,
-        A,
-        h,
-        jd,
-        col,
-    )
+    return rhs_flat(z, cmd, act, contact, fst, p, dz, ws[10], ws[11], ws[12], ws[13], ws[15],
+                    ws[16], ws[17], M, L, J, B, A, h, jd, col)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws, k0_ready=False):
+def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=False):
     """One Dormand-Prince step of size h from z0 into z1 (error estimate into zerr).
 
-    In stance the result is projected onto the contact constraint at pc. k0_ready: K[0]
-    already holds the derivative at z0 (a retry, or first-same-as-last after a step)."""
+    In contact the result is projected onto the active constraint (pin at pc, or the
+    sliding segment's line). k0_ready: K[0] already holds the derivative at z0 (a retry, or
+    first-same-as-last after a step)."""
     K = ws[1]
     ytmp = ws[5]
     tau, ud, qdd, lam, q, qd, u = ws[10], ws[11], ws[12], ws[13], ws[15], ws[16], ws[17]
     M, L, J, B, A, hh, jd, col, _, _ = ws[0]
     ok = True
     if not k0_ready:
-        ok = rhs_flat(
-            z0, cmd, mode, stance, p, K[0], tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, hh, jd, col
-        )
+        ok = rhs_flat(z0, cmd, act, contact, fst, p, K[0], tau, ud, qdd, lam, q, qd, u, M, L, J,
+                      B, A, hh, jd, col)  # fmt: skip
     for s in range(1, 7):
         # the accounts (work, dissipation) feed nothing back: only their final sum is needed
         n_states = NZ if s == 6 else NERR
@@ -226,29 +281,8 @@ def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws, k0_ready=False):
                 acc += _A[s, j] * K[j, i]
             ytmp[i] = z0[i] + h * acc
         ok = (
-            rhs_flat(
-                ytmp,
-                cmd,
-                mode,
-                stance,
-                p,
-                K[s],
-                tau,
-                ud,
-                qdd,
-                lam,
-                q,
-                qd,
-                u,
-                M,
-                L,
-                J,
-                B,
-                A,
-                hh,
-                jd,
-                col,
-            )
+            rhs_flat(ytmp, cmd, act, contact, fst, p, K[s], tau, ud, qdd, lam, q, qd, u, M, L,
+                     J, B, A, hh, jd, col)  # fmt: skip
             and ok
         )
     for i in range(NZ):
@@ -257,9 +291,12 @@ def dopri_step(z0, h, cmd, mode, stance, p, pc, z1, zerr, ws, k0_ready=False):
         for s in range(7):
             e += _E[s] * K[s, i]
         zerr[i] = h * e
-    if stance:
+    if contact != FLIGHT:
         q, qd, _ = _split(z1, ws)
-        project_to_contact_ws(q, qd, p, pc, ws[0])
+        if contact == STICK:
+            project_to_contact_ws(q, qd, p, pc, ws[0])
+        else:
+            project_to_line_ws(q, qd, p, pc, fst[F_NX], fst[F_NY], ws[0])
         for i in range(5):
             z1[IQ + i] = q[i]
             z1[IQD + i] = qd[i]
@@ -278,44 +315,57 @@ def error_norm(z0, z1, zerr, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _to_terrain_frame(lam, nrm, out):
+def _to_terrain_frame(lam, nx, ny, out):
     """World-frame contact force -> (tangential, normal) of the terrain at the contact."""
-    out[0] = lam[0] * nrm[1] - lam[1] * nrm[0]
-    out[1] = lam[0] * nrm[0] + lam[1] * nrm[1]
+    out[0] = lam[0] * ny - lam[1] * nx
+    out[1] = lam[0] * nx + lam[1] * ny
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def contact_force_terrain(z, cmd, mode, p, nrm, out, ws):
-    """Stance contact force in the terrain frame: (tangential, normal)."""
+def contact_force(z, cmd, act, contact, fst, p, ws):
+    """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
     q, qd, u = _split(z, ws)
-    actuator(q, qd, u, cmd, mode, p, tau, ud)
-    forward_dynamics_ws(q, qd, tau, p, True, qdd, lam, ws[0])
-    _to_terrain_frame(lam, nrm, out)
+    actuator(q, qd, u, cmd, act, p, tau, ud)
+    M, L, J, B, A, h, jd, col, _, _ = ws[0]
+    contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY], qdd,
+                     lam, M, L, J, B, A, h, jd, col)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step=False):
+def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_step=False):
     """Event function values at z. after_step: z was just produced by dopri_step, whose last
-    stage left the contact force at z in the workspace (saves one dynamics solve)."""
+    stage left the contact force and Jc at z in the workspace (saves one dynamics solve)."""
     q, qd, _ = _split(z, ws)
     v = ws[14]
     for i in range(NEV):
         g[i] = 1.0
-    if phase == FLIGHT:
+    if contact == FLIGHT:
         foot(q, p, v)
         # the tolerance re-arms touch-down right after a lift-off at zero gap
         g[EV_TD] = v[1] - tr.height(v[0], xs, zs, tan) + TD_TOL
         com_velocity(q, qd, p, v)
         g[EV_APEX] = v[1]
     else:
-        if after_step:
-            _to_terrain_frame(ws[13], nrm, v)
+        if not after_step:
+            contact_force(z, cmd, act, contact, fst, p, ws)
+        lam = ws[13]
+        if contact == STICK:
+            g[EV_CONE_R] = fst[F_ERX] * lam[1] - fst[F_ERY] * lam[0]
+            g[EV_CONE_L] = lam[0] * fst[F_ELY] - lam[1] * fst[F_ELX]
         else:
-            contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
-        g[EV_LO] = v[1]
-        if mu > 0.0:
-            g[EV_SLIP] = mu * v[1] - abs(v[0])
+            nx, ny = fst[F_NX], fst[F_NY]
+            g[EV_LO] = lam[0] * nx + lam[1] * ny
+            J = ws[0][2]
+            vx = 0.0
+            vy = 0.0
+            for i in range(5):
+                vx += J[0, i] * qd[i]
+                vy += J[1, i] * qd[i]
+            s = ist[S_SIGN]
+            g[EV_STOP] = s * (ny * vx - nx * vy)
+            foot(q, p, v)
+            g[EV_VERTEX] = fst[F_XB] - v[0] if s > 0 else v[0] - fst[F_XA]
     g[EV_LOW] = q[1] - tr.height(q[0], xs, zs, tan) - 0.5
     g[EV_PITCH] = 0.5 * math.pi - abs(q[2])
     g[EV_SHORT] = q[4] - 0.5
@@ -323,8 +373,8 @@ def event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, after_step
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, zs_out, ws, ist,
-            offset=0.0):
+def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, zs_out, ws,
+            offset=0.0):  # fmt: skip
     """Illinois root of event `ev` (its value minus `offset`) along the step from z0:
     returns s with g(s) <= offset, zs_out holding the state there.
     K[0] still holds the derivative at z0 from the step being searched."""
@@ -340,11 +390,11 @@ def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, 
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        dopri_step(z0, s, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
         s_done = s
         ist[S_NROOT] += 1
         ist[S_NFEV] += 6
-        event_values(zs_out, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g, ws, True)
+        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, True)
         fs = g[ev] - offset
         if fs <= 0.0:
             b, fb = s, fs
@@ -357,13 +407,14 @@ def _locate(z0, h, ev, g0v, g1v, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, 
                 fb *= 0.5
             side = 1
     if s_done != b:
-        dopri_step(z0, b, cmd, mode, phase == STANCE, p, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
         ist[S_NFEV] += 6
     return b
 
 
 @njit(cache=True, error_model="numpy")
-def _record(kind, t, z, info0, info1, info2, info3, info4, ist, ev_t, ev_kind, ev_z, ev_info):
+def _record(kind, t, z, info0, info1, info2, info3, info4, info5, ist, ev_t, ev_kind, ev_z,
+            ev_info):  # fmt: skip
     n = ist[S_NEV]
     ev_t[n] = t
     ev_kind[n] = kind
@@ -374,61 +425,144 @@ def _record(kind, t, z, info0, info1, info2, info3, info4, ist, ev_t, ev_kind, e
     ev_info[n, 2] = info2
     ev_info[n, 3] = info3
     ev_info[n, 4] = info4
+    ev_info[n, 5] = info5
     ist[S_NEV] = n + 1
 
 
-@njit(cache=True, error_model="numpy")
-def _touchdown(z, t, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
-    """Plastic impact: pin the foot where it meets the terrain, project the velocities."""
-    q = z[IQ : IQ + 5]
-    qd = z[IQD : IQD + 5]
-    f = ws[14]
-    foot(q, p, f)
-    fst[F_PCX] = f[0]
-    fst[F_PCY] = tr.height(f[0], xs, zs, tan)
-    tr.normal_at(f[0], xs, zs, tan, f)
-    fst[F_NX] = f[0]
-    fst[F_NY] = f[1]
-    ke_before = kinetic_energy(q, qd, p)
-    # remove the located root's residual gap, then the plastic impact
-    qd_tmp = ws[12]
-    for i in range(5):
-        qd_tmp[i] = qd[i]
-    project_to_contact_ws(q, qd_tmp, p, fst[F_PCX : F_PCY + 1], ws[0])
-    contact_projection_ws(q, qd, p, qd, ws[13], ws[0])
-    loss = ke_before - kinetic_energy(q, qd, p)
-    z[E_IMPACT] += loss
-    ist[S_PHASE] = STANCE
-    _record(
-        K_TOUCHDOWN,
-        t,
-        z,
-        fst[F_PCX],
-        fst[F_PCY],
-        fst[F_NX],
-        fst[F_NY],
-        loss,
-        ist,
-        ev_t,
-        ev_kind,
-        ev_z,
-        ev_info,
-    )
+@njit(cache=True, error_model="numpy", inline="always")
+def _mode_code(ist):
+    """The contact mode for the event log: 0 flight, 1 stick, +-2 slide forward/backward."""
+    c = ist[S_CONTACT]
+    return 2.0 * ist[S_SIGN] if c == SLIDE else float(c)
 
 
 @njit(cache=True, error_model="numpy")
-def _liftoff(t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
-    """The foot leaves the contact point: flight from here."""
-    ist[S_PHASE] = FLIGHT
-    _record(K_LIFTOFF, t, z, fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], 0.0, ist, ev_t,
-            ev_kind, ev_z, ev_info)  # fmt: skip
+def _record_mode(kind, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info):
+    _record(kind, t, z, fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], loss, _mode_code(ist),
+            ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
 def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
     ist[S_FAIL] = code
     fst[F_TFAIL] = t
-    _record(K_FAIL, t, z, 0.0, 0.0, 0.0, 0.0, float(code), ist, ev_t, ev_kind, ev_z, ev_info)
+    _record(K_FAIL, t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
+            ev_info)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
+    """Plastic impact with friction where the foot meets the terrain, then the mode the
+    contact admits (a touch-and-go if it is flight). Returns the new mode or -1 (failed)."""
+    q = z[IQ : IQ + 5]
+    f = ws[14]
+    foot(q, p, f)
+    seg = segment_of(f[0], xs)
+    pcx = f[0]
+    pcy = tr.height(f[0], xs, zs, tan)
+    # remove the located root's residual gap (positions only)
+    qd_tmp = ws[12]
+    for i in range(5):
+        qd_tmp[i] = z[IQD + i]
+    pc = ws[13]
+    pc[0] = pcx
+    pc[1] = pcy
+    project_to_contact_ws(q, qd_tmp, p, pc, ws[0])
+    gg = ws[19]
+    segment_geometry(seg, mu, xs, zs, tan, gg)
+    cone = ws[20]
+    cone[:] = 0.0
+    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18])
+    z[E_IMPACT] += loss
+    ist[S_SEG] = seg
+    ist[S_VERTEX] = -1
+    ist[S_SIGN] = 0
+    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], gg)
+    fst[F_PCX] = pcx
+    fst[F_PCY] = pcy
+    fst[F_NX] = gg[G_NX]
+    fst[F_NY] = gg[G_NY]
+    if mode < 0:
+        _record(K_TOUCHDOWN, t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist, ev_t, ev_kind,
+                ev_z, ev_info)  # fmt: skip
+        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return -1
+    if mode == STICK:
+        foot(z[IQ : IQ + 5], p, f)
+        fst[F_PCX] = f[0]
+        fst[F_PCY] = f[1]
+    _record_mode(K_TOUCHDOWN, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    if mode == FLIGHT:  # touch-and-go: the impact leaves no compressive force
+        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    return mode
+
+
+@njit(cache=True, error_model="numpy")
+def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
+    """A sliding foot reaches its segment's end: it flies off a convex vertex, strikes the
+    next segment at a concave one (plastic impact with friction; a foot the impulse stops
+    is wedged in the vertex), or slides on where the slope does not change."""
+    s = ist[S_SIGN]
+    seg = ist[S_SEG]
+    v = seg + 1 if s > 0 else seg
+    nxt = seg + s
+    turn = segment_slope(v, xs, zs, tan) - segment_slope(v - 1, xs, zs, tan)
+    if turn == 0.0:
+        ist[S_SEG] = nxt
+        fst[F_XA], fst[F_XB] = segment_range(nxt, xs)
+        return SLIDE
+    if turn < 0.0:  # convex: the ground falls away under the foot
+        ist[S_CONTACT] = FLIGHT
+        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return FLIGHT
+    gg = ws[19]
+    vertex_geometry(v, mu, xs, zs, tan, gg)
+    k = G_NAX if s > 0 else G_NBX
+    cone = ws[20]
+    cone[0], cone[1], cone[2], cone[3] = gg[_contact.G_ERX], gg[_contact.G_ERY], \
+        gg[_contact.G_ELX], gg[_contact.G_ELY]
+    qd_save = ws[16]
+    for i in range(5):
+        qd_save[i] = z[IQD + i]
+    loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18])
+    if sign != 0 and sign != s:  # the impulse would send it back: it is caught in the vertex
+        for i in range(5):
+            z[IQD + i] = qd_save[i]
+        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], True)
+    z[E_IMPACT] += loss
+    if sign == 0:
+        ist[S_VERTEX] = v
+    else:
+        ist[S_SEG] = nxt
+        ist[S_VERTEX] = -1
+        segment_geometry(nxt, mu, xs, zs, tan, gg)
+    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], gg)
+    if mode < 0:
+        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return -1
+    _record_mode(K_IMPACT, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    if mode == FLIGHT:
+        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    return mode
+
+
+@njit(cache=True, error_model="numpy")
+def _switch(ev, z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info,
+            ws):  # fmt: skip
+    """The transition event `ev` fired at z: the new contact mode, or -1 if the run failed."""
+    if ev == EV_TD:
+        return _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z,
+                          ev_info, ws)  # fmt: skip
+    if ev == EV_VERTEX:
+        return _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z,
+                       ev_info, ws)  # fmt: skip
+    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], ws[19])
+    if mode < 0:
+        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return -1
+    kind = K_LIFTOFF if mode == FLIGHT else (K_STICK if mode == STICK else K_SLIDE)
+    _record_mode(kind, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    return mode
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -441,11 +575,21 @@ def _finite(z):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _failing(g):
-    """The first failure condition already met (0 if none)."""
-    for i in range(EV_SLIP, NEV):
+    """The first fall condition already met (0 if none)."""
+    for i in range(EV_FIRST_FALL, NEV):
         if g[i] <= 0.0:
-            return _EV_FAIL[i]
+            return EV_FAIL[i]
     return FAIL_NONE
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _mode_broken(contact, g):
+    """The held command leaves the current contact mode's force inadmissible at once."""
+    if contact == STICK:
+        return g[EV_CONE_R] <= 0.0 or g[EV_CONE_L] <= 0.0
+    if contact == SLIDE:
+        return g[EV_LO] <= 0.0
+    return False
 
 
 @njit(cache=True, error_model="numpy")
@@ -454,7 +598,7 @@ def advance_interval(
 ):
     """Log the tick's row, then integrate the hybrid system over one control interval with
     the command held."""
-    mode = int(opts[O_MODE])
+    act = int(opts[O_ACT])
     dt = opts[O_DT]
     rtol = opts[O_RTOL]
     atol = opts[O_ATOL]
@@ -462,28 +606,32 @@ def advance_interval(
     z1, zerr, zroot, zapex = ws[2], ws[3], ws[4], ws[6]
     g0, g1 = ws[7], ws[8]
     pc = fst[F_PCX : F_PCY + 1]
-    nrm = fst[F_NX : F_NY + 1]
-    phase = ist[S_PHASE]
-    event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
-    if phase == STANCE and g0[EV_LO] <= 0.0:
-        # the new command pulls the foot off the ground at once
-        phase = FLIGHT
-        _liftoff(t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
-        event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
-    log_row(z, phase, cmd, mode, t_tick, p, nrm, row, ws, True)
+    contact = ist[S_CONTACT]
+    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+    n_switch = 0
+    while _mode_broken(contact, g0):
+        # the new command changes the contact force at once: the mode it admits from here
+        contact = _switch(EV_CONE_R, z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
+                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        if contact < 0:
+            return
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+        n_switch += 1
+        if n_switch > MAX_EVENTS_PER_TICK:
+            _fail(FAIL_ZENO, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
+    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, True)
     code = _failing(g0)
-    if code != FAIL_NONE:  # e.g. a new command that breaks the friction limit at once
+    if code != FAIL_NONE:
         _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
     t = 0.0
-    n_switch = 0
     fsal = False  # K[0] holds the derivative at z (valid while the command and z stand)
     K = ws[1]
     while dt - t > 1e-14:
         h = min(fst[F_H], dt - t)
-        stance = phase == STANCE
         while True:
-            ok = dopri_step(z, h, cmd, mode, stance, p, pc, z1, zerr, ws, fsal)
+            ok = dopri_step(z, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, fsal)
             ist[S_NFEV] += 6 if fsal else 7
             fsal = True
             if not ok:
@@ -506,28 +654,28 @@ def advance_interval(
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
-        event_values(z1, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g1, ws, True)
+        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, True)
         # earliest state-changing event in this step; the apex is only marked
         ev = -1
         s_ev = h
         s_apex = -1.0
         for i in range(NEV):
-            if g0[i] > 0.0 and g1[i] <= 0.0 and (i != EV_APEX or phase == FLIGHT):
+            if g0[i] > 0.0 and g1[i] <= 0.0:
                 fsal = False  # root finding reuses K
                 out = zapex if i == EV_APEX else zroot
                 # touch-down fires at TD_TOL penetration (so it re-arms after a lift-off at
                 # zero gap) but is located where the gap itself vanishes whenever the step
                 # started clear of the ground
                 off = TD_TOL if i == EV_TD and g0[i] > 2.0 * TD_TOL else 0.0
-                s = _locate(z, h, i, g0, g1, phase, cmd, mode, p, pc, xs, zs, tan, nrm, mu, out,
-                            ws, ist, off)  # fmt: skip
+                s = _locate(z, h, i, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, ist,
+                            out, ws, off)  # fmt: skip
                 if i == EV_APEX:
                     s_apex = s
                 elif ev < 0 or s < s_ev:
                     ev = i
                     s_ev = s
         if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
-            _record(K_APEX, t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
+            _record(K_APEX, t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
                     ev_kind, ev_z, ev_info)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
@@ -540,52 +688,46 @@ def advance_interval(
             continue
         fsal = False
         if s_ev > 0.0:
-            dopri_step(z, s_ev, cmd, mode, stance, p, pc, z1, zerr, ws, True)
+            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, True)
             ist[S_NFEV] += 6
             for i in range(NZ):
                 z[i] = z1[i]
         t += s_ev
         te = t_tick + t
-        if ev == EV_TD:
-            _touchdown(z, te, p, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws)
-            phase = STANCE
-            ft = ws[14]
-            contact_force_terrain(z, cmd, mode, p, nrm, ft, ws)
-            if ft[1] <= 0.0:  # touch-and-go: the impact leaves no compressive force
-                phase = FLIGHT
-                _liftoff(te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
-        elif ev == EV_LO:
-            phase = FLIGHT
-            _liftoff(te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
-        else:
-            _fail(_EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        if ev >= EV_FIRST_FALL:
+            _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
+        contact = _switch(ev, z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
+                          ev_z, ev_info, ws)  # fmt: skip
+        if contact < 0:
             return
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
             _fail(FAIL_ZENO, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        event_values(z, phase, cmd, mode, p, xs, zs, tan, nrm, mu, g0, ws)
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
         code = _failing(g0)
-        if code != FAIL_NONE:  # e.g. the impact leaves the contact force outside the cone
+        if code != FAIL_NONE:
             _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
-    """One log row at the tick start. lam_ready: event_values just computed the stance
-    contact force (terrain frame) into ws[14]."""
+def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
+    """One log row at the tick start. lam_ready: event_values just computed the contact
+    force (world frame) into ws[13]."""
     tau, ud, v = ws[10], ws[11], ws[14]
-    if phase == STANCE:
+    if contact != FLIGHT:
         if not lam_ready:
-            contact_force_terrain(z, cmd, mode, p, nrm, v, ws)
+            contact_force(z, cmd, act, contact, fst, p, ws)
+        _to_terrain_frame(ws[13], fst[F_NX], fst[F_NY], v)
         row[C_LAM] = v[0]
         row[C_LAM + 1] = v[1]
     else:
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
     q, qd, u = _split(z, ws)
-    actuator(q, qd, u, cmd, mode, p, tau, ud)
+    actuator(q, qd, u, cmd, act, p, tau, ud)
     row[C_T] = t
     for i in range(5):
         row[C_Q + i] = q[i]
@@ -597,7 +739,8 @@ def log_row(z, phase, cmd, mode, t, p, nrm, row, ws, lam_ready=False):
         row[C_P + i] = tau[i] * ud[i]
     row[C_WPOS] = z[W_POS_A]
     row[C_WPOS + 1] = z[W_POS_L]
-    row[C_PHASE] = phase
+    row[C_PHASE] = 0.0 if contact == FLIGHT else 1.0
+    row[C_CONTACT] = contact
     row[C_KE] = kinetic_energy(q, qd, p)
     row[C_PE] = potential_energy(q, p)
     spring_energies(q, u, p, v)
@@ -610,7 +753,7 @@ def apply_command(z, cmd, opts, p):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,
     so the energy accounts stay closed. Force level: optional saturation at the limits."""
-    if int(opts[O_MODE]) == MOTOR:
+    if int(opts[O_ACT]) == MOTOR:
         for j, (kk, rest) in enumerate(((P_KA, P_ALPHA0), (P_KL, P_L0))):
             d_old = p[rest] + z[IU + j] - z[IQ + 3 + j]
             d_new = p[rest] + cmd[j] - z[IQ + 3 + j]
@@ -622,6 +765,26 @@ def apply_command(z, cmd, opts, p):
     elif opts[O_SAT] > 0.0:
         cmd[0] = min(max(cmd[0], -opts[O_LIMA]), opts[O_LIMA])
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
+
+
+@njit(cache=True, error_model="numpy")
+def place_stance(z, p, mu, xs, zs, tan, ist, fst):
+    """Pin a foot that starts on the terrain where it stands (stick on its segment); the
+    first tick re-chooses the mode if the command makes sticking inadmissible."""
+    f = np.empty(2)
+    foot(z[IQ : IQ + 5], p, f)
+    seg = segment_of(f[0], xs)
+    pc = np.array([f[0], tr.height(f[0], xs, zs, tan)])
+    g = np.empty(_contact.N_G)
+    segment_geometry(seg, mu, xs, zs, tan, g)
+    ist[S_SEG] = seg
+    ist[S_VERTEX] = -1
+    ist[S_SIGN] = 0
+    ws = dyn_workspace()
+    q = z[IQ : IQ + 5]
+    qd = z[IQD : IQD + 5]
+    project_to_contact_ws(q, qd, p, pc, ws)
+    _contact.enter_mode(_contact.C_STICK, z, p, mu, xs, zs, tan, g, ist, fst)
 
 
 _PTR = types.CPointer(types.float64)
@@ -659,7 +822,8 @@ def run_chunk(
             qdc[i] = z[IQD + i]
         uc[0] = z[IU]
         uc[1] = z[IU + 1]
-        ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, ist[S_PHASE], cparams.ctypes, cparams.size,
+        phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
+        ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
         apply_command(z, cmd, opts, p)
         advance_interval(

@@ -1,13 +1,15 @@
 """Simulation results: logged channels, events, per-stride summaries, save/load.
 
 File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result", version 1):
-- ``log``: float64 (N, 28), one row per control tick at the tick's start; columns are named
+- ``log``: float64 (N, 29), one row per control tick at the tick's start; columns are named
   in ``meta.columns``: t, q0..q4, qd0..qd4, u0..u1, ud0..ud1, tau0..tau1, lam_t, lam_n (contact
   force in the terrain frame), phase (0 flight / 1 stance), ke, pe, se0..se1 (spring
-  energies), P0..P1 (motor power), Wpos0..Wpos1 (cumulative positive motor work);
-- ``ev_t``, ``ev_kind`` (1 touch-down, 2 lift-off, 3 apex, 4 failure), ``ev_z`` (state
-  at the event, layout of ``meta.state_layout``), ``ev_info`` (contact x, y, normal x, y,
-  impact loss or failure code);
+  energies), P0..P1 (motor power), Wpos0..Wpos1 (cumulative positive motor work), contact
+  (0 flight, 1 stick, 2 slide);
+- ``ev_t``, ``ev_kind`` (1 touch-down, 2 lift-off, 3 apex, 4 failure, 5 stick, 6 slide,
+  7 impact of a sliding foot at a concave vertex), ``ev_z`` (state at the event, layout of
+  ``meta.state_layout``), ``ev_info`` (contact x, y, normal x, y, impact loss or failure
+  code, contact mode after the event: 0 flight, 1 stick, +-2 slide forward/backward);
 - ``final_state``: the state at the end of the run;
 - ``meta``: a JSON string: format, version, params, terrain, controller, control rate,
   duration, integrator options, failure reason and time.
@@ -30,22 +32,9 @@ from ..params import RobotParams
 from . import core
 
 FORMAT = "monopod-result"
-VERSION = 1
-COLUMNS = (
-    ["t"]
-    + [f"q{i}" for i in range(5)]
-    + [f"qd{i}" for i in range(5)]
-    + ["u0", "u1", "ud0", "ud1"]
-    + ["tau0", "tau1", "lam_t", "lam_n", "phase", "ke", "pe", "se0", "se1", "P0", "P1"]
-    + ["Wpos0", "Wpos1"]
-)
-assert len(COLUMNS) == core.NCOL
-STATE_LAYOUT = (
-    [f"q{i}" for i in range(5)]
-    + [f"qd{i}" for i in range(5)]
-    + ["u0", "u1"]
-    + ["Wpos0", "Wpos1", "Wnet0", "Wnet1", "Wjoint", "Ddamp", "Eimpact"]
-)
+VERSION = 2
+COLUMNS = core.COLUMNS
+STATE_LAYOUT = core.STATE
 FAILURES = {
     core.FAIL_NONE: "",
     core.FAIL_LOW: "main body less than 0.5 l0 above the terrain",
@@ -53,19 +42,25 @@ FAILURES = {
     core.FAIL_SHORT: "leg shorter than 0.5 l0",
     core.FAIL_LONG: "leg longer than 1.5 l0",
     core.FAIL_NONFINITE: "non-finite state",
-    core.FAIL_SLIP: "foot slipped (|lambda_t| > mu lambda_n)",
-    core.FAIL_ZENO: (
-        "contact chattering: the foot is driven into the ground at zero normal "
-        "force (the no-slip point contact has no consistent mode; it would slip)"
+    core.FAIL_INCONSISTENT: (
+        "inconsistent contact: no contact mode is admissible (the foot is driven into the "
+        "ground at zero normal force; Painleve's paradox of rigid contact, possible only "
+        "for the pinned foot or a friction coefficient above the well-posed range)"
     ),
+    core.FAIL_ZENO: "Zeno: more than 16 contact events in one control tick",
     core.FAIL_STEP: "integrator step size underflow",
     core.FAIL_SINGULAR: "singular mass matrix",
 }
+# numerical breakdowns, never physical falls
+NUMERICAL_FAILURES = (core.FAIL_NONFINITE, core.FAIL_ZENO, core.FAIL_STEP, core.FAIL_SINGULAR)
 EVENT_NAMES = {
     core.K_TOUCHDOWN: "touchdown",
     core.K_LIFTOFF: "liftoff",
     core.K_APEX: "apex",
     core.K_FAIL: "failure",
+    core.K_STICK: "stick",
+    core.K_SLIDE: "slide",
+    core.K_IMPACT: "impact",
 }
 
 
@@ -120,6 +115,11 @@ class SimulationResult:
         return self.log[:, core.C_PHASE].astype(np.int8)
 
     @property
+    def contact(self) -> np.ndarray:
+        """Contact mode per tick: 0 flight, 1 stick, 2 slide."""
+        return self.log[:, core.C_CONTACT].astype(np.int8)
+
+    @property
     def energy(self) -> np.ndarray:
         """Mechanical energy: kinetic + gravitational + springs."""
         return self.kinetic + self.potential + self.spring.sum(axis=1)
@@ -129,7 +129,7 @@ class SimulationResult:
         """|lambda_t| / lambda_n per tick (NaN in flight): the friction a no-slip foot needs."""
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.abs(self.lam[:, 0]) / self.lam[:, 1]
-        return np.where(self.phase == 1, r, np.nan)
+        return np.where(self.phase == core.STANCE, r, np.nan)
 
     def si(self) -> dict[str, np.ndarray]:
         """The main channels in SI units, keyed with their unit (for people and plots)."""
@@ -203,7 +203,7 @@ class SimulationResult:
         A touch-down whose impact leaves no compressive force (an immediate lift-off, a
         "touch-and-go") does not start a stride. Normalized: duration, distance (between the
         contact points), average speed, positive motor work (per joint and total), impact loss
-        at the stride's touch-down, COT.
+        at the stride's touch-down, slip distance of the foot, COT.
         """
         td = np.flatnonzero(self.ev_kind == core.K_TOUCHDOWN)
         # a touch-and-go (lift-off at the impact instant) does not start a stride
@@ -232,6 +232,7 @@ class SimulationResult:
             "positive_work": w,
             "positive_work_joint": wpos.reshape(n, 2),
             "impact_loss": self.ev_info[a, 4],
+            "slip": self.ev_z[b][:, core.SLIP] - self.ev_z[a][:, core.SLIP],
             "cot": cot,
         }
 
@@ -268,6 +269,10 @@ class SimulationResult:
             "joint_work_J": float(self.final_state[core.W_JOINT] * u.energy_J),
             "damper_dissipation_J": float(self.final_state[core.D_DAMP] * u.energy_J),
             "impact_loss_J": float(self.final_state[core.E_IMPACT] * u.energy_J),
+            "friction_dissipation_J": float(self.final_state[core.D_FRIC] * u.energy_J),
+            "friction": self.meta.get("friction"),
+            "slip_distance_cm": float(self.final_state[core.SLIP] * u.factor("length_cm")),
+            "time_sliding_s": float(self.final_state[core.T_SLIDE] * u.time_s),
             "peak_tau_hip_Nm": float(tau_peak[0] * u.energy_J),
             "peak_force_leg_N": float(tau_peak[1] * u.force_N),
             "limit_violations": {
@@ -335,7 +340,8 @@ class SimulationResult:
         n_ev = arrays["ev_t"].shape[0] if arrays["ev_t"].ndim == 1 else -1
         shapes = {
             "log": (arrays["log"].shape[0] if arrays["log"].ndim == 2 else -1, core.NCOL),
-            "ev_t": (n_ev,), "ev_kind": (n_ev,), "ev_z": (n_ev, core.NZ), "ev_info": (n_ev, 5),
+            "ev_t": (n_ev,), "ev_kind": (n_ev,), "ev_z": (n_ev, core.NZ),
+            "ev_info": (n_ev, core.N_EV_INFO),
             "final_state": (core.NZ,),
         }
         for key, want in shapes.items():

@@ -1,0 +1,459 @@
+"""Coulomb point contact on a piecewise-linear terrain: modes, their selection, impacts.
+
+Three contact modes (layout.FLIGHT, STICK, SLIDE). The flow of each is in `contact_dynamics`;
+which mode holds after a touch-down or a transition is decided here, by the single-contact
+complementarity problem at acceleration level (the event-driven scheme of Pfeiffer and
+Glocker). With W = Jc M^-1 Jc^T and b = Jc M^-1 (S^T tau - h) + Jc' q' (the foot's
+acceleration at zero force), a = W lambda + b, and
+
+- stick: lambda = -W^-1 b inside the stick cone (lambda_n >= 0, |lambda_t| <= mu lambda_n;
+  at a concave vertex the cone spanned by both segments' cones);
+- slide with sign s: lambda = lambda_n (n - mu s t), lambda_n = -n.b / (n.W d) >= 0, and,
+  starting from v_t = 0, s a_t > 0;
+- flight: lambda = 0 and the free acceleration leaves the terrain (n.b >= 0).
+
+Each candidate gets a margin (the least of its inequalities). A margin above MARGIN_TOL
+decides; at a switching point several margins vanish together (the force on the cone's
+edge as the stick ends, lambda_n and n.b both zero at a lift-off), and the tie is decided at
+the next derivative order: the margins' rates along each candidate's own flow (b' in place
+of b). No admissible candidate is the Painleve paradox of rigid contact: the run ends as an
+"inconsistent contact" (possible only for mu above the well-posed range, see
+`sliding_well_posed_mu`, or for the pinned mu = inf contact).
+
+Impacts are fully plastic in the normal direction; the tangential impulse sticks the foot if
+it lies inside the cone, else it lies on the cone's edge and the foot slides on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .. import terrain as tr
+from ..model._generated import foot, kinetic_energy
+from ..model.dynamics import (
+    forward_dynamics_flat,
+    forward_dynamics_slide_flat,
+    free_foot_terms,
+    sea_motor_velocity_for_torque,
+    sea_torque,
+    solve_mass,
+)
+from .layout import (
+    F_DX,
+    F_DY,
+    F_ELX,
+    F_ELY,
+    F_ERX,
+    F_ERY,
+    F_N1X,
+    F_N1Y,
+    F_N2X,
+    F_N2Y,
+    F_NX,
+    F_NY,
+    F_PCX,
+    F_PCY,
+    F_XA,
+    F_XB,
+    FAIL_INCONSISTENT,
+    FAIL_NONE,
+    FAIL_SINGULAR,
+    FLIGHT,
+    FORCE,
+    IQ,
+    IQD,
+    IU,
+    S_CONTACT,
+    S_SEG,
+    S_SIGN,
+    S_VERTEX,
+    SLIDE,
+    STICK,
+)
+
+MARGIN_TOL = 1e-9  # [m0 g, g]: margins this small are switching points, decided by rates
+RATE_STEP = 1e-6  # [sqrt(l0/g)]: the Euler step along a candidate's flow for its margin rate
+V_STICK = 1e-9  # [sqrt(g l0)]: a tangential foot speed below this counts as at rest
+INF = math.inf
+
+# candidates of the mode selection
+C_STICK, C_SLIDE_A, C_SLIDE_B, C_FLIGHT = 0, 1, 2, 3
+# candidate geometry array g: slide A (normal, segment, sign), slide B (same), stick cone
+# edges (right, left), lift-off normals (n1, n2), the contact's reporting normal
+(G_NAX, G_NAY, G_SEGA, G_SA, G_NBX, G_NBY, G_SEGB, G_SB, G_ERX, G_ERY, G_ELX, G_ELY, G_N1X,
+ G_N1Y, G_N2X, G_N2Y, G_NX, G_NY) = range(18)  # fmt: skip
+N_G = 18
+
+
+# -- terrain segments ---------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_of(x, xs):
+    """Terrain segment under x: i covers [xs[i], xs[i+1]) (-1 left of xs[0], n-1 right of
+    xs[-1]); a plane (one breakpoint) is the single segment 0."""
+    if xs.shape[0] == 1:
+        return 0
+    return tr._locate(xs, x)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_slope(i, xs, zs, tan_slope):
+    if xs.shape[0] == 1:
+        return tan_slope
+    return tan_slope + tr._segment_slope(i, xs, zs)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_normal(i, xs, zs, tan_slope, out):
+    s = segment_slope(i, xs, zs, tan_slope)
+    r = math.sqrt(1.0 + s * s)
+    out[0] = -s / r
+    out[1] = 1.0 / r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_range(i, xs):
+    n = xs.shape[0]
+    if n == 1:
+        return -INF, INF
+    lo = -INF if i < 0 else xs[i]
+    hi = INF if i >= n - 1 else xs[i + 1]
+    return lo, hi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _unit(x, y, out, k):
+    r = math.sqrt(x * x + y * y)
+    out[k] = x / r
+    out[k + 1] = y / r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+@njit(cache=True, error_model="numpy")
+def segment_geometry(i, mu, xs, zs, tan_slope, g):
+    """Candidates on the plain segment i: slide forward (A) or backward (B), the segment's
+    stick cone (edges n +- mu t; mu = inf: the half plane, edges +-t), lift-off normal n."""
+    segment_normal(i, xs, zs, tan_slope, g[G_NAX:])
+    nx, ny = g[G_NAX], g[G_NAY]
+    tx, ty = ny, -nx
+    g[G_SEGA] = i
+    g[G_SA] = 1.0
+    g[G_NBX], g[G_NBY], g[G_SEGB], g[G_SB] = nx, ny, i, -1.0
+    if math.isinf(mu):
+        g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = tx, ty, -tx, -ty
+    else:
+        _unit(nx + mu * tx, ny + mu * ty, g, G_ERX)
+        _unit(nx - mu * tx, ny - mu * ty, g, G_ELX)
+    g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = nx, ny, nx, ny
+    g[G_NX], g[G_NY] = nx, ny
+
+
+@njit(cache=True, error_model="numpy")
+def vertex_geometry(v, mu, xs, zs, tan_slope, g):
+    """Candidates of a foot wedged in the concave vertex v (between segments L = v-1 and
+    R = v): slide out forward along R (A) or backward along L (B); the stick cone spanned by
+    both segments' cones (right edge n_L + mu t_L, left edge n_R - mu t_R; a cone of 180 deg
+    or more becomes the half plane of the bisector); lift-off must clear both segments."""
+    segment_normal(v - 1, xs, zs, tan_slope, g[G_NBX:])
+    segment_normal(v, xs, zs, tan_slope, g[G_NAX:])
+    lx, ly = g[G_NBX], g[G_NBY]
+    rx, ry = g[G_NAX], g[G_NAY]
+    g[G_SEGA], g[G_SA], g[G_SEGB], g[G_SB] = v, 1.0, v - 1, -1.0
+    _unit(lx + rx, ly + ry, g, G_NX)
+    wide = math.isinf(mu)
+    if not wide:
+        _unit(lx + mu * ly, ly - mu * lx, g, G_ERX)  # t_L = (l_y, -l_x)
+        _unit(rx - mu * ry, ry + mu * rx, g, G_ELX)
+        wide = _cross(g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY]) <= 0.0
+    if wide:
+        bx, by = g[G_NX], g[G_NY]
+        g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = by, -bx, -by, bx
+    g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = lx, ly, rx, ry
+
+
+# -- flows --------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def actuator(q, qd, u, cmd, act, p, tau, ud):
+    """Joint torques and motor velocities of the SEAs under the held command."""
+    if act == FORCE:
+        tau[0] = cmd[0]
+        tau[1] = cmd[1]
+        sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
+    else:
+        ud[0] = cmd[2]
+        ud[1] = cmd[3]
+        sea_torque(q, qd, u, ud, p, tau)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
+                     col):  # fmt: skip
+    """q'' and the contact force lam (world frame) in the given contact mode."""
+    if contact == SLIDE:
+        return forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B,
+                                           A, h, jd, col)  # fmt: skip
+    return forward_dynamics_flat(q, qd, tau, p, contact == STICK, qdd, lam, M, L, J, B, A, h,
+                                 jd, col)  # fmt: skip
+
+
+# -- mode selection -----------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b):
+    """Margin of candidate c at (q, qd, u): the least of its admissibility inequalities."""
+    actuator(q, qd, u, cmd, act, p, tau, ud)
+    if not free_foot_terms(q, qd, tau, p, b, ws):
+        return -INF
+    A = ws[4]
+    if c == C_FLIGHT:
+        return min(g[G_N1X] * b[0] + g[G_N1Y] * b[1], g[G_N2X] * b[0] + g[G_N2Y] * b[1])
+    if c == C_STICK:
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        lx = -(A[1, 1] * b[0] - A[0, 1] * b[1]) / det
+        ly = -(-A[1, 0] * b[0] + A[0, 0] * b[1]) / det
+        return min(_cross(g[G_ERX], g[G_ERY], lx, ly), _cross(lx, ly, g[G_ELX], g[G_ELY]))
+    k = G_NAX if c == C_SLIDE_A else G_NBX
+    nx, ny, s = g[k], g[k + 1], g[k + 3]
+    tx, ty = ny, -nx
+    dx = nx - mu * s * tx
+    dy = ny - mu * s * ty
+    den = nx * (A[0, 0] * dx + A[0, 1] * dy) + ny * (A[1, 0] * dx + A[1, 1] * dy)
+    if not den > 0.0:
+        return -INF
+    ln = -(nx * b[0] + ny * b[1]) / den
+    if moving:
+        return ln
+    ax = A[0, 0] * dx * ln + A[0, 1] * dy * ln + b[0]
+    ay = A[1, 0] * dx * ln + A[1, 1] * dy * ln + b[1]
+    return min(ln, s * (tx * ax + ty * ay))
+
+
+@njit(cache=True, error_model="numpy")
+def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc):
+    """d(margin)/dt along candidate c's own flow (one Euler step of RATE_STEP)."""
+    tau, ud, qdd, lam, b, q1, qd1, u1 = sc[0:2], sc[2:4], sc[4:9], sc[9:11], sc[11:13], \
+        sc[13:18], sc[18:23], sc[23:25]
+    actuator(q, qd, u, cmd, act, p, tau, ud)
+    M, L, J, B, A, h, jd, col, _, _ = ws
+    if c == C_FLIGHT:
+        contact = FLIGHT
+        nx = ny = dx = dy = 0.0
+    elif c == C_STICK:
+        contact = STICK
+        nx = ny = dx = dy = 0.0
+    else:
+        k = G_NAX if c == C_SLIDE_A else G_NBX
+        nx, ny, s = g[k], g[k + 1], g[k + 3]
+        contact = SLIDE
+        dx = nx - mu * s * ny
+        dy = ny + mu * s * nx
+    if not contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A,
+                            h, jd, col):  # fmt: skip
+        return -INF
+    for i in range(5):
+        q1[i] = q[i] + RATE_STEP * qd[i]
+        qd1[i] = qd[i] + RATE_STEP * qdd[i]
+    u1[0] = u[0] + RATE_STEP * ud[0]
+    u1[1] = u[1] + RATE_STEP * ud[1]
+    m1 = _margin(c, q1, qd1, u1, cmd, act, p, mu, moving, g, ws, tau, ud, b)
+    return (m1 - m0) / RATE_STEP
+
+
+@njit(cache=True, error_model="numpy")
+def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc):
+    """The admissible candidate (C_STICK, C_SLIDE_A, C_SLIDE_B, C_FLIGHT) of the contact
+    described by g, or -1 if none is (an inconsistent contact). moving_sign: the sign of the
+    foot's tangential velocity (0 at rest): a moving foot can only slide on or fly."""
+    tau, ud, b = sc[0:2], sc[2:4], sc[11:13]
+    m = np.full(4, -INF)
+    for c in range(4):
+        if c == C_STICK and moving_sign != 0:
+            continue
+        if c == C_SLIDE_A or c == C_SLIDE_B:
+            if math.isinf(mu):
+                continue
+            sgn = g[G_SA] if c == C_SLIDE_A else g[G_SB]
+            if moving_sign != 0 and sgn != moving_sign:
+                continue
+        m[c] = _margin(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, ws, tau, ud, b)
+    best = int(np.argmax(m))
+    if m[best] > MARGIN_TOL:
+        return best
+    # a switching point: decide by the margins' rates along each candidate's own flow
+    best = -1
+    rate_best = -INF
+    for c in range(4):
+        if m[c] >= -MARGIN_TOL:
+            r = _margin_rate(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, m[c], ws, sc)
+            if r > rate_best:
+                best = c
+                rate_best = r
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def foot_velocity(q, qd, J, out):
+    out[0] = 0.0
+    out[1] = 0.0
+    for i in range(5):
+        out[0] += J[0, i] * qd[i]
+        out[1] += J[1, i] * qd[i]
+
+
+@njit(cache=True, error_model="numpy")
+def enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst):
+    """Set the run state for candidate c of the contact g; returns the contact mode."""
+    if c == C_FLIGHT:
+        ist[S_CONTACT] = FLIGHT
+        return FLIGHT
+    f = np.empty(2)
+    foot(z[IQ : IQ + 5], p, f)
+    fst[F_PCX] = f[0]
+    fst[F_PCY] = f[1]
+    if c == C_STICK:
+        ist[S_CONTACT] = STICK
+        fst[F_NX], fst[F_NY] = g[G_NX], g[G_NY]
+        fst[F_ERX], fst[F_ERY], fst[F_ELX], fst[F_ELY] = g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY]
+        fst[F_N1X], fst[F_N1Y], fst[F_N2X], fst[F_N2Y] = g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y]
+        return STICK
+    k = G_NAX if c == C_SLIDE_A else G_NBX
+    nx, ny, seg, s = g[k], g[k + 1], int(g[k + 2]), g[k + 3]
+    ist[S_CONTACT] = SLIDE
+    ist[S_SEG] = seg
+    ist[S_SIGN] = int(s)
+    ist[S_VERTEX] = -1
+    fst[F_NX], fst[F_NY] = nx, ny
+    fst[F_DX] = nx - mu * s * ny
+    fst[F_DY] = ny + mu * s * nx
+    fst[F_N1X], fst[F_N1Y], fst[F_N2X], fst[F_N2Y] = nx, ny, nx, ny
+    fst[F_XA], fst[F_XB] = segment_range(seg, xs)
+    return SLIDE
+
+
+@njit(cache=True, error_model="numpy")
+def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
+    """Choose and enter the mode a foot on the terrain takes now (after a touch-down impact,
+    a transition, or a new command): the contact is the current segment, or the concave
+    vertex the foot is wedged in. Returns the new contact mode, or -FAIL_* on failure."""
+    q, qd, u = sc[25:30], sc[30:35], sc[35:37]
+    for i in range(5):
+        q[i] = z[IQ + i]
+        qd[i] = z[IQD + i]
+    u[0] = z[IU]
+    u[1] = z[IU + 1]
+    v = ist[S_VERTEX]
+    if v >= 0:
+        vertex_geometry(v, mu, xs, zs, tan_slope, g)
+        moving = 0
+    else:
+        segment_geometry(ist[S_SEG], mu, xs, zs, tan_slope, g)
+        tau, ud, b = sc[0:2], sc[2:4], sc[11:13]
+        actuator(q, qd, u, cmd, act, p, tau, ud)
+        if not free_foot_terms(q, qd, tau, p, b, ws):
+            return -FAIL_SINGULAR
+        vf = sc[37:39]
+        foot_velocity(q, qd, ws[2], vf)
+        vt = g[G_NY] * vf[0] - g[G_NX] * vf[1]
+        moving = 0 if abs(vt) <= V_STICK else (1 if vt > 0.0 else -1)
+    c = choose_mode(q, qd, u, cmd, act, p, mu, moving, g, ws, sc)
+    if c < 0:
+        return -FAIL_INCONSISTENT
+    return enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst)
+
+
+@njit(cache=True, error_model="numpy")
+def plastic_impact(z, p, mu, nx, ny, cone, ws, sc, always_stick=False):
+    """Fully plastic impact of the foot on a segment of normal n (world frame), with Coulomb
+    friction: the impulse that stops the foot if it lies inside the cone (cone: the edges
+    e_r, e_l; None-like zeros mean the segment's own cone), else the one on the cone's edge
+    that stops the normal motion only (always_stick: the stopping impulse whatever its
+    direction, for a foot caught in a concave vertex). Velocities in z are updated in place; returns
+    (kinetic energy lost, +-1 the sliding sign or 0 if the foot sticks)."""
+    q, qd = sc[25:30], sc[30:35]
+    for i in range(5):
+        q[i] = z[IQ + i]
+        qd[i] = z[IQD + i]
+    ke0 = kinetic_energy(q, qd, p)
+    tau, b = sc[0:2], sc[11:13]
+    tau[0] = tau[1] = 0.0  # W and the Jacobian only; b is not used
+    free_foot_terms(q, qd, tau, p, b, ws)
+    J, B, A = ws[2], ws[3], ws[4]
+    v = sc[37:39]
+    foot_velocity(q, qd, J, v)
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    px = -(A[1, 1] * v[0] - A[0, 1] * v[1]) / det
+    py = -(-A[1, 0] * v[0] + A[0, 0] * v[1]) / det
+    tx, ty = ny, -nx
+    if cone[0] == 0.0 and cone[1] == 0.0:
+        inside = math.isinf(mu) or abs(tx * px + ty * py) <= mu * (nx * px + ny * py)
+    else:
+        inside = _cross(cone[0], cone[1], px, py) >= 0.0 and _cross(px, py, cone[2],
+                                                                   cone[3]) >= 0.0
+    sign = 0
+    if not (inside or always_stick):
+        vt = tx * v[0] + ty * v[1]
+        sign = 1 if vt > 0.0 else -1
+        dx = nx - mu * sign * tx
+        dy = ny - mu * sign * ty
+        den = nx * (A[0, 0] * dx + A[0, 1] * dy) + ny * (A[1, 0] * dx + A[1, 1] * dy)
+        pn = -(nx * v[0] + ny * v[1]) / den
+        px = pn * dx
+        py = pn * dy
+    for i in range(5):
+        qd[i] += B[i, 0] * px + B[i, 1] * py
+        z[IQD + i] = qd[i]
+    return ke0 - kinetic_energy(q, qd, p), sign
+
+
+def sliding_well_posed_mu(params, max_angle_deg: float = 75.0, samples: int = 20000,
+                          seed: int = 0) -> dict:
+    """The largest mu for which the sliding mode is consistent everywhere sampled: the
+    minimum over robot configurations and terrain angles of W_nn / |W_nt| (W in the terrain
+    frame). Above it, n.W d can vanish and a sliding foot can meet the Painleve paradox.
+
+    Configurations: pitch and hip angle within +-60 deg, leg 0.5..1.5 l0 (the non-falling
+    workspace); terrain angle within +-max_angle_deg. Returns the minimum and its argument;
+    the minimum over the angle is taken exactly for each sampled configuration."""
+    from ..model._generated import contact_jacobian, mass_matrix
+
+    p = params.array()
+    rng = np.random.default_rng(seed)
+    best = (INF, None, None)
+    M = np.empty((5, 5))
+    J = np.empty((2, 5))
+    th_max = math.radians(max_angle_deg)
+    ths = np.linspace(-th_max, th_max, 301)
+    for _ in range(samples):
+        q = np.array([0.0, 1.0, rng.uniform(-1.05, 1.05), rng.uniform(-1.05, 1.05),
+                      rng.uniform(0.5, 1.5)])  # fmt: skip
+        mass_matrix(q, p, M)
+        contact_jacobian(q, p, J)
+        W = J @ np.linalg.solve(M, J.T)
+        n = np.stack([-np.sin(ths), np.cos(ths)], axis=1)
+        t = np.stack([n[:, 1], -n[:, 0]], axis=1)
+        wnn = np.einsum("ki,ij,kj->k", n, W, n)
+        wnt = np.abs(np.einsum("ki,ij,kj->k", n, W, t))
+        with np.errstate(divide="ignore"):
+            r = np.where(wnt > 0, wnn / wnt, INF)
+        k = int(np.argmin(r))
+        if r[k] < best[0]:
+            best = (float(r[k]), q.copy(), float(np.degrees(ths[k])))
+    return {"mu_max": best[0], "q": best[1], "terrain_angle_deg": best[2],
+            "samples": samples, "max_angle_deg": max_angle_deg}
+
+
+__all__ = [
+    "FAIL_NONE",
+    "choose_mode",
+    "plastic_impact",
+    "segment_geometry",
+    "settle",
+    "sliding_well_posed_mu",
+    "solve_mass",
+    "vertex_geometry",
+]

@@ -1,0 +1,255 @@
+"""Coulomb contact: the stick / slide / flight mode the complementarity problem admits,
+sliding against an independent re-integration, impacts with friction, the energy account
+with friction, the pinned contact's inconsistent case, and the well-posed friction range."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from monopod import Monopod, RobotParams, terrain
+from monopod.control.raibert import raibert_hopper
+from monopod.simulator import State, contact, core, passive, simulate
+
+P = RobotParams.reference()
+M = Monopod(P)
+DATA = Path(__file__).parent / "data"
+
+
+def account(z: np.ndarray) -> float:
+    q, qd, u = z[:5], z[5:10], z[10:12]
+    return (M.energy(q, qd) + M.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
+            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+
+
+def standing_on_slope(deg: float, x: float = 0.3) -> tuple[State, terrain.Terrain]:
+    """At rest, leg vertical (gamma = 0), foot on the slope: every body's centre of mass is
+    straight above the foot and the leg spring carries the weight, so the stick force is
+    vertical (lambda_t / lambda_n = tan(theta) in the terrain frame: friction holds uphill)."""
+    ter = terrain.Slope(deg)
+    u_l = 1.0 / P.k_l  # the spring force that carries m0 g = 1
+    return State(q=(x, ter.height(x) + 1.0, 0.0, 0.0, 1.0), u=(0.0, u_l), phase="stance"), ter
+
+
+@pytest.mark.parametrize("mu", [0.5, 1.0])
+def test_mode_at_rest_on_a_slope_is_stick_iff_tan_theta_le_mu(mu):
+    crit = math.degrees(math.atan(mu))
+    for deg, want in ((crit - 0.5, core.STICK), (crit + 0.5, core.SLIDE)):
+        st, ter = standing_on_slope(deg)
+        r = simulate(P, ter, passive(st.u), duration=0.02, initial_state=st, friction=mu)
+        assert r.contact[0] == want, (deg, r.contact[:3])
+        if want == core.STICK:
+            # the precondition: the stick force is vertical, its ratio tan(theta)
+            lt, ln = r.lam[0]
+            assert lt / ln == pytest.approx(math.tan(math.radians(deg)), rel=1e-9)
+            assert not r.events("slide")
+        else:
+            lt, ln = r.lam[0]
+            assert lt == pytest.approx(mu * ln, rel=1e-12)  # on the cone's edge, uphill
+            assert M.foot(r.q[-1])[0] < M.foot(r.q[0])[0] - 1e-6  # the foot slides downhill
+
+
+def _slide_rhs_independent(mu, nrm, u):
+    """Sliding on a plane of normal n by a dense 6x6 solve of M q'' - Jc^T d lam_n = S^T tau - h,
+    n^T (Jc q'' + Jc' q') = 0, written from the SPEC's equations with Monopod's public API."""
+    n = np.asarray(nrm)
+    t = np.array([n[1], -n[0]])
+
+    def f(_, y):
+        q, qd = y[:5], y[5:]
+        J = M.contact_jacobian(q)
+        s = np.sign(t @ (J @ qd))
+        d = n - mu * s * t
+        tau = M.sea_torque(q, qd, u, np.zeros(2))
+        K = np.zeros((6, 6))
+        K[:5, :5] = M.mass_matrix(q)
+        K[:5, 5] = -J.T @ d
+        K[5, :5] = n @ J
+        rhs = np.concatenate([np.r_[0, 0, 0, tau] - M.bias(q, qd),
+                              [-n @ M.contact_jacobian_dot_qd(q, qd)]])
+        sol = np.linalg.solve(K, rhs)
+        return np.concatenate([qd, sol[:5]]), sol[5], t @ (J @ qd)
+
+    return f
+
+
+def test_sliding_matches_an_independent_reintegration():
+    mu, deg = 0.5, 35.0
+    st, ter = standing_on_slope(deg)
+    r = simulate(P, ter, passive(st.u), duration=0.6, initial_state=st, friction=mu,
+                 rtol=1e-11, atol=1e-12)
+    assert r.contact[0] == core.SLIDE
+    n = ter.normal(0.3)
+    f = _slide_rhs_independent(mu, n, np.array(st.u))
+    y0 = np.concatenate([r.q[0], r.qd[0]])
+
+    def lift(t, y):
+        return f(t, y)[1]
+
+    lift.terminal = True
+    lift.direction = -1
+    sol = solve_ivp(lambda t, y: f(t, y)[0], (0.0, 0.6), y0, method="DOP853", rtol=1e-12,
+                    atol=1e-13, events=lift, dense_output=True)
+    # compare over the slide, up to the first mode change of either integration
+    ends = [e["t"] for e in r.events() if e["kind"] in ("liftoff", "stick", "slide")
+            and e["t"] > 0]
+    t_end = min([0.6, *ends, *(sol.t_events[0] if sol.t_events[0].size else [])])
+    k = (r.t > 0) & (r.t < t_end - 1e-6)  # at t = 0 the foot is still at rest
+    assert k.sum() > 50
+    ref = sol.sol(r.t[k]).T
+    assert np.abs(ref[:, :5] - r.q[k]).max() < 1e-8
+    assert np.abs(ref[:, 5:] - r.qd[k]).max() < 1e-8
+    # the logged force is the sliding force of the reference
+    ln = np.array([f(0.0, y)[1] for y in ref[::10]])
+    np.testing.assert_allclose(r.lam[k][::10, 1], ln, rtol=1e-7, atol=1e-9)
+    # energy: what sliding took out is friction dissipation
+    assert r.final_state[core.D_FRIC] > 0 and r.final_state[core.SLIP] > 0
+    assert abs(account(r.final_state) - account(_z0(r))) < 1e-9
+
+
+def _z0(r):
+    z = np.zeros(core.NZ)
+    z[:5], z[5:10], z[10:12] = r.q[0], r.qd[0], r.u[0]
+    return z
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_impact_with_friction_respects_cone_complementarity_and_loses_energy(seed):
+    rng = np.random.default_rng(seed)
+    p = P.array()
+    ws = core.workspace()
+    for _ in range(200):
+        mu = float(rng.choice([0.3, 1.0, 3.0]))
+        th = rng.uniform(-1.2, 1.2)
+        n = np.array([-math.sin(th), math.cos(th)])
+        t = np.array([n[1], -n[0]])
+        q = np.array([0.0, 1.0, rng.uniform(-0.5, 0.5), rng.uniform(-0.6, 0.6),
+                      rng.uniform(0.8, 1.2)])  # fmt: skip
+        qd = rng.normal(0, 1.0, 5)
+        J = M.contact_jacobian(q)
+        v = J @ qd
+        if v @ n >= -1e-3:  # only approaching feet strike
+            qd -= np.linalg.pinv(J) @ (n * (v @ n + rng.uniform(0.1, 1.0)))
+        z = np.zeros(core.NZ)
+        z[:5], z[5:10] = q, qd
+        ke0 = M.kinetic_energy(q, qd)
+        loss, sign = contact.plastic_impact(z, p, mu, n[0], n[1], np.zeros(4), ws[0], ws[18])
+        qd1 = z[5:10]
+        W = J @ np.linalg.solve(M.mass_matrix(q), J.T)
+        imp = np.linalg.solve(W, J @ (qd1 - qd))  # the impulse on the foot
+        pn, pt = imp @ n, imp @ t
+        v1 = J @ qd1
+        assert abs(v1 @ n) < 1e-12  # plastic
+        assert pn > 0
+        assert loss == pytest.approx(ke0 - M.kinetic_energy(q, qd1), abs=1e-12)
+        assert loss >= -1e-14
+        if sign == 0:
+            assert np.abs(v1).max() < 1e-12 and abs(pt) <= mu * pn * (1 + 1e-12)
+        else:
+            assert pt == pytest.approx(-mu * sign * pn, rel=1e-10)  # on the cone's edge
+            assert np.sign(v1 @ t) == sign  # friction opposes the slip, which goes on
+            # and the stopping impulse would have been outside the cone
+            p_stick = np.linalg.solve(W, -v)
+            assert abs(p_stick @ t) > mu * (p_stick @ n)
+
+
+def test_energy_account_closes_over_stick_slide_and_flight():
+    for mu, ter in ((0.6, terrain.Rough(sigma=0.03, seed=5)), (1.0, terrain.Slope(12.0))):
+        r = simulate(P, ter, raibert_hopper(speed=0.15), duration_s=4.0,
+                     initial_state=State.apex(1.2, 0.05, terrain=ter), friction=mu,
+                     rtol=1e-10, atol=1e-11)
+        modes = set(np.unique(r.contact))
+        assert modes == {0, 1, 2}, modes  # the run flies, sticks and slides
+        e0 = account(_z0(r))
+        err = max(abs(account(z) - e0) for z in r.ev_z)
+        assert err < 1e-8 * max(1.0, abs(e0)), err
+        assert r.final_state[core.D_FRIC] > 0
+
+
+def test_pinned_contact_follows_the_previous_simulator_then_reports_inconsistency():
+    """mu = inf is the former no-slip pin: the same trajectory (recorded from the simulator
+    before friction was added, tests/data) until the lift-off it cannot resolve, which ends
+    the run as an inconsistent contact instead of chattering."""
+    ref = np.load(DATA / "pinned_flat_raibert_v0.npz")
+    ctl = raibert_hopper(grip=math.inf)  # the law of that recording: no grip limit
+    r = simulate(P, terrain.Flat(), ctl, duration_s=2.0, initial_state=State.apex(1.2, 0.05),
+                 friction=math.inf)
+    assert r.failure_code == core.FAIL_INCONSISTENT
+    t_fail = r.failure_time
+    # the old run chattered there: a lift-off and a touch-down 4e-4 later
+    k_old = np.flatnonzero(np.diff(ref["ev_t"]) < 1e-3)[0]
+    assert t_fail == pytest.approx(ref["ev_t"][k_old], abs=1e-9)
+    n = min(r.t.size, ref["t"].size * 10)
+    rows = np.arange(0, n, 10)
+    rows = rows[r.t[rows] < t_fail]
+    assert np.abs(r.q[rows] - ref["q"][: rows.size]).max() < 1e-9
+    assert np.abs(r.qd[rows] - ref["qd"][: rows.size]).max() < 1e-8
+    old_ev = ref["ev_t"][ref["ev_t"] < t_fail - 1e-6]
+    new_ev = r.ev_t[r.ev_t < t_fail - 1e-6]
+    np.testing.assert_allclose(new_ev, old_ev, atol=1e-9)
+    # from the pinned run's stance state 0.1 before that lift-off, a foot with friction
+    # slides as its normal force vanishes, and leaves cleanly
+    k = int(np.searchsorted(r.t, t_fail - 0.1))
+    assert r.phase[k] == 1
+    st = State(q=tuple(r.q[k]), qd=tuple(r.qd[k]), u=tuple(r.u[k]), phase="stance")
+    f = simulate(P, terrain.Flat(), ctl, duration=0.4, initial_state=st, friction=3.0)
+    assert not f.failed
+    kinds = [e["kind"] for e in f.events()]
+    assert kinds[:2] == ["slide", "liftoff"], kinds
+    t_lo = f.events("liftoff")[0]["t"] + r.t[k]
+    assert abs(t_lo - t_fail) < 0.01  # the same stance, ended by a short slide
+    assert f.events("liftoff")[0]["info"][5] == 0
+
+
+def test_sliding_off_a_convex_vertex_flies_and_into_a_concave_one_strikes():
+    # a foot dragged across a rough patch on a low-friction surface meets both vertex kinds
+    seen = {"impact": 0, "vertex_liftoff": 0}
+    for seed in range(3):
+        r = simulate(P, terrain.Rough(sigma=0.02, seed=seed), raibert_hopper(speed=0.2),
+                     duration_s=6.0, friction=0.25, initial_state=State.apex(1.2, 0.1))
+        assert r.failure_code not in (core.FAIL_INCONSISTENT, core.FAIL_ZENO, core.FAIL_STEP)
+        for e in r.events():
+            if e["kind"] == "impact":
+                seen["impact"] += 1
+                # the foot is at a breakpoint, and its normal velocity vanished
+                f = M.foot(e["z"][:5])
+                assert np.min(np.abs(r.terrain.xs - f[0])) < 1e-9
+                nrm = e["info"][2:4]
+                assert abs(nrm @ (M.contact_jacobian(e["z"][:5]) @ e["z"][5:10])) < 1e-9
+        ev = r.events()
+        for a, b in zip(ev, ev[1:], strict=False):
+            if a["kind"] == "slide" and b["kind"] == "liftoff":
+                xs = r.terrain.xs
+                f = M.foot(b["z"][:5])
+                if np.min(np.abs(xs - f[0])) < 1e-9:
+                    seen["vertex_liftoff"] += 1
+    assert seen["impact"] > 0 and seen["vertex_liftoff"] > 0, seen
+
+
+def test_friction_is_validated_and_recorded():
+    from monopod.errors import ParameterError
+
+    for bad in (0.0, -1.0, float("nan"), "x"):
+        with pytest.raises(ParameterError, match="friction"):
+            simulate(P, duration=0.1, friction=bad)
+    r = simulate(P, duration=0.1, friction=math.inf)
+    assert r.meta["friction"] == "inf" and r.summary()["friction"] == "inf"
+    assert simulate(P, duration=0.1).meta["friction"] == 1.0
+
+
+def test_sliding_is_well_posed_below_the_computed_mu_star():
+    res = contact.sliding_well_posed_mu(P, samples=3000)
+    mu_star = res["mu_max"]
+    assert 3.0 < mu_star < 10.0  # the reference robot: about 5.6
+    q = res["q"]
+    th = math.radians(res["terrain_angle_deg"])
+    n = np.array([-math.sin(th), math.cos(th)])
+    t = np.array([n[1], -n[0]])
+    J = M.contact_jacobian(q)
+    W = J @ np.linalg.solve(M.mass_matrix(q), J.T)
+    # at the minimizer the slide denominator W_nn - mu |W_nt| vanishes at mu = mu*
+    assert n @ W @ n - mu_star * abs(n @ W @ t) == pytest.approx(0.0, abs=1e-12)
