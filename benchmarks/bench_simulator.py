@@ -169,23 +169,23 @@ def kernel_costs(params):
     from monopod.model.dynamics import project_to_contact_ws
 
     @numba.njit
-    def t_rhs(z, cmd, stance, p, n):
+    def t_rhs(z, cmd, contact, fst, p, n):
         ws = core.workspace()
         dz = np.empty(core.NZ)
         acc = 0.0
         for _ in range(n):
-            core.rhs(z, cmd, 0, stance, p, dz, ws)
+            core.rhs(z, cmd, 0, contact, fst, p, dz, ws)
             acc += dz[7]
         return acc
 
     @numba.njit
-    def t_dopri(z, cmd, stance, p, pc, h, n):
+    def t_dopri(z, cmd, contact, fst, p, pc, h, n):
         ws = core.workspace()
         z1 = np.empty(core.NZ)
         ze = np.empty(core.NZ)
         acc = 0.0
         for _ in range(n):
-            core.dopri_step(z, h, cmd, 0, stance, p, pc, z1, ze, ws)
+            core.dopri_step(z, h, cmd, 0, contact, p, fst, pc, z1, ze, ws)
             acc += z1[0]
         return acc
 
@@ -204,22 +204,22 @@ def kernel_costs(params):
         return acc
 
     @numba.njit
-    def t_events(z, phase, cmd, p, xs, zs, tan, nrm, n):
+    def t_events(z, contact, cmd, p, xs, zs, tan, fst, ist, n):
         ws = core.workspace()
         g = np.empty(core.NEV)
         acc = 0.0
         for _ in range(n):
-            core.event_values(z, phase, cmd, 0, p, xs, zs, tan, nrm, 0.0, g, ws)
+            core.event_values(z, contact, cmd, 0, p, xs, zs, tan, fst, ist, g, ws)
             acc += g[0]
         return acc
 
     @numba.njit
-    def t_log(z, phase, cmd, p, nrm, n):
+    def t_log(z, contact, cmd, p, fst, n):
         ws = core.workspace()
         row = np.empty(core.NCOL)
         acc = 0.0
         for k in range(n):
-            core.log_row(z, phase, cmd, 0, k * 1e-3, p, nrm, row, ws)
+            core.log_row(z, contact, cmd, 0, k * 1e-3, p, fst, row, ws)
             acc += row[3]
         return acc
 
@@ -251,19 +251,22 @@ def kernel_costs(params):
     h = 1e-3 / params.units.time_s / 3
     prm = raibert_hopper().params
     xs, zs, tan = terrain.Flat().arrays()
-    nrm = np.array([0.0, 1.0])
+    ist = np.zeros(core.N_IST, dtype=np.int64)
+    fst = np.zeros(core.N_FST)
+    core.place_stance(z, p, 1.0, xs, zs, tan, ist, fst)
     n = 200_000
     out = {}
     for name, fn in [
-        ("rhs flight", lambda k: t_rhs(z, cmd, False, p, k)),
-        ("rhs stance", lambda k: t_rhs(z, cmd, True, p, k)),
-        ("dopri_step flight (7 rhs)", lambda k: t_dopri(z, cmd, False, p, pc, h, k)),
-        ("dopri_step stance (7 rhs + projection)", lambda k: t_dopri(z, cmd, True, p, pc, h, k)),
+        ("rhs flight", lambda k: t_rhs(z, cmd, 0, fst, p, k)),
+        ("rhs stick", lambda k: t_rhs(z, cmd, 1, fst, p, k)),
+        ("dopri_step flight (7 rhs)", lambda k: t_dopri(z, cmd, 0, fst, p, pc, h, k)),
+        ("dopri_step stick (7 rhs + projection)",
+         lambda k: t_dopri(z, cmd, 1, fst, p, pc, h, k)),
         ("project_to_contact", lambda k: t_proj(z, p, pc, k)),
-        ("event_values flight", lambda k: t_events(z, 0, cmd, p, xs, zs, tan, nrm, k)),
-        ("event_values stance (contact-force solve)",
-         lambda k: t_events(z, 1, cmd, p, xs, zs, tan, nrm, k)),
-        ("log_row flight", lambda k: t_log(z, 0, cmd, p, nrm, k)),
+        ("event_values flight", lambda k: t_events(z, 0, cmd, p, xs, zs, tan, fst, ist, k)),
+        ("event_values stick (contact-force solve)",
+         lambda k: t_events(z, 1, cmd, p, xs, zs, tan, fst, ist, k)),
+        ("log_row flight", lambda k: t_log(z, 0, cmd, p, fst, k)),
         ("raibert_step (controller)", lambda k: t_ctrl(z, prm, k)),
     ]:
         fn(10)
@@ -371,8 +374,9 @@ def main(argv=None) -> int:
     print(f"  rtol 1e-6   vs MuJoCo stepping only : {w_loose / w_mjs:.2f}")
     print(f"  rtol 1e-6   vs MuJoCo closed loop   : {w_loose / w_mjc:.2f}")
     res_mb = rows[0][2]["mb"]
+    from monopod.simulator.core import NCOL as core_ncol
     print(f"memory: monopod 150 s result at 1 kHz = {res_mb:.1f} MB "
-          f"({'<' if res_mb < 100 else '>='} 100 MB target); log {n_ticks} x 28 float64")
+          f"({'<' if res_mb < 100 else '>='} 100 MB target); log {n_ticks} x {core_ncol} float64")
     print(f"MuJoCo replay retraces the closed loop bit for bit: {same}; touch-downs in "
           f"parentheses are soft-contact re-contacts after < {a.debounce_ms:g} ms of flight")
     fell = [label for label, _, st_, _ in rows if st_["fell"]]

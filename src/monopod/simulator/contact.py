@@ -131,6 +131,12 @@ def _unit(x, y, out, k):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def jammed(erx, ery):
+    """The stick cone of a jammed wedge (see vertex_geometry) is marked by zero edges."""
+    return erx == 0.0 and ery == 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
@@ -158,8 +164,10 @@ def segment_geometry(i, mu, xs, zs, tan_slope, g):
 def vertex_geometry(v, mu, xs, zs, tan_slope, g):
     """Candidates of a foot wedged in the concave vertex v (between segments L = v-1 and
     R = v): slide out forward along R (A) or backward along L (B); the stick cone spanned by
-    both segments' cones (right edge n_L + mu t_L, left edge n_R - mu t_R; a cone of 180 deg
-    or more becomes the half plane of the bisector); lift-off must clear both segments."""
+    both segments' cones (right edge n_L + mu t_L, left edge n_R - mu t_R); lift-off must
+    clear both segments. If the two cones span 180 deg or more, their sum is the whole plane:
+    the wedge jams (any force holds the foot) until its free motion clears both segments;
+    zero edges mark that case."""
     segment_normal(v - 1, xs, zs, tan_slope, g[G_NBX:])
     segment_normal(v, xs, zs, tan_slope, g[G_NAX:])
     lx, ly = g[G_NBX], g[G_NBY]
@@ -172,8 +180,7 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
         _unit(rx - mu * ry, ry + mu * rx, g, G_ELX)
         wide = _cross(g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY]) <= 0.0
     if wide:
-        bx, by = g[G_NX], g[G_NY]
-        g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = by, -bx, -by, bx
+        g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = 0.0, 0.0, 0.0, 0.0
     g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = lx, ly, rx, ry
 
 
@@ -213,6 +220,8 @@ def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b):
     if c == C_FLIGHT:
         return min(g[G_N1X] * b[0] + g[G_N1Y] * b[1], g[G_N2X] * b[0] + g[G_N2Y] * b[1])
     if c == C_STICK:
+        if jammed(g[G_ERX], g[G_ERY]):
+            return 1.0
         det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
         lx = -(A[1, 1] * b[0] - A[0, 1] * b[1]) / det
         ly = -(-A[1, 0] * b[0] + A[0, 0] * b[1]) / det
@@ -281,6 +290,8 @@ def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc):
             if moving_sign != 0 and sgn != moving_sign:
                 continue
         m[c] = _margin(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, ws, tau, ud, b)
+    if m[C_FLIGHT] > MARGIN_TOL:  # a free motion that clears the terrain: no force needed
+        return C_FLIGHT
     best = int(np.argmax(m))
     if m[best] > MARGIN_TOL:
         return best

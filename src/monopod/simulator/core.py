@@ -50,6 +50,7 @@ from .contact import (
     G_NY,
     actuator,
     contact_dynamics,
+    jammed,
     plastic_impact,
     segment_geometry,
     segment_of,
@@ -97,6 +98,10 @@ from .layout import (
     F_ERX,
     F_ERY,
     F_H,
+    F_N1X,
+    F_N1Y,
+    F_N2X,
+    F_N2Y,
     F_NX,
     F_NY,
     F_PCX,
@@ -351,8 +356,17 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
             contact_force(z, cmd, act, contact, fst, p, ws)
         lam = ws[13]
         if contact == STICK:
-            g[EV_CONE_R] = fst[F_ERX] * lam[1] - fst[F_ERY] * lam[0]
-            g[EV_CONE_L] = lam[0] * fst[F_ELY] - lam[1] * fst[F_ELX]
+            if jammed(fst[F_ERX], fst[F_ERY]):
+                # a jammed wedge holds any force until the free foot acceleration
+                # b = -W lam clears both segments
+                A = ws[0][4]
+                bx = -(A[0, 0] * lam[0] + A[0, 1] * lam[1])
+                by = -(A[1, 0] * lam[0] + A[1, 1] * lam[1])
+                g[EV_CONE_R] = -min(bx * fst[F_N1X] + by * fst[F_N1Y],
+                                    bx * fst[F_N2X] + by * fst[F_N2Y])
+            else:
+                g[EV_CONE_R] = fst[F_ERX] * lam[1] - fst[F_ERY] * lam[0]
+                g[EV_CONE_L] = lam[0] * fst[F_ELY] - lam[1] * fst[F_ELX]
         else:
             nx, ny = fst[F_NX], fst[F_NY]
             g[EV_LO] = lam[0] * nx + lam[1] * ny
@@ -524,7 +538,8 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
     qd_save = ws[16]
     for i in range(5):
         qd_save[i] = z[IQD + i]
-    loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18])
+    loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18],
+                                _contact.jammed(cone[0], cone[1]))
     if sign != 0 and sign != s:  # the impulse would send it back: it is caught in the vertex
         for i in range(5):
             z[IQD + i] = qd_save[i]
