@@ -307,7 +307,7 @@ def main(argv=None) -> int:
           f"{e_acc:.1e}, max foot position difference {e_foot:.1e} l0")
     print(f"MuJoCo contact: foot sphere r = {mjm.FOOT_R} l0 on a plane lowered by r, solref "
           f"(-{mjm.SOLREF_K:g}, -{mjm.SOLREF_B:g}) direct stiffness/damping, solimp "
-          f"(0.99, 0.999, 0.001), condim 3, friction 2; step {MJ_DT_S * 1e3:g} ms")
+          f"(0.99, 0.999, 0.001), condim 3, friction {mjm.MU:g}; step {MJ_DT_S * 1e3:g} ms")
     print(f"load average (1, 5, 15 min) at start: {load()}")
 
     # warm-up (JIT compilation) -----------------------------------------------------------

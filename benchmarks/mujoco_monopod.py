@@ -30,8 +30,9 @@ overdamped so that a touch-down behaves like the package's plastic impact: solre
 directly as (-stiffness, -damping) = (-SOLREF_K, -SOLREF_B) in normalized units (reference
 acceleration -B v - K r; damping ratio about B / (2 sqrt K) = 1.8; B dt = 0.58 at 0.5 ms),
 solimp = (0.99, 0.999, 0.001) (impedance near 1 from the first 1e-3 l0 of penetration);
-condim 3 with friction 2 (no slip). Measured on the Raibert run: penetration 0.1 mm median in
-stance, 0.8 mm peak at impact (l0 = 290 mm). With the usual time-constant form
+condim 3 with friction MU = 1.0 (monopod's default Coulomb coefficient). Measured on the
+Raibert run: penetration 0.1 mm median in stance, 0.8 mm peak at impact (l0 = 290 mm).
+With the usual time-constant form
 solref = (2 dt, 1) the foot pops out of the ~1.5 mm it penetrates in the step of impact
 (re-contact 1-6 ms later, about two bounces per touch-down), and damping B >= 300 bounces too;
 both make the hopper's gait differ from the plastic-impact model. Integrator: MuJoCo's default
@@ -46,6 +47,7 @@ import numpy as np
 FOOT_R = 0.01  # l0 (2.9 mm)
 SOLREF_K = 3000.0  # contact stiffness [g / l0 per l0 of penetration, normalized]
 SOLREF_B = 200.0  # contact damping [1 / time unit]
+MU = 1.0  # Coulomb friction, as monopod's default
 
 _MJCF = """<mujoco model="monopod-bench">
   <compiler angle="radian" autolimits="true"/>
@@ -55,7 +57,7 @@ _MJCF = """<mujoco model="monopod-bench">
   </default>
   <worldbody>
     <geom name="ground" type="plane" size="0 0 1" pos="0 0 {ground_z!r}" contype="1"
-          conaffinity="1" condim="3" friction="2 0.005 0.0001" solref="{solref}"
+          conaffinity="1" condim="3" friction="{mu!r} 0.005 0.0001" solref="{solref}"
           solimp="0.99 0.999 0.001"/>
     <body name="main" pos="0 0 0">
       <joint name="x" type="slide" axis="1 0 0"/>
@@ -69,7 +71,7 @@ _MJCF = """<mujoco model="monopod-bench">
           <joint name="l" type="slide" axis="0 0 -1"/>
           <inertial pos="0 0 {l3!r}" mass="{m3!r}" diaginertia="{j3!r} {j3!r} {j3!r}"/>
           <geom name="foot" type="sphere" size="{r!r}" contype="1" conaffinity="1" condim="3"
-                friction="2 0.005 0.0001" solref="{solref}" solimp="0.99 0.999 0.001"
+                friction="{mu!r} 0.005 0.0001" solref="{solref}" solimp="0.99 0.999 0.001"
                 mass="0"/>
         </body>
       </body>
@@ -87,7 +89,7 @@ def mjcf(params, dt_s: float = 0.5e-3) -> str:
     """MJCF text of the monopod; dt_s is the physical step (converted to normalized time)."""
     dt = dt_s / params.units.time_s
     return _MJCF.format(
-        dt=dt, solref=f"{-SOLREF_K!r} {-SOLREF_B!r}", ground_z=-FOOT_R, r=FOOT_R,
+        dt=dt, solref=f"{-SOLREF_K!r} {-SOLREF_B!r}", ground_z=-FOOT_R, r=FOOT_R, mu=MU,
         m1=float(params.m1), j1=float(params.j1),
         m2=float(params.m2), j2=float(params.j2), thigh_z=-float(params.l2),
         m3=float(params.m3), j3=float(params.j3), l3=float(params.l3),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,19 @@ def _place_initial_contact(state: State, z, p, mu, terrain, ist, fst) -> None:
     core.place_stance(z, p, mu, xs, zs, tan, ist, fst)
 
 
+_MU_STAR: dict[str, float] = {}
+
+
+def well_posed_friction(params: RobotParams) -> float:
+    """mu* of `contact.sliding_well_posed_mu` for these parameters (computed once each)."""
+    key = params.physics_hash()
+    if key not in _MU_STAR:
+        from .contact import sliding_well_posed_mu
+
+        _MU_STAR[key] = sliding_well_posed_mu(params, samples=4000)["mu_max"]
+    return _MU_STAR[key]
+
+
 def check_friction(mu) -> float:
     """The friction coefficient of a run: any value in (0, inf]; inf pins the foot."""
     try:
@@ -146,6 +160,11 @@ def simulate(
     check_range("rtol", rtol, 1e-14, 1e-3)
     check_range("atol", atol, 1e-16, 1e-3)
     mu = check_friction(friction)
+    if math.isfinite(mu) and mu > 2.0 and mu > (mu_star := well_posed_friction(params)):
+        warnings.warn(
+            f"friction mu = {mu:g} is above the range in which sliding is always well posed "
+            f"for this robot (mu* = {mu_star:.2f}): a sliding foot may meet Painleve's "
+            "paradox, which ends the run as an inconsistent contact", stacklevel=2)
     dt = 1.0 / rate / units.time_s
     n_ticks = int(math.ceil(T / dt - 1e-9))
 
