@@ -193,6 +193,26 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
+    """q'' at zero contact force (into qdd) and the foot's acceleration then,
+    b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch."""
+    stance_terms(q, qd, p, M, h, J, jd)
+    if not factor_mass(M, L):
+        return False
+    for i in range(NQ):
+        qdd[i] = -h[i]
+    qdd[3] += tau[0]
+    qdd[4] += tau[1]
+    solve_mass(L, qdd, qdd)
+    b[0] = jd[0]
+    b[1] = jd[1]
+    for i in range(NQ):
+        b[0] += J[0, i] * qdd[i]
+        b[1] += J[1, i] * qdd[i]
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
                                 col):
     """q'' and contact force of a foot sliding on a straight segment of unit normal n.
@@ -203,20 +223,11 @@ def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J
     or n^T W d <= 0 (friction beyond the well-posed range: no consistent sliding force).
     J and jd hold Jc(q) and Jc' q' on return (the caller reads the foot velocity from J).
     """
-    stance_terms(q, qd, p, M, h, J, jd)
-    if not factor_mass(M, L):
+    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, M, L, J, h, jd):
         return False
-    for i in range(NQ):
-        qdd[i] = -h[i]
-    qdd[3] += tau[0]
-    qdd[4] += tau[1]
-    solve_mass(L, qdd, qdd)
     _schur(L, J, B, A, col)
-    b0 = jd[0]
-    b1 = jd[1]
-    for i in range(NQ):
-        b0 += J[0, i] * qdd[i]
-        b1 += J[1, i] * qdd[i]
+    b0 = lam[0]
+    b1 = lam[1]
     den = nx * (A[0, 0] * dx + A[0, 1] * dy) + ny * (A[1, 0] * dx + A[1, 1] * dy)
     if not den > 0.0:
         return False
@@ -234,21 +245,8 @@ def free_foot_terms(q, qd, tau, p, b, ws):
     (world frame, into b), with W = Jc M^-1 Jc^T left in ws's A and M^-1 Jc^T in its B.
     The contact-mode tests of the simulator read both. Returns False if M is not SPD."""
     M, L, J, B, A, h, jd, col, f, y = ws
-    stance_terms(q, qd, p, M, h, J, jd)
-    if not factor_mass(M, L):
+    if not _free_foot_acceleration(q, qd, tau, p, col, b, M, L, J, h, jd):
         return False
-    for i in range(NQ):
-        col[i] = -h[i]
-    col[3] += tau[0]
-    col[4] += tau[1]
-    solve_mass(L, col, col)
-    b0 = jd[0]
-    b1 = jd[1]
-    for i in range(NQ):
-        b0 += J[0, i] * col[i]
-        b1 += J[1, i] * col[i]
-    b[0] = b0
-    b[1] = b1
     _schur(L, J, B, A, col)
     return True
 
