@@ -64,7 +64,8 @@ def test_animate_rejects_a_file_that_is_not_a_result(tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
     assert main(["animate", str(bad)]) == 2
-    assert "not a readable monopod result" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "must be a monopod-result .npz file" in err and "this file is" in err
     assert not (tmp_path / "bad.gif").exists()
 
 

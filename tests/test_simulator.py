@@ -376,9 +376,13 @@ def test_si_channels_and_friction_ratio():
     assert c["t [s]"][-1] == pytest.approx(0.999, abs=1e-9)
     np.testing.assert_allclose(c["l [cm]"], r.q[:, 4] * 29.0)
     np.testing.assert_allclose(c["lambda_n [N]"], r.lam[:, 1] * 2.423 * 9.81)
-    fr = r.friction_ratio
-    assert np.all(np.isnan(fr[r.phase == 0])) and np.all(np.isfinite(fr[r.phase == 1]))
-    assert r.summary()["max_friction_ratio"] == pytest.approx(np.nanmax(fr))
+    fr = r.friction_ratio  # 0 in flight: plain reductions work (issue 8, item 10)
+    assert np.all(fr[r.phase == 0] == 0.0) and np.all(np.isfinite(fr[r.phase == 1]))
+    stance = r.phase == 1
+    want = np.abs(r.lam[stance, 0]) / r.lam[stance, 1]
+    np.testing.assert_array_equal(r.stance_friction_ratio, want)
+    assert fr.max() == want.max() and np.isfinite(fr.mean())
+    assert r.summary()["max_friction_ratio"] == pytest.approx(want.max())
 
 
 def _forge(src, dst, **changes):

@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..io import atomic_write, describe_file
 from ..params import RobotParams
 
 FORMAT = "monopod-gait"
@@ -229,19 +229,11 @@ def save_gait(gait: Gait, path: str | os.PathLike) -> Path:
             arrays[f"{name}.{ch}"] = np.ascontiguousarray(
                 getattr(gait.phases[name], ch), dtype=np.float64
             )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as f:
             np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a gait file is ordinary data
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    atomic_write(path, write)  # the usual permissions (umask), never half a file
     return path
 
 
@@ -261,8 +253,9 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
         npz = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise bad("path", str(path), "must be an existing gait file") from None
-    except Exception as exc:  # zipfile/pickle/ValueError: any unreadable content
-        raise bad("path", str(path), f"must be a {FORMAT} .npz archive ({exc})") from None
+    except Exception:  # zipfile/pickle/ValueError: numpy's message would mislead here
+        raise bad("path", str(path), f"must be a {FORMAT} .npz archive; this file is "
+                  f"{describe_file(path)}") from None
     if not hasattr(npz, "files"):  # a bare .npy array under an .npz name
         raise bad("path", str(path), f"must be a {FORMAT} .npz archive, not a bare array")
     try:
@@ -277,13 +270,20 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
 def _read_gait(npz, params: RobotParams | None, bad) -> Gait:
     """The checks of `load_gait` on an open archive."""
     if "meta" not in npz.files:
-        raise bad("meta", None, "must be present (JSON metadata entry)")
+        held = ", ".join(sorted(npz.files)[:6]) or "nothing"
+        raise bad("path", "a foreign .npz archive", f"must be a {FORMAT} file; this archive "
+                  f"has no 'meta' entry (it holds {held})")
     try:
         meta = json.loads(str(npz["meta"][()]))
     except Exception:
         raise bad("meta", "<unparsable>", "must be a JSON object") from None
     if not isinstance(meta, dict):
         raise bad("meta", type(meta).__name__, "must be a JSON object")
+    if meta.get("format") != FORMAT:  # say what the file is before checking its fields
+        what = ("a monopod simulation result (written by `monopod simulate`)"
+                if meta.get("format") == "monopod-result" else f"of format {meta.get('format')!r}")
+        raise bad("format", meta.get("format"), f"must be {FORMAT!r}: this file is {what}, "
+                  "not a gait (gaits are written by `monopod gait optimize --out`)")
     for key, typ in _META_REQUIRED.items():
         if key not in meta:
             raise bad(key, None, "must be present in the metadata")

@@ -3,8 +3,10 @@
 Files live in ``monopod/data/gaits/``: one gait file per speed (`gait.py` format) and
 ``index.json`` listing them with their headline numbers. Regenerate with
 
-    python -m monopod.gaits.library [--out DIR]
+    monopod gait library --out DIR                 # a library of your own, in DIR
+    monopod gait library --replace-package-data    # overwrite the installed package's copy
 
+(`python -m monopod.gaits.library` takes the same options)
 which solves the speeds in increasing order by continuation (each solve starts from the
 previous speed's gait, the first one from the kinematic template), falls back to a cold
 start and then to intermediate speeds if a solve fails, checks every gait independently
@@ -16,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
 import time
 from dataclasses import asdict
 from importlib import resources
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
+from ..io import atomic_write
 from ..params import RobotParams
 from .gait import Gait, load_gait, save_gait
 from .optimize import GaitOptimizationError, GaitOptions, optimize_gait
@@ -50,7 +52,8 @@ def list_library(directory: str | os.PathLike | None = None) -> list[dict[str, A
         index = json.loads((path / INDEX).read_text())
     except FileNotFoundError:
         raise ParameterError("gait library", str(path / INDEX),
-                             "must exist (run `python -m monopod.gaits.library`)") from None
+                             "must exist (write one with `monopod gait library --out DIR`)"
+                             ) from None
     if index.get("format") != INDEX_FORMAT or index.get("format_version") != INDEX_VERSION:
         raise ParameterError("format_version", index.get("format_version"),
                              f"must be {INDEX_VERSION} with format {INDEX_FORMAT!r}")
@@ -71,17 +74,8 @@ def load_library_gait(speed_cm_s: float, directory: str | os.PathLike | None = N
 
 
 def _write_json_atomic(path: Path, obj: Any) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=1, sort_keys=True)
-            f.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    text = json.dumps(obj, indent=1, sort_keys=True) + "\n"
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def _solve_with_fallback(params: RobotParams, v: float, prev: Gait | None, v_prev: float,
@@ -108,12 +102,21 @@ def build_library(
     options: GaitOptions | None = None,
     *,
     verbose: bool = True,
+    replace_package_data: bool = False,
 ) -> dict[str, Any]:
-    """Solve, validate and write the library; returns the index it wrote."""
+    """Solve, validate and write the library into `out_dir`; returns the index it wrote.
+
+    The installed package's copy (`library_dir()`) is overwritten only when asked for with
+    `replace_package_data=True` (and no `out_dir`). Every gait is solved and validated before
+    the first file is written, so a failed solve leaves the target folder as it was.
+    """
+    if (out_dir is None) == (not replace_package_data):
+        raise ParameterError("out_dir", out_dir, "give a folder, or replace_package_data=True "
+                             "(and no folder) to overwrite the installed library")
     params = RobotParams.reference()
     opt = options if options is not None else GaitOptions()
     out = Path(out_dir) if out_dir is not None else library_dir()
-    out.mkdir(parents=True, exist_ok=True)
+    solved: list[tuple[str, Gait]] = []
     sf = params.units.factor("speed_cm")
     entries = []
     log: list[str] = []
@@ -138,7 +141,7 @@ def build_library(
             "integration_end_error": integ.end_error,
             "integration_max_state_error": integ.max_state_error,
         }
-        save_gait(gait, out / fname)
+        solved.append((fname, gait))
         entry = {
             "speed_cm_s": v_cm,
             "speed": v,
@@ -170,18 +173,24 @@ def build_library(
         "convergence": {"speeds": len(entries), "first_attempt": first_try,
                         "fallback_log": log},
         "build_time_s": time.perf_counter() - t_all,
-        "generator": "python -m monopod.gaits.library",
+        "generator": "monopod gait library",
         "gaits": entries,
     }
-    _write_json_atomic(out / INDEX, index)
+    out.mkdir(parents=True, exist_ok=True)
+    for fname, gait in solved:
+        save_gait(gait, out / fname)
+    _write_json_atomic(out / INDEX, index)  # last: the index only lists files that exist
     return index
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Regenerate the shipped gait library.")
-    ap.add_argument("--out", default=None, help="output directory (default: package data)")
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--out", default=None, help="output folder")
+    g.add_argument("--replace-package-data", action="store_true",
+                   help="overwrite the installed package's library")
     args = ap.parse_args(argv)
-    idx = build_library(args.out)
+    idx = build_library(args.out, replace_package_data=args.replace_package_data)
     c = idx["convergence"]
     print(f"converged at first attempt: {c['first_attempt']}/{c['speeds']} speeds; "
           f"total {idx['build_time_s']:.1f} s")

@@ -1,7 +1,8 @@
-"""Animated GIF of the hopper on its terrain: body, leg, springs, foot path."""
+"""Animated GIF of the hopper on its terrain: body, leg, springs, foot path (axes in cm)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -9,11 +10,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from PIL import Image  # noqa: E402
 
+from ..describe import controller_text, terrain_text  # noqa: E402
 from ..errors import check_range  # noqa: E402
+from ..io import atomic_write  # noqa: E402
 from ..model import Monopod  # noqa: E402
-from ..simulator.result import SimulationResult, atomic_write  # noqa: E402
+from ..simulator.result import SimulationResult  # noqa: E402
+
+FIGSIZE_IN = (8.0, 4.5)
+DPI = 100  # 800 x 450 pixels
+HEIGHT_L0 = 2.1  # visible height [l0]: 0.3 below the terrain under the hip, 1.8 above
 
 
 def _zigzag(a, b, n=8, width=0.04):
@@ -30,6 +37,11 @@ def _zigzag(a, b, n=8, width=0.04):
     return a + np.outer(s, d) + np.outer(off, nrm)
 
 
+def frame_count(start_s: float, end_s: float, fps: float, speedup: float) -> int:
+    """Frames of an animation from start_s to end_s [s] of motion."""
+    return int(np.arange(start_s, end_s + 1e-12, speedup / fps).size)
+
+
 def animate(
     result: SimulationResult,
     path,
@@ -38,12 +50,19 @@ def animate(
     speedup: float = 1.0,
     start_s: float = 0.0,
     end_s: float | None = None,
-    window: float = 3.0,
+    window: float = 4.2,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Path:
-    """Write an animated GIF of the run (physical time x `speedup`)."""
+    """Write an animated GIF of the run between start_s and end_s [s] (physical time x
+    `speedup`), following the robot over `window` leg lengths of terrain (the default fills
+    the frame at equal scales).
+
+    progress(i, n) is called after each frame is drawn (e.g. to advance a progress bar).
+    """
     check_range("fps", fps, 1.0, 60.0, unit="frames/s")
     check_range("speedup", speedup, 0.01, 100.0)
     u = result.params.units
+    cm = u.factor("length_cm")
     t = result.t * u.time_s
     if t.size == 0:
         check_range("result duration", 0.0, 0.0, lo_open=True, unit="s")
@@ -54,12 +73,12 @@ def animate(
     m = Monopod(result.params)
     p = result.params
     q = result.q
-    feet = np.array([m.foot(qq) for qq in q[idx]])
+    feet = np.array([m.foot(qq) for qq in q[idx]]) * cm
     ter = result.terrain
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=FIGSIZE_IN, dpi=DPI)
     ax.set_aspect("equal")
-    (ground,) = ax.plot([], [], color="saddlebrown", lw=1.5)
+    (ground,) = ax.plot([], [], color="saddlebrown", lw=1.5, label="terrain")
     (path_ln,) = ax.plot([], [], color="C2", lw=0.8, alpha=0.7, label="foot path")
     (body_ln,) = ax.plot([], [], color="k", lw=4, solid_capstyle="round")
     (thigh_ln,) = ax.plot([], [], color="C0", lw=5, solid_capstyle="round")
@@ -67,10 +86,19 @@ def animate(
     (spring_ln,) = ax.plot([], [], color="0.4", lw=1)
     (hip_spring_ln,) = ax.plot([], [], color="0.4", lw=1)
     (foot_pt,) = ax.plot([], [], "o", color="C3", ms=4)
-    txt = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=9)
+    txt = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
+                  family="monospace")
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel("x [l0]")
-    ax.set_ylabel("y [l0]")
+    ax.set_xlabel("x [cm]")
+    ax.set_ylabel("y [cm]")
+    ctl = controller_text(result.meta.get("controller", {}), u)
+    ax.set_title(f"{ctl} on {terrain_text(ter, u)}", fontsize=9)
+    ax.grid(alpha=0.25)
+    # lay out once, with limits of the size every frame has (a layout engine would redo it
+    # for each frame, several times slower)
+    ax.set_xlim(0.0, window * cm)
+    ax.set_ylim(-0.3 * cm, (HEIGHT_L0 - 0.3) * cm)
+    fig.tight_layout()
 
     def draw(k):
         i = idx[k]
@@ -80,34 +108,48 @@ def animate(
         hip = np.array([x, y])
         half = 0.35
         b = np.array([np.cos(phi), np.sin(phi)]) * half
-        body_ln.set_data([x - b[0], x + b[0]], [y - b[1], y + b[1]])
+        body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm], [(y - b[1]) * cm, (y + b[1]) * cm])
         th_end = hip + 0.55 * e
-        thigh_ln.set_data([hip[0], th_end[0]], [hip[1], th_end[1]])
+        thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
         ft = hip + ll * e
         sh_top = ft - 0.45 * e
-        shank_ln.set_data([sh_top[0], ft[0]], [sh_top[1], ft[1]])
-        z = _zigzag(th_end, sh_top, n=6, width=0.035)
+        shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
+        z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
         spring_ln.set_data(z[:, 0], z[:, 1])
         # hip spring: arc from body to leg, its size showing the motor offset
         ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + result.u[i, 0], -np.pi / 2 + g, 12)
-        hip_spring_ln.set_data(x + 0.12 * np.cos(ang), y + 0.12 * np.sin(ang))
-        foot_pt.set_data([ft[0]], [ft[1]])
+        hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm, (y + 0.12 * np.sin(ang)) * cm)
+        foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
         x0, x1 = x - window / 2, x + window / 2
         xx = np.linspace(x0, x1, 300)
-        ground.set_data(xx, ter.height(xx))
+        ground.set_data(xx * cm, ter.height(xx) * cm)
         lo = max(0, k - 400)
         path_ln.set_data(feet[lo : k + 1, 0], feet[lo : k + 1, 1])
         zc = ter.height(x)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(zc - 0.3, zc + 1.8)
+        ax.set_xlim(x0 * cm, x1 * cm)
+        ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
         st = "stance" if result.phase[i] else "flight"
         txt.set_text(
-            f"t = {t[i]:5.2f} s  {st}  x' = {result.qd[i, 0] * u.factor('speed_cm'):5.1f} cm/s"
+            f"t = {t[i]:6.2f} s  {st:6s}  x' = {result.qd[i, 0] * u.factor('speed_cm'):6.1f} cm/s"
         )
         return body_ln, thigh_ln, shank_ln, spring_ln, foot_pt, ground, path_ln, txt
 
-    anim = FuncAnimation(fig, draw, frames=len(frame_t), blit=False)
+    # one draw per frame, each frame palettized (FuncAnimation + PillowWriter
+    # draws every frame three times and keeps them as RGBA: 3x slower, 4x the memory)
+    frames: list[Image.Image] = []
+    try:
+        for k in range(len(frame_t)):
+            draw(k)
+            fig.canvas.draw()
+            rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+            frames.append(rgb.quantize(colors=255, method=Image.Quantize.FASTOCTREE,
+                                       dither=Image.Dither.NONE))
+            if progress is not None:
+                progress(k + 1, len(frame_t))
+    finally:
+        plt.close(fig)
     path = Path(path)
-    atomic_write(path, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps), dpi=80))
-    plt.close(fig)
+    atomic_write(path, lambda tmp: frames[0].save(
+        tmp, format="GIF", save_all=True, append_images=frames[1:],
+        duration=round(1000.0 / fps), loop=0))
     return path

@@ -20,6 +20,7 @@ from .controller import (
     controller_callback,
     passive,
 )
+from .recorder import CHUNK_TICKS_MAX, DEFAULT_MAX_MEMORY_MB, EVENT_GROWTH, TickLog, plan_memory
 from .result import FAILURES, SimulationResult
 
 __all__ = [
@@ -106,12 +107,25 @@ def simulate(
     atol: float = 1e-10,
     progress: bool = False,
     chunk_s: float = 1.0,
+    log_rate_hz: float | None = None,
+    max_memory_mb: float = DEFAULT_MAX_MEMORY_MB,
 ) -> SimulationResult:
     """Simulate the monopod; a fall ends the run and is reported in the result.
 
-    duration (normalized time) or duration_s (seconds); control_rate_hz is physical.
-    controller: a CompiledController (runs in the compiled loop), a PythonController, or
-    None for a passive hopper with the motors held at initial_state.u.
+    Parameters
+    ----------
+    duration : float, normalized time (units of sqrt(l0/g)); or
+    duration_s : float, seconds (give exactly one of the two)
+    control_rate_hz : float, Hz; the controller's fixed rate (zero-order hold)
+    controller : a CompiledController (runs in the compiled loop), a PythonController, or
+        None for a passive hopper with the motors held at initial_state.u
+    friction : float or None; Coulomb coefficient mu (None: no limit)
+    rtol, atol : integrator tolerances (normalized state)
+    log_rate_hz : float, Hz; store every (control rate / log rate)-th tick of the log
+        (default: every tick). Events, per-stride table and summary are complete at any rate.
+    max_memory_mb : float, MiB; a run whose log and events would need more (or more than
+        80 % of the machine's available memory) is refused up front with the figure (see
+        `monopod.simulator.recorder`).
     """
     params = params if params is not None else RobotParams.reference()
     if not isinstance(params, RobotParams):
@@ -122,15 +136,17 @@ def simulate(
     units = params.units
     if (duration is None) == (duration_s is None):
         raise ParameterError("duration", duration, "give exactly one of duration, duration_s")
-    T = check_range(
-        "duration",
-        duration if duration is not None else duration_s / units.time_s,
-        0.0,
-        1e7,
-        lo_open=True,
-        unit="time units",
-    )
+    # the message names the argument the caller gave, in its units
+    if duration_s is not None:
+        T = check_range("duration_s", duration_s, 0.0, 1e7 * units.time_s, lo_open=True,
+                        unit="s") / units.time_s
+    else:
+        T = check_range("duration", duration, 0.0, 1e7, lo_open=True,
+                        unit="normalized time units sqrt(l0/g)")
     rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
+    log_rate = rate if log_rate_hz is None else check_range("log_rate_hz", log_rate_hz, 0.0,
+                                                           rate, lo_open=True, unit="Hz")
+    check_range("max_memory_mb", max_memory_mb, 0.0, lo_open=True, unit="MiB")
     check_range("rtol", rtol, 1e-14, 1e-3)
     check_range("atol", atol, 1e-16, 1e-3)
     mu = 0.0 if friction is None else check_range("friction", friction, 0.0, lo_open=True)
@@ -149,6 +165,7 @@ def simulate(
     fst = np.zeros(6)
     fst[core.F_H] = dt
     _place_initial_contact(state, z, p, terrain, ist, fst)
+    z0 = z.copy()
 
     if controller is None:
         controller = passive(state.u)
@@ -163,13 +180,16 @@ def simulate(
             (params.damping_ratio_hip, params.damping_ratio_leg),
             "must be > 0 for a force-level controller (ideal SEA force loop)",
         )
+    mem = plan_memory(T * units.time_s, rate, log_rate, max_memory_mb=max_memory_mb,
+                      other_bytes=controller.params.nbytes + controller.state.nbytes
+                      if isinstance(controller, CompiledController) else 0)
     lim = params.tau_limits
     opts = np.array(
         [rtol, atol, mu, 1.0 if saturate else 0.0, mode, lim[0], lim[1], dt, 1e-12 * dt]
     )
 
-    log = np.zeros((n_ticks, core.NCOL))
-    cap = max(256, n_ticks // 20)
+    log = TickLog(n_ticks, round(rate / mem.log_rate_hz), params.tau_limits)
+    cap = 256  # grown on demand (STATUS_GROW)
     ev_t = np.zeros(cap)
     ev_kind = np.zeros(cap, dtype=np.int64)
     ev_z = np.zeros((cap, core.NZ))
@@ -179,7 +199,7 @@ def simulate(
     if isinstance(controller, CompiledController):
         ctrl = controller_callback(controller.step)
         cparams, cstate = controller.params, controller.state.copy()
-        chunk = max(1, int(round(chunk_s / units.time_s / dt)))
+        chunk = min(CHUNK_TICKS_MAX, max(1, int(round(chunk_s / units.time_s / dt))))
     else:
         ctrl = controller_callback(_external)
         cparams, cstate = np.zeros(4), np.zeros(1)
@@ -212,6 +232,7 @@ def simulate(
                     raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
                 cparams[:] = 0.0
                 cparams[: c.size] = c
+            k1 = min(n_ticks, k0 + chunk)
             status = core.run_chunk(
                 ctrl,
                 cparams,
@@ -220,20 +241,21 @@ def simulate(
                 ist,
                 fst,
                 cmd,
-                min(n_ticks, k0 + chunk),
+                k1,
                 p,
                 xs,
                 zs,
                 tan,
                 opts,
-                log,
+                log.target(k0, k1),
                 ev_t,
                 ev_kind,
                 ev_z,
                 ev_info,
             )
+            log.collect(k0, int(ist[core.S_TICK]))
             if status == core.STATUS_GROW:
-                n = ev_t.size
+                n = int(ev_t.size * (EVENT_GROWTH - 1.0)) + 1
                 ev_t = np.concatenate([ev_t, np.zeros(n)])
                 ev_kind = np.concatenate([ev_kind, np.zeros(n, dtype=np.int64)])
                 ev_z = np.concatenate([ev_z, np.zeros((n, core.NZ))])
@@ -244,12 +266,16 @@ def simulate(
         if bar is not None:
             bar.close()
 
-    n_log = int(ist[core.S_TICK])
     n_ev = int(ist[core.S_NEV])
     failed = int(ist[core.S_FAIL])
+    from .. import __version__  # here, not at import: the package imports this module
+
     meta = {
+        "monopod_version": __version__,
         "controller": {"name": controller.name, "mode": controller.mode, **controller.info},
         "control_rate_hz": rate,
+        "log_rate_hz": mem.log_rate_hz,
+        "log_decimation": log.decim,
         "dt": dt,
         "duration": T,
         "end_time": float(fst[core.F_TFAIL]) if failed else n_ticks * dt,
@@ -261,6 +287,10 @@ def simulate(
         "rtol": rtol,
         "atol": atol,
         "final_phase": int(ist[core.S_PHASE]),
+        "initial_state": [float(v) for v in z0],
+        # every-tick reductions: the summary does not depend on the log rate
+        "tick_reductions": log.reductions(),
+        "memory_bound_bytes": mem.bytes,
         "integrator": {
             "method": "Dormand-Prince 5(4), adaptive within each control tick",
             "steps": int(ist[core.S_NSTEP]),
@@ -270,7 +300,7 @@ def simulate(
         },
     }
     return SimulationResult(
-        log=log[:n_log].copy() if n_log < n_ticks else log,
+        log=log.finish(),
         ev_t=ev_t[:n_ev].copy(),
         ev_kind=ev_kind[:n_ev].copy(),
         ev_z=ev_z[:n_ev].copy(),

@@ -1,7 +1,8 @@
 """Simulation results: logged channels, events, per-stride summaries, save/load.
 
 File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result", version 1):
-- ``log``: float64 (N, 28), one row per control tick at the tick's start; columns are named
+- ``log``: float64 (N, 28), one row per stored control tick (every tick, or every
+  ``meta.log_decimation``-th at ``meta.log_rate_hz``) at the tick's start; columns are named
   in ``meta.columns``: t, q0..q4, qd0..qd4, u0..u1, ud0..ud1, tau0..tau1, lam_t, lam_n (contact
   force in the terrain frame), phase (0 flight / 1 stance), ke, pe, se0..se1 (spring
   energies), P0..P1 (motor power), Wpos0..Wpos1 (cumulative positive motor work);
@@ -9,25 +10,28 @@ File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result"
   at the event, layout of ``meta.state_layout``), ``ev_info`` (contact x, y, normal x, y,
   impact loss or failure code);
 - ``final_state``: the state at the end of the run;
-- ``meta``: a JSON string: format, version, params, terrain, controller, control rate,
-  duration, integrator options, failure reason and time.
+- ``meta``: a JSON string: format, version, params, terrain, controller, control rate, log
+  rate, duration, integrator options, failure reason and time, initial state, and
+  ``tick_reductions`` (peak |tau|, limit violations, largest friction ratio over every tick,
+  whatever the log rate).
 All quantities are normalized (SPEC section 2); `summary()` and the CLI report SI.
+The complete description of the file is in ``docs/file-formats.md``.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import terrain as terrain_mod
-from ..errors import MonopodError, ParameterError
+from ..errors import ParameterError
+from ..io import atomic_write, describe_file
 from ..params import RobotParams
 from . import core
+from .recorder import friction_ratio as _friction_ratio
 
 FORMAT = "monopod-result"
 VERSION = 1
@@ -69,19 +73,7 @@ EVENT_NAMES = {
 }
 
 
-def atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the target folder, then rename: never half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+__all__ = ["SimulationResult", "atomic_write", "COLUMNS", "EVENT_NAMES", "FAILURES"]
 
 
 @dataclass
@@ -126,10 +118,27 @@ class SimulationResult:
 
     @property
     def friction_ratio(self) -> np.ndarray:
-        """|lambda_t| / lambda_n per tick (NaN in flight): the friction a no-slip foot needs."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.abs(self.lam[:, 0]) / self.lam[:, 1]
-        return np.where(self.phase == 1, r, np.nan)
+        """|lambda_t| / lambda_n per stored tick: the friction coefficient a no-slip foot needs.
+
+        0 in flight (no contact force needs no friction), so `.max()`, `.mean()` and
+        percentiles work directly; `stance_friction_ratio` gives the stance ticks alone, and
+        `max_friction_ratio` the largest value over every tick of the run."""
+        return _friction_ratio(self.lam, self.phase)
+
+    @property
+    def stance_friction_ratio(self) -> np.ndarray:
+        """`friction_ratio` on the stored stance ticks only (for means and histograms)."""
+        return self.friction_ratio[self.phase == core.STANCE]
+
+    @property
+    def max_friction_ratio(self) -> float:
+        """Largest finite |lambda_t| / lambda_n over every control tick (0 without stance)."""
+        red = self.meta.get("tick_reductions")
+        if red is not None:
+            return float(red["friction_ratio_max"])
+        fr = self.friction_ratio
+        fr = fr[np.isfinite(fr)]
+        return float(fr.max()) if fr.size else 0.0
 
     def si(self) -> dict[str, np.ndarray]:
         """The main channels in SI units, keyed with their unit (for people and plots)."""
@@ -177,24 +186,39 @@ class SimulationResult:
         return float(self.meta["end_time"])
 
     def events(self, kind: str | None = None) -> list[dict]:
-        """Events as dicts (time, kind, state, info); optionally of one kind."""
+        """Events as dicts, optionally of one kind ("touchdown", "liftoff", "apex", "failure").
+
+        Keys: ``t_s`` time [s]; ``t`` the same time, normalized (sqrt(l0/g)); ``kind``;
+        ``z`` the state at the event (normalized, layout ``STATE_LAYOUT``); ``info``
+        (normalized: contact point x, y, normal x, y, impact loss or failure code).
+        """
+        code = self._event_code(kind) if kind is not None else None
+        ts = self.params.units.time_s
         out = []
         for k in range(self.ev_t.size):
-            name = EVENT_NAMES[int(self.ev_kind[k])]
-            if kind is None or name == kind:
+            if code is None or int(self.ev_kind[k]) == code:
                 out.append(
                     {
+                        "t_s": float(self.ev_t[k]) * ts,
                         "t": float(self.ev_t[k]),
-                        "kind": name,
+                        "kind": EVENT_NAMES[int(self.ev_kind[k])],
                         "z": self.ev_z[k],
                         "info": self.ev_info[k],
                     }
                 )
         return out
 
-    def event_times(self, kind: str) -> np.ndarray:
-        code = {v: k for k, v in EVENT_NAMES.items()}[kind]
-        return self.ev_t[self.ev_kind == code]
+    def event_times(self, kind: str, *, si: bool = False) -> np.ndarray:
+        """Times of the events of one kind: normalized, or in seconds with ``si=True``."""
+        t = self.ev_t[self.ev_kind == self._event_code(kind)]
+        return t * self.params.units.time_s if si else t
+
+    @staticmethod
+    def _event_code(kind: str) -> int:
+        codes = {v: k for k, v in EVENT_NAMES.items()}
+        if kind not in codes:
+            raise ParameterError("kind", kind, f"must be one of {sorted(codes)}")
+        return codes[kind]
 
     # -- strides ------------------------------------------------------------------------------
     def strides(self) -> dict[str, np.ndarray]:
@@ -235,15 +259,33 @@ class SimulationResult:
             "cot": cot,
         }
 
+    def _tick_reductions(self) -> dict:
+        """Peak |tau|, limit violations and largest friction ratio over every control tick:
+        recorded by `simulate` at full rate; recomputed from the log for older files."""
+        red = self.meta.get("tick_reductions")
+        if red is not None:
+            return red
+        lim = self.params.tau_limits * (1 + 1e-12)
+        tau = np.abs(self.tau)
+        return {
+            "tau_abs_max": list(tau.max(axis=0)) if tau.shape[0] else [0.0, 0.0],
+            "limit_violations": [int(v) for v in (tau > lim).sum(axis=0)],
+            "friction_ratio_max": self.max_friction_ratio,
+        }
+
     def summary(self) -> dict:
-        """A short SI report of the run."""
+        """A short SI report of the run; ``run`` identifies it (see `run_info`).
+
+        Energies, strides and speeds come from the events and the integrated accounts, peak
+        efforts and limit violations from every control tick: none depends on the log rate.
+        """
         u = self.params.units
         s = self.strides()
-        tau_peak = np.abs(self.tau).max(axis=0) if self.log.shape[0] else np.zeros(2)
-        lim = self.params.tau_limits
-        fr = self.friction_ratio
-        fr = fr[np.isfinite(fr)]
-        x = self.final_state[0] - (self.log[0, core.C_Q] if self.log.shape[0] else 0.0)
+        red = self._tick_reductions()
+        tau_peak = red["tau_abs_max"]
+        z0 = self.meta.get("initial_state")
+        x0 = z0[0] if z0 is not None else (self.log[0, core.C_Q] if self.log.shape[0] else 0.0)
+        x = self.final_state[0] - x0
         T = self.end_time
         return {
             "duration_s": T * u.time_s,
@@ -268,14 +310,67 @@ class SimulationResult:
             "joint_work_J": float(self.final_state[core.W_JOINT] * u.energy_J),
             "damper_dissipation_J": float(self.final_state[core.D_DAMP] * u.energy_J),
             "impact_loss_J": float(self.final_state[core.E_IMPACT] * u.energy_J),
-            "peak_tau_hip_Nm": float(tau_peak[0] * u.energy_J),
+            "peak_tau_hip_Nm": float(tau_peak[0] * u.torque_Nm),
             "peak_force_leg_N": float(tau_peak[1] * u.force_N),
             "limit_violations": {
-                "hip": int(np.sum(np.abs(self.tau[:, 0]) > lim[0] * (1 + 1e-12))),
-                "leg": int(np.sum(np.abs(self.tau[:, 1]) > lim[1] * (1 + 1e-12))),
+                "hip": int(red["limit_violations"][0]),
+                "leg": int(red["limit_violations"][1]),
             },
-            "max_friction_ratio": float(fr.max()) if fr.size else 0.0,
+            "max_friction_ratio": float(red["friction_ratio_max"]),
+            "run": self.run_info(),
         }
+
+    def run_info(self) -> dict:
+        """What identifies the run, in SI: package version, robot (name, physics hash, mass,
+        leg length, actuator limits), terrain, controller and its target, friction, initial
+        state, requested duration, control and log rates, integrator tolerances."""
+        from .. import __version__
+        from ..describe import controller_si, terrain_si
+
+        u = self.params.units
+        m = self.meta
+        cm, deg, v = u.factor("length_cm"), u.factor("angle_deg"), u.factor("speed_cm")
+        z0 = m.get("initial_state")
+        init = None
+        if z0 is not None:
+            init = {"x_cm": z0[0] * cm, "y_cm": z0[1] * cm, "pitch_deg": z0[2] * deg,
+                    "hip_deg": z0[3] * deg, "leg_cm": z0[4] * cm, "speed_cm_s": z0[5] * v,
+                    "vertical_speed_cm_s": z0[6] * v}
+        p = self.params
+        return {
+            "monopod_version": m.get("monopod_version", __version__),
+            "robot": {
+                "params": p.name,
+                "physics_hash": p.physics_hash(),
+                "mass_kg": u.m0_kg,
+                "leg_rest_length_cm": p.l0 * cm,
+                "hip_torque_limit_Nm": p.tau_alpha_max_Nm,
+                "leg_force_limit_N": p.tau_l_max_N,
+            },
+            "terrain": terrain_si(self.terrain, u),
+            "controller": controller_si(m.get("controller", {}), u),
+            "friction": m.get("friction"),  # None: no slip limit
+            "saturate": m.get("saturate"),
+            "initial_state": init,
+            "duration_requested_s": m["duration"] * u.time_s if "duration" in m else None,
+            "control_rate_hz": m.get("control_rate_hz"),
+            "log_rate_hz": m.get("log_rate_hz", m.get("control_rate_hz")),
+            "rtol": m.get("rtol"),
+            "atol": m.get("atol"),
+        }
+
+    def window(self, start_s: float = 0.0, end_s: float | None = None) -> SimulationResult:
+        """The stored rows with start_s <= t <= end_s [s] (views, no copy); events and
+        accounts are those of the whole run."""
+        ts = self.params.units.time_s
+        t = self.log[:, core.C_T] * ts
+        a = int(np.searchsorted(t, start_s - 1e-12, side="left"))
+        b = t.size if end_s is None else int(np.searchsorted(t, end_s + 1e-12, side="right"))
+        return SimulationResult(
+            log=self.log[a:b], ev_t=self.ev_t, ev_kind=self.ev_kind, ev_z=self.ev_z,
+            ev_info=self.ev_info, final_state=self.final_state, params=self.params,
+            terrain=self.terrain, meta=self.meta,
+        )
 
     # -- persistence --------------------------------------------------------------------------
     def save(self, path) -> Path:
@@ -312,18 +407,35 @@ class SimulationResult:
     @classmethod
     def load(cls, path) -> SimulationResult:
         path = Path(path)
+        expected = f"a {FORMAT} .npz file written by `monopod simulate`"
         if not path.is_file():
-            raise ParameterError("result", str(path), "must be an existing .npz result file")
+            raise ParameterError("result", str(path),
+                                 f"must be {expected}; this path is {describe_file(path)}")
         try:
             with np.load(path, allow_pickle=False) as d:
+                if not hasattr(d, "files"):
+                    raise ValueError("a bare array")
                 arrays = {k: d[k] for k in d.files}
+        except Exception:  # numpy's own message (allow_pickle advice) would mislead here
+            raise ParameterError("result", str(path),
+                                 f"must be {expected}; this file is {describe_file(path)}"
+                                 ) from None
+        if "meta" not in arrays:
+            held = ", ".join(sorted(arrays)[:6]) or "nothing"
+            raise ParameterError("result", str(path), f"must be {expected}; this .npz archive "
+                                 f"is not one (no 'meta' entry; it holds {held})")
+        try:
             meta = json.loads(str(arrays.pop("meta")))
-        except Exception as e:  # noqa: BLE001 - any decoding failure means a bad file
-            raise MonopodError(f"{path}: not a readable monopod result ({e})") from None
+        except ValueError:
+            raise ParameterError("meta", "<unparsable>", "must be a JSON object") from None
         if not isinstance(meta, dict):
             raise ParameterError("meta", type(meta).__name__, "must be a JSON object")
         if meta.get("format") != FORMAT:
-            raise ParameterError("format", meta.get("format"), f"must be {FORMAT!r}")
+            what = ("a monopod gait file (load it with monopod.gaits.load_gait, or "
+                    "`monopod gait show`)" if meta.get("format") == "monopod-gait"
+                    else f"of format {meta.get('format')!r}")
+            raise ParameterError("format", meta.get("format"),
+                                 f"must be {FORMAT!r}: {path} is {what}, not a result")
         if meta.get("version") != VERSION:
             raise ParameterError("version", meta.get("version"), f"must be {VERSION}")
         for key in ("params", "terrain", "end_time", "failure_code"):

@@ -1,7 +1,7 @@
 """`monopod gait ...`: optimize, regenerate the library, Floquet analysis, plot, list.
 
-Registered by the main CLI (`monopod.cli.build_parser` calls `add_parser`). Everything a
-person types or reads is SI (cm/s, s, J, N, N m, deg, cm); the gait files stay normalized.
+Everything a person types or reads is SI (cm/s, s, J, N, N m, deg, cm); the gait files stay
+normalized (format in docs/file-formats.md). Output places are checked before a solve starts.
 """
 
 from __future__ import annotations
@@ -12,16 +12,16 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import ParameterError
+from ..io import atomic_write, check_output_dir, check_output_file
+from ._args import add_params_args, int_type, params_from_args, range_type
 
 
 # -- helpers --------------------------------------------------------------------------------
 def _gait_from_args(a):
     """The gait named by the positional GAIT file or by --speed (a library gait)."""
-    from .gait import load_gait
-    from .library import load_library_gait
+    from ..gaits.gait import load_gait
+    from ..gaits.library import load_library_gait
 
     if a.gait is not None:
         return load_gait(a.gait), str(a.gait)
@@ -32,24 +32,21 @@ def _gait_from_args(a):
 
 
 def _add_gait_source(sp) -> None:
-    from ..cli import _range_type
-
     g = sp.add_mutually_exclusive_group(required=True)
     g.add_argument("gait", nargs="?", default=None, metavar="GAIT.npz", help="a gait file")
-    g.add_argument("--speed", type=_range_type("--speed", 0, 300, "cm/s"), metavar="CM_S",
+    g.add_argument("--speed", type=range_type("--speed", 0, 300, "cm/s"), metavar="CM_S",
                    help="the shipped library gait at this speed [cm/s] (see `monopod gait list`)")
 
 
 def _write_json(path: Path, obj) -> None:
-    from ..simulator.result import atomic_write
-
     text = json.dumps(obj, indent=1, allow_nan=False) + "\n"
     atomic_write(Path(path), lambda tmp: Path(tmp).write_text(text))
 
 
-def _check_suffix(flag: str, path: str | None, suffix: str) -> None:
-    if path is not None and Path(path).suffix.lower() != suffix:
-        raise ParameterError(flag, path, f"must end in {suffix}")
+def _check_out(flag: str, path: str | None, suffix: str) -> None:
+    """Suffix and writability of an output file, before the work."""
+    if path is not None:
+        check_output_file(flag, path, suffix)
 
 
 def _fmt_cot(v) -> str:
@@ -58,12 +55,11 @@ def _fmt_cot(v) -> str:
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_optimize(a) -> int:
-    from ..cli import params_from_args
-    from .gait import load_gait, save_gait
-    from .optimize import GaitOptimizationError, GaitOptions, optimize_gait
-    from .validate import collocation_residuals
+    from ..gaits.gait import load_gait, save_gait
+    from ..gaits.optimize import GaitOptimizationError, GaitOptions, optimize_gait
+    from ..gaits.validate import collocation_residuals
 
-    _check_suffix("--out", a.out, ".npz")
+    _check_out("--out", a.out, ".npz")
     p = params_from_args(a)
     units = p.units
     initial = load_gait(a.warm_start) if a.warm_start else None
@@ -119,11 +115,15 @@ def _library_table(entries) -> list[str]:
 
 
 def cmd_library(a) -> int:
-    from .library import build_library, library_dir
+    from ..gaits.library import INDEX, build_library, gait_filename, library_dir
 
+    names = [INDEX] + [gait_filename(v) for v in _library_speeds()]
     out = Path(a.out) if a.out else library_dir()
-    print(f"monopod gait library: solving the reference robot's gaits into {out}")
-    idx = build_library(out, verbose=True)
+    check_output_dir("--replace-package-data" if a.out is None else "--out", out, names)
+    what = "the installed package's library" if a.out is None else str(out)
+    print(f"monopod gait library: solving the reference robot's gaits into {what} (the files "
+          "are written when every gait has been solved and validated)", flush=True)
+    idx = build_library(a.out, verbose=True, replace_package_data=a.out is None)
     print("\n".join(_library_table(idx["gaits"])))
     c = idx["convergence"]
     print(f"converged at the first attempt: {c['first_attempt']}/{c['speeds']} speeds; "
@@ -131,8 +131,14 @@ def cmd_library(a) -> int:
     return 0
 
 
+def _library_speeds() -> tuple[float, ...]:
+    from ..gaits.library import LIBRARY_SPEEDS_CM_S
+
+    return LIBRARY_SPEEDS_CM_S
+
+
 def cmd_list(a) -> int:
-    from .library import library_dir, list_library
+    from ..gaits.library import library_dir, list_library
 
     entries = list_library(a.dir)
     where = a.dir or library_dir()
@@ -143,9 +149,9 @@ def cmd_list(a) -> int:
 
 
 def cmd_floquet(a) -> int:
-    from .floquet import gait_floquet
+    from ..gaits.floquet import gait_floquet
 
-    _check_suffix("--json", a.json, ".json")
+    _check_out("--json", a.json, ".json")
     g, name = _gait_from_args(a)
     units = g.robot_params.units
     t0 = time.perf_counter()
@@ -180,90 +186,14 @@ def cmd_floquet(a) -> int:
     return 0
 
 
-def plot_gait(gait, path, *, title: str | None = None) -> Path:
-    """PNG of one stride of `gait` in SI: joint coordinates q, actuator torques tau, motor
-    positions u, and the energies (mechanical, springs, cumulative positive motor work)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..model import Monopod
-    from ..simulator.result import atomic_write
-
-    prm = gait.robot_params
-    u_ = prm.units
-    robot = Monopod(prm)
-    fl, st = gait.phases["flight"], gait.phases["stance"]
-    cat = lambda ch: np.concatenate([getattr(fl, ch), getattr(st, ch)])  # noqa: E731
-    t = cat("t")
-    q, qd, u, ud, tau = cat("q"), cat("qd"), cat("u"), cat("ud"), cat("tau")
-    ts, cm, deg = u_.time_s, u_.factor("length_cm"), u_.factor("angle_deg")
-    tt = t * ts
-    P = np.maximum(tau * ud, 0.0)
-    wpos = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]).sum(axis=1)
-                                            * np.diff(t))])
-    ke = np.array([robot.kinetic_energy(a, b) for a, b in zip(q, qd, strict=True)])
-    pe = np.array([robot.potential_energy(a) for a in q])
-    se = np.array([robot.spring_energy(a, b).sum() for a, b in zip(q, u, strict=True)])
-    fig, axs = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
-    ax = axs[0, 0]
-    ax.plot(tt, (q[:, 0] - q[0, 0]) * cm, label="x - x(0)")
-    ax.plot(tt, q[:, 1] * cm, label="hip height y")
-    ax.plot(tt, q[:, 4] * cm, label="leg length l")
-    ax.set_ylabel("cm")
-    ax2 = ax.twinx()
-    ax2.plot(tt, q[:, 2] * deg, "C3", lw=0.9, label="pitch phi")
-    ax2.plot(tt, q[:, 3] * deg, "C4", lw=0.9, label="hip angle alpha")
-    ax2.set_ylabel("deg")
-    ax2.legend(loc="lower right", fontsize=8)
-    ax.set_title("joint coordinates q", fontsize=10)
-    ax = axs[0, 1]
-    ax.plot(tt, tau[:, 0] * u_.torque_Nm, label="hip torque [N m]")
-    for s in (1, -1):
-        ax.axhline(s * prm.tau_alpha_max_Nm, color="C0", ls=":", lw=0.8)
-    ax.set_ylabel("N m")
-    ax2 = ax.twinx()
-    ax2.plot(tt, tau[:, 1] * u_.force_N, "C1", lw=0.9, label="leg force [N]")
-    ax2.set_ylabel("leg force [N]", color="C1")
-    ax.set_title("actuator torque / force tau", fontsize=10)
-    ax = axs[1, 0]
-    ax.plot(tt, u[:, 0] * deg, label="hip motor u_alpha [deg]")
-    ax.set_ylabel("deg")
-    ax2 = ax.twinx()
-    ax2.plot(tt, u[:, 1] * cm, "C1", lw=0.9, label="leg motor u_l [cm]")
-    ax2.set_ylabel("leg motor u_l [cm]", color="C1")
-    ax.set_title("motor positions u", fontsize=10)
-    ax.set_xlabel("stride time from lift-off [s]")
-    ax = axs[1, 1]
-    eJ = u_.energy_J
-    ax.plot(tt, (ke + pe + se) * eJ, label="mechanical (kinetic + gravity + springs)")
-    ax.plot(tt, se * eJ, label="springs")
-    ax.plot(tt, wpos * eJ, label="cumulative positive motor work")
-    ax.set_ylabel("J")
-    ax.set_title("energy", fontsize=10)
-    ax.set_xlabel("stride time from lift-off [s]")
-    tf = gait.durations["flight"] * ts
-    for ax in axs.flat:
-        ax.axvspan(tf, tt[-1], color="0.9", lw=0)
-        ax.legend(loc="upper left", fontsize=8)
-        ax.grid(alpha=0.3)
-    head = title or f"{gait.objective}-optimal gait ({prm.name} robot)"
-    fig.suptitle(f"{head}: {gait.speed_cm_s:.2f} cm/s, period {gait.period * ts:.3f} s, "
-                 f"{gait.work_positive_J:.3f} J/stride  (grey: stance)", fontsize=11)
-    fig.tight_layout()
-    path = Path(path)
-    try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    finally:
-        plt.close(fig)
-    return path
-
-
 def cmd_show(a) -> int:
-    _check_suffix("--out", a.out, ".png")
+    from ..reporting.gait_plot import plot_gait
+
+    _check_out("--out", a.out, ".png")
     g, name = _gait_from_args(a)
     out = Path(a.out) if a.out else Path(f"gait_{g.speed_cm_s:05.1f}cm_s.png")
+    if not a.out:
+        check_output_file("--out", out, ".png")
     plot_gait(g, out)
     u_ = g.robot_params.units
     print(f"monopod gait show: {name}: {g.speed_cm_s:.2f} cm/s, period "
@@ -276,7 +206,6 @@ def cmd_show(a) -> int:
 # -- parser ---------------------------------------------------------------------------------
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register `monopod gait` and its subcommands."""
-    from ..cli import _int_type, _range_type, add_params_args
 
     gp = subparsers.add_parser(
         "gait", help="energy-optimal gaits: optimize, library, floquet, show, list",
@@ -288,7 +217,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                          description="Solve one energy-optimal (or fastest) periodic stride "
                          "by Hermite-Simpson collocation and print its numbers in SI.")
     sp.add_argument("--speed", required=True, metavar="CM_S",
-                    type=_range_type("--speed", 0, 300, "cm/s"),
+                    type=range_type("--speed", 0, 300, "cm/s"),
                     help="average forward speed [cm/s] (objective speed: initial guess)")
     add_params_args(sp)
     sp.add_argument("--objective", default="energy", choices=["energy", "speed"],
@@ -297,15 +226,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE.npz", help="write the gait file here")
     sp.add_argument("--warm-start", metavar="GAIT.npz",
                     help="initial guess from this gait (continuation)")
-    sp.add_argument("--intervals", type=_int_type("--intervals", 4, 200), default=30,
+    sp.add_argument("--intervals", type=int_type("--intervals", 4, 200), default=30,
                     help="collocation intervals per phase (default 30, the library's)")
     sp.set_defaults(func=cmd_optimize)
 
-    sp = gsub.add_parser("library", help="regenerate the shipped gait library",
+    sp = gsub.add_parser("library", help="regenerate the gait library into a folder",
                          description="Solve the library speeds (0..25 cm/s) by continuation, "
-                         "validate every gait and write the files and index.json atomically.")
-    sp.add_argument("--out", metavar="DIR",
-                    help="output folder (default: the package's data/gaits, in place)")
+                         "validate every gait and write the files and index.json atomically "
+                         "into --out DIR; the installed package's copy is replaced only with "
+                         "--replace-package-data.")
+    g = sp.add_mutually_exclusive_group(required=True)
+    g.add_argument("--out", metavar="DIR", help="output folder (read it with `monopod gait "
+                   "list --dir DIR`)")
+    g.add_argument("--replace-package-data", action="store_true",
+                   help="overwrite the installed package's library (monopod/data/gaits)")
     sp.set_defaults(func=cmd_library)
 
     sp = gsub.add_parser("floquet", help="Floquet multipliers of a gait (open loop)",
@@ -314,9 +248,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                          "multipliers, the dominant direction and the verdict.")
     _add_gait_source(sp)
     sp.add_argument("--json", metavar="FILE.json", help="also write the analysis as JSON")
-    sp.add_argument("--step", type=_range_type("--step", 1e-9, 1e-2), default=1e-5,
+    sp.add_argument("--step", type=range_type("--step", 1e-9, 1e-2), default=1e-5,
                     help="finite-difference step (normalized state units, default 1e-5)")
-    sp.add_argument("--control-rate", type=_range_type("--control-rate", 100, 1e5, "Hz"),
+    sp.add_argument("--control-rate", type=range_type("--control-rate", 100, 1e5, "Hz"),
                     default=1000.0, help="replay controller rate [Hz] (default 1000)")
     sp.add_argument("--no-refine", action="store_true",
                     help="linearize at the gait's apex state instead of the replay's orbit")
