@@ -102,8 +102,12 @@ def _probe_folder(option: str, path: Path, folder: Path) -> None:
         fd, probe = tempfile.mkstemp(prefix=".monopod-write-test-", dir=base)
     except OSError as exc:
         why = os.strerror(exc.errno) if exc.errno else str(exc)
-        if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
-            why = f"{why} (no write permission in {base})"
+        if exc.errno in (errno.EACCES, errno.EPERM):
+            why = f"no write permission in {base} ({why})"
+        elif exc.errno == errno.EROFS:
+            why = f"{base} is on a read-only file system"
+        else:
+            why = f"creating a file in {base} failed ({why})"
         raise ParameterError(option, str(path), f"cannot be written: {why}") from None
     os.close(fd)
     os.unlink(probe)
@@ -117,12 +121,13 @@ def check_output_file(option: str, path: str | os.PathLike,
     parent that is a file, or a place that cannot be written. Creates nothing.
     """
     p = Path(path)
-    if suffixes is not None:
-        allowed = (suffixes,) if isinstance(suffixes, str) else tuple(suffixes)
-        if p.suffix.lower() not in allowed:
-            raise ParameterError(option, str(path), f"must end in {' or '.join(allowed)}")
+    allowed = () if suffixes is None else (
+        (suffixes,) if isinstance(suffixes, str) else tuple(suffixes))
+    ending = f" ending in {' or '.join(allowed)}" if allowed else ""
     if p.is_dir():
-        raise ParameterError(option, str(path), "is an existing folder; give a file name")
+        raise ParameterError(option, str(path), f"is an existing folder; give a file name{ending}")
+    if allowed and p.suffix.lower() not in allowed:
+        raise ParameterError(option, str(path), f"must end in {' or '.join(allowed)}")
     if p.exists() and not p.is_file():
         raise ParameterError(option, str(path), "exists and is not a regular file")
     _probe_folder(option, p, p.parent)

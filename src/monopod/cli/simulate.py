@@ -141,7 +141,7 @@ def run(a: argparse.Namespace) -> int:
     table = 32 * (n_ticks + 2) if gait is not None else 0  # the replay's command table
     log_rate = a.control_rate if a.log_rate is None else a.log_rate
     plan_memory(a.duration, a.control_rate, log_rate, max_memory_mb=a.max_memory,
-                other_bytes=table,
+                other_bytes=table, other_label="the gait replay's command table" if table else None,
                 names={"duration": "--duration", "log_rate": "--log-rate",
                        "max_memory": "--max-memory"})
 

@@ -258,6 +258,11 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
                   f"{describe_file(path)}") from None
     if not hasattr(npz, "files"):  # a bare .npy array under an .npz name
         raise bad("path", str(path), f"must be a {FORMAT} .npz archive, not a bare array")
+    if "meta" not in npz.files:  # an archive, but not one of ours: say so, not "meta"
+        held = ", ".join(sorted(npz.files)[:6]) or "nothing"
+        npz.close()
+        raise bad("path", str(path), f"must be a {FORMAT} .npz archive; this .npz archive is "
+                  f"not one (no 'meta' entry; it holds {held})")
     try:
         with npz:
             return _read_gait(npz, params, bad)
@@ -269,10 +274,6 @@ def load_gait(path: str | os.PathLike, params: RobotParams | None = None) -> Gai
 
 def _read_gait(npz, params: RobotParams | None, bad) -> Gait:
     """The checks of `load_gait` on an open archive."""
-    if "meta" not in npz.files:
-        held = ", ".join(sorted(npz.files)[:6]) or "nothing"
-        raise bad("path", "a foreign .npz archive", f"must be a {FORMAT} file; this archive "
-                  f"has no 'meta' entry (it holds {held})")
     try:
         meta = json.loads(str(npz["meta"][()]))
     except Exception:

@@ -64,6 +64,7 @@ class MemoryPlan:
     other_bytes: int
     budget_bytes: float
     budget_source: str
+    other_label: str = "controller data and chunk buffer"
 
     @property
     def bytes(self) -> int:
@@ -87,9 +88,10 @@ class MemoryPlan:
         return self.control_rate_hz / n
 
     def describe(self) -> str:
-        return (f"{_gib(self.bytes)} for {self.duration_s:g} s ({self.stored_rows} log rows "
-                f"at {self.log_rate_hz:g} Hz, {ROW_BYTES} B each, plus events; "
-                f"{_gib(self.bytes_per_simulated_s)} per simulated second)")
+        return (f"{_gib(self.bytes)} for {self.duration_s:g} s: log {_gib(self.log_bytes)} "
+                f"({self.stored_rows} rows at {self.log_rate_hz:g} Hz, {ROW_BYTES} B each), "
+                f"events {_gib(self.event_bytes)}, {self.other_label} {_gib(self.other_bytes)} "
+                f"({_gib(self.bytes_per_simulated_s)} per simulated second for log and events)")
 
 
 def plan_memory(
@@ -99,6 +101,7 @@ def plan_memory(
     *,
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB,
     other_bytes: int = 0,
+    other_label: str | None = None,
     names: dict[str, str] | None = None,
 ) -> MemoryPlan:
     """The memory bound of a run; raises ParameterError (naming the duration) if it would not
@@ -122,6 +125,7 @@ def plan_memory(
         log_rate_hz=control_rate_hz / decim, stored_rows=rows, log_bytes=rows * ROW_BYTES,
         event_bytes=int(n_ev * EVENT_BYTES * EVENT_GROWTH), other_bytes=chunk + other_bytes,
         budget_bytes=budget, budget_source=source,
+        **({"other_label": other_label} if other_label else {}),
     )
     if not plan.fits:
         best = plan.max_log_rate_hz()
@@ -142,12 +146,28 @@ def decimation(control_rate_hz: float, log_rate_hz: float, name: str = "log_rate
                              f"must be in (0, {control_rate_hz:g}] Hz (at most the control rate)")
     n = round(control_rate_hz / log_rate_hz)
     if n < 1 or abs(n * log_rate_hz - control_rate_hz) > 1e-9 * control_rate_hz:
-        near = sorted({control_rate_hz / max(1, math.floor(control_rate_hz / log_rate_hz)),
-                       control_rate_hz / math.ceil(control_rate_hz / log_rate_hz)})
         raise ParameterError(name, log_rate_hz, "must divide the control rate "
-                             f"{control_rate_hz:g} Hz into a whole number of ticks; nearest: "
-                             + " or ".join(f"{v:.6g} Hz" for v in near))
+                             f"{control_rate_hz:g} Hz into a whole number of ticks "
+                             f"({control_rate_hz / log_rate_hz:.4g} here); e.g. "
+                             + " or ".join(f"{v:g} Hz" for v in
+                                           _dividing_rates(control_rate_hz, log_rate_hz)))
     return int(n)
+
+
+def _dividing_rates(rate: float, near: float) -> list[float]:
+    """Log rates close to `near` that divide `rate`: round ones (rate / n an integer number
+    of Hz) if there are, else rate / n for the two nearest n."""
+    n0 = rate / near
+    lo, hi = max(1, math.floor(n0)), math.ceil(n0)
+    out = []
+    for ns in (range(hi, 2 * hi + 1), range(lo, max(1, lo // 2) - 1, -1)):  # below, above
+        for n in ns:
+            if abs(rate / n - round(rate / n)) < 1e-9 * rate:
+                out.append(rate / n)
+                break
+        else:  # no round rate within a factor of 2: the nearest ones
+            out.append(rate / ns[0])
+    return sorted(set(out))
 
 
 def friction_ratio(lam: np.ndarray, phase: np.ndarray) -> np.ndarray:
