@@ -17,14 +17,17 @@ from typing import TextIO
 
 from ._args import stderr_is_tty
 
+NOTICE_AFTER_S = 2.0  # a warm start loads the cached kernels well within this
 COMPILE_MESSAGE = ("compiling the simulator's numba kernels (first run after installing or "
                    "updating monopod; about a minute on 2 cores, cached on disk afterwards)")
 
 
 @contextmanager
-def slow_notice(message: str, *, after_s: float = 2.0, stream: TextIO | None = None,
+def slow_notice(message: str, *, after_s: float | None = None, stream: TextIO | None = None,
                 prog: str = "monopod") -> Iterator[None]:
-    """Print `message` if the block takes longer than `after_s`, then how long it took."""
+    """Print `message` if the block takes longer than `after_s` (default NOTICE_AFTER_S),
+    then how long it took."""
+    after_s = NOTICE_AFTER_S if after_s is None else after_s
     out = stream if stream is not None else sys.stderr
     tty = stream is None and stderr_is_tty()
     done = threading.Event()

@@ -42,6 +42,91 @@ def frame_count(start_s: float, end_s: float, fps: float, speedup: float) -> int
     return int(np.arange(start_s, end_s + 1e-12, speedup / fps).size)
 
 
+class Scene:
+    """The animation's figure and its per-frame update `draw(k)` (axes in cm)."""
+
+    def __init__(self, result: SimulationResult, *, fps: float = 25.0, speedup: float = 1.0,
+                 start_s: float = 0.0, end_s: float | None = None, window: float = 4.2
+                 ) -> None:
+        check_range("fps", fps, 1.0, 60.0, unit="frames/s")
+        check_range("speedup", speedup, 0.01, 100.0)
+        u = result.params.units
+        cm = u.factor("length_cm")
+        t = result.t * u.time_s
+        if t.size == 0:
+            check_range("result duration", 0.0, 0.0, lo_open=True, unit="s")
+        end_s = t[-1] if end_s is None else min(end_s, t[-1])
+        check_range("start_s", start_s, 0.0, end_s, unit="s")
+        frame_t = np.arange(start_s, end_s + 1e-12, speedup / fps)
+        idx = np.clip(np.searchsorted(t, frame_t), 0, t.size - 1)
+        m = Monopod(result.params)
+        p = result.params
+        q = result.q
+        feet = np.array([m.foot(qq) for qq in q[idx]]) * cm
+        ter = result.terrain
+
+        fig, ax = plt.subplots(figsize=FIGSIZE_IN, dpi=DPI)
+        ax.set_aspect("equal")
+        (ground,) = ax.plot([], [], color="saddlebrown", lw=1.5, label="terrain")
+        (path_ln,) = ax.plot([], [], color="C2", lw=0.8, alpha=0.7, label="foot path")
+        (body_ln,) = ax.plot([], [], color="k", lw=4, solid_capstyle="round")
+        (thigh_ln,) = ax.plot([], [], color="C0", lw=5, solid_capstyle="round")
+        (shank_ln,) = ax.plot([], [], color="C1", lw=3)
+        (spring_ln,) = ax.plot([], [], color="0.4", lw=1)
+        (hip_spring_ln,) = ax.plot([], [], color="0.4", lw=1)
+        (foot_pt,) = ax.plot([], [], "o", color="C3", ms=4)
+        txt = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
+                      family="monospace")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel("x [cm]")
+        ax.set_ylabel("y [cm]")
+        ctl = controller_text(result.meta.get("controller", {}), u)
+        ax.set_title(f"{ctl} on {terrain_text(ter, u)}", fontsize=9)
+        ax.grid(alpha=0.25)
+        # lay out once, with limits of the size every frame has (a layout engine would redo it
+        # for each frame, several times slower)
+        ax.set_xlim(0.0, window * cm)
+        ax.set_ylim(-0.3 * cm, (HEIGHT_L0 - 0.3) * cm)
+        fig.tight_layout()
+
+        def draw(k):
+            i = idx[k]
+            x, y, phi, alpha, ll = q[i]
+            g = phi + alpha
+            e = np.array([np.sin(g), -np.cos(g)])
+            hip = np.array([x, y])
+            half = 0.35
+            b = np.array([np.cos(phi), np.sin(phi)]) * half
+            body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm],
+                             [(y - b[1]) * cm, (y + b[1]) * cm])
+            th_end = hip + 0.55 * e
+            thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
+            ft = hip + ll * e
+            sh_top = ft - 0.45 * e
+            shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
+            z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
+            spring_ln.set_data(z[:, 0], z[:, 1])
+            # hip spring: arc from body to leg, its size showing the motor offset
+            ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + result.u[i, 0], -np.pi / 2 + g, 12)
+            hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm, (y + 0.12 * np.sin(ang)) * cm)
+            foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
+            x0, x1 = x - window / 2, x + window / 2
+            xx = np.linspace(x0, x1, 300)
+            ground.set_data(xx * cm, ter.height(xx) * cm)
+            lo = max(0, k - 400)
+            path_ln.set_data(feet[lo : k + 1, 0], feet[lo : k + 1, 1])
+            zc = ter.height(x)
+            ax.set_xlim(x0 * cm, x1 * cm)
+            ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
+            st = "stance" if result.phase[i] else "flight"
+            v = result.qd[i, 0] * u.factor("speed_cm")
+            txt.set_text(f"t = {t[i]:6.2f} s  {st:6s}  x' = {v:6.1f} cm/s")
+            return body_ln, thigh_ln, shank_ln, spring_ln, foot_pt, ground, path_ln, txt
+
+        self.fig, self.ax, self.draw, self.n_frames = fig, ax, draw, len(frame_t)
+        self.frame_t = frame_t
+
+
 def animate(
     result: SimulationResult,
     path,
@@ -59,93 +144,21 @@ def animate(
 
     progress(i, n) is called after each frame is drawn (e.g. to advance a progress bar).
     """
-    check_range("fps", fps, 1.0, 60.0, unit="frames/s")
-    check_range("speedup", speedup, 0.01, 100.0)
-    u = result.params.units
-    cm = u.factor("length_cm")
-    t = result.t * u.time_s
-    if t.size == 0:
-        check_range("result duration", 0.0, 0.0, lo_open=True, unit="s")
-    end_s = t[-1] if end_s is None else min(end_s, t[-1])
-    check_range("start_s", start_s, 0.0, end_s, unit="s")
-    frame_t = np.arange(start_s, end_s + 1e-12, speedup / fps)
-    idx = np.clip(np.searchsorted(t, frame_t), 0, t.size - 1)
-    m = Monopod(result.params)
-    p = result.params
-    q = result.q
-    feet = np.array([m.foot(qq) for qq in q[idx]]) * cm
-    ter = result.terrain
-
-    fig, ax = plt.subplots(figsize=FIGSIZE_IN, dpi=DPI)
-    ax.set_aspect("equal")
-    (ground,) = ax.plot([], [], color="saddlebrown", lw=1.5, label="terrain")
-    (path_ln,) = ax.plot([], [], color="C2", lw=0.8, alpha=0.7, label="foot path")
-    (body_ln,) = ax.plot([], [], color="k", lw=4, solid_capstyle="round")
-    (thigh_ln,) = ax.plot([], [], color="C0", lw=5, solid_capstyle="round")
-    (shank_ln,) = ax.plot([], [], color="C1", lw=3)
-    (spring_ln,) = ax.plot([], [], color="0.4", lw=1)
-    (hip_spring_ln,) = ax.plot([], [], color="0.4", lw=1)
-    (foot_pt,) = ax.plot([], [], "o", color="C3", ms=4)
-    txt = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
-                  family="monospace")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_xlabel("x [cm]")
-    ax.set_ylabel("y [cm]")
-    ctl = controller_text(result.meta.get("controller", {}), u)
-    ax.set_title(f"{ctl} on {terrain_text(ter, u)}", fontsize=9)
-    ax.grid(alpha=0.25)
-    # lay out once, with limits of the size every frame has (a layout engine would redo it
-    # for each frame, several times slower)
-    ax.set_xlim(0.0, window * cm)
-    ax.set_ylim(-0.3 * cm, (HEIGHT_L0 - 0.3) * cm)
-    fig.tight_layout()
-
-    def draw(k):
-        i = idx[k]
-        x, y, phi, alpha, ll = q[i]
-        g = phi + alpha
-        e = np.array([np.sin(g), -np.cos(g)])
-        hip = np.array([x, y])
-        half = 0.35
-        b = np.array([np.cos(phi), np.sin(phi)]) * half
-        body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm], [(y - b[1]) * cm, (y + b[1]) * cm])
-        th_end = hip + 0.55 * e
-        thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
-        ft = hip + ll * e
-        sh_top = ft - 0.45 * e
-        shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
-        z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
-        spring_ln.set_data(z[:, 0], z[:, 1])
-        # hip spring: arc from body to leg, its size showing the motor offset
-        ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + result.u[i, 0], -np.pi / 2 + g, 12)
-        hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm, (y + 0.12 * np.sin(ang)) * cm)
-        foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
-        x0, x1 = x - window / 2, x + window / 2
-        xx = np.linspace(x0, x1, 300)
-        ground.set_data(xx * cm, ter.height(xx) * cm)
-        lo = max(0, k - 400)
-        path_ln.set_data(feet[lo : k + 1, 0], feet[lo : k + 1, 1])
-        zc = ter.height(x)
-        ax.set_xlim(x0 * cm, x1 * cm)
-        ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
-        st = "stance" if result.phase[i] else "flight"
-        txt.set_text(
-            f"t = {t[i]:6.2f} s  {st:6s}  x' = {result.qd[i, 0] * u.factor('speed_cm'):6.1f} cm/s"
-        )
-        return body_ln, thigh_ln, shank_ln, spring_ln, foot_pt, ground, path_ln, txt
-
+    scene = Scene(result, fps=fps, speedup=speedup, start_s=start_s, end_s=end_s,
+                  window=window)
+    fig, draw, n = scene.fig, scene.draw, scene.n_frames
     # one draw per frame, each frame palettized (FuncAnimation + PillowWriter
     # draws every frame three times and keeps them as RGBA: 3x slower, 4x the memory)
     frames: list[Image.Image] = []
     try:
-        for k in range(len(frame_t)):
+        for k in range(n):
             draw(k)
             fig.canvas.draw()
             rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
             frames.append(rgb.quantize(colors=255, method=Image.Quantize.FASTOCTREE,
                                        dither=Image.Dither.NONE))
             if progress is not None:
-                progress(k + 1, len(frame_t))
+                progress(k + 1, n)
     finally:
         plt.close(fig)
     path = Path(path)

@@ -63,7 +63,20 @@ def legend_above(ax, *more_axes) -> None:
 def plot_result(result: SimulationResult, path, *, title: str | None = None,
                 start_s: float = 0.0, end_s: float | None = None) -> Path:
     """Write a PNG of body motion, joints, actuator efforts (with the robot's limits),
-    contact force, energy and motor power between start_s and end_s [s] (default: all)."""
+    contact force, energy, motor power and per-stride speed and energy between start_s and
+    end_s [s] (default: the whole run). Returns the path."""
+    fig = result_figure(result, title=title, start_s=start_s, end_s=end_s)
+    path = Path(path)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    finally:
+        plt.close(fig)
+    return path
+
+
+def result_figure(result: SimulationResult, *, title: str | None = None, start_s: float = 0.0,
+                  end_s: float | None = None) -> plt.Figure:
+    """The figure `plot_result` saves (the caller closes it)."""
     u = result.params.units
     t_end = result.end_time * u.time_s
     check_range("start_s", start_s, 0.0, t_end, hi_open=True, unit="s")
@@ -158,9 +171,4 @@ def plot_result(result: SimulationResult, path, *, title: str | None = None,
     # wrap at what fits the figure's width at this font size, so nothing is clipped
     text = "\n".join(textwrap.fill(x, 120) for x in (head, line2))
     fig.suptitle(text, fontsize=11)  # constrained layout makes room for it
-    path = Path(path)
-    try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
-    finally:
-        plt.close(fig)
-    return path
+    return fig
