@@ -54,8 +54,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
-    a = ap.parse_args(argv)
+    a, extra = ap.parse_known_args(argv)
     prog = " ".join(["monopod", a.command] + ([a.gait_command] if a.command == "gait" else []))
+    if extra:  # argparse would report these from the top level, away from the subcommand
+        ap.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(extra)}\n"
+                   f"(see `{prog} --help`)\n")
     try:
         return a.func(a)
     except MonopodError as e:

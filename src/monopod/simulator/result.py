@@ -435,7 +435,8 @@ class SimulationResult:
                     "`monopod gait show`)" if meta.get("format") == "monopod-gait"
                     else f"of format {meta.get('format')!r}")
             raise ParameterError("format", meta.get("format"),
-                                 f"must be {FORMAT!r}: {path} is {what}, not a result")
+                                 f"must be {FORMAT!r} (a result written by `monopod "
+                                 f"simulate`): {path} is {what}, not a result")
         if meta.get("version") != VERSION:
             raise ParameterError("version", meta.get("version"), f"must be {VERSION}")
         for key in ("params", "terrain", "end_time", "failure_code"):
