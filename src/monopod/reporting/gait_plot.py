@@ -16,8 +16,20 @@ from .plots import legend_above  # noqa: E402
 
 
 def plot_gait(gait, path, *, title: str | None = None) -> Path:
-    """PNG of one stride of `gait` in SI: joint coordinates q, actuator torques tau, motor
-    positions u, and the energies (mechanical, springs, cumulative positive motor work)."""
+    """PNG of one stride of `gait` in SI: joint coordinates q, actuator efforts with the
+    robot's limits, motor positions u, and the energies (mechanical, springs, cumulative
+    positive motor work). Returns the path."""
+    fig = gait_figure(gait, title=title)
+    path = Path(path)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    finally:
+        plt.close(fig)
+    return path
+
+
+def gait_figure(gait, *, title: str | None = None) -> plt.Figure:
+    """The figure `plot_gait` saves (the caller closes it)."""
     from ..model import Monopod
 
     prm = gait.robot_params
@@ -80,9 +92,4 @@ def plot_gait(gait, path, *, title: str | None = None) -> Path:
     head = title or f"{gait.objective}-optimal gait ({prm.name} robot)"
     fig.suptitle(f"{head}: {gait.speed_cm_s:.2f} cm/s, period {gait.period * ts:.3f} s, "
                  f"{gait.work_positive_J:.3f} J/stride (grey: stance)", fontsize=11)
-    path = Path(path)
-    try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    finally:
-        plt.close(fig)
-    return path
+    return fig
