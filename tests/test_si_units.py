@@ -64,6 +64,12 @@ def test_plot_and_gif_text_is_si():
     assert not NORMALIZED.search(scene.ax.get_title())
 
 
+def test_failure_reasons_read_without_normalized_units():
+    from monopod.simulator.result import FAILURES
+
+    assert all(not NORMALIZED.search(text) for text in FAILURES.values())
+
+
 def test_events_carry_seconds():
     r = simulate(P, terrain.Flat(), raibert_hopper(0.05), duration_s=1.0)
     ev = r.events("touchdown")

@@ -231,10 +231,10 @@ def test_fall_is_a_result_with_reason_and_time():
     )
     assert r.failed
     assert r.failure_reason in (
-        "main body less than 0.5 l0 above the terrain",
+        "main body closer to the terrain than half the rest leg length",
         "|phi| > 90 deg",
-        "leg shorter than 0.5 l0",
-        "leg longer than 1.5 l0",
+        "leg shorter than half its rest length",
+        "leg longer than 1.5 times its rest length",
     )
     assert 0 < r.failure_time < 3.0 / p.units.time_s
     assert r.events()[-1]["kind"] == "failure"

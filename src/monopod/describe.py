@@ -23,7 +23,7 @@ def terrain_si(ter: terrain_mod.Terrain | dict, units: Units) -> dict[str, Any]:
     d = ter.to_dict() if isinstance(ter, terrain_mod.Terrain) else dict(ter)
     cm = units.factor("length_cm")
     parts = _parts(d)
-    slope = sum(float(p.get("deg", 0.0)) for p in parts if p.get("type") == "slope")
+    slope = float(sum(float(p.get("deg", 0.0)) for p in parts if p.get("type") == "slope"))
     rough = [p for p in parts if p.get("type") == "rough"]
     has_slope = any(p.get("type") == "slope" for p in parts)
     kind = ("rough-slope" if has_slope else "rough") if rough else ("slope" if has_slope

@@ -209,7 +209,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
     gp = subparsers.add_parser(
         "gait", help="energy-optimal gaits: optimize, library, floquet, show, list",
-        description="Off-line energy-optimal periodic gaits (SPEC 4): optimize one, "
+        description="Off-line energy-optimal periodic gaits (docs/file-formats.md): optimize one, "
         "regenerate the shipped library, Floquet stability, plots.")
     gsub = gp.add_subparsers(dest="gait_command", required=True, metavar="SUBCOMMAND")
 

@@ -14,7 +14,7 @@ File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result"
   rate, duration, integrator options, failure reason and time, initial state, and
   ``tick_reductions`` (peak |tau|, limit violations, largest friction ratio over every tick,
   whatever the log rate).
-All quantities are normalized (SPEC section 2); `summary()` and the CLI report SI.
+All quantities are normalized (docs/units.md); `summary()` and the CLI report SI.
 The complete description of the file is in ``docs/file-formats.md``.
 """
 
@@ -52,10 +52,11 @@ STATE_LAYOUT = (
 )
 FAILURES = {
     core.FAIL_NONE: "",
-    core.FAIL_LOW: "main body less than 0.5 l0 above the terrain",
+    # read by people (CLI, plots, summaries): words, not normalized units
+    core.FAIL_LOW: "main body closer to the terrain than half the rest leg length",
     core.FAIL_PITCH: "|phi| > 90 deg",
-    core.FAIL_SHORT: "leg shorter than 0.5 l0",
-    core.FAIL_LONG: "leg longer than 1.5 l0",
+    core.FAIL_SHORT: "leg shorter than half its rest length",
+    core.FAIL_LONG: "leg longer than 1.5 times its rest length",
     core.FAIL_NONFINITE: "non-finite state",
     core.FAIL_SLIP: "foot slipped (|lambda_t| > mu lambda_n)",
     core.FAIL_ZENO: (
@@ -74,6 +75,18 @@ EVENT_NAMES = {
 
 
 __all__ = ["SimulationResult", "atomic_write", "COLUMNS", "EVENT_NAMES", "FAILURES"]
+
+
+def _tidy(obj):
+    """Floats to 12 significant digits (29.0 cm, not 28.999999999999996): conversion noise
+    is not part of a run's identity."""
+    if isinstance(obj, float):
+        return float(f"{obj:.12g}")
+    if isinstance(obj, dict):
+        return {k: _tidy(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_tidy(v) for v in obj]
+    return obj
 
 
 @dataclass
@@ -337,7 +350,7 @@ class SimulationResult:
                     "hip_deg": z0[3] * deg, "leg_cm": z0[4] * cm, "speed_cm_s": z0[5] * v,
                     "vertical_speed_cm_s": z0[6] * v}
         p = self.params
-        return {
+        return _tidy({
             "monopod_version": m.get("monopod_version", __version__),
             "robot": {
                 "params": p.name,
@@ -357,7 +370,7 @@ class SimulationResult:
             "log_rate_hz": m.get("log_rate_hz", m.get("control_rate_hz")),
             "rtol": m.get("rtol"),
             "atol": m.get("atol"),
-        }
+        })
 
     def window(self, start_s: float = 0.0, end_s: float | None = None) -> SimulationResult:
         """The stored rows with start_s <= t <= end_s [s] (views, no copy); events and
