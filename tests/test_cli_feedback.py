@@ -47,3 +47,12 @@ def test_simulate_and_animate_show_progress(tmp_path, capsys):
     cap = capsys.readouterr()
     assert cap.out.splitlines()[0].startswith("monopod animate: 11 frames")
     assert "rendering" in cap.err
+
+
+def test_animate_says_when_the_stored_rows_are_too_sparse_for_the_frame_rate(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["simulate", "--duration", "1", "--log-rate", "10", "--no-plot", "--out",
+                 str(out)]) == 0
+    capsys.readouterr()
+    assert main(["animate", str(out / "result.npz"), "--fps", "20", "--end", "0.3"]) == 0
+    assert "stores 10 rows per second" in capsys.readouterr().out

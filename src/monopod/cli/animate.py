@@ -49,6 +49,11 @@ def run(a: argparse.Namespace) -> int:
     n = frame_count(a.start, end, a.fps, a.speedup)
     print(f"monopod animate: {n} frames ({a.start:g} to {end:.2f} s at {a.fps:g} frames/s, "
           f"speedup {a.speedup:g}) into {out}", flush=True)
+    log_rate = float(r.meta.get("log_rate_hz", r.meta.get("control_rate_hz", 0.0)) or 0.0)
+    if 0 < log_rate < a.fps / a.speedup:  # frames would repeat stored rows
+        print(f"  note: the result stores {log_rate:g} rows per second, fewer than the "
+              f"{a.fps / a.speedup:g} frames per simulated second: the motion will jerk "
+              "(simulate with a higher --log-rate for smooth frames)")
     bar = progress_bar(n, "rendering", "frame", a.progress)
     try:
         animate(r, out, fps=a.fps, speedup=a.speedup, start_s=a.start, end_s=end,
