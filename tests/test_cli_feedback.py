@@ -35,7 +35,7 @@ def test_simulate_announces_the_kernel_compilation(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(cli_sim, "_warm_up", slow_warm_up)
     assert main(["simulate", "--duration", "0.2", "--no-plot", "--out", str(tmp_path / "r")]) == 0
     err = capsys.readouterr().err
-    assert "compiling the simulator's numba kernels" in err and "about a minute" in err
+    assert "compiling the simulator's numba kernels" in err and "cached on disk" in err
 
 
 def test_simulate_and_animate_show_progress(tmp_path, capsys):

@@ -36,7 +36,8 @@ class Parser(argparse.ArgumentParser):
 # -- typed values ---------------------------------------------------------------------------
 def range_type(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False
                ) -> Callable[[str], float]:
-    """argparse type: a float in [lo, hi] (or (lo, hi]); the message names `name`'s range."""
+    """argparse type: a float in [lo, hi] (or (lo, hi]); the message names `name`'s range.
+    `hi = inf` admits "inf" (e.g. --friction inf, the pinned foot); NaN never passes."""
     u = f" {unit}" if unit else ""
     rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{u}"
 
@@ -46,7 +47,7 @@ def range_type(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = 
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be a number in {rng}, got {text!r}"
                                              ) from None
-        if not math.isfinite(v) or not (lo < v if lo_open else lo <= v) or not v <= hi:
+        if math.isnan(v) or not (lo < v if lo_open else lo <= v) or not v <= hi:
             raise argparse.ArgumentTypeError(f"{text} is outside {rng}")
         return v
 

@@ -19,7 +19,7 @@ from ._args import stderr_is_tty
 
 NOTICE_AFTER_S = 2.0  # a warm start loads the cached kernels well within this
 COMPILE_MESSAGE = ("compiling the simulator's numba kernels (first run after installing or "
-                   "updating monopod; about a minute on 2 cores, cached on disk afterwards)")
+                   "updating monopod; a few minutes on 2 cores, cached on disk afterwards)")
 
 
 @contextmanager

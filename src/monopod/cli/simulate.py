@@ -77,9 +77,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     f"(default {DEFAULT_MAX_MEMORY_MB:g})")
     sp.add_argument("--saturate", action="store_true",
                     help="clip commanded torques at the actuator limits (force level)")
-    sp.add_argument("--friction", type=range_type("--friction", 0, 100, "", True),
-                    default=None, metavar="MU",
-                    help="friction coefficient; slipping becomes a fall (default: no slip)")
+    sp.add_argument("--friction", type=range_type("--friction", 0, math.inf, "", True),
+                    default=1.0, metavar="MU",
+                    help="Coulomb friction coefficient mu of the foot, in (0, inf]; the foot "
+                    "sticks, slides or flies as the contact admits; inf pins it (default 1.0, "
+                    "rubber)")
     sp.add_argument("--rtol", type=range_type("--rtol", 1e-14, 1e-3), default=1e-9,
                     help="integrator relative tolerance (default 1e-9)")
     sp.add_argument("--out", default="runs/simulate", metavar="DIR",
@@ -247,7 +249,10 @@ def print_summary(s: dict, file=None) -> None:
          f"(limit {s['run']['robot']['leg_force_limit_N']:g})"),
         ("limit violations",
          f"hip {s['limit_violations']['hip']}, leg {s['limit_violations']['leg']} control ticks"),
+        ("friction", f"mu = {s['friction']}"),
         ("max friction ratio", f"{s['max_friction_ratio']:.3f} (|lambda_t| / lambda_n)"),
+        ("foot slip", f"{s['slip_distance_cm']:.2f} cm in {s['time_sliding_s']:.3f} s sliding, "
+                      f"{s['friction_dissipation_J']:.3f} J dissipated"),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:

@@ -23,7 +23,7 @@ from ..errors import ParameterError
 from . import core
 
 ROW_BYTES = core.NCOL * 8
-EVENT_BYTES = 8 + 8 + core.NZ * 8 + 5 * 8  # ev_t, ev_kind, ev_z, ev_info
+EVENT_BYTES = 8 + 8 + core.NZ * 8 + core.N_EV_INFO * 8  # ev_t, ev_kind, ev_z, ev_info
 # planning figure for the event store: 3 events per stride at strides of >= 0.15 s; the
 # event arrays grow on demand (x1.5), so a run with more events still completes
 EVENTS_PER_S_PLANNED = 20.0
