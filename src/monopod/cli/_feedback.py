@@ -1,7 +1,7 @@
 """Say what is happening when the program would otherwise sit silent.
 
 `slow_notice` prints a line if a block is still running after a couple of seconds (the first
-numba compilation takes about a minute; a warm start takes well under a second, and then
+numba compilation takes minutes; a warm start takes well under a second, and then
 nothing is printed), with an elapsed-time counter on a terminal. `progress_bar` is a tqdm bar
 on a terminal and a start line elsewhere.
 """
