@@ -174,8 +174,36 @@ def test_stance_shading_marks_the_stance_ticks(run):
         ax = fig.axes[0]
         polys = [c for c in ax.collections if c.get_paths()]
         assert polys, "no stance shading"
-        assert int(np.sum(np.diff(np.r_[0, run.window(0, 2.0).phase]) == 1)) == len(
-            polys[0].get_paths())
+        contact = run.window(0, 2.0).contact
+        bands = sum(int(np.sum(np.diff(np.r_[0, contact == m]) == 1))
+                    for m in (core.STICK, core.SLIDE))
+        assert bands == sum(len(c.get_paths()) for c in polys)
     finally:
         plt.close(fig)
-    assert core.STANCE == 1  # the shading reads phase == 1
+
+
+def test_sliding_is_shaded_apart_from_sticking():
+    from monopod.reporting.plots import result_figure
+
+    # a low friction coefficient on a slope: the foot slides in some stance phases
+    ter = terrain.Slope(-8)
+    r = simulate(P, ter, raibert_hopper(0.05), duration_s=2.0, friction=0.15,
+                 initial_state=State.apex(1.2, 0.05, terrain=ter))
+    assert np.any(r.contact == core.SLIDE)
+    fig = result_figure(r)
+    try:
+        assert "pink: sliding" in fig._suptitle.get_text()
+        colors = {tuple(np.round(c.get_facecolor()[0][:3], 3)) for c in fig.axes[0].collections}
+        assert len(colors) == 2
+    finally:
+        plt.close(fig)
+
+
+def test_titles_break_between_clauses():
+    from monopod.reporting.plots import _wrap
+
+    line = ("2.2 cm/s, 25 strides, FELL at 0.51 s: main body closer to the terrain than half "
+            "the rest leg length; shown 0.00 to 0.51 s; grey: stance")
+    lines = _wrap(line, 120).split("\n")
+    assert lines == [line.split("; ")[0], "shown 0.00 to 0.51 s; grey: stance"]
+    assert all(len(x) <= 60 for x in _wrap("x; " + "word " * 40 + "; end", 60).split("\n"))

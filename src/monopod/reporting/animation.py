@@ -16,6 +16,7 @@ from ..describe import controller_text, terrain_text  # noqa: E402
 from ..errors import check_range  # noqa: E402
 from ..io import atomic_write  # noqa: E402
 from ..model import Monopod  # noqa: E402
+from ..simulator import core  # noqa: E402
 from ..simulator.result import SimulationResult  # noqa: E402
 
 FIGSIZE_IN = (8.0, 4.5)
@@ -62,6 +63,7 @@ class Scene:
         m = Monopod(result.params)
         p = result.params
         q = result.q
+        contact = result.contact
         feet = np.array([m.foot(qq) for qq in q[idx]]) * cm
         ter = result.terrain
 
@@ -118,7 +120,7 @@ class Scene:
             zc = ter.height(x)
             ax.set_xlim(x0 * cm, x1 * cm)
             ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
-            st = "stance" if result.phase[i] else "flight"
+            st = core.CONTACT_MODES[int(contact[i])]  # flight, stick or slide
             v = result.qd[i, 0] * u.factor("speed_cm")
             txt.set_text(f"t = {t[i]:6.2f} s  {st:6s}  x' = {v:6.1f} cm/s")
             return body_ln, thigh_ln, shank_ln, spring_ln, foot_pt, ground, path_ln, txt

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from ..describe import controller_text, terrain_text  # noqa: E402
 from ..errors import check_range  # noqa: E402
 from ..io import atomic_write  # noqa: E402
+from ..simulator import core  # noqa: E402
 from ..simulator.result import SimulationResult  # noqa: E402
 
 MAX_POINTS = 6000  # per line: beyond this a line is drawn as its min/max envelope
@@ -38,14 +39,29 @@ def _envelope(t: np.ndarray, y: np.ndarray, n_max: int = MAX_POINTS):
     return tt, yy
 
 
+def _wrap(text: str, width: int) -> str:
+    """Lines of at most `width` characters, broken after "; " where possible (a break inside
+    "0.51 s" reads badly), inside a clause only when the clause alone is too long."""
+    lines: list[str] = []
+    for clause in text.split("; "):
+        pieces = textwrap.wrap(clause, width) or [""]
+        if lines and len(lines[-1]) + 2 + len(pieces[0]) <= width:
+            lines[-1] += "; " + pieces.pop(0)
+        lines.extend(pieces)
+    return "\n".join(lines)
+
+
 def _line(ax, t, y, *args, **kw):
     return ax.plot(*_envelope(t, y), *args, **kw)
 
 
-def _shade_stance(ax, t: np.ndarray, phase: np.ndarray) -> None:
-    """Grey bands where the foot is on the ground (one artist for all of them)."""
-    ax.fill_between(t, 0, 1, where=phase == 1, step="post", color="0.9", lw=0,
-                    transform=ax.get_xaxis_transform(), zorder=0)
+def _shade_stance(ax, t: np.ndarray, contact: np.ndarray) -> None:
+    """Bands where the foot is on the ground: grey while it sticks, pink while it slides
+    (one artist per mode)."""
+    for mode, color in ((core.STICK, "0.9"), (core.SLIDE, "#f6c9c9")):
+        if np.any(contact == mode):
+            ax.fill_between(t, 0, 1, where=contact == mode, step="post", color=color, lw=0,
+                            transform=ax.get_xaxis_transform(), zorder=0)
 
 
 def legend_above(ax, *more_axes) -> None:
@@ -153,7 +169,7 @@ def result_figure(result: SimulationResult, *, title: str | None = None, start_s
     shaded = bands <= MAX_STANCE_BANDS
     for ax in axs.flat:
         if shaded and t.size:
-            _shade_stance(ax, t, ph)
+            _shade_stance(ax, t, win.contact)
         ax.grid(alpha=0.3)
     if t.size:
         axs[0, 0].set_xlim(t[0], t[-1])
@@ -165,10 +181,12 @@ def result_figure(result: SimulationResult, *, title: str | None = None, start_s
     outcome = (f"FELL at {s['failure_time_s']:.2f} s: {s['failure']}" if s["fell"]
                else f"no fall in {s['duration_s']:.2f} s")
     shown = (f"shown {t[0]:.2f} to {t[-1]:.2f} s" if t.size else "no rows in the window")
-    note = "grey: stance" if shaded else f"{bands} stance phases in view (not shaded)"
+    slid = bool(np.any(win.contact == core.SLIDE))
+    note = (("grey: stance (stick), pink: sliding" if slid else "grey: stance") if shaded
+            else f"{bands} stance phases in view (not shaded)")
     line2 = (f"{s['average_speed_cm_s']:.1f} cm/s, {s['strides']} strides, {outcome}; "
              f"{shown}; {note}")
     # wrap at what fits the figure's width at this font size, so nothing is clipped
-    text = "\n".join(textwrap.fill(x, 120) for x in (head, line2))
+    text = "\n".join(_wrap(x, 120) for x in (head, line2))
     fig.suptitle(text, fontsize=11)  # constrained layout makes room for it
     return fig
