@@ -132,3 +132,12 @@ def test_what_a_terrain_needs_is_used(tmp_path, capsys):
     parts = {p["type"]: p for p in t["parts"]}
     assert parts["slope"]["deg"] == -3.0 and parts["rough"]["seed"] == 7
     assert parts["rough"]["sigma"] == pytest.approx(0.5 / 29.0)
+
+
+def test_library_warnings_are_one_plain_line_before_the_run(tmp_path, capsys):
+    assert main(["simulate", "--duration", "0.3", "--friction", "8", "--no-plot", "--out",
+                 str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    warned = [line for line in err if "warning" in line]
+    assert len(warned) == 1 and warned[0].startswith("monopod simulate: warning: friction mu")
+    assert not any("UserWarning" in line for line in err)

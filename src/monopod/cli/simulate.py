@@ -11,6 +11,8 @@ import argparse
 import json
 import math
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import ParameterError
@@ -148,9 +150,10 @@ def run(a: argparse.Namespace) -> int:
                        "max_memory": "--max-memory"})
 
     # 2. kernels (compiled on the first run), controller and initial state
-    with slow_notice(COMPILE_MESSAGE):
+    shown: set[str] = set()
+    with slow_notice(COMPILE_MESSAGE), _warnings_as_messages(shown):
         ctl, state = _controller_and_state(a, p, ter, gait)
-        _warm_up(p, ter, ctl, state, a.control_rate)
+        _warm_up(p, ter, ctl, state, a)
     from ..simulator import simulate
 
     u = p.units
@@ -159,10 +162,11 @@ def run(a: argparse.Namespace) -> int:
             f"{a.control_rate:g} Hz")
     print(head, flush=True)
     progress = a.progress if a.progress is not None else (a.duration > 20 and stderr_is_tty())
-    r = simulate(p, ter, ctl, duration_s=a.duration, initial_state=state,
-                 control_rate_hz=a.control_rate, saturate=a.saturate, friction=a.friction,
-                 rtol=a.rtol, progress=progress, log_rate_hz=a.log_rate,
-                 max_memory_mb=a.max_memory)
+    with _warnings_as_messages(shown):
+        r = simulate(p, ter, ctl, duration_s=a.duration, initial_state=state,
+                     control_rate_hz=a.control_rate, saturate=a.saturate, friction=a.friction,
+                     rtol=a.rtol, progress=progress, log_rate_hz=a.log_rate,
+                     max_memory_mb=a.max_memory)
 
     # 3. files, then the report
     s = r.summary()
@@ -221,12 +225,29 @@ def _controller_and_state(a, p: RobotParams, ter, gait):
     return ctl, state
 
 
-def _warm_up(p: RobotParams, ter, ctl, state, rate: float) -> None:
-    """One control tick: loads (or, on a first run, compiles) the loop and the controller
-    here, under the notice, instead of silently inside the run."""
+def _warm_up(p: RobotParams, ter, ctl, state, a: argparse.Namespace) -> None:
+    """One control tick with the run's options: loads (or, on a first run, compiles) the
+    loop and the controller here, under the notice, instead of silently inside the run, and
+    raises the run's warnings before it starts."""
     from ..simulator import simulate
 
-    simulate(p, ter, ctl, duration_s=1.0 / rate, initial_state=state, control_rate_hz=rate)
+    simulate(p, ter, ctl, duration_s=1.0 / a.control_rate, initial_state=state,
+             control_rate_hz=a.control_rate, saturate=a.saturate, friction=a.friction,
+             rtol=a.rtol)
+
+
+@contextmanager
+def _warnings_as_messages(shown: set[str]):
+    """Library warnings as one line each for a person ("monopod simulate: warning: ..."),
+    each said once, instead of Python's file:line report."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    for w in caught:
+        text = str(w.message)
+        if text not in shown:
+            shown.add(text)
+            print(f"monopod simulate: warning: {text}", file=sys.stderr, flush=True)
 
 
 def print_summary(s: dict, file=None) -> None:
