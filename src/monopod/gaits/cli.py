@@ -106,13 +106,17 @@ def cmd_optimize(a) -> int:
 
 
 def _library_table(entries) -> list[str]:
-    lines = [f"  {'speed':>7}  {'period':>7}  {'flight':>7}  {'stance':>7}  {'J/stride':>8}  "
-             f"{'COT':>7}  {'iter':>4}  {'first try':>9}  {'residual':>8}",
-             f"  {'cm/s':>7}  {'s':>7}  {'s':>7}  {'s':>7}  {'J':>8}"]
+    lines = [f"  {'family':>9}  {'clear.':>6}  {'speed':>7}  {'period':>7}  {'flight':>7}  "
+             f"{'stance':>7}  {'J/stride':>8}  {'COT':>7}  {'lt/ln':>5}  {'iter':>4}  "
+             f"{'first try':>9}  {'residual':>8}",
+             f"  {'':>9}  {'cm':>6}  {'cm/s':>7}  {'s':>7}  {'s':>7}  {'s':>7}  {'J':>8}  "
+             f"{'':>7}  {'max':>5}"]
     for e in entries:
         lines.append(
-            f"  {e['speed_cm_s']:7.1f}  {e['period_s']:7.4f}  {e['flight_s']:7.4f}  "
+            f"  {e['family']:>9}  {e['clearance_cm']:6.2f}  {e['speed_cm_s']:7.1f}  "
+            f"{e['period_s']:7.4f}  {e['flight_s']:7.4f}  "
             f"{e['stance_s']:7.4f}  {e['work_positive_J']:8.4f}  {_fmt_cot(e['cot']):>7}  "
+            f"{e['friction_ratio_max']:5.3f}  "
             f"{e['iterations']:4d}  {'yes' if e['first_attempt'] else 'no':>9}  "
             f"{e['max_collocation_residual']:8.1e}")
     return lines
@@ -126,7 +130,7 @@ def cmd_library(a) -> int:
     idx = build_library(out, verbose=True)
     print("\n".join(_library_table(idx["gaits"])))
     c = idx["convergence"]
-    print(f"converged at the first attempt: {c['first_attempt']}/{c['speeds']} speeds; "
+    print(f"converged at the first attempt: {c['first_attempt']}/{c['solves']} solves; "
           f"total {idx['build_time_s']:.1f} s; wrote {out}")
     return 0
 
@@ -134,10 +138,10 @@ def cmd_library(a) -> int:
 def cmd_list(a) -> int:
     from .library import library_dir, list_library
 
-    entries = list_library(a.dir)
+    entries = list_library(a.dir, family=None)
     where = a.dir or library_dir()
-    print(f"monopod gait list: {len(entries)} energy-optimal gaits of the reference robot "
-          f"({where})")
+    print(f"monopod gait list: {len(entries)} energy-optimal gaits of the reference robot, "
+          f"stance force inside the friction cone mu = 1 ({where})")
     print("\n".join(_library_table(entries)))
     return 0
 
@@ -302,7 +306,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_optimize)
 
     sp = gsub.add_parser("library", help="regenerate the shipped gait library",
-                         description="Solve the library speeds (0..25 cm/s) by continuation, "
+                         description="Solve the library speeds (0..25 cm/s) of every family "
+                         "(foot clearance 1.16, 4.06 and 8.12 cm) by continuation, "
                          "validate every gait and write the files and index.json atomically.")
     sp.add_argument("--out", metavar="DIR",
                     help="output folder (default: the package's data/gaits, in place)")

@@ -1,14 +1,21 @@
 """The shipped library of energy-optimal gaits of the `reference` robot (SPEC 4).
 
-Files live in ``monopod/data/gaits/``: one gait file per speed (`gait.py` format) and
-``index.json`` listing them with their headline numbers. Regenerate with
+Files live in ``monopod/data/gaits/``: one gait file per family and speed (`gait.py` format)
+and ``index.json`` listing them with their headline numbers. A *family* is one set of
+optimizer options solved at every library speed; the families differ in the foot clearance
+of the flight (`GaitOptions.clearance`), all keep the stance force inside the default
+friction cone mu = 1.0:
 
-    python -m monopod.gaits.library [--out DIR]
+* ``standard``: 0.04 l0 (1.16 cm), the smallest hop, for flat ground and slopes;
+* ``clear4cm``: 0.14 l0 (4.06 cm, one sigma of the paper's rough terrain);
+* ``clear8cm``: 0.28 l0 (8.12 cm, two sigma: the swing foot clears 98 % of the sample
+  heights of sigma 4.06 cm ground above its mean).
 
-which solves the speeds in increasing order by continuation (each solve starts from the
-previous speed's gait, the first one from the kinematic template), falls back to a cold
-start and then to intermediate speeds if a solve fails, checks every gait independently
-(`validate`) and writes the files atomically.
+Regenerate with ``monopod gait library`` (or ``python -m monopod.gaits.library [--out DIR]``),
+which solves each family's speeds in increasing order by continuation (each solve starts
+from the previous speed's gait, the first one from the kinematic template), falls back to a
+cold start and then to intermediate speeds if a solve fails, checks every gait
+independently (`validate`) and writes the files atomically.
 """
 
 from __future__ import annotations
@@ -30,44 +37,70 @@ from .optimize import GaitOptimizationError, GaitOptions, optimize_gait
 from .validate import collocation_residuals, integrate_stride
 
 LIBRARY_SPEEDS_CM_S = (0.0, 3.2, 6.0, 9.0, 12.0, 14.5, 17.0, 20.0, 25.0)
+# family -> foot clearance of the flight (l0); see the module docstring
+FAMILIES: dict[str, float] = {"standard": 0.04, "clear4cm": 0.14, "clear8cm": 0.28}
+DEFAULT_FAMILY = "standard"
 INDEX = "index.json"
 INDEX_FORMAT = "monopod-gait-library"
-INDEX_VERSION = 1
+INDEX_VERSION = 2
 
 
 def library_dir() -> Path:
     return Path(str(resources.files("monopod"))) / "data" / "gaits"
 
 
-def gait_filename(speed_cm_s: float) -> str:
-    return f"reference_v{speed_cm_s:05.1f}cm_s.npz"
+def family_options(family: str) -> GaitOptions:
+    """The optimizer options of a library family (the defaults with its clearance)."""
+    if family not in FAMILIES:
+        raise ParameterError("family", family, f"must be one of {list(FAMILIES)}")
+    return GaitOptions(clearance=FAMILIES[family])
 
 
-def list_library(directory: str | os.PathLike | None = None) -> list[dict[str, Any]]:
-    """Entries of the library index (speed_cm_s, file, work_positive_J, cot, ...)."""
+def gait_filename(speed_cm_s: float, family: str = DEFAULT_FAMILY) -> str:
+    tag = "" if family == DEFAULT_FAMILY else f"{family}_"
+    return f"reference_{tag}v{speed_cm_s:05.1f}cm_s.npz"
+
+
+def _read_index(directory: str | os.PathLike | None) -> dict[str, Any]:
     path = Path(directory) if directory is not None else library_dir()
     try:
         index = json.loads((path / INDEX).read_text())
     except FileNotFoundError:
         raise ParameterError("gait library", str(path / INDEX),
-                             "must exist (run `python -m monopod.gaits.library`)") from None
+                             "must exist (run `monopod gait library`)") from None
     if index.get("format") != INDEX_FORMAT or index.get("format_version") != INDEX_VERSION:
         raise ParameterError("format_version", index.get("format_version"),
                              f"must be {INDEX_VERSION} with format {INDEX_FORMAT!r}")
-    return list(index["gaits"])
+    return index
+
+
+def list_families(directory: str | os.PathLike | None = None) -> dict[str, dict[str, Any]]:
+    """family -> {clearance, clearance_cm, options, description} of the library index."""
+    return dict(_read_index(directory)["families"])
+
+
+def list_library(directory: str | os.PathLike | None = None,
+                 family: str | None = DEFAULT_FAMILY) -> list[dict[str, Any]]:
+    """Entries of the library index (family, speed_cm_s, file, work_positive_J, cot, ...)
+    of one family (None: every family)."""
+    index = _read_index(directory)
+    if family is not None and family not in index["families"]:
+        raise ParameterError("family", family, f"must be one of {list(index['families'])}")
+    return [e for e in index["gaits"] if family is None or e["family"] == family]
 
 
 def load_library_gait(speed_cm_s: float, directory: str | os.PathLike | None = None,
-                      *, tol_cm_s: float = 0.05) -> Gait:
-    """The library gait at `speed_cm_s` (one of `LIBRARY_SPEEDS_CM_S`), checked against the
-    reference robot's physics hash."""
-    entries = list_library(directory)
+                      *, family: str = DEFAULT_FAMILY, tol_cm_s: float = 0.05) -> Gait:
+    """The library gait of `family` at `speed_cm_s` (one of `LIBRARY_SPEEDS_CM_S`), checked
+    against the reference robot's physics hash."""
+    entries = list_library(directory, family)
     for e in entries:
         if abs(e["speed_cm_s"] - float(speed_cm_s)) <= tol_cm_s:
             path = Path(directory) if directory is not None else library_dir()
             return load_gait(path / e["file"], RobotParams.reference())
     speeds = ", ".join(f"{e['speed_cm_s']:g}" for e in entries)
-    raise ParameterError("speed_cm_s", speed_cm_s, f"must be one of the library's: {speeds}")
+    raise ParameterError("speed_cm_s", speed_cm_s,
+                         f"must be one of the library's ({family}): {speeds}")
 
 
 def _write_json_atomic(path: Path, obj: Any) -> None:
@@ -105,72 +138,92 @@ def _solve_with_fallback(params: RobotParams, v: float, prev: Gait | None, v_pre
 def build_library(
     out_dir: str | os.PathLike | None = None,
     speeds_cm_s: tuple[float, ...] = LIBRARY_SPEEDS_CM_S,
-    options: GaitOptions | None = None,
+    families: tuple[str, ...] | None = None,
     *,
     verbose: bool = True,
 ) -> dict[str, Any]:
-    """Solve, validate and write the library; returns the index it wrote."""
+    """Solve, validate and write the library (every family of `FAMILIES` unless `families`
+    names some); returns the index it wrote."""
     params = RobotParams.reference()
-    opt = options if options is not None else GaitOptions()
+    fams = tuple(FAMILIES) if families is None else tuple(families)
+    for fam in fams:
+        family_options(fam)  # validates the name
     out = Path(out_dir) if out_dir is not None else library_dir()
     out.mkdir(parents=True, exist_ok=True)
     sf = params.units.factor("speed_cm")
+    cm = params.units.factor("length_cm")
     entries = []
+    fam_index: dict[str, dict[str, Any]] = {}
     log: list[str] = []
     first_try = 0
-    prev: Gait | None = None
-    v_prev = 0.0
     t_all = time.perf_counter()
-    for v_cm in sorted(speeds_cm_s):
-        v = v_cm / sf
-        n_log = len(log)
-        t0 = time.perf_counter()
-        gait = _solve_with_fallback(params, v, prev, v_prev, opt, log)
-        wall = time.perf_counter() - t0
-        first_try += len(log) == n_log
-        res = collocation_residuals(gait)
-        integ = integrate_stride(gait)
-        fname = gait_filename(v_cm)
-        gait.info["validation"] = {
-            "max_collocation_residual": max(res["dynamics"], res["collocation"],
-                                            res["impact"], res["periodicity"]),
-            "stance_foot_drift": res["stance_foot_drift"],
-            "integration_end_error": integ.end_error,
-            "integration_max_state_error": integ.max_state_error,
+    for fam in fams:
+        opt = family_options(fam)
+        fam_index[fam] = {
+            "clearance": opt.clearance,
+            "clearance_cm": opt.clearance * cm,
+            "friction_mu": opt.friction_mu,
+            "options": {k: v for k, v in asdict(opt).items()},
         }
-        save_gait(gait, out / fname)
-        entry = {
-            "speed_cm_s": v_cm,
-            "speed": v,
-            "file": fname,
-            "period_s": gait.period * params.units.factor("time"),
-            "flight_s": gait.durations["flight"] * params.units.factor("time"),
-            "stance_s": gait.durations["stance"] * params.units.factor("time"),
-            "work_positive_J": gait.work_positive_J,
-            "cot": gait.cot if v > 0 else None,
-            "iterations": gait.info["iterations"],
-            "solve_wall_s": wall,
-            "first_attempt": len(log) == n_log,
-            **gait.info["validation"],
-        }
-        entries.append(entry)
-        if verbose:
-            cot = f"{gait.cot:.4f}" if v > 0 else "  -   "
-            print(f"{v_cm:5.1f} cm/s  W+ {gait.work_positive_J:.4f} J  COT {cot}  "
-                  f"T {entry['period_s']:.4f} s  it {entry['iterations']:4d}  "
-                  f"{wall:5.2f} s  res {entry['max_collocation_residual']:.1e}  "
-                  f"replay err {integ.end_error:.1e}", flush=True)
-        prev, v_prev = gait, v
+        prev: Gait | None = None
+        v_prev = 0.0
+        for v_cm in sorted(speeds_cm_s):
+            v = v_cm / sf
+            n_log = len(log)
+            t0 = time.perf_counter()
+            gait = _solve_with_fallback(params, v, prev, v_prev, opt, log)
+            wall = time.perf_counter() - t0
+            first_try += len(log) == n_log
+            res = collocation_residuals(gait)
+            integ = integrate_stride(gait)
+            fname = gait_filename(v_cm, fam)
+            gait.info["family"] = fam
+            gait.info["validation"] = {
+                "max_collocation_residual": max(res["dynamics"], res["collocation"],
+                                                res["impact"], res["periodicity"]),
+                "stance_foot_drift": res["stance_foot_drift"],
+                "integration_end_error": integ.end_error,
+                "integration_max_state_error": integ.max_state_error,
+            }
+            save_gait(gait, out / fname)
+            imp = gait.info["impulse"]
+            entry = {
+                "family": fam,
+                "clearance_cm": opt.clearance * cm,
+                "speed_cm_s": v_cm,
+                "speed": v,
+                "file": fname,
+                "period_s": gait.period * params.units.factor("time"),
+                "flight_s": gait.durations["flight"] * params.units.factor("time"),
+                "stance_s": gait.durations["stance"] * params.units.factor("time"),
+                "work_positive_J": gait.work_positive_J,
+                "cot": gait.cot if v > 0 else None,
+                "friction_ratio_max": gait.cost["friction_ratio_max"],
+                "impulse_friction_ratio": abs(imp[0]) / imp[1] if imp[1] > 0 else 0.0,
+                "iterations": gait.info["iterations"],
+                "solve_wall_s": wall,
+                "first_attempt": len(log) == n_log,
+                **gait.info["validation"],
+            }
+            entries.append(entry)
+            if verbose:
+                cot = f"{gait.cot:.4f}" if v > 0 else "  -   "
+                print(f"{fam:>9} {v_cm:5.1f} cm/s  W+ {gait.work_positive_J:.4f} J  COT {cot}"
+                      f"  T {entry['period_s']:.4f} s  |lt|/ln {entry['friction_ratio_max']:.3f}"
+                      f"  it {entry['iterations']:4d}  {wall:5.2f} s  "
+                      f"res {entry['max_collocation_residual']:.1e}  "
+                      f"replay err {integ.end_error:.1e}", flush=True)
+            prev, v_prev = gait, v
     index = {
         "format": INDEX_FORMAT,
         "format_version": INDEX_VERSION,
         "params": "reference",
         "physics_hash": params.physics_hash(),
-        "options": {k: v for k, v in asdict(opt).items()},
-        "convergence": {"speeds": len(entries), "first_attempt": first_try,
+        "families": fam_index,
+        "convergence": {"solves": len(entries), "first_attempt": first_try,
                         "fallback_log": log},
         "build_time_s": time.perf_counter() - t_all,
-        "generator": "python -m monopod.gaits.library",
+        "generator": "monopod gait library",
         "gaits": entries,
     }
     _write_json_atomic(out / INDEX, index)
@@ -183,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     idx = build_library(args.out)
     c = idx["convergence"]
-    print(f"converged at first attempt: {c['first_attempt']}/{c['speeds']} speeds; "
+    print(f"converged at first attempt: {c['first_attempt']}/{c['solves']} solves; "
           f"total {idx['build_time_s']:.1f} s")
     return 0
 

@@ -12,13 +12,21 @@ Transcription of one stride, starting at lift-off:
 * touch-down: the foot reaches y = 0 with a downward speed of at least `td_speed` (so the
   event is transversal and a simulator finds it), then the plastic impact
   M (q'+ - q'-) = Jc^T Lambda, Jc q'+ = 0 (positions and motor states continuous);
-* lift-off: the contact force is zero at the end of stance, normal and tangential (lambda_n
-  >= 0 throughout; friction is not limited unless `friction_mu` is given);
+* lift-off: the contact force is zero at the end of stance, normal and tangential;
+* friction: the stance force lies inside the Coulomb cone |lambda_t| <= mu lambda_n at every
+  node and midpoint (and the touch-down impulse inside the same cone), mu = `friction_mu`,
+  by default 1.0, the simulator's default contact (None: unlimited friction, the paper's
+  no-slip pin). The cone is written in the terrain frame; the optimizer's ground is flat
+  (y = 0), so the terrain frame is the world frame, t = (1, 0), n = (0, 1);
 * periodicity of every state but x, u' continuous at both phase switches, and
   x(T) - x(0) = speed * T;
 * constraints: |tau| <= params.tau_limits at every sample, foot clearance in flight
-  y_foot >= clearance * e(s) with a bump e(s) (peak 1 at 60% of flight, zero at the ends),
-  leg length, pitch and body height kept well inside the simulator's failure limits;
+  y_foot >= clearance * e(s) at every flight sample, with a bump e(s) (peak 1 at 60% of
+  flight, zero at the ends), so the foot rises at least `clearance` above the ground;
+  optionally (`apex_height`) the apex of the total centre of mass at least that high above
+  the ground: the com is ballistic in flight, so its apex height is the closed form
+  y_com + v_y,com^2 / (2 g) of the lift-off state (smooth, no max over samples); leg length,
+  pitch and body height kept well inside the simulator's failure limits;
 * objective "energy": average positive motor power W+/T with W+ = sum_i int s_i dt,
   s_i >= 0, s_i >= P_i = tau_i u'_i (slack variables, no max). At a prescribed speed v this
   equals v times the positive work per distance, so it is the same minimizer, and it stays
@@ -27,7 +35,7 @@ Transcription of one stride, starting at lift-off:
   Objective "speed": maximize distance / period (speed free, the `speed` argument is only
   the initial guess) under the same constraints and a budget W+ <= cot_max * distance;
   without some budget (or motor speed limits, which the model has not) the NLP runs to
-  the speed bound, since friction is not limited by default.
+  the speed bound.
 
 The solver for a given (params, mesh, objective, options) is built once and cached; the speed
 is an NLP parameter, so continuation in speed re-solves the same NLP from the last solution.
@@ -61,6 +69,7 @@ class GaitOptions:
     n_flight: int = 30
     n_stance: int = 30
     clearance: float = 0.04  # peak foot clearance in flight (l0)
+    apex_height: float | None = None  # minimal com apex height above the ground (l0)
     td_speed: float = 0.05  # minimal downward foot speed at touch-down (sqrt(g l0))
     smoothing: float = 1e-4  # weight of mean squared motor acceleration (u'')
     # the optimum crouches onto whatever lower bound is set (2 % of energy from 0.6 to 0.9):
@@ -69,7 +78,7 @@ class GaitOptions:
     pitch_max: float = 1.0  # rad
     body_height_min: float = 0.6  # hip above the ground (l0)
     duration_range: tuple[float, float] = (0.1, 4.0)
-    friction_mu: float | None = None  # |lambda_t| <= mu lambda_n (stance, impact)
+    friction_mu: float | None = 1.0  # |lambda_t| <= mu lambda_n (stance, impact); None: no cone
     cot_max: float = 0.5  # objective "speed": positive work per distance budget
     speed_max: float = 3.0  # bound of the average speed (sqrt(g l0))
     tol: float = 1e-9
@@ -238,6 +247,10 @@ def _build(params: RobotParams, objective: str, opt: GaitOptions) -> _Problem:
     # forces lambda_t -> 0 with lambda_n anyway. Then periodic (x advances by v T).
     con(st["L"][:, -1])
     con(Zf[0, 0])
+    if opt.apex_height is not None:  # ballistic com: apex height from the lift-off state
+        q_lo, qd_lo = Zf[0:5, 0], Zf[5:10, 0]
+        vy_lo = gc.com_velocity(q_lo, qd_lo, p)[1]
+        con(gc.com(q_lo, p)[1] + vy_lo * vy_lo / (2.0 * p[8]) - opt.apex_height, 0.0, inf)
     con(Zs[1:, -1] - Zf[1:, 0])
     con(Zs[0, -1] - Zf[0, 0] - v_free * period)
     con(fl["W"][:, -1] - st["W"][:, 0])
@@ -396,6 +409,11 @@ def optimize_gait(
     for f_ in ("n_flight", "n_stance"):
         if not isinstance(getattr(opt, f_), int) or getattr(opt, f_) < 4:
             raise ParameterError(f_, getattr(opt, f_), "must be an integer >= 4")
+    check_range("clearance", opt.clearance, 0.0, 1.0, unit="l0")
+    if opt.apex_height is not None:
+        check_range("apex_height", opt.apex_height, 0.5, 3.0, unit="l0")
+    if opt.friction_mu is not None:
+        check_range("friction_mu", opt.friction_mu, 0.0, lo_open=True)
     prob, built = _problem(params, objective, opt)
     warm = initial is not None
     if initial is None:
@@ -467,6 +485,7 @@ def _gait_from_solution(params: RobotParams, objective: str, opt: GaitOptions,
         "solve_time_s": report.solve_time, "build_time_s": report.build_time,
         "warm_start": report.warm, "collocation": "hermite-simpson (separated), nodes+midpoints",
         "n_flight": opt.n_flight, "n_stance": opt.n_stance, "clearance": opt.clearance,
+        "apex_height": opt.apex_height, "friction_mu": opt.friction_mu,
         "td_speed": opt.td_speed, "smoothing": opt.smoothing,
         "impulse": [float(v) for v in sol["Lambda"].ravel()],
         "t_apex": float(vy0 / params.array()[8]),
