@@ -1,6 +1,7 @@
 """The shipped gait library is admissible on the simulator's default contact: the stance
 force of every gait lies inside the friction cone mu = 1 at every sample (and the touch-down
-impulse inside the same cone), and each family's foot clearance is honoured."""
+impulse inside the same cone), each family's foot clearance is honoured, and the body is
+level on average (the pitch gauge)."""
 
 from __future__ import annotations
 
@@ -53,6 +54,10 @@ def test_stance_force_inside_the_cone_and_clearance_honoured(entry):
     foot_y = np.array([robot.foot(q)[1] for q in g.phases["flight"].q])
     assert np.all(foot_y >= c * _bump(foot_y.size) - 1e-9)
     assert foot_y.max() >= c - 1e-9
+    # level body: the time-mean pitch of the stride is zero (Simpson, the collocation's rule)
+    mean_phi = sum(g.durations[n] / ph.n_intervals / 6 * np.sum(
+        ph.q[0:-1:2, 2] + 4 * ph.q[1::2, 2] + ph.q[2::2, 2]) for n, ph in g.phases.items())
+    assert abs(mean_phi) < 1e-12
 
 
 def test_clearance_and_apex_height_options_are_honoured():

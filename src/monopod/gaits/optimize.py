@@ -20,6 +20,12 @@ Transcription of one stride, starting at lift-off:
   (y = 0), so the terrain frame is the world frame, t = (1, 0), n = (0, 1);
 * periodicity of every state but x, u' continuous at both phase switches, and
   x(T) - x(0) = speed * T;
+* pitch gauge: the body's centre of mass is at the hip, so gravity does not see the pitch,
+  and (phi, alpha, u_alpha) -> (phi + c, alpha - c, u_alpha - c) maps a stride onto another
+  of the same cost (the leg's absolute angle gamma = phi + alpha is what matters). The
+  optimum is a continuum; `level_body` (default) shifts the solution along that exact
+  symmetry to the one whose time-mean pitch over the stride is zero, a level body (after
+  the solve: a constraint in the NLP would only slow IPOPT down);
 * constraints: |tau| <= params.tau_limits at every sample, foot clearance in flight
   y_foot >= clearance * e(s) at every flight sample, with a bump e(s) (peak 1 at 60% of
   flight, zero at the ends), so the foot rises at least `clearance` above the ground;
@@ -79,6 +85,7 @@ class GaitOptions:
     body_height_min: float = 0.6  # hip above the ground (l0)
     duration_range: tuple[float, float] = (0.1, 4.0)
     friction_mu: float | None = 1.0  # |lambda_t| <= mu lambda_n (stance, impact); None: no cone
+    level_body: bool = True  # fix the pitch gauge: time-mean pitch zero over the stride
     cot_max: float = 0.5  # objective "speed": positive work per distance budget
     speed_max: float = 3.0  # bound of the average speed (sqrt(g l0))
     tol: float = 1e-9
@@ -459,10 +466,19 @@ def _gait_from_solution(params: RobotParams, objective: str, opt: GaitOptions,
         speed = float(target_speed)  # equal to v up to IPOPT's tolerance; keep it exact
     phases: dict[str, PhaseSamples] = {}
     t0 = 0.0
+    shift = 0.0  # the pitch gauge (module docstring): time-mean pitch of the stride
+    if opt.level_body:
+        for name, n, dur in (("flight", opt.n_flight, Tf), ("stance", opt.n_stance, Ts)):
+            phi = sol[f"{name}.Z"][2]
+            shift += dur / n / 6 * float(np.sum(phi[0:-1:2] + 4 * phi[1::2] + phi[2::2]))
+        shift /= Tf + Ts
     for name, n, dur in (("flight", opt.n_flight, Tf), ("stance", opt.n_stance, Ts)):
         Z = sol[f"{name}.Z"].T
         m = 2 * n + 1
         q, qd, u = Z[:, 0:5].copy(), Z[:, 5:10].copy(), Z[:, 10:12].copy()
+        q[:, 2] -= shift
+        q[:, 3] += shift
+        u[:, 0] += shift
         ud = sol[f"{name}.W"].T.copy()
         tau = np.array([robot.sea_torque(q[j], qd[j], u[j], ud[j]) for j in range(m)])
         lam = sol["stance.L"].T.copy() if name == "stance" else np.zeros((m, 2))
@@ -486,6 +502,7 @@ def _gait_from_solution(params: RobotParams, objective: str, opt: GaitOptions,
         "warm_start": report.warm, "collocation": "hermite-simpson (separated), nodes+midpoints",
         "n_flight": opt.n_flight, "n_stance": opt.n_stance, "clearance": opt.clearance,
         "apex_height": opt.apex_height, "friction_mu": opt.friction_mu,
+        "level_body": opt.level_body, "pitch_gauge_shift": shift,
         "td_speed": opt.td_speed, "smoothing": opt.smoothing,
         "impulse": [float(v) for v in sol["Lambda"].ravel()],
         "t_apex": float(vy0 / params.array()[8]),

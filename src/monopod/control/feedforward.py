@@ -1,0 +1,278 @@
+"""Feed-forward: projected inverse dynamics (paper eqs. 5-8 and 10; Aghili 2005, Mistry 2010).
+
+Notation: q = [x, y, phi, alpha, l], S = [0_{2x3} I_2] selects the actuated joints, Jc the 2x5
+Jacobian of the foot, lambda the contact force on the foot (world frame). Stance obeys
+
+    M q'' + h = S^T tau + Jc^T lambda,       Jc q'' = -Jc' q'      (foot pinned).
+
+Stance (`feedforward_stance`). A Householder QR of Jc^T = Q [R; 0] (eq. 5), Q orthogonal
+5x5, R upper triangular 2x2, splits the equations of motion (eq. 6) into the constrained
+part S_c Q^T (M q'' + h - S^T tau) = R lambda (rows 1-2) and the free part
+S_u Q^T (M q'' + h) = S_u Q^T S^T tau (rows 3-5), in which the contact force does not
+appear. For a desired acceleration the torque is the least-squares solution of the free part
+(eq. 8; eq. 10 with the feedback acceleration added):
+
+    tau = A^+ b,   A = S_u Q^T S^T (3x2),   b = S_u Q^T (M q''_des + h),
+
+and the contact force follows from the constrained part, lambda = R^-1 S_c Q^T (M q''_des + h
+- S^T tau): no force measurement is needed, only the contact phase.
+
+Which directions are tracked. The columns of Q_u = Q S_u^T span the motions that keep the
+foot still (3-D). The actual acceleration under tau differs from q''_des by
+e = Q_u (Q_u^T M Q_u)^-1 (A tau - b) (for a q''_des that satisfies the pin). Two actuators
+reach two of the three free directions: A tau - b lies in the null space of A^T, one line
+r0 with S Q_u r0 = 0 (a generalized force of the joints-locked body rotating about the
+foot), so the error is confined to the single direction e0 = Q_u (Q_u^T M Q_u)^-1 r0 and
+every acceleration functional orthogonal to e0 is tracked exactly. Physically the untracked
+quantity is the rate of the angular momentum about the pinned foot: the actuators and the
+contact force exert no moment about the foot, so that rate is gravity's moment, fixed by
+the state. A model-consistent q''_des (one the state admits, i.e. with that rate) is
+reproduced exactly, tau and lambda included; an inconsistent one is fitted in the least-
+squares sense of the free-space generalized forces (normalized units, so all three rows
+weigh alike, as the paper remarks).
+
+The desired acceleration must respect the pin; `stance_acceleration` builds it from desired
+accelerations of the stance coordinates theta = (phi, alpha, l) by the pinned kinematics
+(hip = foot - l e(gamma), gamma = phi + alpha), so Jc q'' = -Jc' q' holds at the measured
+state by construction.
+
+Flight (`feedforward_flight`): the same with no constraint, Q = I, A = S^T (5x2), so
+tau = S (M q''_des + h): the joint rows of the equations of motion are met exactly; the
+base rows (the centre of mass falling freely, the angular momentum conserved) are the
+untracked part.
+
+All kernels are allocation-free: the scratch arrays are an explicit `FFWorkspace`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from .. import _jitcache
+from ..model import _generated as _gen
+from ..model._generated import flight_terms, stance_terms
+
+_jitcache.guard(__file__, _gen.__file__)
+
+FFWorkspace = namedtuple("FFWorkspace", ["M", "h", "J", "jd", "f", "v1", "v2", "qt"])
+WS_SIZE = 25 + 5 + 10 + 2 + 5 + 5 + 5 + 5  # entries when carved from a flat array
+
+
+def workspace() -> FFWorkspace:
+    """A fresh workspace (Python side; the controller carves one from its state array)."""
+    return FFWorkspace(np.empty((5, 5)), np.empty(5), np.empty((2, 5)), np.empty(2),
+                       np.empty(5), np.empty(5), np.empty(5), np.empty(5))
+
+
+@njit(cache=True, inline="always")
+def workspace_in(a, off):
+    """An FFWorkspace of views into the flat array a from offset off (WS_SIZE entries)."""
+    M = a[off:off + 25].reshape((5, 5))
+    o = off + 25
+    h = a[o:o + 5]
+    J = a[o + 5:o + 15].reshape((2, 5))
+    jd = a[o + 15:o + 17]
+    f = a[o + 17:o + 22]
+    v1 = a[o + 22:o + 27]
+    v2 = a[o + 27:o + 32]
+    qt = a[o + 32:o + 37]
+    return FFWorkspace(M, h, J, jd, f, v1, v2, qt)
+
+
+@njit(cache=True, inline="always")
+def _householder(x, v, start):
+    """Householder vector v (unit, zero before `start`) with (I - 2 v v^T) x = -s |x| e_start
+    on the entries from `start`; returns the new entry at `start`."""
+    nrm = 0.0
+    for i in range(start, 5):
+        nrm += x[i] * x[i]
+    nrm = math.sqrt(nrm)
+    s = 1.0 if x[start] >= 0.0 else -1.0
+    for i in range(5):
+        v[i] = x[i] if i >= start else 0.0
+    v[start] += s * nrm
+    vn = 0.0
+    for i in range(start, 5):
+        vn += v[i] * v[i]
+    vn = math.sqrt(vn)
+    for i in range(start, 5):
+        v[i] /= vn
+    return -s * nrm
+
+
+@njit(cache=True, inline="always")
+def _reflect(v, x):
+    """x <- (I - 2 v v^T) x in place."""
+    d = 0.0
+    for i in range(5):
+        d += v[i] * x[i]
+    for i in range(5):
+        x[i] -= 2.0 * d * v[i]
+
+
+@njit(cache=True, inline="always")
+def _qt_apply(v1, v2, x):
+    """x <- Q^T x with Q = H1 H2 (Q^T = H2 H1)."""
+    _reflect(v1, x)
+    _reflect(v2, x)
+
+
+@njit(cache=True, inline="always")
+def qr_contact(J, v1, v2, col, R):
+    """Householder QR of Jc^T (5x2) = Q [R; 0] (eq. 5): the reflectors v1, v2 (Q = H1 H2)
+    and R (2x2, upper triangular) into R = (r00, r01, r11)."""
+    for i in range(5):
+        col[i] = J[0, i]
+    r00 = _householder(col, v1, 0)
+    for i in range(5):
+        col[i] = J[1, i]
+    _reflect(v1, col)
+    r01 = col[0]
+    r11 = _householder(col, v2, 1)
+    R[0] = r00
+    R[1] = r01
+    R[2] = r11
+
+
+@njit(cache=True, inline="always")
+def projected_torque(v1, v2, f, col, tau, lam):
+    """tau = (S_u Q^T S^T)^+ S_u Q^T f (eq. 8) and the constrained residual
+    S_c Q^T (f - S^T tau) into lam[0:2] (R lambda: not yet divided by R)."""
+    # A = S_u Q^T S^T: rows 2..4 of Q^T e3, Q^T e4
+    a00 = a01 = a10 = a11 = a20 = a21 = 0.0
+    for c in range(2):
+        for i in range(5):
+            col[i] = 0.0
+        col[3 + c] = 1.0
+        _qt_apply(v1, v2, col)
+        if c == 0:
+            a00, a10, a20 = col[2], col[3], col[4]
+        else:
+            a01, a11, a21 = col[2], col[3], col[4]
+    for i in range(5):
+        col[i] = f[i]
+    _qt_apply(v1, v2, col)
+    b0, b1, b2 = col[2], col[3], col[4]
+    # normal equations of the 3x2 least-squares fit (A has full column rank in stance)
+    g00 = a00 * a00 + a10 * a10 + a20 * a20
+    g01 = a00 * a01 + a10 * a11 + a20 * a21
+    g11 = a01 * a01 + a11 * a11 + a21 * a21
+    r0 = a00 * b0 + a10 * b1 + a20 * b2
+    r1 = a01 * b0 + a11 * b1 + a21 * b2
+    det = g00 * g11 - g01 * g01
+    tau[0] = (g11 * r0 - g01 * r1) / det
+    tau[1] = (-g01 * r0 + g00 * r1) / det
+    for i in range(5):
+        col[i] = f[i]
+    col[3] -= tau[0]
+    col[4] -= tau[1]
+    _qt_apply(v1, v2, col)
+    lam[0] = col[0]
+    lam[1] = col[1]
+
+
+@njit(cache=True, inline="always")
+def feedforward_stance(p, q, qd, qdd_des, ws, tau, lam):
+    """Stance projected inverse dynamics (eqs. 5-8, 10).
+
+    inputs  p robot parameters, q, q' measured, q''_des (5, respecting the pin: see
+            `stance_acceleration`); scratch ws (FFWorkspace);
+    outputs tau (2) joint torque/force, lam (2) the contact force (world frame) implied.
+    """
+    stance_terms(q, qd, p, ws.M, ws.h, ws.J, ws.jd)
+    R = ws.qt  # (r00, r01, r11) in its first three entries
+    qr_contact(ws.J, ws.v1, ws.v2, ws.f, R)
+    r00, r01, r11 = R[0], R[1], R[2]
+    f = ws.f
+    for i in range(5):
+        acc = ws.h[i]
+        for j in range(5):
+            acc += ws.M[i, j] * qdd_des[j]
+        f[i] = acc
+    projected_torque(ws.v1, ws.v2, f, ws.qt, tau, lam)
+    # R lambda = residual (upper triangular back substitution)
+    lam[1] = lam[1] / r11
+    lam[0] = (lam[0] - r01 * lam[1]) / r00
+
+
+@njit(cache=True, inline="always")
+def feedforward_flight(p, q, qd, qdd_des, ws, tau):
+    """Flight inverse dynamics, no constraint: tau = S (M q''_des + h).
+
+    inputs p, q, q', q''_des (5); scratch ws; output tau (2)."""
+    flight_terms(q, qd, p, ws.M, ws.h)
+    for c in range(2):
+        i = 3 + c
+        acc = ws.h[i]
+        for j in range(5):
+            acc += ws.M[i, j] * qdd_des[j]
+        tau[c] = acc
+
+
+@njit(cache=True, inline="always")
+def stance_acceleration(q, qd, thdd, qdd):
+    """Full q'' of the pinned robot from theta'' = (phi'', alpha'', l'') (3) at the measured
+    (q, q'): hip = foot - l e(gamma), gamma = phi + alpha, e = (sin gamma, -cos gamma), so
+    x'' = -l'' s - 2 l' c g' - l c g'' + l s g'^2, y'' = l'' c - 2 l' s g' - l s g'' - l c g'^2
+    (s, c of gamma; g = gamma). Exact for a q' that keeps the foot still."""
+    g = q[2] + q[3]
+    s = math.sin(g)
+    c = math.cos(g)
+    l = q[4]
+    gd = qd[2] + qd[3]
+    ld = qd[4]
+    gdd = thdd[0] + thdd[1]
+    ldd = thdd[2]
+    qdd[0] = -ldd * s - 2.0 * ld * c * gd - l * c * gdd + l * s * gd * gd
+    qdd[1] = ldd * c - 2.0 * ld * s * gd - l * s * gdd - l * c * gd * gd
+    qdd[2] = thdd[0]
+    qdd[3] = thdd[1]
+    qdd[4] = thdd[2]
+
+
+# -- Python entry points (the kernels called from Python: tests, tools) ---------------------
+@njit(cache=True)
+def _ff_stance(p, q, qd, qdd, M, h, J, jd, f, v1, v2, qt, tau, lam):
+    feedforward_stance(p, q, qd, qdd, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau, lam)
+
+
+@njit(cache=True)
+def _ff_flight(p, q, qd, qdd, M, h, J, jd, f, v1, v2, qt, tau):
+    feedforward_flight(p, q, qd, qdd, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau)
+
+
+@njit(cache=True)
+def _stance_acc(q, qd, thdd, qdd):
+    stance_acceleration(q, qd, thdd, qdd)
+
+
+def _arr(v, n: int) -> np.ndarray:
+    a = np.ascontiguousarray(v, dtype=np.float64)
+    if a.shape != (n,):
+        raise ValueError(f"expected {n} numbers, got shape {a.shape}")
+    return a
+
+
+def inverse_dynamics(params, q, qd, qdd_des, stance: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(tau, lambda) of the projected inverse dynamics for `params` (a RobotParams), all
+    normalized; lambda is zero in flight."""
+    p = params.array()
+    ws = workspace()
+    tau, lam = np.empty(2), np.zeros(2)
+    args = (p, _arr(q, 5), _arr(qd, 5), _arr(qdd_des, 5), *ws)
+    if stance:
+        _ff_stance(*args, tau, lam)
+    else:
+        _ff_flight(*args, tau)
+    return tau, lam
+
+
+def pinned_acceleration(q, qd, thdd) -> np.ndarray:
+    """q'' of the pinned robot for theta'' = (phi'', alpha'', l'') (`stance_acceleration`)."""
+    out = np.empty(5)
+    _stance_acc(_arr(q, 5), _arr(qd, 5), _arr(thdd, 3), out)
+    return out
