@@ -320,6 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
         gait_cli = None
     if gait_cli is not None and hasattr(gait_cli, "add_parser"):
         gait_cli.add_parser(sub)
+    from .control import cli as scenario_cli  # `monopod scenario N`
+    scenario_cli.add_parser(sub)
     return ap
 
 

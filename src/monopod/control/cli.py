@@ -1,0 +1,249 @@
+"""`monopod scenario N`: run one of Table I's scenarios and report it (SI units).
+
+Registered by the main CLI through `add_parser(subparsers)`. Writes OUT/result.npz (the
+simulation result), OUT/summary.json (the `monopod simulate` keys plus scenario, gait,
+gait_energy_per_stride_J, desired_speed_cm_s, steady_speed_cm_s, speed_std_cm_s (both over
+the second half of the run) and wall_s) and OUT/plot.png (actual against desired q over
+time, as the paper's Figs. 3 and 4). `--floquet` prints the closed-loop multipliers instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+
+
+def _num(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False,
+         allow_inf: bool = False):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if allow_inf and v == math.inf:
+            return v
+        if v != v or not (lo < v if lo_open else lo <= v) or not v <= hi:
+            b = "(" if lo_open else "["
+            extra = " or inf" if allow_inf else ""
+            raise argparse.ArgumentTypeError(f"{name} = {text} is outside {b}{lo:g}, {hi:g}] "
+                                             f"{unit}{extra}")
+        return v
+
+    return conv
+
+
+def _int(name: str, lo: int, hi: int):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{name} = {v} is outside [{lo}, {hi}]")
+        return v
+
+    return conv
+
+
+def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
+    """PNG: actual against desired q (pitch, hip angle, leg length, hip height) over the
+    first `window_s` seconds (a fall: the last ones before it) and the steady state, with the
+    per-stride speed and energy over the whole run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..simulator.result import atomic_write
+
+    r = run.result
+    p = r.params
+    u = p.units
+    ts, deg, cm = u.time_s, u.factor("angle_deg"), u.factor("length_cm")
+    d = run.decisions()
+    t = r.t * ts
+    qd_ = d["q_des"]
+    terr = np.array([r.terrain.height(float(x)) for x in r.q[:, 0]])
+    rows = [("pitch phi [deg]", r.q[:, 2] * deg, qd_[:, 2] * deg),
+            ("hip angle alpha [deg]", r.q[:, 3] * deg, qd_[:, 3] * deg),
+            ("leg length l [cm]", r.q[:, 4] * cm, qd_[:, 4] * cm),
+            ("hip height above terrain [cm]", (r.q[:, 1] - terr) * cm,
+             (qd_[:, 1] - (0.0 if run.scenario.open_loop else terr)) * cm)]
+    t_end = t[-1] if t.size else 0.0
+    windows = [(0.0, min(window_s, t_end))]
+    if t_end > 2 * window_s:
+        windows.append((t_end - window_s, t_end))
+    fig, axs = plt.subplots(len(rows) + 1, len(windows), figsize=(6.5 * len(windows), 11),
+                            squeeze=False)
+    for c, (a, b) in enumerate(windows):
+        sel = (t >= a) & (t <= b)
+        for i, (name, act, des) in enumerate(rows):
+            ax = axs[i, c]
+            if i == 3 and not run.scenario.open_loop:
+                ax.plot(t[sel], act[sel], lw=1.0, label="actual")
+            else:
+                ax.plot(t[sel], act[sel], lw=1.0, label="actual")
+                ax.plot(t[sel], des[sel], lw=1.0, ls="--", label="desired")
+            st = r.phase[sel] == 1
+            ax.fill_between(t[sel], 0, 1, where=st, color="0.9", lw=0,
+                            transform=ax.get_xaxis_transform())
+            ax.set_ylabel(name, fontsize=8)
+            ax.grid(alpha=0.3)
+            if i == 0:
+                ax.set_title(("start" if c == 0 else "end") + f" of the run ({a:.1f}-{b:.1f} s)",
+                             fontsize=9)
+                ax.legend(fontsize=7, loc="upper right")
+        ax = axs[-1, c]
+        strides = r.strides()
+        if strides["duration"].size:
+            ts0 = strides["t_start"] * ts
+            ax.plot(ts0, strides["speed"] * u.factor("speed_cm"), ".", ms=3, label="stride speed")
+            ax.axhline(run.summary["desired_speed_cm_s"], color="C3", lw=0.8,
+                       label="desired speed")
+            ax.set_ylabel("speed [cm/s]", fontsize=8)
+            ax2 = ax.twinx()
+            ax2.plot(ts0, strides["positive_work"] * u.energy_J, ".", color="C2", ms=2)
+            ax2.axhline(run.summary["gait_energy_per_stride_J"], color="C2", lw=0.8, ls=":")
+            ax2.set_ylabel("energy per stride [J] (green; dotted: gait)", fontsize=8)
+            ax.legend(fontsize=7, loc="upper left")
+        ax.set_xlabel("time [s] (whole run)")
+        ax.grid(alpha=0.3)
+    s = run.summary
+    outcome = (f"FELL at {s['failure_time_s']:.2f} s ({s['failure']})" if s["fell"]
+               else f"no fall in {s['duration_s']:.0f} s")
+    fig.suptitle(f"scenario {s['scenario']} ({s['scenario_feature']}) on {s['terrain']}: "
+                 f"{outcome}; gait {s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s "
+                 "(grey: stance)", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format="png"))
+    finally:
+        plt.close(fig)
+    return path
+
+
+def _print_summary(s: dict, file=None) -> None:
+    file = file or sys.stdout
+
+    def f(v, fmt):
+        return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else fmt % v
+
+    rows = [
+        ("outcome", f"FELL at {s['failure_time_s']:.3f} s: {s['failure']}" if s["fell"]
+         else f"no fall in {s['duration_s']:.1f} s"),
+        ("tracked gait", f"{s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s, "
+                         f"{s['gait_energy_per_stride_J']:.3f} J/stride (optimum)"),
+        ("strides", f"{s['strides']}"),
+        ("desired speed", f(s["desired_speed_cm_s"], "%.2f cm/s")),
+        ("steady speed (2nd half)", f(s["steady_speed_cm_s"], "%.2f cm/s") + " +- "
+         + f(s["speed_std_cm_s"], "%.2f cm/s (stride std)")),
+        ("energy per stride", f(s.get("steady_energy_per_stride_J"), "%.3f J (2nd half)")
+         + ("" if s.get("steady_energy_vs_gait") is None
+            else f", {100 * s['steady_energy_vs_gait']:+.0f}% vs the gait")),
+        ("cost of transport", f(s["cot"], "%.3f")),
+        ("peak hip torque", f"{s['peak_tau_hip_Nm']:.2f} N m"),
+        ("peak leg force", f"{s['peak_force_leg_N']:.1f} N"),
+        ("limit violations", f"hip {s['limit_violations']['hip']}, leg "
+                             f"{s['limit_violations']['leg']} control ticks"),
+        ("max friction ratio", f"{s['max_friction_ratio']:.3f}"),
+        ("wall time", f"{s['wall_s']:.2f} s"),
+    ]
+    w = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{w}}  {v}", file=file)
+
+
+def cmd_scenario(a) -> int:
+    from ..simulator.result import atomic_write
+    from .scenarios import make_terrain, run_scenario, scenario, scenario_floquet
+
+    sc = scenario(a.n)
+    if a.floquet:
+        if a.terrain != "flat":
+            raise ParameterError("--terrain", a.terrain, "must be flat for --floquet")
+        fr, info = scenario_floquet(a.n, speed_cm_s=a.speed, gait_family=a.gait_family,
+                                    control_rate_hz=a.control_rate)
+        print(f"monopod scenario {a.n} --floquet: closed-loop apex map, gait "
+              f"{info['gait_family']} {info['gait_speed_cm_s']:.1f} cm/s"
+              + (f", regulator frozen at u = {info['u_frozen']:.5f}" if "u_frozen" in info
+                 else ""))
+        print(f"  coordinates {' '.join(fr.names)}; fixed-point residual {fr.residual:.1e}"
+              f" ({'Newton-refined' if info.get('refined') else 'not refined'})")
+        print(f"  {'k':>2}  {'lambda':>22}  {'|lambda|':>9}  direction")
+        for k, ev in enumerate(fr.eigenvalues):
+            lam = f"{ev.real:+.6f}" + (f" {ev.imag:+.6f}i" if abs(ev.imag) > 0 else "")
+            print(f"  {k + 1:>2}  {lam:>22}  {abs(ev):9.6f}  {fr.direction(k)}")
+        print(f"  verdict: {'STABLE' if fr.stable else 'UNSTABLE'} closed loop "
+              f"(spectral radius {fr.spectral_radius:.4f})")
+        return 0
+    from ..params import RobotParams
+
+    ter = make_terrain(a.terrain, slope_deg=a.slope_deg, sigma_cm=a.sigma_cm, seed=a.seed,
+                       params=RobotParams.reference())
+    friction = None if a.friction == math.inf else a.friction
+    progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
+    run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
+                       gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
+                       friction=friction, control_rate_hz=a.control_rate, progress=progress)
+    out = Path(a.out)
+    run.result.save(out / "result.npz")
+    text = json.dumps(run.summary, indent=2, default=float) + "\n"
+    atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
+    if not a.no_plot:
+        plot_scenario(run, out / "plot.png")
+    print(f"monopod scenario {a.n} ({sc.feature}) on {run.summary['terrain']}, "
+          f"friction mu = {a.friction:g}")
+    _print_summary(run.summary)
+    print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
+          + ("" if a.no_plot else f", {out / 'plot.png'}"))
+    return 0
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `monopod scenario`."""
+    from .scenarios import TERRAINS
+
+    sp = subparsers.add_parser(
+        "scenario", help="run one of the paper's Table I scenarios (1-5)",
+        description="Run scenario N of the paper's Table I (1 open loop, 2 pure feed-forward, "
+        "3 + feedback, 4 + trajectory modifier, 5 + speed regulator) from the tracked gait's "
+        "apex; writes OUT/result.npz, OUT/summary.json and OUT/plot.png. All in SI units.")
+    sp.add_argument("n", type=_int("N", 1, 5), metavar="N", help="scenario number 1..5")
+    sp.add_argument("--terrain", default="flat", choices=list(TERRAINS))
+    sp.add_argument("--slope-deg", type=_num("--slope-deg", -60, 60, "deg"), default=0.0,
+                    help="slope angle, positive uphill in +x [deg]")
+    sp.add_argument("--sigma-cm", type=_num("--sigma-cm", 0, 14.5, "cm"), default=4.06,
+                    help="rough ground: standard deviation of the heights [cm] (paper 4.06)")
+    sp.add_argument("--seed", type=_int("--seed", 0, 2**63 - 1), default=0,
+                    help="rough ground seed")
+    sp.add_argument("--speed", type=_num("--speed", 0, 100, "cm/s"), default=None,
+                    metavar="CM_S", help="scenario 5: desired speed [cm/s] (default the "
+                    "gait's); 1-4: the speed of the tracked library gait")
+    sp.add_argument("--gait-family", default=None,
+                    choices=["standard", "clear4cm", "clear8cm"],
+                    help="library family of the tracked gait (default: the preset's)")
+    sp.add_argument("--gait-speed", type=_num("--gait-speed", 0, 25, "cm/s"), default=None,
+                    metavar="CM_S", help="scenario 5: speed of the tracked library gait")
+    sp.add_argument("--duration", type=_num("--duration", 0, 1e5, "s", True), default=150.0,
+                    help="simulated time [s] (default 150, the paper's)")
+    sp.add_argument("--friction", type=_num("--friction", 0, 100, "", True, allow_inf=True),
+                    default=1.0, metavar="MU",
+                    help="Coulomb friction coefficient of the foot (default 1.0; inf: no slip)")
+    sp.add_argument("--control-rate", type=_num("--control-rate", 100, 1e5, "Hz"),
+                    default=1000.0, help="controller rate [Hz] (default 1000)")
+    sp.add_argument("--floquet", action="store_true",
+                    help="print the closed-loop Floquet multipliers (scenarios 4, 5; flat)")
+    sp.add_argument("--out", default="runs/scenario", help="output folder")
+    sp.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
+    sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar (default: on for runs over 20 s in a terminal)")
+    sp.set_defaults(func=cmd_scenario)
+    return sp
