@@ -203,11 +203,11 @@ class PaperConfig:
     psi: float = 1.0
     raibert_pitch: str = "measured"
     v_des: float | None = None
-    e_scale: float = 0.006  # 1 cm/s per level for the reference robot (about 0.0059)
-    ce_scale: float = 0.006
-    du_scale: float = 0.002
-    delay: int = 1
-    u_range: tuple[float, float] = (-0.3, 0.3)
+    e_scale: float | None = None  # None: `regulator_scales`
+    ce_scale: float | None = None
+    du_scale: float | None = None
+    delay: int = 2
+    u_range: tuple[float, float] = (-0.1, 0.1)
     u0: float | None = None
     learn: bool = True
 
@@ -243,6 +243,21 @@ def raibert_mu(gait, rho: float = 0.0) -> float:
     return ts / (2.0 * l_td) + (1.0 - rho) / ts
 
 
+# dv/du of eq. 16's u on the steady speed: measured on flat ground with the clear4cm gaits at
+# 3.2, 14.5 and 25 cm/s, u held at -3..+3 cm/s (slopes 3.9, 3.9, 3.7; see the README)
+PLANT_GAIN = 3.9
+
+
+def regulator_scales(v_des: float) -> dict[str, float]:
+    """The SOC's scalings for a desired speed (normalized): one error level is 1 % of the
+    desired speed (at least 0.1 cm/s of the reference robot, 0.0006), so the table's dead
+    zone around the origin lies inside a 5 % tolerance; the change of error is scaled alike;
+    one output level moves u by e_scale / (4 G), G = dv/du the plant gain, so a rule learned
+    from one error level removes a quarter of that error per stride."""
+    e = max(0.01 * abs(v_des), 0.0006)
+    return {"e_scale": e, "ce_scale": e, "du_scale": e / (4.0 * PLANT_GAIN)}
+
+
 def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: float | None = None,
                      name: str = "paper") -> CompiledController:
     """The paper's controller tracking `gait`, configured by `config` (see `PaperConfig`).
@@ -270,8 +285,12 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         mu=mu, psi=psi, raibert_pitch=cfg.raibert_pitch, tau_start=t0, gamma0=gamma0,
         derivatives=cfg.derivatives, extrapolate=cfg.extrapolate)
     v_des = gait.speed if cfg.v_des is None else float(cfg.v_des)
-    reg = regulator_params(v_des, e_scale=cfg.e_scale, ce_scale=cfg.ce_scale,
-                           du_scale=cfg.du_scale, delay=cfg.delay, u_range=cfg.u_range,
+    sc = regulator_scales(v_des)
+    e_sc = sc["e_scale"] if cfg.e_scale is None else cfg.e_scale
+    ce_sc = sc["ce_scale"] if cfg.ce_scale is None else cfg.ce_scale
+    du_sc = sc["du_scale"] if cfg.du_scale is None else cfg.du_scale
+    reg = regulator_params(v_des, e_scale=e_sc, ce_scale=ce_sc,
+                           du_scale=du_sc, delay=cfg.delay, u_range=cfg.u_range,
                            learn=cfg.learn, active=cfg.regulator)
     u0 = 0.0 if cfg.u0 is None else float(cfg.u0)
     head = CTL.pack({
@@ -286,6 +305,8 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         "config": asdict(cfg), "gait_speed": gait.speed, "gait_period": gait.period,
         "gait_physics_hash": gait.physics_hash, "tau_start": t0, "mu": mu, "psi": psi,
         "gamma0": gamma0, "v_des": v_des, "u0": u0,
+        "regulator_scales": {"e_scale": e_sc, "ce_scale": ce_sc, "du_scale": du_sc,
+                             "delay": cfg.delay},
         "gains": {k: np.asarray(v).tolist() for k, v in gains.items()
                                              if k != "design"},
         "gain_design": gains["design"], "modifier_design": mod_design,

@@ -28,7 +28,10 @@ under it) and lasts `duration_s` (the paper: 150 s). The tracked gaits (library 
   (2 sigma) clears;
 * 5: ``clear4cm`` at 14.5 cm/s: the paper's scenario-5 speed, and a clearance of 4.06 cm
   (1.75 sigma of the paper's sigma 2.32 cm for this scenario) at two thirds of the energy
-  of the higher family.
+  of the higher family. For another desired speed the trajectory source takes the family's
+  library gait nearest to it (the paper kept the 14.5 cm/s gait and reports that its gains
+  need retuning away from it; held at one gait, speeds 10 cm/s off it need a friction
+  ratio above 2, i.e. slip at mu = 1) and the regulator trims the rest.
 """
 
 from __future__ import annotations
@@ -136,6 +139,12 @@ class ScenarioRun:
         return replay_decisions(self.controller, self.result)
 
 
+def nearest_library_speed(speed_cm_s: float) -> float:
+    from ..gaits.library import LIBRARY_SPEEDS_CM_S
+
+    return min(LIBRARY_SPEEDS_CM_S, key=lambda v: abs(v - speed_cm_s))
+
+
 def load_scenario_gait(sc: Scenario, *, family: str | None = None,
                        speed_cm_s: float | None = None):
     from ..gaits.library import load_library_gait
@@ -207,8 +216,9 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     if speed_cm_s is not None:
         check_range("speed_cm_s", speed_cm_s, -100.0, 100.0, unit="cm/s")
     g_speed = gait_speed_cm_s
-    if g_speed is None and speed_cm_s is not None and n != 5:
-        g_speed = speed_cm_s
+    if g_speed is None and speed_cm_s is not None:
+        # 1-4: the speed names the gait; 5: the library gait nearest the desired speed
+        g_speed = speed_cm_s if n != 5 else nearest_library_speed(speed_cm_s)
     gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
