@@ -13,6 +13,12 @@ Raibert's attack angle).
         stride time, so tau > T_f in flight reads the stance samples). Without restart
         (scenarios 2, 3) tau runs with the clock from its start value.
 
+    overrun(mod, phase, tau) -> tau_read, hold
+        a flight that lasts longer than nominal: with `continuation="next-phase"` (the
+        paper's) the gait is read on into the stance samples; with "hold" the flight's last
+        sample (the touch-down configuration) is held at rest, the leg reaching for lower
+        ground instead of compressing in the air.
+
     anchor_transition(mod, ms, s, q, qd, q_ref, qd_ref)
         at a new phase, remember the measured state against the reference sample there.
 
@@ -81,21 +87,22 @@ MOD = Layout("modifier", [
     ("tau1_flight", 5), ("tau2_flight", 5), ("tau1_stance", 5), ("tau2_stance", 5),
     ("raibert", 1), ("mu", 1), ("psi", 1), ("pitch_measured", 1), ("tau_start", 1),
     ("continuity", 1), ("mem_cmd0", 2), ("gamma0", 1),
-    ("exact", 1), ("deviation", 1),
+    ("exact", 1), ("deviation", 1), ("hold", 1),
 ])
 MS = Layout("modifier_state", [
     ("phase", 1), ("t0", 1), ("tau0", 1), ("q0", 5), ("qd0", 5), ("transitions", 1),
     ("cmd0", 2), ("cmd_prev", 2),
 ])
 (M_TF, M_TS, M_RESTART, M_SOFT, M_T1F, M_T2F, M_T1S, M_T2S, M_RAIBERT, M_MU, M_PSI,
- M_PITCH_MEAS, M_TAU_START, M_CONT, M_MEMCMD0, M_GAMMA0, M_EXACT,
- M_DEVIATION) = (MOD.fields[f][0] for f in MOD.fields)
+ M_PITCH_MEAS, M_TAU_START, M_CONT, M_MEMCMD0, M_GAMMA0, M_EXACT, M_DEVIATION,
+ M_HOLD) = (MOD.fields[f][0] for f in MOD.fields)
 (MS_PHASE, MS_T0, MS_TAU0, MS_Q0, MS_QD0, MS_NTR, MS_CMD0,
  MS_CMDPREV) = (MS.fields[f][0] for f in MS.fields)
 NO_PHASE = -1.0  # memory before the first tick
 RAIBERT_PITCH = ("measured", "desired")
 DERIVATIVES = ("weighted", "exact")
 EXTRAPOLATE = ("deviation", "state")
+CONTINUATIONS = ("next-phase", "hold")
 
 
 @njit(cache=True, inline="always")
@@ -135,6 +142,14 @@ def modifier_clock(mod, ms, t, phase):
     if mod[M_RESTART] > 0.0:
         return ms[MS_TAU0] + s, s, new
     return mod[M_TAU_START] + t, s, new
+
+
+@njit(cache=True, inline="always")
+def overrun(mod, phase, tau):
+    """(stride time to read, hold at rest) for a flight past its nominal end."""
+    if phase == 0 and mod[M_HOLD] > 0.0 and mod[M_RESTART] > 0.0 and tau >= mod[M_TF]:
+        return mod[M_TF] * (1.0 - 1e-12), True
+    return tau, False
 
 
 @njit(cache=True, inline="always")
@@ -228,7 +243,8 @@ def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool
                     mu: float = 0.0, psi: float = 0.0, raibert_pitch: str = "measured",
                     tau_start: float = 0.0, continuity: bool | None = None,
                     gamma0: float = 0.0, derivatives: str = "weighted",
-                    extrapolate: str = "deviation") -> tuple[np.ndarray, dict]:
+                    extrapolate: str = "deviation", continuation: str = "next-phase",
+                    ) -> tuple[np.ndarray, dict]:
     """Parameters of the modifier for `gait` (normalized), with the design data.
 
     tau_fraction: tau1 = tau2 = tau_fraction * T_phase on every coordinate (1/3 leaves
@@ -241,6 +257,8 @@ def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool
     command continuity at lift-off (default: with the soft transitions)."""
     from ..gaits.gait import gait_motor_command
     from ..model import Monopod
+    if continuation not in CONTINUATIONS:
+        raise ParameterError("continuation", continuation, f"must be one of {CONTINUATIONS}")
     if extrapolate not in EXTRAPOLATE:
         raise ParameterError("extrapolate", extrapolate, f"must be one of {EXTRAPOLATE}")
     if derivatives not in DERIVATIVES:
@@ -268,6 +286,7 @@ def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool
         "continuity": float(soft if continuity is None else continuity),
         "mem_cmd0": cmd_mem, "gamma0": gamma0,
         "exact": float(derivatives == "exact"), "deviation": float(extrapolate == "deviation"),
+        "hold": float(continuation == "hold"),
     })
     design = {"tau_flight": float(t2f[0]), "tau_stance": float(t2s[0]),
               "tau1_leg_flight": float(t1f[4]), "arc_kappa": arc_kappa if arc else None,

@@ -62,6 +62,7 @@ from .modifier import (
     modifier_clock,
     modifier_params,
     modifier_state,
+    overrun,
     raibert_attack,
     soft_transition,
 )
@@ -128,7 +129,12 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     u_reg = rs[RS_U]
     # 2.-3. modifier clock and trajectory source
     tau, s, new = modifier_clock(mod, ms, t, phase)
-    trajectory_sample(trj, tau, q_opt, qd_opt, qdd_opt)
+    tau_read, hold = overrun(mod, phase, tau)
+    trajectory_sample(trj, tau_read, q_opt, qd_opt, qdd_opt)
+    if hold:
+        for i in range(5):
+            qd_opt[i] = 0.0
+            qdd_opt[i] = 0.0
     # 4. flight laws, soft transitions
     if phase == 0 and mod[M_RAIBERT] > 0.0:
         com_velocity(q, qd, p, v2)
@@ -197,6 +203,7 @@ class PaperConfig:
     tau_fraction: float = 1.0 / 3.0
     derivatives: str = "weighted"
     extrapolate: str = "deviation"
+    continuation: str = "hold"
     arc_kappa: float = 1.0
     mu: float | None = None
     raibert_offset: bool = True
@@ -283,7 +290,8 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         gait, restart=cfg.modifier, soft=cfg.modifier, raibert=cfg.raibert,
         arc=cfg.arc and cfg.modifier, tau_fraction=cfg.tau_fraction, arc_kappa=cfg.arc_kappa,
         mu=mu, psi=psi, raibert_pitch=cfg.raibert_pitch, tau_start=t0, gamma0=gamma0,
-        derivatives=cfg.derivatives, extrapolate=cfg.extrapolate)
+        derivatives=cfg.derivatives, extrapolate=cfg.extrapolate,
+        continuation=cfg.continuation)
     v_des = gait.speed if cfg.v_des is None else float(cfg.v_des)
     sc = regulator_scales(v_des)
     e_sc = sc["e_scale"] if cfg.e_scale is None else cfg.e_scale
