@@ -1,0 +1,86 @@
+"""Behaviour of Table I's scenarios over the paper's 150 s episodes (SPEC 6), on today's
+contact (friction as a no-slip limit: a slip ends the run). Where a target is not reached
+on that contact the test is an expected failure with the measured figure in its reason,
+to be re-measured on the Coulomb contact (issue 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from monopod.control.scenarios import make_terrain, run_scenario, scenario_floquet
+
+EPISODE_S = 150.0
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_scenarios_1_to_3_fall(n):
+    # the paper's no-slip contact, so that they fall for the controller's sake
+    run = run_scenario(n, duration_s=EPISODE_S, friction=None)
+    assert run.result.failed and run.summary["failure_time_s"] < 10.0
+
+
+def test_scenario_4_hops_150s_on_flat_ground_without_sliding():
+    s = run_scenario(4, duration_s=EPISODE_S, friction=1.0).summary
+    assert not s["fell"] and s["strides"] > 350
+    assert s["max_friction_ratio"] < 1.0
+
+
+@pytest.mark.parametrize("deg, mu", [(-45, 3.0), (-30, 1.0), (-10, 1.0), (12, 1.0), (20, 1.0)])
+def test_scenario_4_hops_150s_on_slopes(deg, mu):
+    # -45 deg needs a friction ratio of tan 45 = 1 just to stand: measured at mu = 3
+    s = run_scenario(4, terrain=make_terrain("slope", slope_deg=deg), duration_s=EPISODE_S,
+                     friction=mu).summary
+    assert not s["fell"], s["failure"]
+
+
+class ContactChattering(Exception):
+    """Today's no-slip point contact has no consistent mode (issue 6): not a fall."""
+
+
+@pytest.mark.xfail(reason="today's pinned contact ends these runs in 'contact chattering' "
+                   "(measured on sigma 4.06 cm, seeds 0, 1, 2: after 80.5, 57.7, 103.8 s; "
+                   "seed 3 hops 150 s); re-measure on the Coulomb contact of issue 6",
+                   raises=ContactChattering, strict=False)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_scenario_4_hops_150s_on_rough_ground_of_sigma_4_06cm(seed):
+    ter = make_terrain("rough", sigma_cm=4.06, seed=seed)
+    s = run_scenario(4, terrain=ter, duration_s=EPISODE_S, friction=None).summary
+    if s["fell"] and s["failure"].startswith("contact chattering"):
+        raise ContactChattering(f"at {s['failure_time_s']:.1f} s")
+    assert not s["fell"], s["failure"]  # any physical fall is a real failure
+
+
+@pytest.mark.parametrize("v", [14.5, 3.2, 9.0, 20.0, 25.0])
+def test_scenario_5_settles_within_5pct_of_the_desired_speed(v):
+    s = run_scenario(5, duration_s=EPISODE_S, speed_cm_s=v, friction=1.0).summary
+    assert not s["fell"], s["failure"]
+    assert abs(s["steady_speed_cm_s"] - v) <= 0.05 * v
+
+
+@pytest.mark.parametrize("deg, mu", [(-35, 3.0), (-20, 1.0), (-5, 1.0), (10, 1.0), (15, 1.0)])
+def test_scenario_5_settles_on_slopes(deg, mu):
+    s = run_scenario(5, terrain=make_terrain("slope", slope_deg=deg), duration_s=EPISODE_S,
+                     friction=mu).summary
+    assert not s["fell"], s["failure"]
+    assert abs(s["steady_speed_cm_s"] - 14.5) <= 0.05 * 14.5
+
+
+def test_scenario_5_at_14_5_cm_s_hops_without_sliding():
+    s = run_scenario(5, duration_s=EPISODE_S, friction=1.0).summary
+    assert s["max_friction_ratio"] < 1.0
+    assert s["steady_energy_vs_gait"] < 0.5  # measured +43 % (the target +20 %: below)
+
+
+@pytest.mark.xfail(reason="measured +43 % over the tracked gait's optimum (0.792 J vs "
+                   "0.555 J); replaying the optimum's own torques at a 1 kHz zero-order "
+                   "hold already costs +18 % of positive work", strict=True)
+def test_scenario_5_energy_within_20pct_of_the_tracked_gait():
+    s = run_scenario(5, duration_s=EPISODE_S, friction=1.0).summary
+    assert s["steady_energy_vs_gait"] < 0.2
+
+
+def test_scenario_4_closed_loop_multipliers_inside_the_unit_circle():
+    fr, info = scenario_floquet(4)
+    assert info["refined"] and fr.residual < 1e-9
+    assert fr.stable and np.all(np.abs(fr.eigenvalues) < 1.0)
