@@ -111,6 +111,7 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
             ax2 = ax.twinx()
             ax2.plot(ts0, strides["positive_work"] * u.energy_J, ".", color="C2", ms=2)
             ax2.axhline(run.summary["gait_energy_per_stride_J"], color="C2", lw=0.8, ls=":")
+            ax2.set_ylim(bottom=0.0)
             ax2.set_ylabel("energy per stride [J] (green; dotted: gait)", fontsize=8)
             ax.legend(fontsize=7, loc="upper left")
         ax.set_xlabel("time [s] (whole run)")

@@ -120,6 +120,20 @@ def make_terrain(kind: str = "flat", *, slope_deg: float = 0.0, sigma_cm: float 
     return rough if kind == "rough" else terrain_mod.Slope(slope_deg) + rough
 
 
+def describe_si(ter: terrain_mod.Terrain, params=None) -> str:
+    """The terrain in SI words: "flat", "slope -10 deg", "rough sigma 4.06 cm, seed 0"."""
+    from ..params import RobotParams
+
+    cm = (params or RobotParams.reference()).units.factor("length_cm")
+    if isinstance(ter, terrain_mod.Composite):
+        return " + ".join(describe_si(t, params) for t in ter.parts)
+    if isinstance(ter, terrain_mod.Slope):
+        return f"slope {ter.deg:g} deg"
+    if isinstance(ter, terrain_mod.Rough):
+        return f"rough sigma {ter.sigma * cm:.3g} cm, seed {ter.seed}"
+    return ter.describe()
+
+
 @dataclass
 class ScenarioRun:
     """A finished scenario run: the simulation result, its summary (SI) and what it ran."""
@@ -245,7 +259,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
         "steady_speed_cm_s": v_st * sf,
         "speed_std_cm_s": v_sd * sf,
         "steady_strides": n_st,
-        "terrain": ter.describe(),
+        "terrain": describe_si(ter, p),
         "friction_mu": friction,
         "control_rate_hz": control_rate_hz,
         "wall_s": wall,
