@@ -294,8 +294,9 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     if n not in (4, 5):
         raise ParameterError("scenario", n, "Floquet analysis is for scenarios 4 and 5")
     sc = scenario(n)
-    gait = load_scenario_gait(sc, family=gait_family,
-                              speed_cm_s=speed_cm_s if n == 4 else None)
+    g_speed = None if speed_cm_s is None else (
+        speed_cm_s if n == 4 else nearest_library_speed(speed_cm_s))
+    gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
     v_des = speed_cm_s / sf if (n == 5 and speed_cm_s is not None) else None
