@@ -102,22 +102,26 @@ def cmd_optimize(a) -> int:
 
 
 def _library_table(entries) -> list[str]:
-    lines = [f"  {'speed':>7}  {'period':>7}  {'flight':>7}  {'stance':>7}  {'J/stride':>8}  "
-             f"{'COT':>7}  {'iter':>4}  {'first try':>9}  {'residual':>8}",
-             f"  {'cm/s':>7}  {'s':>7}  {'s':>7}  {'s':>7}  {'J':>8}"]
+    lines = [f"  {'family':>9}  {'clear.':>6}  {'speed':>7}  {'period':>7}  {'flight':>7}  "
+             f"{'stance':>7}  {'J/stride':>8}  {'COT':>7}  {'lt/ln':>5}  {'iter':>4}  "
+             f"{'first try':>9}  {'residual':>8}",
+             f"  {'':>9}  {'cm':>6}  {'cm/s':>7}  {'s':>7}  {'s':>7}  {'s':>7}  {'J':>8}  "
+             f"{'':>7}  {'max':>5}"]
     for e in entries:
         lines.append(
-            f"  {e['speed_cm_s']:7.1f}  {e['period_s']:7.4f}  {e['flight_s']:7.4f}  "
+            f"  {e['family']:>9}  {e['clearance_cm']:6.2f}  {e['speed_cm_s']:7.1f}  "
+            f"{e['period_s']:7.4f}  {e['flight_s']:7.4f}  "
             f"{e['stance_s']:7.4f}  {e['work_positive_J']:8.4f}  {_fmt_cot(e['cot']):>7}  "
+            f"{e['friction_ratio_max']:5.3f}  "
             f"{e['iterations']:4d}  {'yes' if e['first_attempt'] else 'no':>9}  "
             f"{e['max_collocation_residual']:8.1e}")
     return lines
 
 
 def cmd_library(a) -> int:
-    from ..gaits.library import INDEX, build_library, gait_filename, library_dir
+    from ..gaits.library import FAMILIES, INDEX, build_library, gait_filename, library_dir
 
-    names = [INDEX] + [gait_filename(v) for v in _library_speeds()]
+    names = [INDEX] + [gait_filename(v, fam) for fam in FAMILIES for v in _library_speeds()]
     out = Path(a.out) if a.out else library_dir()
     check_output_dir("--replace-package-data" if a.out is None else "--out", out, names)
     what = "the installed package's library" if a.out is None else str(out)
@@ -126,7 +130,7 @@ def cmd_library(a) -> int:
     idx = build_library(a.out, verbose=True, replace_package_data=a.out is None)
     print("\n".join(_library_table(idx["gaits"])))
     c = idx["convergence"]
-    print(f"converged at the first attempt: {c['first_attempt']}/{c['speeds']} speeds; "
+    print(f"converged at the first attempt: {c['first_attempt']}/{c['solves']} solves; "
           f"total {idx['build_time_s']:.1f} s; wrote {out}")
     return 0
 
@@ -140,10 +144,10 @@ def _library_speeds() -> tuple[float, ...]:
 def cmd_list(a) -> int:
     from ..gaits.library import library_dir, list_library
 
-    entries = list_library(a.dir)
+    entries = list_library(a.dir, family=None)
     where = a.dir or library_dir()
-    print(f"monopod gait list: {len(entries)} energy-optimal gaits of the reference robot "
-          f"({where})")
+    print(f"monopod gait list: {len(entries)} energy-optimal gaits of the reference robot, "
+          f"stance force inside the friction cone mu = 1 ({where})")
     print("\n".join(_library_table(entries)))
     return 0
 
@@ -231,9 +235,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_optimize)
 
     sp = gsub.add_parser("library", help="regenerate the gait library into a folder",
-                         description="Solve the library speeds (0..25 cm/s) by continuation, "
-                         "validate every gait and write the files and index.json atomically "
-                         "into --out DIR; the installed package's copy is replaced only with "
+                         description="Solve the library speeds (0..25 cm/s) of every family "
+                         "(foot clearance 1.16, 4.06 and 8.12 cm) by continuation, validate "
+                         "every gait and write the files and index.json atomically into --out "
+                         "DIR; the installed package's copy is replaced only with "
                          "--replace-package-data.")
     g = sp.add_mutually_exclusive_group(required=True)
     g.add_argument("--out", metavar="DIR", help="output folder (read it with `monopod gait "
