@@ -103,13 +103,13 @@ def main(argv=None) -> int:
     print(f"machine: {os.cpu_count()} CPUs; load average at start {os.getloadavg()[0]:.2f}")
 
     # warm-up: compile / load the caches
-    run_scenario(5, duration_s=1.0, friction=None)
+    run_scenario(5, duration_s=1.0, friction=1.0)
     rough = make_terrain("rough", sigma_cm=2.32, seed=0)
     rows = []
     for label, ter in (("monopod scenario 5, rough sigma 2.32 cm", rough),
                        ("monopod scenario 5, flat", make_terrain("flat"))):
         wall, run = best_of(lambda ter=ter: run_scenario(5, terrain=ter, duration_s=DURATION_S,
-                                                         friction=None), a.repeat)
+                                                         friction=1.0), a.repeat)
         s = run.summary
         rows.append((label, wall, s["duration_s"], "fell " + s["failure"] if s["fell"] else
                      f"{s['strides']} strides, {s['steady_speed_cm_s']:.2f} cm/s"))

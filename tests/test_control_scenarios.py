@@ -1,7 +1,6 @@
-"""Behaviour of Table I's scenarios over the paper's 150 s episodes (SPEC 6), on today's
-contact (friction as a no-slip limit: a slip ends the run). Where a target is not reached
-on that contact the test is an expected failure with the measured figure in its reason,
-to be re-measured on the Coulomb contact (issue 6)."""
+"""Behaviour of Table I's scenarios over the paper's 150 s episodes, on the Coulomb contact
+(default mu = 1; where stated mu = 3 or the pinned foot, mu = inf). Where a target is not
+reached the test is an expected failure with the measured figure in its reason."""
 
 from __future__ import annotations
 
@@ -9,15 +8,18 @@ import numpy as np
 import pytest
 
 from monopod.control.scenarios import make_terrain, run_scenario, scenario_floquet
+from monopod.simulator.result import NUMERICAL_FAILURES
 
 EPISODE_S = 150.0
 
 
 @pytest.mark.parametrize("n", [1, 2, 3])
 def test_scenarios_1_to_3_fall(n):
-    # the paper's no-slip contact, so that they fall for the controller's sake
-    run = run_scenario(n, duration_s=EPISODE_S, friction=None)
+    # as in the paper: none of them keeps hopping (measured: physical falls at 2.2, 0.25
+    # and 1.4 s at mu = 1)
+    run = run_scenario(n, duration_s=EPISODE_S, friction=1.0)
     assert run.result.failed and run.summary["failure_time_s"] < 10.0
+    assert run.result.failure_code not in NUMERICAL_FAILURES
 
 
 def test_scenario_4_hops_150s_on_flat_ground_without_sliding():
@@ -34,21 +36,15 @@ def test_scenario_4_hops_150s_on_slopes(deg, mu):
     assert not s["fell"], s["failure"]
 
 
-class ContactChattering(Exception):
-    """Today's no-slip point contact has no consistent mode (issue 6): not a fall."""
-
-
-@pytest.mark.xfail(reason="today's pinned contact ends these runs in 'contact chattering' "
-                   "(measured on sigma 4.06 cm, seeds 0, 1, 2: after 80.5, 57.7, 103.8 s; "
-                   "seed 3 hops 150 s); re-measure on the Coulomb contact of issue 6",
-                   raises=ContactChattering, strict=False)
+@pytest.mark.xfail(reason="measured at mu = 1 on sigma 4.06 cm, seeds 0, 1, 2: physical falls "
+                   "at 12.9, 13.5, 11.5 s (pitch, body low); with the pinned foot the same "
+                   "runs last 80.5, 29.8, 103.8 s before an inconsistent contact",
+                   raises=AssertionError, strict=False)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_scenario_4_hops_150s_on_rough_ground_of_sigma_4_06cm(seed):
     ter = make_terrain("rough", sigma_cm=4.06, seed=seed)
-    s = run_scenario(4, terrain=ter, duration_s=EPISODE_S, friction=None).summary
-    if s["fell"] and s["failure"].startswith("contact chattering"):
-        raise ContactChattering(f"at {s['failure_time_s']:.1f} s")
-    assert not s["fell"], s["failure"]  # any physical fall is a real failure
+    s = run_scenario(4, terrain=ter, duration_s=EPISODE_S, friction=1.0).summary
+    assert not s["fell"], s["failure"]
 
 
 @pytest.mark.parametrize("v", [14.5, 3.2, 9.0, 20.0, 25.0])

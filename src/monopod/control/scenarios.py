@@ -304,7 +304,7 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     if n == 5:
         if u_frozen is None:
             run = run_scenario(5, duration_s=settle_s, speed_cm_s=speed_cm_s,
-                               gait_family=gait_family, friction=None, **overrides)
+                               gait_family=gait_family, friction=math.inf, **overrides)
             u_frozen = float(run.decisions()["u"][-1])
         info["u_frozen"] = u_frozen
         overrides = {**overrides, "learn": False, "u0": u_frozen, "regulator": True,
