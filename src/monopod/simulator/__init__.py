@@ -264,6 +264,7 @@ def simulate(
                 cparams[:] = 0.0
                 cparams[: c.size] = c
             k1 = min(n_ticks, k0 + chunk)
+            log_rows, log_k0 = log.target(k0, k1)
             status = core.run_chunk(
                 ctrl,
                 cparams,
@@ -278,7 +279,8 @@ def simulate(
                 zs,
                 tan,
                 opts,
-                log.target(k0, k1),
+                log_rows,
+                log_k0,
                 ev_t,
                 ev_kind,
                 ev_z,

@@ -812,10 +812,11 @@ CONTROLLER_SIG = types.void(
 
 @njit(cache=True, error_model="numpy")
 def run_chunk(
-    ctrl, cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, ev_t, ev_kind,
-    ev_z, ev_info,
+    ctrl, cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, log_k0, ev_t,
+    ev_kind, ev_z, ev_info,
 ):  # fmt: skip
     """Control ticks up to k_end: the controller callback, then one interval of integration.
+    Tick k's row goes to log[k - log_k0] (a chunk buffer of a long run, or the whole log).
 
     `ctrl` is a first-class C function (CONTROLLER_SIG), so this loop is compiled once and
     cached for every controller; it receives copies of q, q', u, never the state itself."""
@@ -842,7 +843,8 @@ def run_chunk(
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
         apply_command(z, cmd, opts, p)
         advance_interval(
-            z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, log[k]
+            z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
+            log[k - log_k0],
         )
         ist[S_TICK] = k + 1
     return STATUS_OK

@@ -199,13 +199,14 @@ class TickLog:
         self.ticks_seen = 0
         self._buf = None if decim == 1 else np.zeros((1, core.NCOL))
 
-    def target(self, k0: int, k1: int) -> np.ndarray:
-        """The array to pass as `log` to `core.run_chunk` for ticks k0 <= k < k1."""
+    def target(self, k0: int, k1: int) -> tuple[np.ndarray, int]:
+        """(log, log_k0) to pass to `core.run_chunk` for ticks k0 <= k < k1: tick k's row
+        goes to log[k - log_k0]."""
         if self.decim == 1:
-            return self.rows
+            return self.rows, 0
         if self._buf.shape[0] < k1 - k0:
             self._buf = np.zeros((k1 - k0, core.NCOL))
-        return _offset_rows(self._buf, k0, k1)
+        return self._buf, k0
 
     def collect(self, k0: int, k1: int) -> None:
         """Fold ticks k0 <= k < k1 (just written) into the reductions; keep the stored ones."""
@@ -243,29 +244,4 @@ class TickLog:
             "limit_violations": [int(v) for v in self.violations],
             "friction_ratio_max": float(self.friction_max),
         }
-
-
-class _Rows:
-    """Holds the chunk buffer alive behind an offset view (see `_offset_rows`)."""
-
-    def __init__(self, buf: np.ndarray, interface: dict) -> None:
-        self.buf = buf
-        self.__array_interface__ = interface
-
-
-def _offset_rows(buf: np.ndarray, k0: int, k1: int) -> np.ndarray:
-    """A C-contiguous (k1, NCOL) float64 array whose row k is ``buf[k - k0]`` for
-    k0 <= k < k1; rows below k0 are not backed by memory and must never be touched.
-
-    `core.run_chunk` writes exactly rows k0..k1-1 (``log[k]`` for its ticks), so it can write
-    a chunk of a long run into a small buffer. The array has the same numba type as a plain
-    log (float64, 2-d, C), so the cached loop is reused. The address wraps modulo 2**64
-    like the loop's own pointer arithmetic. (A row offset argument to `run_chunk` would make
-    this unnecessary; see the module docstring of `recorder`.)"""
-    assert buf.flags.c_contiguous and buf.dtype == np.float64 and k1 - k0 <= buf.shape[0]
-    stride = buf.strides[0]
-    addr = (buf.ctypes.data - k0 * stride) % 2**64
-    iface = {"shape": (k1, core.NCOL), "typestr": "<f8", "data": (addr, False),
-             "strides": None, "version": 3}
-    return np.asarray(_Rows(buf, iface))
 
