@@ -35,7 +35,7 @@ def test_the_cli_passes_the_choice_on(argv, want, tmp_path, monkeypatch, capsys)
 
     def fake_build(out_dir=None, *a, verbose=True, replace_package_data=False, **k):
         seen.append((out_dir, replace_package_data))
-        return {"gaits": [], "convergence": {"first_attempt": 0, "speeds": 0},
+        return {"gaits": [], "convergence": {"first_attempt": 0, "solves": 0},
                 "build_time_s": 0.0}
 
     monkeypatch.setattr(library, "build_library", fake_build)
@@ -45,11 +45,12 @@ def test_the_cli_passes_the_choice_on(argv, want, tmp_path, monkeypatch, capsys)
 
 def test_a_library_of_your_own_and_a_failed_build_that_writes_nothing(tmp_path, monkeypatch):
     out = tmp_path / "lib"
-    idx = library.build_library(out, speeds_cm_s=(0.0, 3.2), verbose=False)
+    idx = library.build_library(out, speeds_cm_s=(0.0, 3.2), families=("standard",),
+                                verbose=False)
     assert [e["speed_cm_s"] for e in library.list_library(out)] == [0.0, 3.2]
     assert sorted(p.name for p in out.iterdir()) == [
         "index.json", "reference_v000.0cm_s.npz", "reference_v003.2cm_s.npz"]
-    assert idx["convergence"]["speeds"] == 2
+    assert idx["convergence"]["solves"] == 2
 
     real = library._solve_with_fallback
     calls = []
@@ -63,5 +64,6 @@ def test_a_library_of_your_own_and_a_failed_build_that_writes_nothing(tmp_path, 
     monkeypatch.setattr(library, "_solve_with_fallback", fail_second)
     target = tmp_path / "lib2"
     with pytest.raises(library.GaitOptimizationError):
-        library.build_library(target, speeds_cm_s=(0.0, 3.2), verbose=False)
+        library.build_library(target, speeds_cm_s=(0.0, 3.2), families=("standard",),
+                              verbose=False)
     assert not target.exists()  # nothing half-built

@@ -164,7 +164,6 @@ def build_library(
     for fam in fams:
         family_options(fam)  # validates the name
     out = Path(out_dir) if out_dir is not None else library_dir()
-    out.mkdir(parents=True, exist_ok=True)
     sf = params.units.factor("speed_cm")
     cm = params.units.factor("length_cm")
     solved: list[tuple[str, Gait]] = []
