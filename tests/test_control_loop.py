@@ -95,6 +95,20 @@ def test_cli_writes_result_summary_and_plot(tmp_path, capsys):
     assert "steady speed" in capsys.readouterr().out
 
 
+def test_cli_pinned_foot_and_output_place_checked_first(tmp_path, capsys):
+    out = tmp_path / "pin"
+    assert main(["scenario", "3", "--duration", "1", "--friction", "inf", "--no-plot",
+                 "--out", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["fell"] in (True, False)
+    assert "mu = inf" in capsys.readouterr().out
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    # refused before the run (150 s would take seconds), the file untouched
+    assert main(["scenario", "4", "--duration", "150", "--out", str(f)]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert f.read_text() == "x"
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["scenario", "6"], "N"),
     (["scenario", "4", "--terrain", "moon"], "--terrain"),

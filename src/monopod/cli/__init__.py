@@ -34,7 +34,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".animate",
     ".plot",
     ".gait",
-    "..control.cli",  # monopod scenario N
+    ".scenario",
 )
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
+from ..io import check_output_dir
 
 
 def _num(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False,
@@ -163,10 +164,12 @@ def _print_summary(s: dict, file=None) -> None:
 
 
 def cmd_scenario(a) -> int:
+    from ..control.scenarios import make_terrain, run_scenario, scenario, scenario_floquet
     from ..simulator.result import atomic_write
-    from .scenarios import make_terrain, run_scenario, scenario, scenario_floquet
 
     sc = scenario(a.n)
+    out = None if a.floquet else check_output_dir(
+        "--out", a.out, ("result.npz", "summary.json") + (() if a.no_plot else ("plot.png",)))
     if a.floquet:
         if a.terrain != "flat":
             raise ParameterError("--terrain", a.terrain, "must be flat for --floquet")
@@ -189,12 +192,10 @@ def cmd_scenario(a) -> int:
 
     ter = make_terrain(a.terrain, slope_deg=a.slope_deg, sigma_cm=a.sigma_cm, seed=a.seed,
                        params=RobotParams.reference())
-    friction = None if a.friction == math.inf else a.friction
     progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
     run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
                        gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
-                       friction=friction, control_rate_hz=a.control_rate, progress=progress)
-    out = Path(a.out)
+                       friction=a.friction, control_rate_hz=a.control_rate, progress=progress)
     run.result.save(out / "result.npz")
     text = json.dumps(run.summary, indent=2, default=float) + "\n"
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
@@ -210,7 +211,7 @@ def cmd_scenario(a) -> int:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register `monopod scenario`."""
-    from .scenarios import TERRAINS
+    from ..control.scenarios import TERRAINS
 
     sp = subparsers.add_parser(
         "scenario", help="run one of the paper's Table I scenarios (1-5)",
