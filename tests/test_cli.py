@@ -5,6 +5,7 @@ import json
 import pytest
 
 from monopod.cli import main
+from monopod.gaits.library import load_library_gait
 from monopod.simulator import SimulationResult
 
 
@@ -74,11 +75,15 @@ def test_simulate_replays_a_library_gait_open_loop(tmp_path, capsys):
                  "--no-plot", "--out", str(out)]) == 0
     r = SimulationResult.load(out / "result.npz")
     assert r.meta["controller"]["mode"] == "motor"
-    # the first stride follows the optimal gait: about its period and speed
+    # the first stride (touch-down to touch-down) is the library gait's: its period to 1e-4 s
+    # and its speed to 0.05 cm/s (measured: 5e-6 s and 0.003 cm/s at 1 kHz)
+    g = load_library_gait(14.5)
     st = r.strides()
     assert st["duration"].size >= 1
-    assert st["duration"][0] * r.params.units.time_s == pytest.approx(0.3002, abs=0.01)
-    assert st["speed"][0] * r.params.units.factor("speed_cm") == pytest.approx(14.5, abs=1.5)
+    assert st["duration"][0] * r.params.units.time_s == pytest.approx(
+        g.period * g.robot_params.units.time_s, abs=1e-4)
+    assert st["speed"][0] * r.params.units.factor("speed_cm") == pytest.approx(g.speed_cm_s,
+                                                                                abs=0.05)
 
 
 def test_library_gaits_are_for_the_reference_robot(tmp_path, capsys):

@@ -63,19 +63,23 @@ def test_constraints_hold(gait):
 def test_energy_bookkeeping(gait):
     c = gait.cost
     # periodic stride: net motor work = damper dissipation + impact loss (quadrature error)
-    assert c["work_net"] == pytest.approx(c["damper_dissipation"] + c["impact_loss"], abs=1e-4)
+    # (10 + 10 intervals: -2e-5 measured)
+    assert c["work_net"] == pytest.approx(c["damper_dissipation"] + c["impact_loss"], abs=5e-5)
     assert c["work_positive"] >= c["work_net"] - 1e-9
     assert c["cot"] == pytest.approx(c["work_positive"] / (SPEED * gait.period))
-    assert gait.work_positive_J == pytest.approx(c["work_positive"] * 6.893, rel=1e-3)
+    assert gait.work_positive_J == pytest.approx(c["work_positive"] * 6.893, rel=1e-4)
+    assert gait.work_positive_J == pytest.approx(
+        c["work_positive"] * gait.robot_params.units.energy_J, rel=1e-14)
 
 
 def test_independent_integration_reproduces_the_stride(gait):
     # scipy DOP853 on the numba model, driven by the gait's motor trajectory, apex to apex
+    # on the coarse 10 + 10 mesh (measured: 3.0e-4, 5.3e-4, 4e-5, 5e-6)
     s = integrate_stride(gait)
-    assert s.end_error < 2e-3
-    assert s.max_state_error < 2e-3
-    assert s.t_touchdown == pytest.approx(gait.durations["flight"], abs=1e-3)
-    assert s.t_liftoff == pytest.approx(gait.period, abs=1e-3)
+    assert s.end_error < 1e-3
+    assert s.max_state_error < 1.5e-3
+    assert s.t_touchdown == pytest.approx(gait.durations["flight"], abs=2e-4)
+    assert s.t_liftoff == pytest.approx(gait.period, abs=2e-4)
 
 
 def test_warm_start_continuation(gait):
