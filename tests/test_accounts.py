@@ -254,3 +254,79 @@ def test_logged_channels_match_the_model_at_force_level():
         # u' is what the ideal force loop needs to deliver the commanded torque
         np.testing.assert_allclose(m.sea_torque(q, qd, u, ud), r.tau[k], rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(r.motor_power[k], r.tau[k] * ud, rtol=1e-15)
+
+
+def test_joint_work_is_motor_work_less_springs_and_dampers(flight):
+    """tau (u' - q') = d/dt (spring energy) + damper power, per joint: the joint-work account
+    equals net motor work minus the springs' gain minus damping (jumps included), at every
+    event of a force-level run, and in closed form for the vertical flight."""
+    p = RobotParams.reference()
+    m = Monopod(p)
+    s0 = State.apex(1.2, 0.05)
+    r = simulate(p, terrain.Flat(), raibert_hopper(0.08), duration_s=1.5, initial_state=s0,
+                 rtol=1e-11, atol=1e-12)
+    se0 = m.spring_energy(s0.q, s0.u).sum()
+    for z in [e["z"] for e in r.events()] + [r.final_state]:
+        want = (z[core.W_NET_A] + z[core.W_NET_L] - z[core.D_DAMP]
+                - (m.spring_energy(z[:5], z[10:12]).sum() - se0))
+        assert z[core.W_JOINT] == pytest.approx(want, abs=1e-9)
+    assert abs(r.final_state[core.W_JOINT]) > 1e-3
+    # closed form: int tau_l l' dt = int mu s'' (v + s') dt, piece by piece
+    rf, cf = flight
+    mu, v, t1, T = cf["mu"], cf["v"], cf["t1"], cf["T"]
+    wj = sum(mu * (v * (o(b, 1) - o(a, 1)) + 0.5 * (o(b, 1) ** 2 - o(a, 1) ** 2))
+             for o, a, b in ((cf["s1"], 0.0, t1), (cf["s2"], t1, T)))
+    assert rf.final_state[core.W_JOINT] == pytest.approx(float(wj), rel=1e-9)
+
+
+def test_result_file_columns_and_strides_recomputed_from_the_raw_file(tmp_path):
+    """Read the saved file with numpy alone and the layouts its metadata names: every column
+    holds what its name says, and the per-stride work and the summary follow from ev_z."""
+    import json
+
+    p = RobotParams.reference()
+    m = Monopod(p)
+    r = simulate(p, terrain.Flat(), raibert_hopper(0.08), duration_s=2.0,
+                 initial_state=State.apex(1.2, 0.05))
+    path = r.save(tmp_path / "run.npz")
+    with np.load(path, allow_pickle=False) as d:
+        log, ev_z, ev_t, ev_kind, ev_info = (d[k] for k in ("log", "ev_z", "ev_t", "ev_kind",
+                                                            "ev_info"))
+        meta = json.loads(str(d["meta"]))
+    col = {n: log[:, i] for i, n in enumerate(meta["columns"])}
+    q = np.stack([col[f"q{i}"] for i in range(5)], 1)
+    qd = np.stack([col[f"qd{i}"] for i in range(5)], 1)
+    u = np.stack([col["u0"], col["u1"]], 1)
+    ud = np.stack([col["ud0"], col["ud1"]], 1)
+    for k in range(0, len(log), 11):
+        assert col["ke"][k] == pytest.approx(m.kinetic_energy(q[k], qd[k]), rel=1e-13)
+        assert col["pe"][k] == pytest.approx(m.potential_energy(q[k]), rel=1e-13)
+        np.testing.assert_allclose([col["se0"][k], col["se1"][k]], m.spring_energy(q[k], u[k]),
+                                   rtol=1e-13, atol=1e-16)
+        tau = m.sea_torque(q[k], qd[k], u[k], ud[k])
+        np.testing.assert_allclose([col["tau0"][k], col["tau1"][k]], tau, rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose([col["P0"][k], col["P1"][k]], tau * ud[k], rtol=1e-10,
+                                   atol=1e-12)
+    lay = {n: i for i, n in enumerate(meta["state_layout"])}
+    td = np.flatnonzero(ev_kind == 1)
+    td = td[[not (k + 1 < len(ev_t) and ev_kind[k + 1] == 2 and ev_t[k + 1] == ev_t[k])
+             for k in td]]  # a touch-and-go starts no stride
+    wpos = ev_z[td][:, lay["Wpos0"]] + ev_z[td][:, lay["Wpos1"]]
+    per_stride = np.diff(wpos)
+    dist = np.diff(ev_info[td, 0])
+    st = r.strides()
+    assert per_stride.size >= 3
+    np.testing.assert_allclose(st["positive_work"], per_stride, rtol=1e-14)
+    np.testing.assert_allclose(st["duration"], np.diff(ev_t[td]), rtol=1e-14)
+    # the logged cumulative W+ agrees with the event states between ticks (one tick's work)
+    for k in td[1:]:
+        i = int(np.searchsorted(col["t"], ev_t[k]))
+        lo, hi = col["Wpos0"][i - 1] + col["Wpos1"][i - 1], col["Wpos0"][i] + col["Wpos1"][i]
+        assert lo - 1e-12 <= ev_z[k, lay["Wpos0"]] + ev_z[k, lay["Wpos1"]] <= hi + 1e-12
+    s = r.summary()
+    e_J = p.units.energy_J
+    assert s["energy_per_stride_J"] == pytest.approx(per_stride.mean() * e_J, rel=1e-12)
+    assert s["cot"] == pytest.approx(per_stride.sum() / np.abs(dist).sum(), rel=1e-12)
+    z = r.final_state
+    assert s["positive_motor_work_J"] == pytest.approx(
+        (z[lay["Wpos0"]] + z[lay["Wpos1"]]) * e_J, rel=1e-12)
