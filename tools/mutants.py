@@ -3,8 +3,8 @@
 
 Each mutant in ``tools/mutants.toml`` names a source file, an exact snippet of it, its
 replacement, the reason it matters and the tests that should catch it. For every selected
-mutant this tool copies the repository (tracked and untracked-but-not-ignored files) into a
-temporary directory, applies the one change there, and runs ``pytest -x`` on the mutant's
+mutant this tool copies the repository (tracked and untracked-but-not-ignored files, as
+snapshotted when the run starts) into a temporary directory, applies the one change there, and runs ``pytest -x`` on the mutant's
 tests with that copy first on the path and a fresh, private ``NUMBA_CACHE_DIR`` (so no
 compiled code is shared between mutants or with the working tree). Outcomes:
 
@@ -114,11 +114,11 @@ def repo_files(root: Path) -> list[str]:
                 and not any(part in ("__pycache__", ".git", ".venv") for part in p.parts)]
 
 
-def make_copy(files: list[str], dest: Path) -> None:
+def make_copy(files: list[str], dest: Path, source: Path = ROOT) -> None:
     for f in files:
         target = dest / f
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / f, target)
+        shutil.copy2(source / f, target)
 
 
 def run_tests(copy: Path, tests: list[str], python: str, timeout: float,
@@ -147,16 +147,16 @@ def failing_tests(output: str) -> list[str]:
     return re.findall(r"^(?:FAILED|ERROR) (\S+)", output, re.M)
 
 
-def run_mutant(m: Mutant, files: list[str], args) -> Outcome:
-    src = ROOT / m.file
-    text = src.read_text()
+def run_mutant(m: Mutant, files: list[str], args, source: Path = ROOT) -> Outcome:
+    """Apply `m` to a fresh copy of `source` (the snapshot taken at the start) and test it."""
+    text = (source / m.file).read_text()
     at, problem = locate(text, m)
     if problem:
         return Outcome(m.id, m.file, "stale", problem)
     tmp = Path(tempfile.mkdtemp(prefix=f"mutant-{m.id}-"))
     try:
         copy = tmp / "repo"
-        make_copy(files, copy)
+        make_copy(files, copy, source)
         (copy / m.file).write_text(text[:at] + m.new + text[at + len(m.old):])
         rc, out, secs = run_tests(copy, m.tests, args.python, args.timeout, tmp / "numba-cache")
     finally:
@@ -180,11 +180,11 @@ def run_mutant(m: Mutant, files: list[str], args) -> Outcome:
     return Outcome(m.id, m.file, status, detail, round(secs, 1), fails)
 
 
-def baseline(mutants: list[Mutant], files: list[str], args) -> None:
+def baseline(mutants: list[Mutant], files: list[str], args, source: Path) -> None:
     tests = sorted({t.split("::")[0] for m in mutants for t in m.tests})
     with tempfile.TemporaryDirectory(prefix="mutant-baseline-") as tmp:
         copy = Path(tmp) / "repo"
-        make_copy(files, copy)
+        make_copy(files, copy, source)
         print(f"baseline: {len(tests)} test files on the unmutated copy ...", flush=True)
         rc, out, secs = run_tests(copy, tests, args.python, args.timeout * 3,
                                   Path(tmp) / "numba-cache")
@@ -241,13 +241,18 @@ def main(argv: list[str] | None = None) -> int:
         return 1 if bad else 0
 
     files = repo_files(ROOT)
-    live = [m for m in mutants if not locate((ROOT / m.file).read_text(), m)[1]]
+    # one snapshot of the working tree: edits made while the (long) run goes on do not leak
+    # into later mutants
+    snap_dir = tempfile.TemporaryDirectory(prefix="mutant-snapshot-")
+    snapshot = Path(snap_dir.name)
+    make_copy(files, snapshot)
+    live = [m for m in mutants if not locate((snapshot / m.file).read_text(), m)[1]]
     if live and not args.no_baseline:
-        baseline(live, files, args)
+        baseline(live, files, args, snapshot)
     outcomes: list[Outcome] = []
     t_all = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = {pool.submit(run_mutant, m, files, args): m for m in mutants}
+    with snap_dir, ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = {pool.submit(run_mutant, m, files, args, snapshot): m for m in mutants}
         for fut in as_completed(futures):
             o = fut.result()
             outcomes.append(o)
