@@ -330,3 +330,29 @@ def test_result_file_columns_and_strides_recomputed_from_the_raw_file(tmp_path):
     z = r.final_state
     assert s["positive_motor_work_J"] == pytest.approx(
         (z[lay["Wpos0"]] + z[lay["Wpos1"]]) * e_J, rel=1e-12)
+
+
+def test_saturation_delivers_each_joints_own_clipped_command():
+    """saturate=True: the delivered torque is the law's command clipped at that joint's limit
+    (7 N m hip, 242 N leg), recomputed by calling the law on the logged states."""
+    from monopod.control.raibert import raibert_step
+
+    p = RobotParams.reference()
+    ctl = raibert_hopper(kp_pitch=80.0, kd_pitch=8.0)
+    r = simulate(p, terrain.Flat(), ctl, duration_s=1.5, initial_state=State.apex(1.2, 0.05),
+                 saturate=True)
+    lim = p.tau_limits
+    cmd = np.zeros(4)
+    clipped = 0
+    # the law ran in stance where its command lifted the foot off at the tick's start (the
+    # row is logged after that lift-off, in flight)
+    lift_at_tick = set(r.event_times("liftoff"))
+    for k in range(len(r.t)):
+        seen = 1 if r.t[k] in lift_at_tick else int(r.phase[k])
+        raibert_step(r.t[k], r.q[k].copy(), r.qd[k].copy(), r.u[k].copy(), seen, ctl.params,
+                     ctl.state.copy(), cmd)
+        want = np.clip(cmd[:2], -lim, lim)
+        np.testing.assert_allclose(r.tau[k], want, rtol=0, atol=1e-12)
+        clipped += bool(np.any(want != cmd[:2]))
+    assert clipped > 10  # the hip saturates often at these gains
+    assert np.abs(r.tau[:, 1]).max() > 2 * lim[0]  # the leg is held to its own, higher limit
