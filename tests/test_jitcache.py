@@ -26,9 +26,10 @@ from monopod import _jitcache
 
 SRC = Path(monopod.__file__).resolve().parent
 
-# One process of the edited package: two kernels compiled in simulator/core.py, cached on
-# disk: `actuator` inlines dynamics.sea_motor_velocity_for_torque (one module away) and
-# `contact_force_terrain` reaches _generated.stance_terms through dynamics (two away).
+# One process of the edited package: two cached kernels of the simulator: `actuator`
+# (simulator/contact.py) inlines dynamics.sea_motor_velocity_for_torque (one module away) and
+# `contact_force` (simulator/core.py) reaches _generated.stance_terms through contact and
+# dynamics (two and three modules away).
 PROBE = r"""
 import json
 import numpy as np
@@ -43,12 +44,14 @@ tau, ud = np.empty(2), np.empty(2)
 core.actuator(q, qd, u, cmd, core.FORCE, p, tau, ud)
 z = np.zeros(core.NZ)
 z[:5], z[5:10], z[10:12] = q, qd, u
-lam = np.empty(2)
-core.contact_force_terrain(z, cmd, core.FORCE, p, np.array([0.0, 1.0]), lam, core.workspace())
+fst = np.zeros(core.N_FST)
+fst[core.F_NY] = 1.0  # stick on flat ground
+ws = core.workspace()
+core.contact_force(z, cmd, core.FORCE, core.STICK, fst, p, ws)
+lam = ws[13]
 hits = 0
 if hasattr(core.actuator, "stats"):  # not under NUMBA_DISABLE_JIT
-    hits = sum(sum(f.stats.cache_hits.values())
-               for f in (core.actuator, core.contact_force_terrain))
+    hits = sum(sum(f.stats.cache_hits.values()) for f in (core.actuator, core.contact_force))
 print(json.dumps({"ud": ud.tolist(), "lam": lam.tolist(), "cache_hits": hits}))
 """
 
@@ -80,8 +83,8 @@ def test_edits_to_inlined_and_called_kernels_recompile(tmp_path, location):
     again = _run(root, env)
     assert again["cache_hits"] == 2, "the second process must load both kernels from disk"
     assert again["ud"] == first["ud"] and again["lam"] == first["lam"]
-    cached = list((tmp_path / "nbcache").rglob("core.*.nbi")) if env else list(
-        (root / "monopod" / "simulator" / "__pycache__").glob("core.*.nbi"))
+    cached = list((tmp_path / "nbcache").rglob("co*.*.nbi")) if env else list(
+        (root / "monopod" / "simulator" / "__pycache__").glob("co*.*.nbi"))
     assert len(cached) >= 2, "the cache is where numba's locator says it is"
 
     # 1. the SEA force loop halves its correction: u'_alpha = q'_alpha + (u'_alpha - q'_alpha)/2
@@ -96,7 +99,7 @@ def test_edits_to_inlined_and_called_kernels_recompile(tmp_path, location):
     assert edited["cache_hits"] == 0
 
     # 2. twice the main body's weight in the stance dynamics (generated equations, reached
-    # through dynamics.forward_dynamics_flat): the normal force changes
+    # through contact.contact_dynamics and dynamics.forward_dynamics_flat)
     _edit(root / "monopod" / "model" / "_generated.py", "out1[1] = p[0]*p[8]",
           "out1[1] = 2.0*p[0]*p[8]", after="def stance_terms")
     edited2 = _run(root, env)

@@ -31,7 +31,11 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import _jitcache
+from .. import params as _params
 from .. import terrain as tr
+from ..model import _generated as _gen
+from ..model import dynamics as _dyn
 from ..model._generated import foot, kinetic_energy
 from ..model.dynamics import (
     forward_dynamics_flat,
@@ -41,6 +45,7 @@ from ..model.dynamics import (
     sea_torque,
     solve_mass,
 )
+from . import layout as _layout
 from .layout import (
     F_DX,
     F_DY,
@@ -73,6 +78,11 @@ from .layout import (
     SLIDE,
     STICK,
 )
+
+# the kernels here inline the dynamics, the generated equations, the terrain and the layouts:
+# their cached machine code must go when any of those changes (numba checks this file only)
+_jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__,
+                _layout.__file__)
 
 MARGIN_TOL = 1e-9  # [m0 g, g]: margins this small are switching points, decided by rates
 RATE_STEP = 1e-6  # [sqrt(l0/g)]: the Euler step along a candidate's flow for its margin rate
