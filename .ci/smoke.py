@@ -25,7 +25,7 @@ m = Monopod(p)
 def account(z):
     q, qd, u = z[:5], z[5:10], z[10:12]
     return (m.energy(q, qd) + m.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
-            - z[core.W_NET_A] - z[core.W_NET_L])
+            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
 
 
 t0 = time.perf_counter()

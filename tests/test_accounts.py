@@ -211,7 +211,8 @@ def test_positive_work_per_tick_matches_the_log_at_force_level():
 
 
 def test_stance_contact_force_on_a_slope_matches_the_model():
-    """lambda from M, h, Jc, Jc'q' at each logged stance state, in the slope's frame."""
+    """lambda from M, h, Jc, Jc'q' at each logged stance state (stuck foot), in the slope's
+    frame."""
     deg = 10.0
     ter = terrain.Slope(deg)
     p = RobotParams.reference()
@@ -223,7 +224,7 @@ def test_stance_contact_force_on_a_slope_matches_the_model():
     t_hat, n_hat = np.array([math.cos(th), math.sin(th)]), np.array([-math.sin(th), math.cos(th)])
     S = np.zeros((5, 2))
     S[3, 0] = S[4, 1] = 1.0
-    stance = np.flatnonzero(r.phase == 1)
+    stance = np.flatnonzero(r.contact == core.STICK)
     assert stance.size > 100
     worst = 0.0
     signs = set()
@@ -338,7 +339,7 @@ def test_saturation_delivers_each_joints_own_clipped_command():
     from monopod.control.raibert import raibert_step
 
     p = RobotParams.reference()
-    ctl = raibert_hopper(kp_pitch=80.0, kd_pitch=8.0)
+    ctl = raibert_hopper(kp_pitch=80.0, kd_pitch=8.0, grip=math.inf)
     r = simulate(p, terrain.Flat(), ctl, duration_s=1.5, initial_state=State.apex(1.2, 0.05),
                  saturate=True)
     lim = p.tau_limits

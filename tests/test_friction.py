@@ -1,41 +1,45 @@
-"""The friction limit from both sides of the threshold and for both signs of lambda_t.
+"""The stick -> slide switch from both sides of the friction threshold and for both signs of
+lambda_t, and the sliding force on the cone's edge against the motion.
 
-Today a foot whose |lambda_t| reaches mu lambda_n ends the run ("slip"); when the contact
-model gains its stick/slide modes, the same thresholds decide the switch to sliding. A
-passive hop (motors held: no command steps, so the friction demand evolves continuously)
-lands with the leg inclined; its mirror image (x -> -x) puts the same demand on the other
-side, so each sign of lambda_t meets the threshold once.
+A passive hop (motors held: no command steps, so the friction demand |lambda_t| / lambda_n of
+the stuck foot evolves continuously) lands with the leg inclined; its mirror image (x -> -x)
+puts the same demand on the other side. The pinned contact (mu = inf) gives the demand; a
+finite mu must leave the run untouched until the demand reaches it, and switch to sliding
+exactly there (complementing tests/test_contact.py: a foot at rest on a slope).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 from monopod import Monopod, RobotParams, State, simulate, terrain
+from monopod.simulator import core
 
 P = RobotParams.reference()
 M = Monopod(P)
 S = np.zeros((5, 2))
 S[3, 0] = S[4, 1] = 1.0
-T_END = 3.0  # normalized: one stance (touch-down 0.548, lift-off 1.526)
-T_HOLD = 1.45  # before the lift-off, where the passive foot's demand grows without bound
+T_END = 3.0  # normalized: touch-down 0.548, the demand grows without bound towards lift-off
+T_HOLD = 1.45  # before that growth
 
 
-def _run(direction, friction=None, duration=T_END):
+def _run(direction, friction, duration=T_END):
     s0 = State(q=(0.0, 1.15, 0.0, 0.05 * direction, 1.0), qd=(0.2 * direction, 0, 0, 0, 0))
     return simulate(P, terrain.Flat(), None, duration=duration, initial_state=s0,
                     friction=friction)
 
 
 @pytest.fixture(scope="module")
-def free():
-    return {d: _run(d) for d in (1, -1)}
+def pinned():
+    return {d: _run(d, math.inf) for d in (1, -1)}
 
 
-def _ratio_at(z):
-    """Signed lambda_t / lambda_n at state z from M, h, Jc, Jc'q' (flat ground: world frame
-    = terrain frame; motors held, u' = 0)."""
+def _stick_ratio(z):
+    """Signed lambda_t / lambda_n of the stuck foot at state z, from M, h, Jc, Jc'q' (flat
+    ground: world frame = terrain frame; motors held, u' = 0)."""
     q, qd, u = z[:5], z[5:10], z[10:12]
     tau = M.sea_torque(q, qd, u, np.zeros(2))
     Mi = np.linalg.inv(M.mass_matrix(q))
@@ -45,44 +49,73 @@ def _ratio_at(z):
     return lam[0] / lam[1]
 
 
-def test_friction_ratio_is_the_magnitude_of_the_demand(free):
-    for r in free.values():
+def test_friction_ratio_is_the_magnitude_of_the_demand(pinned):
+    for r in pinned.values():
         st = r.phase == 1
         assert st.sum() > 100 and not r.failed
         np.testing.assert_array_equal(r.friction_ratio[st], np.abs(r.lam[st, 0]) / r.lam[st, 1])
         assert np.all(np.isnan(r.friction_ratio[~st]))
     # mirror images: the same demand with lambda_t of opposite sign, tick by tick
-    np.testing.assert_allclose(free[-1].lam[:, 0], -free[1].lam[:, 0], atol=1e-10)
-    np.testing.assert_allclose(free[-1].lam[:, 1], free[1].lam[:, 1], atol=1e-10)
-    assert (free[1].lam[:, 0] > 1e-3).any() and (free[1].lam[:, 0] < -1e-3).any()
+    np.testing.assert_allclose(pinned[-1].lam[:, 0], -pinned[1].lam[:, 0], atol=1e-10)
+    np.testing.assert_allclose(pinned[-1].lam[:, 1], pinned[1].lam[:, 1], atol=1e-10)
+    assert (pinned[1].lam[:, 0] > 1e-3).any() and (pinned[1].lam[:, 0] < -1e-3).any()
 
 
 @pytest.mark.parametrize("mu", [0.5, 1.2])
-def test_below_the_demand_the_foot_slips_where_the_ratio_reaches_mu(free, mu):
+def test_below_the_demand_the_foot_slides_where_the_ratio_reaches_mu(pinned, mu):
     signs = []
-    for d, r in free.items():
-        s = _run(d, friction=mu)
-        assert s.failed and "slip" in s.failure_reason
-        # the first tick of the frictionless run that needs more than mu
-        need = np.nan_to_num(r.friction_ratio) >= mu
+    for d, pin in pinned.items():
+        r = _run(d, mu)
+        slide = r.events("slide")
+        assert slide, "the demand exceeds mu: the foot must slide"
+        t_s = slide[0]["t"]
+        # the first tick of the pinned run that needs more than mu
+        need = np.nan_to_num(pin.friction_ratio) >= mu
         k = int(np.argmax(need))
         assert need[k] and k > 0
-        assert r.t[k - 1] < s.failure_time <= r.t[k]
-        # located where the ratio is exactly mu (recomputed from the state at the event)
-        ratio = _ratio_at(s.events("failure")[0]["z"])
+        assert pin.t[k - 1] < t_s <= pin.t[k]
+        # the switch is located where the stuck foot's ratio is exactly mu
+        ratio = _stick_ratio(slide[0]["z"])
         assert abs(ratio) == pytest.approx(mu, rel=1e-9)
+        # it slides against its friction force: lambda_t = -mu s lambda_n
+        assert slide[0]["info"][5] == -2.0 * np.sign(ratio)
         signs.append(np.sign(ratio))
-        # until then it is the frictionless run
-        assert np.array_equal(s.log, r.log[: len(s.t)])
+        # until then it is the pinned run, bit for bit
+        assert np.array_equal(r.log[:k], pin.log[:k])
+        assert r.contact[k] == core.SLIDE or t_s == r.t[k]
     assert sorted(signs) == [-1.0, 1.0]  # each sign of lambda_t meets the threshold once
 
 
-def test_above_the_demand_the_foot_holds(free):
-    for d, r in free.items():
-        early = r.t < T_HOLD
-        mu = 1.5 * np.nanmax(r.friction_ratio[early])
-        held = _run(d, friction=mu, duration=T_HOLD)
-        assert not held.failed and np.array_equal(held.log, r.log[early])
-        assert (held.phase == 1).sum() > 100
+def test_a_sliding_foot_feels_mu_lambda_n_against_its_motion():
+    for d in (1, -1):
+        r = _run(d, 0.5)
+        rows = np.flatnonzero(r.contact == core.SLIDE)
+        assert rows.size >= 3
+        for k in rows:
+            v_t = (M.contact_jacobian(r.q[k]) @ r.qd[k])[0]  # flat ground: t = x
+            assert abs(v_t) > 1e-9
+            assert r.lam[k, 0] == pytest.approx(-0.5 * np.sign(v_t) * r.lam[k, 1], rel=1e-9,
+                                                abs=1e-12)
+        assert r.final_state[core.D_FRIC] > 0.0
+        # the slip accounts: the distance slid (either way) and the time spent sliding
+        evs = r.events()
+        dist = dur = 0.0
+        for e0, e1 in zip(evs, evs[1:], strict=False):
+            if e0["kind"] == "slide":
+                dist += abs(M.foot(e1["z"][:5])[0] - M.foot(e0["z"][:5])[0])
+                dur += e1["t"] - e0["t"]
+        assert dist > 1e-3
+        assert r.final_state[core.SLIP] == pytest.approx(dist, rel=1e-8)
+        assert r.final_state[core.T_SLIDE] == pytest.approx(dur, rel=1e-9)
+
+
+def test_above_the_demand_the_foot_holds(pinned):
+    for d, pin in pinned.items():
+        early = pin.t < T_HOLD
+        mu = 1.5 * np.nanmax(pin.friction_ratio[early])
+        held = _run(d, mu, duration=T_HOLD)
+        assert not held.failed and not held.events("slide")
+        assert np.all(held.contact != core.SLIDE) and (held.contact == core.STICK).sum() > 100
+        assert np.array_equal(held.log, pin.log[early])
         # the demand comes within 2/3 of mu: half of mu would not hold
         assert np.nanmax(held.friction_ratio) > 0.5 * mu

@@ -25,8 +25,9 @@ def test_the_list_is_well_formed_and_covers_model_simulator_and_gaits():
         for t in m.tests:
             assert (ROOT / t.split("::")[0]).is_file(), (m.id, t)
     files = {m.file for m in ms}
-    for part in ("params.py", "model/dynamics.py", "simulator/core.py", "simulator/result.py",
-                 "gaits/validate.py", "gaits/gait.py"):
+    for part in ("params.py", "model/dynamics.py", "simulator/core.py", "simulator/contact.py",
+                 "simulator/layout.py", "simulator/result.py", "gaits/validate.py",
+                 "gaits/gait.py"):
         assert any(f.endswith(part) for f in files), part
 
 
@@ -67,3 +68,15 @@ def test_bad_lists_are_rejected(tmp_path):
     p.write_text('[[mutant]]\nid = "a"\nfile = "f"\nold = "x"\n')
     with pytest.raises(SystemExit, match="lacks"):
         tool.load_mutants(p)
+
+
+def test_every_test_the_list_names_exists():
+    import os
+    import subprocess
+
+    ms = tool.load_mutants(tool.DEFAULT_LIST)
+    ids = sorted({t for m in ms for t in m.tests if "::" in t})
+    r = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p",
+                        "no:cacheprovider", *ids], cwd=ROOT, capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]

@@ -4,9 +4,10 @@
 Each mutant in ``tools/mutants.toml`` names a source file, an exact snippet of it, its
 replacement, the reason it matters and the tests that should catch it. For every selected
 mutant this tool copies the repository (tracked and untracked-but-not-ignored files, as
-snapshotted when the run starts) into a temporary directory, applies the one change there, and runs ``pytest -x`` on the mutant's
-tests with that copy first on the path and a fresh, private ``NUMBA_CACHE_DIR`` (so no
-compiled code is shared between mutants or with the working tree). Outcomes:
+snapshotted when the run starts) into a temporary directory, applies the one change there,
+and runs ``pytest -x`` on the mutant's tests with that copy first on the path and a fresh,
+private ``NUMBA_CACHE_DIR`` (so no compiled code is shared between mutants or with the
+working tree). Outcomes:
 
 - caught: a test failed (or errored, or timed out);
 - survived: every test passed: a gap in the suite, or a mutant to mark equivalent;
