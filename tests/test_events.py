@@ -11,7 +11,7 @@ import pytest
 
 from monopod import Monopod, RobotParams, State, simulate, terrain
 from monopod.control import raibert_hopper
-from monopod.simulator import PythonController
+from monopod.simulator import PythonController, core
 
 P = RobotParams.reference()
 SLOPE = terrain.Slope(8.0)
@@ -24,28 +24,28 @@ def _motor(u_leg):
 
 CASES = {
     # leg spring loaded by a motor step in flight: the leg overshoots either limit
-    "long": (_motor(0.8), State(q=(0, 5, 0, 0, 1.0)), "leg longer than 1.5 l0",
+    "long": (_motor(0.8), State(q=(0, 5, 0, 0, 1.0)), core.FAIL_LONG,
              lambda z: z[4], 1.5),
-    "short": (_motor(-0.8), State(q=(0, 5, 0, 0, 1.0)), "leg shorter than 0.5 l0",
+    "short": (_motor(-0.8), State(q=(0, 5, 0, 0, 1.0)), core.FAIL_SHORT,
               lambda z: z[4], 0.5),
     # a body spinning in flight, either way
-    "pitch+": (None, State(q=(0, 8, 0, 0, 1.0), qd=(0, 0, 3, 0, 0)), "|phi| > 90 deg",
+    "pitch+": (None, State(q=(0, 8, 0, 0, 1.0), qd=(0, 0, 3, 0, 0)), core.FAIL_PITCH,
                lambda z: abs(z[2]), 0.5 * math.pi),
-    "pitch-": (None, State(q=(0, 8, 0, 0, 1.0), qd=(0, 0, -3, 0, 0)), "|phi| > 90 deg",
+    "pitch-": (None, State(q=(0, 8, 0, 0, 1.0), qd=(0, 0, -3, 0, 0)), core.FAIL_PITCH,
                lambda z: abs(z[2]), 0.5 * math.pi),
     # a short, inclined leg hops on a slope and topples backwards, downhill: the body sinks to
     # 0.5 l0 above the terrain beneath it (not beneath the foot, not above y = 0)
     "low": (_motor(-0.2), State(q=(0, SLOPE.height(0.0) + 1.1, 0, 0.7, 1.0), u=(0, -0.2)),
-            "main body less than 0.5 l0 above the terrain",
+            core.FAIL_LOW,
             lambda z: z[1] - SLOPE.height(z[0]), 0.5),
 }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_fall_is_located_on_its_threshold(case):
-    ctl, s0, reason, quantity, threshold = CASES[case]
+    ctl, s0, code, quantity, threshold = CASES[case]
     r = simulate(P, SLOPE, ctl, duration=3.0, initial_state=s0)
-    assert r.failed and r.failure_reason == reason
+    assert r.failed and r.failure_code == code
     ev = r.events("failure")[0]
     assert ev["t"] == r.failure_time and r.t[-1] <= r.failure_time
     # located to the root finder's bracket: 1e-13 in time, so 1e-9 in the quantity

@@ -54,7 +54,7 @@ def test_friction_ratio_is_the_magnitude_of_the_demand(pinned):
         st = r.phase == 1
         assert st.sum() > 100 and not r.failed
         np.testing.assert_array_equal(r.friction_ratio[st], np.abs(r.lam[st, 0]) / r.lam[st, 1])
-        assert np.all(np.isnan(r.friction_ratio[~st]))
+        assert np.all(r.friction_ratio[~st] == 0.0)  # flight: no demand (reductions work)
     # mirror images: the same demand with lambda_t of opposite sign, tick by tick
     np.testing.assert_allclose(pinned[-1].lam[:, 0], -pinned[1].lam[:, 0], atol=1e-10)
     np.testing.assert_allclose(pinned[-1].lam[:, 1], pinned[1].lam[:, 1], atol=1e-10)
