@@ -14,7 +14,7 @@ from monopod import Monopod, RobotParams, State, simulate, terrain
 from monopod.control import raibert_hopper
 from monopod.gaits import GaitOptions, optimize_gait
 from monopod.gaits.validate import collocation_residuals
-from monopod.simulator import core
+from monopod.simulator import energy_account
 
 print(f"python {sys.version.split()[0]}, numpy {np.__version__}, numba {numba.__version__}, "
       f"casadi {casadi.__version__}", flush=True)
@@ -23,9 +23,7 @@ m = Monopod(p)
 
 
 def account(z):
-    q, qd, u = z[:5], z[5:10], z[10:12]
-    return (m.energy(q, qd) + m.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
-            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+    return energy_account(m, z)
 
 
 t0 = time.perf_counter()

@@ -16,7 +16,7 @@ import numpy as np
 
 from monopod import Monopod, RobotParams, terrain
 from monopod.control import raibert_hopper
-from monopod.simulator import State, core, simulate
+from monopod.simulator import State, energy_account, simulate
 
 
 def main() -> None:
@@ -24,9 +24,7 @@ def main() -> None:
     m = Monopod(p)
 
     def account(z):
-        q, qd, u = z[:5], z[5:10], z[10:12]
-        return (m.energy(q, qd) + m.spring_energy(q, u).sum() + z[core.E_IMPACT]
-                + z[core.D_DAMP] + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+        return energy_account(m, z)
 
     s0 = State.apex(1.2, 0.05)
     e0 = account(s0.vector())

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from monopod import Monopod, RobotParams, terrain
 from monopod.control.raibert import raibert_hopper
-from monopod.simulator import State, contact, core, passive, simulate
+from monopod.simulator import State, contact, core, energy_account, passive, simulate
 
 P = RobotParams.reference()
 M = Monopod(P)
@@ -21,9 +21,7 @@ DATA = Path(__file__).parent / "data"
 
 
 def account(z: np.ndarray) -> float:
-    q, qd, u = z[:5], z[5:10], z[10:12]
-    return (M.energy(q, qd) + M.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
-            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+    return energy_account(M, z)
 
 
 def standing_on_slope(deg: float, x: float = 0.3) -> tuple[State, terrain.Terrain]:

@@ -12,24 +12,18 @@ from monopod import RobotParams, terrain
 from monopod.control import raibert_hopper
 from monopod.errors import ParameterError
 from monopod.model import Monopod
-from monopod.simulator import PythonController, SimulationResult, State, core, simulate
+from monopod.simulator import (
+    PythonController,
+    SimulationResult,
+    State,
+    core,
+    energy_account,
+    simulate,
+)
 
 UNDAMPED = RobotParams.reference().replace(damping_ratio_hip=0.0, damping_ratio_leg=0.0)
 
 
-def energy_account(m: Monopod, z: np.ndarray) -> float:
-    """Mechanical + spring energy plus everything that left (impacts, dampers, friction) minus
-    motor work: constant along any run."""
-    q, qd, u = z[:5], z[5:10], z[10:12]
-    return (
-        m.energy(q, qd)
-        + m.spring_energy(q, u).sum()
-        + z[core.E_IMPACT]
-        + z[core.D_DAMP]
-        + z[core.D_FRIC]
-        - z[core.W_NET_A]
-        - z[core.W_NET_L]
-    )
 
 
 def test_passive_undamped_hopping_conserves_energy_over_ten_strides():

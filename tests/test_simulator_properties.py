@@ -7,16 +7,14 @@ from hypothesis import strategies as st
 
 from monopod import Monopod, RobotParams, terrain
 from monopod.control import raibert_hopper
-from monopod.simulator import State, core, simulate
+from monopod.simulator import State, energy_account, simulate
 
 P = RobotParams.reference()
 M = Monopod(P)
 
 
 def account(z):
-    q, qd, u = z[:5], z[5:10], z[10:12]
-    return (M.energy(q, qd) + M.spring_energy(q, u).sum() + z[core.E_IMPACT] + z[core.D_DAMP]
-            + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+    return energy_account(M, z)
 
 
 grounds = st.one_of(

@@ -21,13 +21,14 @@ from .controller import (
     passive,
 )
 from .recorder import CHUNK_TICKS_MAX, DEFAULT_MAX_MEMORY_MB, EVENT_GROWTH, TickLog, plan_memory
-from .result import FAILURES, SimulationResult
+from .result import FAILURES, SimulationResult, energy_account
 
 __all__ = [
     "CompiledController",
     "PythonController",
     "SimulationResult",
     "State",
+    "energy_account",
     "simulate",
     "passive",
 ]

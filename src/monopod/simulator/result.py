@@ -84,6 +84,17 @@ def _tidy(obj):
     return obj
 
 
+
+def energy_account(model, z: np.ndarray) -> float:
+    """The energy account of a state vector z (layout `core.STATE`, normalized): mechanical
+    energy (kinetic + gravitational) + spring energies + what has left (impact losses,
+    damper and friction dissipation) - net motor work. Constant along any run, to the
+    integrator's tolerance; `model` is a `monopod.Monopod` of the run's parameters."""
+    q, qd, u = z[core.IQ : core.IQ + 5], z[core.IQD : core.IQD + 5], z[core.IU : core.IU + 2]
+    return float(model.energy(q, qd) + model.spring_energy(q, u).sum() + z[core.E_IMPACT]
+                 + z[core.D_DAMP] + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
+
+
 @dataclass
 class SimulationResult:
     """Everything one run logged. Arrays are views into `log` (normalized units)."""
