@@ -103,6 +103,15 @@ def require(a: argparse.Namespace, dest: str, flag: str, why: str) -> None:
 
 
 # -- robot parameters -----------------------------------------------------------------------
+def check_window(start: float, end: float | None, t_end: float) -> None:
+    """--start/--end [s] of a window into a run that ends at t_end [s]."""
+    if start >= t_end:
+        raise UsageError(f"--start = {start:g} s is at or after the end of the run "
+                         f"({t_end:.3f} s)")
+    if end is not None and end <= start:
+        raise UsageError(f"--end = {end:g} s must be after --start ({start:g} s)")
+
+
 def add_params_args(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--params", default="reference", choices=["reference", "remy2011"],

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..io import check_output_file
-from ._args import UsageError, range_type
+from ._args import check_window, range_type
 from ._feedback import progress_bar
 
 
@@ -37,11 +37,7 @@ def run(a: argparse.Namespace) -> int:
     check_output_file("--out", out, ".gif")
     r = SimulationResult.load(a.result)
     t_end = r.end_time * r.params.units.time_s
-    if a.start >= t_end:
-        raise UsageError(f"--start = {a.start:g} s is at or after the end of the run "
-                         f"({t_end:.3f} s)")
-    if a.end is not None and a.end <= a.start:
-        raise UsageError(f"--end = {a.end:g} s must be after --start ({a.start:g} s)")
+    check_window(a.start, a.end, t_end)
     from ..reporting import animate
     from ..reporting.animation import frame_count
 

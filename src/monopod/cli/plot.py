@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..io import check_output_file
-from ._args import UsageError, range_type
+from ._args import check_window, range_type
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -39,11 +39,7 @@ def run(a: argparse.Namespace) -> int:
     check_output_file("--out", out, ".png")
     r = SimulationResult.load(src)
     t_end = r.end_time * r.params.units.time_s
-    if a.start >= t_end:
-        raise UsageError(f"--start = {a.start:g} s is at or after the end of the run "
-                         f"({t_end:.3f} s)")
-    if a.end is not None and a.end <= a.start:
-        raise UsageError(f"--end = {a.end:g} s must be after --start ({a.start:g} s)")
+    check_window(a.start, a.end, t_end)
     from ..reporting import plot_result
 
     plot_result(r, out, start_s=a.start, end_s=a.end)
