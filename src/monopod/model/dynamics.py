@@ -158,41 +158,6 @@ def _solve2(A, r0, r1, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col):
-    """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
-
-    In stance the foot is pinned: Jc q'' = -Jc' q'. Returns False if M is not SPD.
-    Scratch arrays are explicit arguments: the integrator calls this 7 times a step and
-    unpacking a workspace tuple each time costs more than the dynamics.
-    """
-    if stance:
-        stance_terms(q, qd, p, M, h, J, jd)
-    else:
-        flight_terms(q, qd, p, M, h)
-    if not factor_mass(M, L):
-        return False
-    for i in range(NQ):
-        qdd[i] = -h[i]
-    qdd[3] += tau[0]
-    qdd[4] += tau[1]
-    solve_mass(L, qdd, qdd)  # unconstrained acceleration
-    if not stance:
-        lam[0] = 0.0
-        lam[1] = 0.0
-        return True
-    _schur(L, J, B, A, col)
-    r0 = -jd[0]
-    r1 = -jd[1]
-    for i in range(NQ):
-        r0 -= J[0, i] * qdd[i]
-        r1 -= J[1, i] * qdd[i]
-    _solve2(A, r0, r1, lam)
-    for i in range(NQ):
-        qdd[i] += B[i, 0] * lam[0] + B[i, 1] * lam[1]
-    return True
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
     """q'' at zero contact force (into qdd) and the foot's acceleration then,
     b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch."""
@@ -209,6 +174,36 @@ def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
     for i in range(NQ):
         b[0] += J[0, i] * qdd[i]
         b[1] += J[1, i] * qdd[i]
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col):
+    """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
+
+    In stance the foot is pinned: Jc q'' = -Jc' q'. Returns False if M is not SPD.
+    Scratch arrays are explicit arguments: the integrator calls this 7 times a step and
+    unpacking a workspace tuple each time costs more than the dynamics.
+    """
+    if not stance:
+        flight_terms(q, qd, p, M, h)
+        if not factor_mass(M, L):
+            return False
+        for i in range(NQ):
+            qdd[i] = -h[i]
+        qdd[3] += tau[0]
+        qdd[4] += tau[1]
+        solve_mass(L, qdd, qdd)
+        lam[0] = 0.0
+        lam[1] = 0.0
+        return True
+    # the foot's acceleration b at zero force (into lam), then the force that cancels it
+    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, M, L, J, h, jd):
+        return False
+    _schur(L, J, B, A, col)
+    _solve2(A, -lam[0], -lam[1], lam)
+    for i in range(NQ):
+        qdd[i] += B[i, 0] * lam[0] + B[i, 1] * lam[1]
     return True
 
 
