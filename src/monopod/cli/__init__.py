@@ -35,6 +35,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".plot",
     ".gait",
     ".scenario",
+    ".report",
 )
 
 

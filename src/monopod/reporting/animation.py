@@ -38,6 +38,40 @@ def _zigzag(a, b, n=8, width=0.04):
     return a + np.outer(s, d) + np.outer(off, nrm)
 
 
+# the drawing's proportions [l0]: half the body, thigh and shank lengths, hip spring radius
+BODY_HALF = 0.35
+THIGH = 0.55
+SHANK = 0.45
+HIP_SPRING_R = 0.12
+
+
+def hopper_pose(q, u, alpha0: float) -> dict[str, np.ndarray]:
+    """The drawing of the hopper at one state, in l0 (world frame): the body's two ends,
+    the thigh (hip to its end), the shank (its top to the foot), the leg spring between
+    them as a zigzag, the hip spring as an arc from the motor's angle to the leg's (its
+    size showing the motor offset), the hip and the foot. The GIF (`Scene`) and the
+    report's browser animation both draw this."""
+    x, y, phi, alpha, ll = (float(v) for v in q[:5])
+    g = phi + alpha
+    e = np.array([np.sin(g), -np.cos(g)])
+    hip = np.array([x, y])
+    b = np.array([np.cos(phi), np.sin(phi)]) * BODY_HALF
+    th_end = hip + THIGH * e
+    ft = hip + ll * e
+    sh_top = ft - SHANK * e
+    ang = np.linspace(-np.pi / 2 + phi + alpha0 + float(u[0]), -np.pi / 2 + g, 12)
+    return {
+        "hip": hip,
+        "body": np.array([hip - b, hip + b]),
+        "thigh": np.array([hip, th_end]),
+        "shank": np.array([sh_top, ft]),
+        "leg_spring": _zigzag(th_end, sh_top, n=6, width=0.035),
+        "hip_spring": np.column_stack([x + HIP_SPRING_R * np.cos(ang),
+                                       y + HIP_SPRING_R * np.sin(ang)]),
+        "foot": ft,
+    }
+
+
 def frame_count(start_s: float, end_s: float, fps: float, speedup: float) -> int:
     """Frames of an animation from start_s to end_s [s] of motion."""
     return int(np.arange(start_s, end_s + 1e-12, speedup / fps).size)
@@ -93,24 +127,15 @@ class Scene:
 
         def draw(k):
             i = idx[k]
-            x, y, phi, alpha, ll = q[i]
-            g = phi + alpha
-            e = np.array([np.sin(g), -np.cos(g)])
-            hip = np.array([x, y])
-            half = 0.35
-            b = np.array([np.cos(phi), np.sin(phi)]) * half
-            body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm],
-                             [(y - b[1]) * cm, (y + b[1]) * cm])
-            th_end = hip + 0.55 * e
-            thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
-            ft = hip + ll * e
-            sh_top = ft - 0.45 * e
-            shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
-            z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
+            x = q[i, 0]
+            g = hopper_pose(q[i], result.u[i], p.alpha0)
+            body_ln.set_data(g["body"][:, 0] * cm, g["body"][:, 1] * cm)
+            thigh_ln.set_data(g["thigh"][:, 0] * cm, g["thigh"][:, 1] * cm)
+            shank_ln.set_data(g["shank"][:, 0] * cm, g["shank"][:, 1] * cm)
+            z = g["leg_spring"] * cm
             spring_ln.set_data(z[:, 0], z[:, 1])
-            # hip spring: arc from body to leg, its size showing the motor offset
-            ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + result.u[i, 0], -np.pi / 2 + g, 12)
-            hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm, (y + 0.12 * np.sin(ang)) * cm)
+            hip_spring_ln.set_data(g["hip_spring"][:, 0] * cm, g["hip_spring"][:, 1] * cm)
+            ft = g["foot"]
             foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
             x0, x1 = x - window / 2, x + window / 2
             xx = np.linspace(x0, x1, 300)
