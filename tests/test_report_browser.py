@@ -11,8 +11,10 @@ import os
 import struct
 import time
 
+import numpy as np
 import pytest
 from _chromium import Chromium, find_chromium
+from PIL import Image
 
 from monopod.reporting.report import write_report
 
@@ -57,6 +59,21 @@ def test_the_page_shows_table_one_and_every_figure_decoded(page, quick_study):
         name = im["id"][4:]
         assert im["complete"] and im["w"] > 0, im
         assert (im["w"], im["h"]) == _png_size(html_path.parent / f"{name}.png")
+        # the browser decoded the whole picture: pixels on a grid match the PNG file's
+        with Image.open(html_path.parent / f"{name}.png") as f:
+            ref = np.asarray(f.convert("RGB"), dtype=int)
+        pts = [(int(x), int(y)) for x in np.linspace(3, im["w"] - 4, 24)
+               for y in np.linspace(3, im["h"] - 4, 24)]
+        got = br.eval(sid, f"""(() => {{ const i = document.getElementById('{im["id"]}');
+            const c = document.createElement('canvas'); c.width = i.naturalWidth;
+            c.height = i.naturalHeight; const g = c.getContext('2d'); g.drawImage(i, 0, 0);
+            const d = g.getImageData(0, 0, c.width, c.height).data;
+            return {json.dumps(pts)}.map(([x, y]) => {{ const k = 4 * (y * c.width + x);
+                return [d[k], d[k + 1], d[k + 2], d[k + 3]]; }}); }})()""")
+        got = np.array(got)
+        want = np.array([ref[y, x] for x, y in pts])
+        same = np.all(np.abs(got[:, :3] - want) <= 8, axis=1) & (got[:, 3] == 255)
+        assert same.all(), f"{name}: {int((~same).sum())} of {len(pts)} pixels differ"
     # nothing but the page itself was loaded (inline figures, script and style)
     fetched = br.eval(sid, "performance.getEntriesByType('resource').map(r => r.name)")
     assert [u for u in fetched if not u.startswith("data:")] == []

@@ -135,14 +135,16 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return str(v)
 
 
-def _table(header: list[str], rows: list[list[str]], *, cls: str = "", id_: str = "",
+def _table(header: list[str] | None, rows: list[list[str]], *, cls: str = "", id_: str = "",
            raw: bool = False) -> str:
-    """An HTML table; cells are escaped unless `raw` (cells already HTML)."""
+    """An HTML table (no header row for `header=None`); cells are escaped unless `raw`
+    (cells already HTML)."""
     esc = (lambda s: s) if raw else e
-    head = "".join(f"<th>{esc(h)}</th>" for h in header)
+    head = "".join(f"<th>{esc(h)}</th>" for h in header or [])
     body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
     attrs = (f' class="{cls}"' if cls else "") + (f' id="{id_}"' if id_ else "")
-    return f"<table{attrs}><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    thead = f"<thead><tr>{head}</tr></thead>" if header else ""
+    return f"<table{attrs}>{thead}<tbody>{body}</tbody></table>"
 
 
 def _identity(study: Study) -> str:
@@ -165,7 +167,7 @@ def _identity(study: Study) -> str:
              "protocol; run the full study for Table I.</p>" if study.quick else "")
     missing = (f'<p class="note">Not in this study: {e(", ".join(study.missing))}.</p>'
                if study.missing else "")
-    return (f"{quick}{_table(['', ''], rows, cls='meta')}"
+    return (f"{quick}{_table(None, rows, cls='meta')}"
             + (f"<h3>Rules</h3><ul id='rules'>{rules}</ul>" if rules else "") + missing)
 
 
@@ -296,8 +298,8 @@ def _runs(study: Study, max_rows: int) -> str:
     if n <= max_rows:
         pyl = tab.select(cols).to_pylist()
         rows = [[_fmt(r[c]) for c in cols] for r in pyl]
-        parts.append(f"<h3>Every run ({n})</h3>" + _table(cols, rows, cls="compact runs",
-                                                          id_="runs-rows"))
+        parts.append(f"<h3>Every run ({n})</h3><div class='runs-wrap'>"
+                     + _table(cols, rows, cls="compact runs", id_="runs-rows") + "</div>")
     else:
         parts.append(f'<p class="note" id="runs-aggregated">{n} rows: shown as aggregates '
                      f"(every row is shown up to {max_rows}); the table itself is "
@@ -537,7 +539,8 @@ def render_html(study: Study, figs: dict[str, Path], anim: dict | None, *,
     if anim is not None:
         s = study.animation_summary or {}
         extra = f" Run: {e(anim['outcome'])}." + (
-            f" {e(str(s.get('terrain')))}, friction mu = {e(_fmt(s.get('friction_mu')))}."
+            f" Terrain: {e(str(s.get('terrain')))}, friction &mu; = "
+            f"{e(_fmt(s.get('friction_mu')))}."
             if s.get("terrain") else "")
         gif = (f' The same drawing as an animated GIF: <a href="{e(gif_name)}">{e(gif_name)}'
                "</a> (beside this page)." if gif_name else "")
@@ -556,7 +559,7 @@ def render_html(study: Study, figs: dict[str, Path], anim: dict | None, *,
                 f'<script type="application/json" id="anim-data">{data}</script>',
                 f"<script>{ANIM_JS}</script>"]
     if study.runs is not None:
-        sec += ["<h2>Runs</h2>", f'<div class="runs-wrap">{_runs(study, max_rows)}</div>']
+        sec += ["<h2>Runs</h2>", _runs(study, max_rows)]
     stamp = datetime.now(UTC).isoformat(timespec="seconds")
     sec.append(f'<p class="note">Written by monopod {e(__version__)} (`monopod report`) at '
                f"{e(stamp)} UTC from {e(str(study.path))}. All quantities in SI units.</p>")
