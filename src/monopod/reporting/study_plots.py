@@ -7,6 +7,7 @@ Each `figN_figure(...)` returns a matplotlib figure (the caller saves and closes
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -31,12 +32,22 @@ FEATURES = {1: "open loop", 2: "pure feed-forward", 3: "+ feedback", 4: "+ traje
 
 
 def save_png(fig, path, dpi: int = 100) -> Path:
-    """Write `fig` as a PNG atomically and close it."""
+    """Write `fig` as a PNG atomically and close it: a 256-colour palette PNG (the figures
+    have few colours; a third of the size of matplotlib's RGBA, so the page that embeds
+    them is too)."""
+    from PIL import Image
+
     path = Path(path)
     try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=dpi, format="png")
     finally:
         plt.close(fig)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        pal = im.convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE,
+                                         dither=Image.Dither.NONE)
+    atomic_write(path, lambda tmp: pal.save(tmp, format="PNG", optimize=True))
     return path
 
 
