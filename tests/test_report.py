@@ -280,3 +280,28 @@ def test_the_figures_are_labelled_in_si_and_nothing_is_clipped(quick_study):
                        if a.get_xlabel())
         finally:
             plt.close(fig)
+
+
+def test_a_run_that_falls_before_its_first_stride_still_renders(quick_study, tmp_path):
+    """Fig. 4 and the animation of scenario 2, which falls at 0.25 s without a stride."""
+    from monopod.control.scenarios import run_scenario
+    from monopod.reporting.study_fixture import write_fig4
+    from monopod.reporting.study_plots import fig4_figure
+
+    study = _copy(quick_study, tmp_path / "fall", ("study.json", "runs.parquet"))
+    run = run_scenario(2, duration_s=1.0)
+    assert run.summary["fell"] and run.summary["strides"] == 0
+    write_fig4(study, run)
+    (study / "animation").mkdir()
+    run.result.save(study / "animation" / "result.npz")
+    st = load_study(study)
+    assert st.fig4["stride_energy_J"].size == 0
+    fig = fig4_figure(st.fig4)
+    assert "no stride in the second half" in fig._suptitle.get_text()
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    page = write_report(study, gif_seconds=1.0).read_text()
+    assert "fell at 0.25 s" in page and "<canvas" in page
+    with Image.open(study / "report" / "hopper.gif") as im:
+        assert im.n_frames == round(run.summary["duration_s"] * 25) + 1

@@ -106,7 +106,7 @@ def _render(study: Study, tmp: Path, *, anim_seconds: float, gif_seconds: float,
         figs[name] = save_png(draw(data, quick=study.quick), tmp / f"{name}.png")
         written.append(f"{name}.png")
     anim_json = None
-    if study.animation is not None:
+    if study.animation is not None and study.animation.t.size >= 2:
         anim_json = animation_frames(study.animation, seconds=anim_seconds)
         if gif:
             from .animation import animate, frame_count
@@ -206,7 +206,13 @@ def _table1(study: Study) -> str:
             body.append(f'<tr><td class="src">measured, &mu; = {r["mu"]:g}{q}</td>'
                         f'{"".join(tds)}</tr>')
     head = "".join(f"<th>{e(h)}</th>" for h in header)
-    return (f'<table id="table1" class="table1"><thead><tr>{head}</tr></thead>'
+    rules = {k: v for k, v in (study.info.get("rules") or {}).items()
+             if any(w in k.lower() for w in ("surviv", "seed", "mu", "friction"))}
+    stated = ("<p id='table1-rules'>" + "; ".join(f"<b>{e(k)}</b>: {e(v)}"
+                                                   for k, v in rules.items()) + ".</p>"
+              if rules else "<p class='note'>The study states no survival rule or seeds "
+              "(study.json: rules).</p>")
+    return (stated + f'<table id="table1" class="table1"><thead><tr>{head}</tr></thead>'
             f'<tbody>{"".join(body)}</tbody></table>'
             '<p class="note">Green: yes / survived; red: no / fell; grey: not measured. '
             "Measured cells are computed by monopod from the runs of this study; the paper's "

@@ -102,7 +102,7 @@ def fig4_figure(fig4: dict, *, quick: bool = False) -> plt.Figure:
     for ax, y, g, name, unit in ((axs[0, 0], e, g_e, "energy per stride [J]", " J"),
                                  (axs[0, 1], cot, g_cot, "COT per stride", "")):
         ax.plot(ts, y, "o", ms=3.5, color="C0", label="closed loop, each stride")
-        if y.size:
+        if np.isfinite(y).any():
             ax.axhline(float(np.nanmean(y)), color="C0", lw=1.0,
                        label=f"closed-loop mean {np.nanmean(y):.3g}{unit}")
         if math.isfinite(g):
@@ -122,15 +122,16 @@ def fig4_figure(fig4: dict, *, quick: bool = False) -> plt.Figure:
         legend_above(ax)
     for ax in axs.flat:
         ax.grid(alpha=0.3)
-    e_mean = float(np.nanmean(e)) if e.size else math.nan
+    e_mean = float(np.nanmean(e)) if np.isfinite(e).any() else math.nan
     rel = (f" ({100 * (e_mean / g_e - 1):+.0f} %)" if math.isfinite(e_mean) and g_e > 0
            else "")
+    energy = (f"energy per stride {e_mean:.3f} J against the optimal gait's {g_e:.3f} J{rel}, "
+              f"{e.size} strides of the second half" if math.isfinite(e_mean)
+              else f"no stride in the second half (the optimal gait: {g_e:.3f} J per stride)")
     fig.suptitle(_wrap(
         f"Fig. 4: scenario 5 in steady state{' (QUICK run)' if quick else ''}: "
         f"{fig4['speed_cm_s']:.2f} cm/s (desired {fig4['desired_speed_cm_s']:.2f} cm/s); "
-        f"energy per stride {e_mean:.3f} J against the optimal gait's {g_e:.3f} J{rel}, "
-        f"{e.size} strides of the second half; COT = positive motor work / (m0 g distance)",
-        110), fontsize=11)
+        f"{energy}; COT = positive motor work / (m0 g distance)", 110), fontsize=11)
     return fig
 
 
