@@ -155,10 +155,10 @@ def test_a_study_missing_optional_files_still_renders(quick_study, tmp_path):
 
 
 def test_the_runs_of_a_big_study_are_shown_as_aggregates(quick_study, tmp_path):
-    runs = pq.read_table(quick_study / "runs.parquet")
+    study = _copy(quick_study, tmp_path / "s", ("study.json", "runs.parquet"))
+    runs = pq.read_table(study / "runs.parquet")
     n = runs.num_rows
-    out = tmp_path / "agg"
-    page = write_report(quick_study, out, max_rows=n - 1, gif=False, anim_seconds=0.5)
+    page = write_report(study, tmp_path / "agg", max_rows=n - 1)
     html_page = page.read_text()
     assert 'id="runs-aggregated"' in html_page and 'id="runs-rows"' not in html_page
     status = runs.column("status").to_pylist()
@@ -170,8 +170,7 @@ def test_the_runs_of_a_big_study_are_shown_as_aggregates(quick_study, tmp_path):
     for v in sorted(set(slopes)):
         k = slopes.count(v)
         assert f"<td>{v:.4g}</td><td>{k}</td>" in sec
-    small = write_report(quick_study, tmp_path / "rows", max_rows=n, gif=False,
-                         anim_seconds=0.5).read_text()
+    small = write_report(study, tmp_path / "rows", max_rows=n).read_text()
     rows = small[small.index('id="runs-rows"'):]
     assert rows[: rows.index("</table>")].count("<tr>") == n + 1
 
@@ -223,8 +222,8 @@ def test_a_bad_file_in_a_study_is_named_with_its_field(quick_study, tmp_path):
 
 def test_a_report_that_fails_midway_leaves_the_old_one_whole(quick_study, tmp_path,
                                                               monkeypatch):
-    study = _copy(quick_study, tmp_path / "s", ("study.json", "runs.parquet", "fig3.npz",
-                                                "fig4.npz", "fig5.parquet"))
+    study = _copy(quick_study, tmp_path / "s", ("study.json", "runs.parquet", "fig4.npz",
+                                                "fig5.parquet"))
     page = write_report(study)
     before = {p.name: p.read_bytes() for p in page.parent.iterdir()}
     from monopod.reporting import study_plots
@@ -232,13 +231,13 @@ def test_a_report_that_fails_midway_leaves_the_old_one_whole(quick_study, tmp_pa
     def broken(*a, **k):
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(study_plots, "fig5_figure", broken)  # after fig3 and fig4 are drawn
+    monkeypatch.setattr(study_plots, "fig5_figure", broken)  # after fig4.png is written
     with pytest.raises(RuntimeError, match="disk on fire"):
         write_report(study)
     after = {p.name: p.read_bytes() for p in page.parent.iterdir()}
     assert after == before
     assert sorted(p.name for p in study.iterdir()) == sorted(
-        ["study.json", "runs.parquet", "fig3.npz", "fig4.npz", "fig5.parquet", "report"])
+        ["study.json", "runs.parquet", "fig4.npz", "fig5.parquet", "report"])
     # and without an old report, none at all
     shutil.rmtree(study / "report")
     with pytest.raises(RuntimeError):
