@@ -34,6 +34,26 @@ FIG4_ARRAYS = ("t", "q", "q_des", "stride_t_start", "stride_energy_J", "stride_c
 FIG5_COLUMNS = ("slope_deg", "desired_speed_cm_s", "steady_speed_cm_s", "speed_std_cm_s",
                 "fell", "friction_mu")
 RUNS_REQUIRED = ("run_id", "status")
+# the paper's Table I (Faraji et al., ICRA 2013) and its text (4.21 J vs 3.16 J), as printed:
+# the `paper` cells of table1.json (`monopod reproduce` and the fixture write these)
+PAPER_TABLE1: dict[str, dict[str, str]] = {
+    "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
+    "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
+    "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
+                        "5": "-35 to 15 deg"},
+    "speed_reached": {"4": "about 3.2 cm/s", "5": "about 14.5 cm/s"},
+    "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
+    "energy_per_stride_J": {"5": "4.21 J (optimal gait 3.16 J)"},
+}
+# the `label` of each table1.json key (SI words)
+LABELS = {
+    "stability": "stability (no fall over the run)",
+    "rough_sigma_cm": "rough terrain, largest sigma survived [cm]",
+    "slope_range_deg": "slope range survived [deg]",
+    "speed_reached": "speed reached, second half [cm/s]",
+    "speed_tracking": "following a desired speed",
+    "energy_per_stride_J": "energy per stride, second half [J]",
+}
 # the coordinates of q in fig3.npz / fig4.npz, with their SI units
 Q_NAMES = (("x", "cm"), ("y", "cm"), ("phi", "deg"), ("alpha", "deg"), ("l", "cm"))
 

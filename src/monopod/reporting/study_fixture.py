@@ -25,25 +25,8 @@ import numpy as np
 
 from ..errors import check_range
 from ..io import atomic_write
+from .study import LABELS, PAPER_TABLE1
 
-# the paper's Table I (Faraji et al., ICRA 2013) and its text (4.21 J vs 3.16 J), as printed
-PAPER_TABLE1: dict[str, dict[str, str]] = {
-    "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
-    "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
-    "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
-                        "5": "-35 to 15 deg"},
-    "speed_reached": {"4": "about 3.2 cm/s", "5": "about 14.5 cm/s"},
-    "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
-    "energy_per_stride_J": {"5": "4.21 J (optimal gait 3.16 J)"},
-}
-LABELS = {
-    "stability": "stability (no fall over the run)",
-    "rough_sigma_cm": "rough terrain, largest sigma survived [cm]",
-    "slope_range_deg": "slope range survived [deg]",
-    "speed_reached": "speed reached, second half [cm/s]",
-    "speed_tracking": "following a desired speed",
-    "energy_per_stride_J": "energy per stride, second half [J]",
-}
 MUS = (1.0, 3.0)
 
 
