@@ -54,6 +54,9 @@ class Chromium:
                 f"--user-data-dir={self.profile}", "--no-first-run", "--no-default-browser-check",
                 "--disable-extensions", "--disable-background-networking",
                 "--disable-dev-shm-usage", "--mute-audio", "--window-size=1300,900",
+                # a page nobody looks at still animates at full rate (no throttling)
+                "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
+                "--disable-backgrounding-occluded-windows",
                 "about:blank"]
         # its log goes to a file: a pipe nobody reads would fill and stall the browser
         self._log = open(os.path.join(self.profile, "stderr.log"), "w+b")  # noqa: SIM115
