@@ -244,6 +244,10 @@ def test_a_report_that_fails_midway_leaves_the_old_one_whole(quick_study, tmp_pa
         write_report(study)
     assert not (study / "report").exists()
     assert not [p for p in study.iterdir() if p.name.startswith(".")]
+    # nor the folders it would have made for --out
+    with pytest.raises(RuntimeError):
+        write_report(study, tmp_path / "new" / "deeper" / "rep")
+    assert not (tmp_path / "new").exists()
 
 
 def test_the_command_writes_the_report_and_says_where(quick_study, tmp_path, capsys):

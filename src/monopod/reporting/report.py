@@ -77,6 +77,7 @@ def write_report(study_dir: str | os.PathLike, out: str | os.PathLike | None = N
     out_dir = Path(study_dir) / "report" if out is None else Path(out)
     check_output_dir("--out", out_dir, REPORT_FILES)
     base = out_dir.parent
+    made = [p for p in (base, *base.parents) if not p.exists()]  # folders we would create
     base.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=base))
     try:
@@ -85,8 +86,15 @@ def write_report(study_dir: str | os.PathLike, out: str | os.PathLike | None = N
         out_dir.mkdir(parents=True, exist_ok=True)
         for name in written:  # the figures first, the page last
             os.replace(tmp / name, out_dir / name)
-    finally:
+    except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for p in made:  # innermost first; only the empty folders this call made
+            try:
+                p.rmdir()
+            except OSError:
+                break
+        raise
+    shutil.rmtree(tmp, ignore_errors=True)
     return out_dir / "report.html"
 
 
