@@ -251,3 +251,27 @@ def test_sliding_is_well_posed_below_the_computed_mu_star():
     W = J @ np.linalg.solve(M.mass_matrix(q), J.T)
     # at the minimizer the slide denominator W_nn - mu |W_nt| vanishes at mu = mu*
     assert n @ W @ n - mu_star * abs(n @ W @ t) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_jammed_wedge_lets_go_when_the_free_foot_clears_both_segments():
+    # a concave vertex whose two cones together span more than 180 deg (both sides steeper
+    # than 45 deg at mu = 1) holds a pushed-in foot whatever the force; but a retracting leg
+    # pulls the free foot up out of the V: the free motion clears both segments, so the foot
+    # must lift off at once (flight needs no force) rather than stay jammed
+    from monopod.simulator.controller import PythonController
+
+    ter = terrain.Rough(sigma=0.3, spacing=0.1, seed=0)
+    xs, zs = ter.xs, ter.zs
+    i = next(i for i in range(2, xs.size - 1)
+             if zs[i - 1] - zs[i] > 1.3 * 0.1 and zs[i + 1] - zs[i] > 1.3 * 0.1)
+    x0, z0 = float(xs[i]), float(zs[i])
+    for f_leg, lifts in ((-3.0, True), (0.0, False)):
+        ctl = PythonController(lambda t, q, qd, u, ph, f=f_leg: np.array([0.0, f]))
+        start = State(q=(x0, z0 + 1.0, 0.0, 0.0, 1.0), u=(0.0, 1.0 / P.k_l), phase="stance")
+        r = simulate(P, ter, ctl, duration_s=0.02, friction=1.0, initial_state=start)
+        kinds = [e["kind"] for e in r.events()]
+        if lifts:
+            assert "liftoff" in kinds and r.events("liftoff")[0]["t"] < 1e-9, kinds
+        else:  # pushed in by its weight: held in the wedge
+            assert "liftoff" not in kinds, kinds
+            assert np.allclose(M.foot(r.q[-1]), (x0, z0), atol=1e-9)

@@ -123,6 +123,21 @@ def segment_normal(i, xs, zs, tan_slope, out):
     out[1] = 1.0 / r
 
 
+@njit(cache=True, error_model="numpy")
+def concave_vertex_at(x, xs, zs, tan_slope):
+    """The breakpoint v (between segments v-1 and v) that a foot at x stands in, if it is a
+    concave vertex (within 1e-12 l0 of it), else -1."""
+    n = xs.shape[0]
+    if n < 2:
+        return -1
+    seg = segment_of(x, xs)
+    for v in (seg, seg + 1):
+        if 0 <= v < n and abs(x - xs[v]) <= 1e-12:
+            if segment_slope(v, xs, zs, tan_slope) > segment_slope(v - 1, xs, zs, tan_slope):
+                return v
+    return -1
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def segment_range(i, xs):
     n = xs.shape[0]

@@ -149,6 +149,7 @@ from .layout import (
     S_SIGN,
     S_TICK,
     S_VERTEX,
+    S_TD_LATCH,
     SLIDE,
     SLIP,
     STICK,
@@ -784,16 +785,20 @@ def apply_command(z, cmd, opts, p):
 
 @njit(cache=True, error_model="numpy")
 def place_stance(z, p, mu, xs, zs, tan, ist, fst):
-    """Pin a foot that starts on the terrain where it stands (stick on its segment); the
-    first tick re-chooses the mode if the command makes sticking inadmissible."""
+    """Pin a foot that starts on the terrain where it stands (stick on its segment, or
+    wedged in the concave vertex it stands in); the first tick re-chooses the mode if the
+    command makes sticking inadmissible."""
     f = np.empty(2)
     foot(z[IQ : IQ + 5], p, f)
     seg = segment_of(f[0], xs)
     pc = np.array([f[0], tr.height(f[0], xs, zs, tan)])
     g = np.empty(_contact.N_G)
     segment_geometry(seg, mu, xs, zs, tan, g)
+    v = _contact.concave_vertex_at(f[0], xs, zs, tan)
+    if v >= 0:  # standing in a concave vertex: wedged, with the cone both segments span
+        _contact.vertex_geometry(v, mu, xs, zs, tan, g)
     ist[S_SEG] = seg
-    ist[S_VERTEX] = -1
+    ist[S_VERTEX] = v
     ist[S_SIGN] = 0
     ws = dyn_workspace()
     q = z[IQ : IQ + 5]
@@ -838,13 +843,21 @@ def run_chunk(
             qdc[i] = z[IQD + i]
         uc[0] = z[IU]
         uc[1] = z[IU + 1]
-        phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
+        # a latched foot switch: stance when in contact, or touched down since the last tick
+        # (a bounce shorter than a tick, such as the foot lifting microns off after a plastic
+        # impact under a retracting flight command, is not missed)
+        phase = 0 if (ist[S_CONTACT] == FLIGHT and ist[S_TD_LATCH] == 0) else 1
         ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
         apply_command(z, cmd, opts, p)
+        n_ev0 = ist[S_NEV]
         advance_interval(
             z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
             log[k - log_k0],
         )
+        ist[S_TD_LATCH] = 0
+        for j in range(n_ev0, ist[S_NEV]):
+            if ev_kind[j] == K_TOUCHDOWN:
+                ist[S_TD_LATCH] = 1
         ist[S_TICK] = k + 1
     return STATUS_OK
