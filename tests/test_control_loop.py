@@ -48,7 +48,7 @@ def test_the_foot_switch_latches_a_touchdown_that_bounces_off_within_the_tick(ru
         if k >= r.t.size:
             continue
         assert ph[k] == 1, times[i]
-        later = [kd for kd, te in zip(kinds[i + 1:], times[i + 1:]) if te < r.t[k]]
+        later = [kd for kd, te in zip(kinds[i + 1:], times[i + 1:], strict=True) if te < r.t[k]]
         if "liftoff" in later and later[-1] == "liftoff":
             bounced += 1  # in flight at the tick, yet the switch reads stance
     assert bounced >= 1  # the case the latch is for occurs in this run
