@@ -32,28 +32,6 @@ def test_the_law_in_the_loop_decides_what_it_decides_from_python(run4):
     np.testing.assert_array_equal(d["cmd"], run4.result.tau)  # bit for bit
 
 
-def test_the_foot_switch_latches_a_touchdown_that_bounces_off_within_the_tick(run4):
-    # the law's replay on phase_seen reproduces the loop's commands bit for bit (above), so
-    # phase_seen is what the compiled loop showed the controller: after every touch-down the
-    # next tick reads stance, also where the foot lifted off again before that tick
-    r = run4.result
-    ph = phase_seen(r)
-    kinds = [e["kind"] for e in r.events()]
-    times = [e["t"] for e in r.events()]
-    bounced = 0
-    for i, kind in enumerate(kinds):
-        if kind != "touchdown":
-            continue
-        k = int(np.searchsorted(r.t, times[i], side="right"))
-        if k >= r.t.size:
-            continue
-        assert ph[k] == 1, times[i]
-        later = [kd for kd, te in zip(kinds[i + 1:], times[i + 1:], strict=True) if te < r.t[k]]
-        if "liftoff" in later and later[-1] == "liftoff":
-            bounced += 1  # in flight at the tick, yet the switch reads stance
-    assert bounced >= 1  # the case the latch is for occurs in this run
-
-
 def test_modifier_restarts_each_detected_phase_with_zero_error(run4):
     r, d = run4.result, run4.decisions()
     ph = phase_seen(r)

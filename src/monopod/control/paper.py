@@ -353,11 +353,9 @@ DECISIONS = (["q_des" + str(i) for i in range(5)] + ["qd_des" + str(i) for i in 
 
 
 def phase_seen(result) -> np.ndarray:
-    """The contact phase the controller saw at each tick: the latched foot switch of the
-    simulator loop, stance if the foot is in contact after every event strictly before the
-    tick or touched down since the previous tick. (The logged phase is the one after the
-    tick's command took effect, which differs where that command lifted the foot off at
-    once.)"""
+    """The contact phase the controller saw at each tick: the phase after every event
+    strictly before the tick. (The logged phase is the one after the tick's command took
+    effect, which differs where that command lifted the foot off at once.)"""
     from ..simulator.result import EVENT_NAMES
 
     code = {v: k for k, v in EVENT_NAMES.items()}
@@ -368,16 +366,14 @@ def phase_seen(result) -> np.ndarray:
     j = 0
     n_ev = result.ev_t.shape[0]
     for k in range(t.shape[0]):
-        latched = False
         while j < n_ev and result.ev_t[j] < t[k]:
             kind = int(result.ev_kind[j])
             if kind == code["touchdown"]:
                 cur = 1
-                latched = True
             elif kind == code["liftoff"]:
                 cur = 0
             j += 1
-        ph[k] = 1 if (cur == 1 or latched) else 0
+        ph[k] = cur
     return ph
 
 

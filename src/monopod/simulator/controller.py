@@ -2,9 +2,7 @@
 
 A controller sees, at each control tick, the time, joint and body state q, q', the motor
 positions u and the contact phase (0 flight, 1 stance): the paper's only "sensor" besides
-encoders. The phase is a latched foot switch: 1 when the foot is on the ground or touched
-down since the previous tick (a bounce shorter than a tick is not missed). It answers with
-a command held until the next tick:
+encoders. It answers with a command held until the next tick:
 
 - force level (``mode="force"``): cmd[0:2] = commanded joint torque/force; the ideal SEA
   force loop drives the motors so that the actuators deliver exactly that (needs b > 0);

@@ -147,7 +147,6 @@ from .layout import (
     S_NSTEP,
     S_SEG,
     S_SIGN,
-    S_TD_LATCH,
     S_TICK,
     S_VERTEX,
     SLIDE,
@@ -843,21 +842,13 @@ def run_chunk(
             qdc[i] = z[IQD + i]
         uc[0] = z[IU]
         uc[1] = z[IU + 1]
-        # a latched foot switch: stance when in contact, or touched down since the last tick
-        # (a bounce shorter than a tick, such as the foot lifting microns off after a plastic
-        # impact under a retracting flight command, is not missed)
-        phase = 0 if (ist[S_CONTACT] == FLIGHT and ist[S_TD_LATCH] == 0) else 1
+        phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
         ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
         apply_command(z, cmd, opts, p)
-        n_ev0 = ist[S_NEV]
         advance_interval(
             z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
             log[k - log_k0],
         )
-        ist[S_TD_LATCH] = 0
-        for j in range(n_ev0, ist[S_NEV]):
-            if ev_kind[j] == K_TOUCHDOWN:
-                ist[S_TD_LATCH] = 1
         ist[S_TICK] = k + 1
     return STATUS_OK

@@ -34,11 +34,10 @@ NERR = 12  # error control on q, q', u only; the accounts follow their accuracy
 
 # integer run state: contact mode, tick, events logged, failure code; integrator statistics
 # (accepted and rejected steps, derivative evaluations, root-finding iterations); the contact
-# geometry: slide sign, terrain segment, concave vertex holding a wedged foot (-1: none); the
-# foot switch's latch (1: a touch-down since the last control tick)
+# geometry: slide sign, terrain segment, concave vertex holding a wedged foot (-1: none)
 (S_CONTACT, S_TICK, S_NEV, S_FAIL, S_NSTEP, S_NREJ, S_NFEV, S_NROOT, S_SIGN, S_SEG,
- S_VERTEX, S_TD_LATCH) = range(12)  # fmt: skip
-N_IST = 12
+ S_VERTEX) = range(11)  # fmt: skip
+N_IST = 11
 # float run state: contact point (stick: the pin; slide: a point of the segment's line), the
 # segment's normal, failure time, step size, the slide force direction d = n - mu s t, the
 # stick cone's edges (right, left), the normals a lift-off must clear (two at a vertex), the
