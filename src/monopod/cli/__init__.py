@@ -35,6 +35,8 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".plot",
     ".gait",
     ".scenario",
+    ".sweep",
+    ".reproduce",
 )
 
 

@@ -215,13 +215,19 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
                  duration_s: float = 150.0, speed_cm_s: float | None = None,
                  gait_family: str | None = None, gait_speed_cm_s: float | None = None,
                  friction: float | None = 1.0, control_rate_hz: float = 1000.0,
-                 rtol: float = 1e-9, progress: bool = False, **overrides) -> ScenarioRun:
+                 rtol: float = 1e-9, progress: bool = False, log_rate_hz: float | None = None,
+                 robot=None, knobs=None, **overrides) -> ScenarioRun:
     """Run Table I's scenario n on `terrain` (default flat) for `duration_s` seconds.
 
     speed_cm_s: scenario 5's desired speed (default the gait's); for 1-4 the library speed
     of the tracked gait (default the preset's). gait_family / gait_speed_cm_s override the
     tracked gait. friction: Coulomb coefficient of the contact (None: no slip). overrides:
-    PaperConfig fields (scenarios 2-5)."""
+    PaperConfig fields (scenarios 2-5). log_rate_hz: the stored log's rate (`simulate`;
+    default every control tick). robot: the simulated robot's RobotParams (default the
+    gait's, which stays the controller's model). knobs: `robust.Knobs` (sensor noise,
+    delay, saturation, model mismatch) applied to the controller the loop runs; the
+    returned run's `controller` is the bare law (its `decisions` replay it on the true
+    state)."""
     from ..simulator import simulate
 
     sc = scenario(n)
@@ -241,11 +247,14 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     ctl = build_controller(sc, gait, duration=duration + 1.0,
                            desired_speed=v_des if n == 5 else None,
                            control_rate_hz=control_rate_hz, **overrides)
+    loop_ctl = ctl if knobs is None else knobs.apply(ctl, p, robot)
+    if robot is not None:
+        p = robot
     state = initial_state(gait, ter)
     t0 = time.perf_counter()
-    res = simulate(p, ter, ctl, duration=duration, initial_state=state,
+    res = simulate(p, ter, loop_ctl, duration=duration, initial_state=state,
                    control_rate_hz=control_rate_hz, friction=friction, rtol=rtol,
-                   progress=progress)
+                   progress=progress, log_rate_hz=log_rate_hz)
     wall = time.perf_counter() - t0
     s = res.summary()
     v_st, v_sd, n_st = steady_speed(res)

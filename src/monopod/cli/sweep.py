@@ -1,0 +1,104 @@
+"""`monopod sweep`: run a grid of scenario runs in parallel (dask.distributed) into one table.
+
+The grid is the product of repeated ``--param NAME=V1,V2,...`` (integers also as a range
+``a..b``) and/or a TOML or JSON grid file (``--grid``: {name: [values]}). Every name and
+value, and every combination, is checked before the cluster starts; a folder that holds an
+unfinished sweep of the same grid is resumed, one of another grid is an error. Writes
+OUT/runs.parquet (one row per run), OUT/study.json and, with --keep-logs, OUT/logs/<run_id>/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import ParameterError
+from ._args import int_type, range_type
+
+
+def _print_params(file=None) -> None:
+    from ..experiments.space import FIELDS
+
+    file = file or sys.stdout
+    print("sweep parameters (SI; default in brackets):", file=file)
+    for f in FIELDS.values():
+        d = "off" if f.default is None else f.default
+        rng = f.allowed().replace("must be ", "")
+        print(f"  {f.name:<18} [{d}] {f.help}; {rng}", file=file)
+    print("  cfg.FIELD          a PaperConfig field of the controller (normalized), "
+          "scenarios 2-5", file=file)
+    print("  robot.FIELD        a RobotParams field of the simulated robot (normalized, "
+          "as --set)", file=file)
+
+
+def cmd_sweep(a) -> int:
+    from ..experiments.space import load_grid_file, parse_param_args
+
+    if a.list_params:
+        _print_params()
+        return 0
+    grid = parse_param_args(a.param or [])
+    if a.grid:
+        for k, v in load_grid_file(a.grid).items():
+            if k in grid:
+                raise ParameterError("--param", k, f"is also in the grid file {a.grid}")
+            grid[k] = v
+    if not grid:
+        raise ParameterError("--param", None, "give at least one --param NAME=V1,V2,... or "
+                             "a --grid file (`monopod sweep --list-params` lists the names)")
+    if a.scheduler and a.workers is not None:
+        from ._args import UsageError
+
+        raise UsageError("--workers has no effect with --scheduler (the cluster has its own "
+                         "workers); leave it out")
+    fixed = {}
+    if a.duration is not None:
+        if "duration_s" in grid:
+            raise ParameterError("--duration", a.duration, "duration_s is also in the grid")
+        fixed["duration_s"] = a.duration
+    from ..experiments.runner import preflight
+    from ..experiments.space import expand
+    from ..experiments.sweep import check_sweep_dir, run_sweep
+
+    check_sweep_dir(a.out)
+    preflight(expand(grid, fixed))
+    command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod sweep"
+    study = run_sweep(grid, a.out, fixed=fixed, workers=a.workers, scheduler=a.scheduler,
+                      keep_logs=a.keep_logs, progress=a.progress, command=command,
+                      title=a.title)
+    return 0 if study["n_runs"] else 1
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `monopod sweep`."""
+    sp = subparsers.add_parser(
+        "sweep", help="run a grid of scenario runs in parallel into one Parquet table",
+        description="Run every point of a grid of parameters (scenario, speed, slope, "
+        "roughness, seed, friction, controller and robot overrides, sensor noise, delay, "
+        "model mismatch, saturation) in parallel with dask.distributed; one row of summaries "
+        "per run in OUT/runs.parquet, OUT/study.json. An interrupted sweep resumes when "
+        "run again with the same grid and --out. All in SI units.")
+    sp.add_argument("--param", action="append", metavar="NAME=V1,V2,...",
+                    help="a swept parameter and its values (repeat; integers also a..b); "
+                    "`--list-params` lists the names and ranges")
+    sp.add_argument("--grid", metavar="FILE", help="a TOML or JSON grid file "
+                    "{name: [values]} (TOML: top level or a [grid] table)")
+    sp.add_argument("--out", default="runs/sweep", help="study folder (default runs/sweep)")
+    sp.add_argument("--duration", type=range_type("--duration", 0, 1e5, "s", True),
+                    default=None, metavar="S",
+                    help="simulated time of every run [s] (default 150, the paper's)")
+    sp.add_argument("--workers", type=int_type("--workers", 1, 1024), default=None,
+                    help="local worker processes (default: one per core)")
+    sp.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="an existing dask scheduler (e.g. tcp://host:8786) instead of a "
+                    "local cluster")
+    sp.add_argument("--keep-logs", action="store_true",
+                    help="also write every run's full log to OUT/logs/<run_id>/ "
+                    "(result.npz at the control rate: ~0.23 MB per simulated second)")
+    sp.add_argument("--title", default=None, help="title of the study (study.json)")
+    sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar (default: on in a terminal)")
+    sp.add_argument("--list-params", action="store_true",
+                    help="list the sweep parameters with their ranges and exit")
+    sp.set_defaults(func=cmd_sweep)
+    return sp

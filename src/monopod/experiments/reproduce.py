@@ -1,0 +1,657 @@
+"""`monopod reproduce`: the paper's Table I, Figs. 3-5 and robustness beyond the paper,
+every number measured by the simulator, into a study folder (docs/file-formats.md).
+
+Table I, every cell at friction mu = 1 (the default rubber foot) and mu = 3 (near the
+paper's no-slip contact), scenarios 1-5:
+
+* stability: the scenario's preset run on flat ground lasts the full duration (150 s)
+  without a fall;
+* rough terrain: the largest sigma for which at least 90 % of 10 terrain seeds hop the
+  full duration without a fall, by bisection (`bisection`) from smooth ground (safe) to
+  `SIGMA_MAX_CM`, to `SIGMA_TOL_CM`;
+* slope range: at each end the steepest slope hopped for the full duration (a slope is
+  deterministic: one run per angle), by bisection from 0 deg to +-`SLOPE_MAX_DEG`;
+* speed reached: the average speed over the second half of the stability run, with the
+  std of its per-stride speeds;
+* speed tracking: the scenario asked for each of `TRACK_SPEEDS_CM_S` (scenario 5: its
+  desired speed; 1-4: the tracked library gait's speed) on flat ground reaches it within
+  `TRACK_TOL` (steady speed over the second half, no fall);
+* energy per stride: the stability run's positive motor work per stride over its second
+  half, against the tracked gait's optimum.
+
+Fig. 3: scenarios 1-3 (mu = 1) against their desired trajectories; Fig. 4: scenario 5's
+steady state with per-stride energy and cost of transport against the optimal gait's;
+Fig. 5: scenario 5 over slopes x desired speeds (the steady speed and its std over the
+second half of each run, falls marked). Robustness of scenario 5 (flat, mu = 1): sensor
+noise, control delay, model mismatch (heavier and lighter) and actuator saturation, each by
+bisection like sigma (`ROBUSTNESS`).
+
+Every run is a row of runs.parquet (the sweep format; `sweep.Farm`), so an interrupted
+reproduction resumes from its folder without repeating a finished run. `--quick` is a smoke
+version (short runs, 2 seeds, coarse tolerances), labelled so in study.json and the table.
+At the end the report is drawn when `monopod.reporting.report` is installed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bisection import Bisection, Rule
+from .space import run_id, validate_point
+from .store import RUNS, Store, jsonable, write_json
+
+SCENARIOS = (1, 2, 3, 4, 5)
+MUS = (1.0, 3.0)
+SIGMA_MAX_CM = 8.0
+SLOPE_MAX_DEG = 60.0
+TRACK_SPEEDS_CM_S = (9.0, 14.5, 20.0)
+TRACK_TOL = 0.05
+FIG5_SLOPES_DEG = (-10.0, -5.0, 0.0, 5.0, 10.0)
+FIG5_SPEEDS_CM_S = (6.0, 9.0, 12.0, 14.5, 17.0, 20.0)
+ANIMATION_SIGMA_CM = 1.0
+ANIMATION_S = 10.0
+FIG4_WINDOW_S = 3.0
+
+PAPER: dict[str, dict[str, str]] = {  # Table I of the paper (no friction limit modelled)
+    "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
+    "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
+    "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
+                        "5": "-35 to 15 deg"},
+    "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
+                      "5": "about 14.5 cm/s"},
+    "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
+    "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
+                            "5": "4.21 J (optimal gait 3.16 J)"},
+}
+LABELS = {
+    "stability": "stability (flat ground, no fall for the whole run)",
+    "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
+    "slope_range_deg": "sloped terrain: range hopped [deg]",
+    "speed_reached": "speed reached on flat ground [cm/s]",
+    "speed_tracking": "following a desired speed",
+    "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
+}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a reproduction runs (full by default; `quick()` for the smoke version)."""
+
+    quick: bool = False
+    duration_s: float = 150.0
+    n_seeds: int = 10
+    min_fraction: float = 0.9
+    sigma_tol_cm: float = 0.1
+    slope_tol_deg: float = 1.0
+    noise_tol: float = 0.05
+    mismatch_tol: float = 0.01
+    saturation_tol: float = 0.02
+    delay_max_ticks: int = 60
+    mus: tuple[float, ...] = MUS
+    track_speeds: tuple[float, ...] = TRACK_SPEEDS_CM_S
+    fig5_slopes: tuple[float, ...] = FIG5_SLOPES_DEG
+    fig5_speeds: tuple[float, ...] = FIG5_SPEEDS_CM_S
+    fig5_mus: tuple[float, ...] = MUS
+    scenarios: tuple[int, ...] = SCENARIOS
+    robustness: bool = True
+
+    @classmethod
+    def quick_settings(cls) -> Settings:
+        return cls(quick=True, duration_s=4.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=1.0,
+                   slope_tol_deg=8.0, noise_tol=0.5, mismatch_tol=0.1, saturation_tol=0.2,
+                   delay_max_ticks=40, track_speeds=(9.0, 20.0), fig5_slopes=(-5.0, 0.0, 5.0),
+                   fig5_speeds=(9.0, 14.5, 20.0), fig5_mus=(1.0,))
+
+    def key(self) -> str:
+        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[
+            :16]
+
+    @property
+    def survive(self) -> str:
+        return f"the run hops {self.duration_s:g} s without a fall"
+
+    def rule(self, seeds: int) -> Rule:
+        return Rule(self.min_fraction if seeds > 1 else 1.0, seeds, self.survive)
+
+
+# -- what a search evaluates ----------------------------------------------------------------
+@dataclass
+class Search:
+    """A bisection and how a value becomes runs: `points(x)` -> one point per seed (a value
+    at which the seed does not matter gives one point, its outcome shared by every seed)."""
+
+    name: str
+    bisection: Bisection
+    points: Callable[[float], list[dict[str, Any]]]
+    n_seeds: int
+    waiting: dict[float, dict[str, bool | None]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def values(self) -> list[float]:
+        return self.bisection.pending()
+
+
+def _survived(row: dict[str, Any]) -> bool:
+    return row["status"] == "ok"
+
+
+class Driver:
+    """Runs searches and single points on a `Farm`, each point once (the store first)."""
+
+    def __init__(self, farm, echo: Callable[[str], None]) -> None:
+        self.farm = farm
+        self.store = farm.store
+        self.echo = echo
+        self.rows: dict[str, dict[str, Any]] = {}
+        self.inflight: dict[str, list[Callable[[dict[str, Any]], None]]] = {}
+        self.done_ids = self.store.done_ids()
+        self.order: list[str] = []
+        self.n_runs = 0
+        self.payloads: dict[str, Any] = {}
+        self.notes: list[str] = []
+        self.bar = None
+
+    def want(self, point: dict[str, Any], then: Callable[[dict[str, Any]], None],
+             task: Callable | None = None, tag: str | None = None) -> None:
+        """Run `point` (or take its recorded row) and call `then(row)`. `task` (a worker
+        function returning (row, payload)) replaces the plain run; its payload lands in
+        `payloads[tag]`."""
+        point = validate_point(point)
+        rid = run_id(point)
+        if rid not in self.order:
+            self.order.append(rid)
+        if task is None:
+            if rid in self.rows:
+                then(self.rows[rid])
+                return
+            if rid in self.done_ids and rid not in self.inflight:
+                row = self.store.read_row(rid)
+                self.rows[rid] = row
+                then(row)
+                return
+            if rid in self.inflight:
+                self.inflight[rid].append(then)
+                return
+        self.inflight.setdefault(rid, []).append(then)
+        self.farm.submit(point, task=task, tag=tag)
+        self.n_runs += 1
+        if self.bar is not None:
+            self.bar.total = (self.bar.total or 0) + 1
+            self.bar.refresh()
+
+    def run(self) -> None:
+        while self.farm.pending:
+            point, row, tag, payload = self.farm.next_done()
+            rid = row["run_id"]
+            if tag is not None:
+                if payload is None:  # the figure's task failed: its run still counts
+                    self.notes.append(f"{tag}: {row['error'].splitlines()[0]}")
+                    if self.inflight.get(rid):
+                        self.farm.submit(point)
+                        continue
+                else:
+                    self.payloads[tag] = payload
+            self.rows[rid] = row
+            if self.bar is not None:
+                self.bar.update(1)
+            for cb in self.inflight.pop(rid, []):
+                cb(row)
+
+    # -- searches ---------------------------------------------------------------------------
+    def search(self, s: Search, done: Callable[[Search], None]) -> None:
+        def feed() -> None:
+            if s.bisection.done:
+                done(s)
+                return
+            for x in s.values():
+                pts = s.points(x)
+                s.waiting[x] = {}
+                n = len(pts)
+                for i, p in enumerate(pts):
+                    self.want(p, lambda row, x=x, i=i, n=n: answer(x, i, n, row))
+
+        def answer(x: float, i: int, n: int, row: dict[str, Any]) -> None:
+            w = s.waiting[x]
+            w[i] = _survived(row)
+            if row["status"] == "error":
+                s.notes.append(f"{s.name} at {x:g}: run {row['run_id']} raised "
+                               f"({row['error'].splitlines()[0]}); counted as a fall")
+            if len(w) == n:
+                outs = [w[k] for k in range(n)]
+                if n == 1 and s.n_seeds > 1:
+                    outs = outs * s.n_seeds  # the seed does not matter here
+                del s.waiting[x]
+                s.bisection.tell(x, outs)
+                feed()
+
+        feed()
+
+
+# -- worker tasks with arrays ---------------------------------------------------------------
+def _si_q(q: np.ndarray, p) -> np.ndarray:
+    u = p.units
+    cm, deg = u.factor("length_cm"), u.factor("angle_deg")
+    return np.asarray(q, float)[:, :5] * np.array([cm, cm, deg, deg, cm])
+
+
+def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A run at the full control rate with its row and the arrays a figure needs
+    ("fig3": t, q, q_des; "fig4": the steady window and per-stride energy; "animation":
+    the result and summary files' content)."""
+    from ..control.scenarios import run_scenario
+    from .runner import peak_rss_mb, scenario_kwargs, summary_row, worker_name
+
+    t0 = time.perf_counter()
+    run = run_scenario(point["scenario"], **scenario_kwargs(point))
+    row = {"run_id": run_id(point), **point, **summary_row(run.summary)}
+    row.update(wall_s=time.perf_counter() - t0, worker=worker_name(),
+               peak_rss_mb=peak_rss_mb(), duration_s=point["duration_s"])
+    res, p = run.result, run.result.params
+    u = p.units
+    payload: dict[str, Any] = {}
+    if kind in ("fig3", "fig4"):
+        dec = run.decisions()
+        t = res.t * u.time_s
+        q, qdes = _si_q(res.q, p), _si_q(dec["q_des"], p)
+        if kind == "fig4":
+            sel = t >= max(0.0, t[-1] - FIG4_WINDOW_S)
+            t, q, qdes = t[sel], q[sel], qdes[sel]
+        payload.update(t=t, q=q, q_des=qdes, end_s=res.end_time * u.time_s,
+                       failure=res.failure_reason or "")
+    if kind == "fig4":
+        st = res.strides()
+        gait = run.gait
+        payload.update(
+            stride_t_start=st["t_start"] * u.time_s,
+            stride_energy_J=st["positive_work"] * u.energy_J,
+            stride_cot=np.asarray(st["cot"], float),
+            gait_energy_J=float(gait.work_positive_J), gait_cot=float(gait.cot),
+            speed_cm_s=st["speed"] * u.factor("speed_cm"),
+            desired_speed_cm_s=float(run.summary["desired_speed_cm_s"]))
+    if kind == "animation":
+        import os
+        import tempfile
+
+        fd, tmp = tempfile.mkstemp(suffix=".npz")
+        os.close(fd)
+        try:
+            res.save(tmp)
+            payload["result_npz"] = Path(tmp).read_bytes()
+        finally:
+            os.unlink(tmp)
+        payload["summary"] = jsonable(run.summary)
+    return row, payload
+
+
+# -- the study ------------------------------------------------------------------------------
+def _base(sc: int, mu: float, s: Settings, **kw) -> dict[str, Any]:
+    return {"scenario": sc, "friction_mu": mu, "duration_s": s.duration_s, **kw}
+
+
+def _fmt(v: float | None, nd: int = 2) -> str:
+    return "-" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
+
+
+class Reproduction:
+    """The searches and runs of one reproduction and the tables built from them."""
+
+    def __init__(self, s: Settings, driver: Driver) -> None:
+        self.s = s
+        self.d = driver
+        self.stab: dict[tuple[int, float], dict[str, Any]] = {}
+        self.track: dict[tuple[int, float], dict[float, dict[str, Any]]] = {}
+        self.rough: dict[tuple[int, float], Search] = {}
+        self.slope: dict[tuple[int, float, str], Search] = {}
+        self.robust: dict[str, Search] = {}
+        self.fig5: list[dict[str, Any]] = []
+
+    # -- planning ---------------------------------------------------------------------------
+    def plan(self) -> None:
+        s = self.s
+        n = s.n_seeds
+        for mu in s.mus:
+            for sc in s.scenarios:
+                self.d.want(_base(sc, mu, s), lambda r, k=(sc, mu): self.stab.__setitem__(k, r))
+                self.track[(sc, mu)] = {}
+                for v in s.track_speeds:
+                    self.d.want(_base(sc, mu, s, speed_cm_s=v),
+                                lambda r, k=(sc, mu), v=v: self.track[k].__setitem__(v, r))
+
+                def rough_pts(x, sc=sc, mu=mu):
+                    if x == 0.0:
+                        return [_base(sc, mu, s)]
+                    return [_base(sc, mu, s, sigma_cm=x, seed=k) for k in range(n)]
+
+                b = Bisection(0.0, SIGMA_MAX_CM, s.sigma_tol_cm, s.rule(n), strict=False,
+                              open_ends=True, name=f"sigma_cm (scenario {sc}, mu {mu:g})")
+                self.rough[(sc, mu)] = Search(b.name, b, rough_pts, n)
+                self.d.search(self.rough[(sc, mu)], lambda _s: None)
+                for side, end in (("up", SLOPE_MAX_DEG), ("down", -SLOPE_MAX_DEG)):
+                    b = Bisection(0.0, end, s.slope_tol_deg, s.rule(1), strict=False,
+                                  open_ends=True, name=f"slope_deg {side} (scenario {sc}, "
+                                  f"mu {mu:g})")
+                    srch = Search(b.name, b, lambda x, sc=sc, mu=mu: [
+                        _base(sc, mu, s, slope_deg=x)], 1)
+                    self.slope[(sc, mu, side)] = srch
+                    self.d.search(srch, lambda _s: None)
+        for mu in s.fig5_mus:
+            for sl in s.fig5_slopes:
+                for v in s.fig5_speeds:
+                    self.d.want(_base(5, mu, s, slope_deg=sl, speed_cm_s=v),
+                                lambda r, sl=sl, v=v, mu=mu: self.fig5.append(
+                                    {"slope_deg": sl, "desired_speed_cm_s": v,
+                                     "friction_mu": mu, "row": r}))
+        if s.robustness:
+            self._plan_robustness()
+
+    def _plan_robustness(self) -> None:
+        s = self.s
+        n = s.n_seeds
+        base = _base(5, 1.0, s)
+
+        def noise_pts(x):
+            if x == 0.0:
+                return [dict(base)]
+            return [dict(base, noise_pos_cm=x, noise_angle_deg=x, noise_vel_cm_s=10 * x,
+                         noise_rate_deg_s=10 * x, noise_seed=k) for k in range(n)]
+
+        specs = [
+            ("sensor_noise", Bisection(0.0, 5.0, s.noise_tol, s.rule(n), strict=False,
+                                       open_ends=True, name="sensor noise"), noise_pts, n,
+             "std s cm on x, y, l and s deg on phi, alpha; 10 s cm/s and 10 s deg/s on "
+             "their rates"),
+            ("delay_ticks", Bisection(0, s.delay_max_ticks, 1, s.rule(1), integer=True,
+                                      strict=False, open_ends=True, name="delay"),
+             lambda x: [dict(base, delay_ticks=int(x))], 1, "control ticks (1 ms)"),
+            ("mass_mismatch", Bisection(1.0, 1.5, s.mismatch_tol, s.rule(1), strict=False,
+                                        open_ends=True, name="model heavier"),
+             lambda x: [dict(base, mismatch_mass=x, mismatch_inertia=x)], 1,
+             "factor on the masses and inertias of the controller's model (heavier)"),
+            ("mass_mismatch_light", Bisection(1.0, 0.5, s.mismatch_tol, s.rule(1),
+                                              strict=False, open_ends=True,
+                                              name="model lighter"),
+             lambda x: [dict(base, mismatch_mass=x, mismatch_inertia=x)], 1,
+             "factor on the masses and inertias of the controller's model (lighter)"),
+            ("saturation", Bisection(1.0, 0.02, s.saturation_tol, s.rule(1), strict=False,
+                                     open_ends=True, name="actuator limits"),
+             lambda x: [dict(base, saturation=x)], 1,
+             "fraction of the real actuator limits (7 N m hip, 242 N leg) the command is "
+             "clipped at"),
+        ]
+        for key, b, pts, seeds, unit in specs:
+            srch = Search(key, b, pts, seeds)
+            srch.notes.append(unit)
+            self.robust[key] = srch
+            self.d.search(srch, lambda _s: None)
+
+    def plan_figures(self, out: Path) -> None:
+        s = self.s
+        if not (out / "fig3.npz").exists():
+            for sc in (1, 2, 3):
+                self.d.want(_base(sc, 1.0, s), lambda r: None,
+                            task=figure_run, tag=f"fig3:{sc}")
+        if not (out / "fig4.npz").exists():
+            self.d.want(_base(5, 1.0, s), lambda r: None, task=figure_run, tag="fig4")
+        if not (out / "animation" / "result.npz").exists():
+            self.d.want(_base(5, 1.0, s, sigma_cm=ANIMATION_SIGMA_CM, seed=0,
+                              duration_s=min(ANIMATION_S, s.duration_s)),
+                        lambda r: None, task=figure_run, tag="animation")
+
+    # -- tables -----------------------------------------------------------------------------
+    def _fell_text(self, row: dict[str, Any]) -> str:
+        if row["status"] == "error":
+            return f"error: {row['error'].splitlines()[0]}"
+        return f"falls at {row['end_time_s']:.2f} s ({row['failure_reason']})"
+
+    def table1(self) -> dict[str, Any]:
+        s = self.s
+        rows = []
+        q = " (quick)" if s.quick else ""
+        for mu in s.mus:
+            cells: dict[str, dict[str, dict[str, Any]]] = {k: {} for k in PAPER}
+            for sc in s.scenarios:
+                k = str(sc)
+                st = self.stab[(sc, mu)]
+                ok = st["status"] == "ok"
+                cells["stability"][k] = {
+                    "value": ok, "text": (f"yes: {s.duration_s:g} s without a fall" if ok
+                                          else f"no: {self._fell_text(st)}")}
+                cells["rough_sigma_cm"][k] = self._threshold_cell(self.rough[(sc, mu)], "cm",
+                                                                  2)
+                up = self.slope[(sc, mu, "up")].bisection.result()
+                dn = self.slope[(sc, mu, "down")].bisection.result()
+                if up.value is None or dn.value is None:
+                    cells["slope_range_deg"][k] = {"value": None,
+                                                   "text": "none: falls on flat ground"}
+                else:
+                    lo_t = f"{dn.value:g}" + (" or steeper" if dn.censored else "")
+                    hi_t = f"{up.value:+g}" + (" or steeper" if up.censored else "")
+                    cells["slope_range_deg"][k] = {
+                        "value": [dn.value, up.value],
+                        "text": f"{lo_t} to {hi_t} deg (to {s.slope_tol_deg:g} deg)"}
+                if ok:
+                    cells["speed_reached"][k] = {
+                        "value": st["steady_speed_cm_s"],
+                        "text": f"{_fmt(st['steady_speed_cm_s'])} +- "
+                                f"{_fmt(st['speed_std_cm_s'])} cm/s (desired "
+                                f"{_fmt(st['desired_speed_cm_s'], 1)})"}
+                    e, g = st["steady_energy_per_stride_J"], st["gait_energy_per_stride_J"]
+                    rel = (f", {100 * (e / g - 1):+.0f} %" if e is not None and g else "")
+                    cells["energy_per_stride_J"][k] = {
+                        "value": e, "text": f"{_fmt(e, 3)} J vs {_fmt(g, 3)} J optimal{rel}"}
+                else:
+                    cells["speed_reached"][k] = {"value": None, "text": "- (falls)"}
+                    cells["energy_per_stride_J"][k] = {"value": None, "text": "- (falls)"}
+                cells["speed_tracking"][k] = self._tracking_cell(sc, mu)
+            for key in PAPER:
+                rows.append({"key": key, "label": LABELS[key] + q, "mu": mu,
+                             "cells": cells[key], "paper": PAPER[key]})
+        return {"scenarios": list(s.scenarios), "quick": s.quick, "rows": rows}
+
+    def _threshold_cell(self, srch: Search, unit: str, nd: int) -> dict[str, Any]:
+        r = srch.bisection.result()
+        if r.censored == "safe end fails":
+            return {"value": None, "text": "none: falls on smooth ground"}
+        if r.censored == "unsafe end survives":
+            return {"value": r.value, "text": f">= {r.value:g} {unit} (the whole range)"}
+        return {"value": r.value, "text": f"{r.value:.{nd}f} {unit} (fails at "
+                f"{r.failing:.{nd}f}; {r.rule})"}
+
+    def _tracking_cell(self, sc: int, mu: float) -> dict[str, Any]:
+        parts, good = [], True
+        for v in self.s.track_speeds:
+            r = self.track[(sc, mu)][v]
+            if r["status"] != "ok" or r["steady_speed_cm_s"] is None:
+                good = False
+                parts.append(f"{v:g}: falls" if r["status"] == "fell" else f"{v:g}: error")
+                continue
+            e = r["steady_speed_cm_s"] / v - 1.0
+            good &= abs(e) <= TRACK_TOL
+            parts.append(f"{v:g} -> {r['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %)")
+        return {"value": good, "text": ("yes: " if good else "no: ") + ", ".join(parts)
+                + " cm/s"}
+
+    def robustness(self) -> list[dict[str, Any]]:
+        out = []
+        units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s)",
+                 "delay_ticks": "ticks (1 ms)", "mass_mismatch": "factor",
+                 "mass_mismatch_light": "factor", "saturation": "x real limits"}
+        for key, srch in self.robust.items():
+            r = srch.bisection.result()
+            out.append({
+                "knob": "mass_mismatch" if key.startswith("mass_mismatch") else key,
+                "side": {"mass_mismatch": "heavier", "mass_mismatch_light": "lighter"}.get(
+                    key, ""),
+                "unit": units[key], "threshold": r.value, "failing": r.failing,
+                "censored": r.censored, "rule": r.rule + f"; bisection to {r.tol:g}",
+                "meaning": srch.notes[0], "notes": srch.notes[1:],
+                "evaluations": [{"x": e.x, "fraction": e.fraction} for e in r.evaluations],
+                "scenario": 5, "terrain": "flat", "friction_mu": 1.0,
+                "quick": self.s.quick})
+        return out
+
+    def fig5_table(self):
+        import pyarrow as pa
+
+        rows = sorted(self.fig5, key=lambda d: (d["friction_mu"], d["slope_deg"],
+                                                d["desired_speed_cm_s"]))
+        return pa.table({
+            "slope_deg": [r["slope_deg"] for r in rows],
+            "desired_speed_cm_s": [r["desired_speed_cm_s"] for r in rows],
+            "steady_speed_cm_s": [r["row"]["steady_speed_cm_s"] for r in rows],
+            "speed_std_cm_s": [r["row"]["speed_std_cm_s"] for r in rows],
+            "fell": [r["row"]["status"] != "ok" for r in rows],
+            "friction_mu": [r["friction_mu"] for r in rows],
+            "run_id": [r["row"]["run_id"] for r in rows],
+        })
+
+    def rules(self) -> dict[str, str]:
+        s = self.s
+        q = "QUICK smoke version: short runs, few seeds, coarse tolerances; not the paper's " \
+            "protocol. " if s.quick else ""
+        return {
+            "survival": q + f"a run survives when it hops {s.duration_s:g} s without a fall",
+            "rough": f"largest sigma (heights N(0, sigma^2) every 2.9 cm) at which at least "
+                     f"{100 * s.min_fraction:g} % of {s.n_seeds} terrain seeds survive; "
+                     f"bisection from 0 to {SIGMA_MAX_CM:g} cm to {s.sigma_tol_cm:g} cm",
+            "slope": f"at each end the steepest slope that survives (one run per angle: "
+                     f"deterministic); bisection from 0 to +-{SLOPE_MAX_DEG:g} deg to "
+                     f"{s.slope_tol_deg:g} deg",
+            "speed_tracking": f"each of {list(s.track_speeds)} cm/s reached within "
+                              f"{100 * TRACK_TOL:g} % (average over the second half, no "
+                              "fall); scenarios 1-4 track the library gait of that speed",
+            "speed_reached": "average speed over the second half of the flat-ground run, "
+                             "+- the std of its per-stride speeds",
+            "energy": "positive motor work per stride over the second half of the "
+                      "flat-ground run, against the tracked gait's optimum",
+            "mu": f"every cell at friction mu = {', '.join(f'{m:g}' for m in s.mus)} "
+                  "(1: the default rubber foot; 3: near the paper's no-slip contact)",
+            "robustness": "scenario 5, flat ground, mu = 1; each knob by bisection like "
+                          "sigma (sensor noise over the seeds of the noise)",
+            "fig5": f"scenario 5 at slopes {list(s.fig5_slopes)} deg x desired speeds "
+                    f"{list(s.fig5_speeds)} cm/s, mu {list(s.fig5_mus)}",
+        }
+
+
+def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    from ..io import atomic_write
+
+    def w(tmp: str) -> None:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    atomic_write(path, w)
+
+
+def write_figures(out: Path, payloads: dict[str, Any]) -> None:
+    if all(f"fig3:{sc}" in payloads for sc in (1, 2, 3)):
+        a: dict[str, Any] = {}
+        for sc in (1, 2, 3):
+            p = payloads[f"fig3:{sc}"]
+            a.update({f"s{sc}_t": p["t"], f"s{sc}_q": p["q"], f"s{sc}_q_des": p["q_des"],
+                      f"s{sc}_end_s": np.float64(p["end_s"]),
+                      f"s{sc}_failure": np.str_(p["failure"])})
+        _save_npz(out / "fig3.npz", a)
+    if "fig4" in payloads:
+        p = payloads["fig4"]
+        _save_npz(out / "fig4.npz", {k: (np.str_(v) if isinstance(v, str) else np.asarray(v))
+                                      for k, v in p.items()})
+    if "animation" in payloads:
+        from ..io import atomic_write
+
+        p = payloads["animation"]
+        d = out / "animation"
+        atomic_write(d / "result.npz", lambda tmp: Path(tmp).write_bytes(p["result_npz"]))
+        write_json(d / "summary.json", p["summary"])
+
+
+def format_table(t1: dict[str, Any]) -> str:
+    """Table I as Markdown (measured beside the paper's)."""
+    scs = [str(s) for s in t1["scenarios"]]
+    lines = ["| row | mu | " + " | ".join(f"scenario {s}" for s in scs) + " |",
+             "|---|---|" + "---|" * len(scs)]
+    for r in t1["rows"]:
+        lines.append(f"| {r['label']} | {r['mu']:g} | "
+                     + " | ".join(r["cells"][s]["text"] for s in scs) + " |")
+    lines.append("| paper (no slip) | - | " + " | ".join("" for _ in scs) + " |")
+    for key in PAPER:
+        lines.append(f"| {LABELS[key]} | paper | " + " | ".join(PAPER[key][s] for s in scs)
+                     + " |")
+    return "\n".join(lines)
+
+
+def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = None,
+              scheduler: str | None = None, settings: Settings | None = None,
+              command: str = "", progress: bool | None = None,
+              echo: Callable[[str], None] | None = None, report: bool = True) -> dict[str, Any]:
+    """Run the reproduction into `out`; returns study.json's content."""
+    from .sweep import Farm, _bar, check_sweep_dir, write_study
+
+    say = echo or (lambda m: print(m, file=sys.stderr))
+    s = settings or (Settings.quick_settings() if quick else Settings())
+    out = check_sweep_dir(out)
+    t0 = time.perf_counter()
+    store = Store(out)
+    manifest = store.open("reproduce", {}, asdict(s), s.key(), None)
+    farm = Farm(out, workers=workers, scheduler=scheduler)
+    try:
+        say(f"monopod reproduce{' --quick' if s.quick else ''}: {farm.n_workers} workers, "
+            f"runs of {s.duration_s:g} s, {s.n_seeds} seeds")
+        drv = Driver(farm, say)
+        drv.bar = _bar(0, 0, progress)
+        rep = Reproduction(s, drv)
+        rep.plan_figures(out)
+        rep.plan()
+        drv.run()
+    finally:
+        if drv.bar is not None:
+            drv.bar.close()
+        farm.close()
+    write_figures(out, drv.payloads)
+    t1 = rep.table1()
+    write_json(out / "table1.json", t1)
+    write_json(out / "robustness.json", rep.robustness())
+    import pyarrow.parquet as pq
+
+    from ..io import atomic_write
+
+    f5 = rep.fig5_table()
+    atomic_write(out / "fig5.parquet", lambda tmp: pq.write_table(f5, tmp))
+    wall = time.perf_counter() - t0
+    store.close_session(manifest, wall, len(store.done_ids()))
+    store.merge(order=drv.order)
+    notes = drv.notes + [n for srch in list(rep.rough.values()) + list(rep.slope.values())
+             for n in srch.notes] + [v for srch in list(rep.rough.values()) + list(
+                 rep.slope.values()) + list(rep.robust.values())
+                 for v in srch.bisection.violations]
+    study = write_study(
+        out, kind="reproduce", title="Reproduction of Table I and Figs. 3-5"
+        + (" (QUICK smoke version)" if s.quick else ""), command=command, grid={},
+        fixed={}, manifest=manifest, quick=s.quick, rules=rep.rules(),
+        extra={"settings": asdict(s), "runs_this_session": drv.n_runs, "notes": notes,
+               "searches": {srch.name: srch.bisection.result().to_dict()
+                            for srch in list(rep.rough.values()) + list(rep.slope.values())
+                            + list(rep.robust.values())}})
+    say(format_table(t1))
+    say(f"monopod reproduce: {study['n_runs']} runs ({drv.n_runs} this session) in "
+        f"{out / RUNS}; wall {study['wall_s']:.1f} s")
+    if report:
+        try:
+            from ..reporting.report import write_report
+        except ImportError:
+            say("monopod reproduce: the report module is not installed "
+                "(monopod.reporting.report); the study is complete without it")
+        else:
+            write_report(out)
+            say(f"monopod reproduce: report in {out / 'report'}")
+    return study

@@ -1,0 +1,326 @@
+"""The parameters of one run, in SI, their ranges, and grids of them.
+
+A run is a point: a dict of named parameters (the names are the columns of runs.parquet).
+Every name a person may sweep is declared once here with its type, range, default and
+meaning; `validate_point` checks a point (each field, then the combinations) and fills in
+the defaults, so a sweep can check its whole grid before the first run starts. `run_id` is a
+stable hash of a validated point: the same parameters give the same id in any process, on
+any day, whatever the order they were given in.
+
+Besides the fixed names, two families are open:
+
+* ``cfg.FIELD``: a field of the paper's controller configuration (`control.paper.
+  PaperConfig`, normalized units; e.g. ``cfg.stance_settle`` for the stance gains'
+  settling, ``cfg.mu`` for the attack-angle coefficient); scenarios 2-5;
+* ``robot.FIELD``: a field of the *simulated* robot's `RobotParams` (normalized, as
+  ``monopod simulate --set``; the controller keeps the gait's robot as its model).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from ..errors import ParameterError
+
+CFG_PREFIX = "cfg."
+ROBOT_PREFIX = "robot."
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str
+    kind: str  # "int", "float", "choice", "float_or_none"
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    unit: str = ""
+    help: str = ""
+    choices: tuple = ()
+    lo_open: bool = False
+    allow_inf: bool = False
+
+    def allowed(self) -> str:
+        if self.kind == "choice":
+            return f"must be one of {list(self.choices)}"
+        b0 = "(" if self.lo_open else "["
+        u = f" {self.unit}" if self.unit else ""
+        rng = f"{b0}{self.lo:g}, {self.hi:g}]{u}"
+        what = {"int": "an integer", "float": "a number"}.get(self.kind, "a number")
+        extra = " or inf" if self.allow_inf else ""
+        extra += " or off" if self.kind == "float_or_none" else ""
+        return f"must be {what} in {rng}{extra}"
+
+    def check(self, value: Any) -> Any:
+        """The value converted to this field's type, or ParameterError naming the field."""
+        if self.kind == "choice":
+            if value is None and None in self.choices:
+                return None
+            v = str(value) if value is not None else None
+            if v not in self.choices:
+                raise ParameterError(self.name, value, self.allowed())
+            return v
+        if self.kind == "float_or_none" and (value is None or (
+                isinstance(value, str) and value.strip().lower() in ("off", "none"))):
+            return None
+        if isinstance(value, bool):
+            raise ParameterError(self.name, value, self.allowed())
+        if self.kind == "int":
+            try:
+                f = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(self.name, value, self.allowed()) from None
+            if not math.isfinite(f) or f != int(f):
+                raise ParameterError(self.name, value, self.allowed())
+            v = int(f)
+            if not self.lo <= v <= self.hi:
+                raise ParameterError(self.name, value, self.allowed())
+            return v
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(self.name, value, self.allowed()) from None
+        if self.allow_inf and v == math.inf:
+            return v
+        if not math.isfinite(v) or not (self.lo < v if self.lo_open else self.lo <= v) or (
+                v > self.hi):
+            raise ParameterError(self.name, value, self.allowed())
+        return v
+
+
+_F = Field
+FIELDS: dict[str, Field] = {f.name: f for f in (
+    _F("scenario", "int", 5, 1, 5, "", "Table I scenario (1 open loop ... 5 + regulator)"),
+    _F("speed_cm_s", "float_or_none", None, 0.0, 100.0, "cm/s",
+       "scenario 5: desired speed; 1-4: speed of the tracked library gait (off: the preset)"),
+    _F("slope_deg", "float", 0.0, -60.0, 60.0, "deg", "slope, positive uphill"),
+    _F("sigma_cm", "float", 0.0, 0.0, 14.5, "cm", "rough ground: height std (0: smooth)"),
+    _F("seed", "int", 0, 0, 2**53 - 1, "", "rough ground: random seed"),
+    _F("spacing_cm", "float", 2.9, 0.1, 290.0, "cm", "rough ground: sample spacing",
+       lo_open=True),
+    _F("friction_mu", "float", 1.0, 0.0, 100.0, "", "Coulomb friction of the foot (inf: pinned)",
+       lo_open=True, allow_inf=True),
+    _F("duration_s", "float", 150.0, 0.0, 1e5, "s", "simulated time", lo_open=True),
+    _F("control_rate_hz", "float", 1000.0, 100.0, 1e5, "Hz", "controller rate"),
+    _F("gait_family", "choice", None, help="library family of the tracked gait (preset's)",
+       choices=(None, "standard", "clear4cm", "clear8cm")),
+    _F("gait_speed_cm_s", "float_or_none", None, 0.0, 25.0, "cm/s",
+       "scenario 5: speed of the tracked library gait (off: nearest the desired)"),
+    _F("noise_pos_cm", "float", 0.0, 0.0, 10.0, "cm", "sensor noise std on x, y, l"),
+    _F("noise_angle_deg", "float", 0.0, 0.0, 30.0, "deg", "sensor noise std on phi, alpha"),
+    _F("noise_vel_cm_s", "float", 0.0, 0.0, 500.0, "cm/s", "sensor noise std on x', y', l'"),
+    _F("noise_rate_deg_s", "float", 0.0, 0.0, 3000.0, "deg/s",
+       "sensor noise std on phi', alpha'"),
+    _F("noise_seed", "int", 0, 0, 2**53 - 1, "", "seed of the sensor noise"),
+    _F("delay_ticks", "int", 0, 0, 1000, "ticks", "control delay (control ticks)"),
+    _F("saturation", "float_or_none", None, 0.0, 100.0, "x real limits",
+       "clip the command at this fraction of 7 N m / 242 N (off: no clipping)", lo_open=True),
+    _F("mismatch_mass", "float", 1.0, 0.5, 1.5, "factor",
+       "masses in the controller's model times this"),
+    _F("mismatch_inertia", "float", 1.0, 0.5, 1.5, "factor",
+       "inertias in the controller's model times this"),
+)}
+LIBRARY_NOTE = "for scenarios 1-4 the speed names a library gait"
+
+
+def _cfg_fields() -> dict[str, Any]:
+    from ..control.paper import PaperConfig
+
+    return {f.name: f.default for f in fields(PaperConfig)}
+
+
+def _robot_fields() -> dict[str, Any]:
+    from ..params import RobotParams
+
+    return {f.name: f.default for f in fields(RobotParams) if f.name not in ("units", "name")}
+
+
+def known_names() -> list[str]:
+    return list(FIELDS) + [CFG_PREFIX + k for k in _cfg_fields()] + [
+        ROBOT_PREFIX + k for k in _robot_fields()]
+
+
+def _check_open(name: str, value: Any) -> Any:
+    """A cfg.* or robot.* value, by the type of the field's default."""
+    if name.startswith(CFG_PREFIX):
+        table, what = _cfg_fields(), "a PaperConfig field"
+    else:
+        table, what = _robot_fields(), "a RobotParams field"
+    key = name.split(".", 1)[1]
+    if key not in table:
+        raise ParameterError(name, value, f"is not {what}; fields: {sorted(table)}")
+    d = table[key]
+    if isinstance(d, bool):
+        if isinstance(value, str) and value.lower() in ("true", "false", "1", "0"):
+            return value.lower() in ("true", "1")
+        if isinstance(value, bool):
+            return value
+        raise ParameterError(name, value, "must be true or false")
+    if isinstance(d, str):
+        return str(value)
+    if isinstance(d, tuple):
+        raise ParameterError(name, value, "cannot be swept (a pair)")
+    if value is None or (isinstance(value, str) and value.lower() in ("none", "off")):
+        if d is None:
+            return None
+        raise ParameterError(name, value, "must be a finite number")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "must be a finite number") from None
+    if not math.isfinite(v) or isinstance(value, bool):
+        raise ParameterError(name, value, "must be a finite number")
+    if isinstance(d, int) and not isinstance(d, bool):
+        if v != int(v):
+            raise ParameterError(name, value, "must be an integer")
+        return int(v)
+    return v
+
+
+def check_value(name: str, value: Any) -> Any:
+    """One parameter value, converted, or ParameterError naming it."""
+    if name in FIELDS:
+        return FIELDS[name].check(value)
+    if name.startswith((CFG_PREFIX, ROBOT_PREFIX)):
+        return _check_open(name, value)
+    raise ParameterError(name, value, f"is not a sweep parameter; parameters: "
+                         f"{', '.join(FIELDS)}, cfg.<PaperConfig field>, robot.<RobotParams "
+                         "field>")
+
+
+def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
+    """A complete, checked point: every fixed field (defaults filled in), then the cfg.* and
+    robot.* overrides given, in sorted order. Combinations are checked too."""
+    from ..gaits.library import LIBRARY_SPEEDS_CM_S
+
+    out: dict[str, Any] = {}
+    for name, f in FIELDS.items():
+        out[name] = f.check(point[name]) if name in point else f.default
+    extra = sorted(k for k in point if k not in FIELDS)
+    for k in extra:
+        out[k] = check_value(k, point[k])
+    sc = out["scenario"]
+    if sc != 5 and out["speed_cm_s"] is not None and out["speed_cm_s"] not in (
+            LIBRARY_SPEEDS_CM_S):
+        raise ParameterError("speed_cm_s", out["speed_cm_s"], f"scenario {sc}: must be a "
+                             f"library gait speed {list(LIBRARY_SPEEDS_CM_S)} ({LIBRARY_NOTE})")
+    if out["gait_speed_cm_s"] is not None and out["gait_speed_cm_s"] not in LIBRARY_SPEEDS_CM_S:
+        raise ParameterError("gait_speed_cm_s", out["gait_speed_cm_s"],
+                             f"must be a library gait speed {list(LIBRARY_SPEEDS_CM_S)}")
+    knobs = [k for k in ("noise_pos_cm", "noise_angle_deg", "noise_vel_cm_s",
+                         "noise_rate_deg_s", "delay_ticks") if out[k]]
+    if sc == 1 and (knobs or out["saturation"] is not None or out["mismatch_mass"] != 1.0
+                    or out["mismatch_inertia"] != 1.0):
+        raise ParameterError("scenario", 1, "the open-loop replay reads no sensors and has no "
+                             "model: the robustness knobs apply to scenarios 2-5")
+    cfg = [k for k in extra if k.startswith(CFG_PREFIX)]
+    if sc == 1 and cfg:
+        raise ParameterError(cfg[0], out[cfg[0]], "scenario 1 (open loop) has no controller "
+                             "configuration")
+    return out
+
+
+def run_id(point: Mapping[str, Any]) -> str:
+    """Stable hash of a validated point (16 hex digits)."""
+    canon = json.dumps({k: point[k] for k in sorted(point)}, sort_keys=True,
+                       default=_json_default, allow_nan=True)
+    return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+
+def _json_default(v: Any) -> Any:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+# -- grids ----------------------------------------------------------------------------------
+def parse_values(name: str, text: str) -> list[Any]:
+    """`--param name=v1,v2,...` values: a comma list; integers also as a range a..b."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise ParameterError(name, text, "needs at least one value")
+    out: list[Any] = []
+    for t in items:
+        if ".." in t and FIELDS.get(name, Field(name, "", None)).kind == "int":
+            a, b = t.split("..", 1)
+            lo, hi = check_value(name, a), check_value(name, b)
+            if hi < lo:
+                raise ParameterError(name, t, "a range a..b needs a <= b")
+            if hi - lo > 1_000_000:
+                raise ParameterError(name, t, "a range holds at most 1000000 values")
+            out.extend(range(lo, hi + 1))
+        else:
+            out.append(check_value(name, t))
+    return out
+
+
+def parse_param_args(args: Iterable[str]) -> dict[str, list[Any]]:
+    """Repeated `name=v1,v2,...` into a grid (each value checked)."""
+    grid: dict[str, list[Any]] = {}
+    for a in args:
+        if "=" not in a:
+            raise ParameterError("--param", a, "expects NAME=V1,V2,... (e.g. sigma_cm=0,1,2)")
+        name, text = (s.strip() for s in a.split("=", 1))
+        if name in grid:
+            raise ParameterError("--param", a, f"{name} is given twice")
+        grid[name] = parse_values(name, text)
+    return grid
+
+
+def load_grid_file(path: str) -> dict[str, list[Any]]:
+    """A TOML or JSON grid file: a table {name: value or [values]} (TOML: top level or a
+    [grid] table)."""
+    from pathlib import Path
+
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError("--grid", path, "must be a TOML or JSON file")
+    text = p.read_text()
+    try:
+        if p.suffix.lower() == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text)
+        else:
+            data = json.loads(text)
+    except Exception as exc:  # noqa: BLE001 - any parse error is a message about the file
+        raise ParameterError("--grid", path, f"cannot be read: {exc}") from None
+    if isinstance(data, dict) and isinstance(data.get("grid"), dict):
+        data = data["grid"]
+    if not isinstance(data, dict) or not data:
+        raise ParameterError("--grid", path, "must hold a table {parameter: [values]}")
+    grid: dict[str, list[Any]] = {}
+    for k, v in data.items():
+        vals = v if isinstance(v, list) else [v]
+        if not vals:
+            raise ParameterError(k, v, "needs at least one value")
+        grid[str(k)] = [check_value(str(k), x) for x in vals]
+    return grid
+
+
+def expand(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any] | None = None,
+           max_points: int = 1_000_000) -> list[dict[str, Any]]:
+    """Every point of the grid (the product, in the order given), with `fixed` values,
+    validated; duplicates (the same point twice) are dropped."""
+    fixed = dict(fixed or {})
+    for k in fixed:
+        if k in grid:
+            raise ParameterError(k, fixed[k], "is both swept and fixed")
+    names = list(grid)
+    n = math.prod(len(grid[k]) for k in names) if names else 1
+    if n > max_points:
+        raise ParameterError("grid", n, f"holds more than {max_points} points")
+    out: list[dict[str, Any]] = []
+    seen: set[str] = set()
+    for combo in itertools.product(*(grid[k] for k in names)):
+        p = validate_point({**fixed, **dict(zip(names, combo, strict=True))})
+        rid = run_id(p)
+        if rid not in seen:
+            seen.add(rid)
+            out.append(p)
+    return out

@@ -1,0 +1,165 @@
+"""The rows of a study on disk: durable while it runs, one table when it ends.
+
+While a sweep runs, each finished run is one small Parquet file ``parts/<run_id>.parquet``,
+written atomically (a temporary file, fsync, rename: a kill leaves either the whole row or
+nothing). A killed sweep therefore resumes from what is on disk: a run whose part exists is
+not run again, one without is (its result was never recorded), and since a part is named
+by its run id no row can be there twice. `merge` joins the parts into ``runs.parquet``
+(pyarrow; the column types unified, rows in the order asked for).
+
+``sweep.json`` (the manifest) is written before the first run: the grid, the fixed values
+and the hash of the set of run ids, so a second sweep into the same folder resumes only if
+it asks for the same runs, and the wall time of every session.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..errors import MonopodError, ParameterError
+from ..io import atomic_write
+
+MANIFEST = "sweep.json"
+PARTS = "parts"
+RUNS = "runs.parquet"
+STUDY = "study.json"
+LOGS = "logs"
+
+
+def jsonable(v: Any) -> Any:
+    """JSON without NaN/inf literals: inf as "inf", NaN as None; tuples as lists."""
+    if isinstance(v, float):
+        if math.isnan(v):
+            return None
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return v
+    if isinstance(v, Mapping):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if hasattr(v, "item") and callable(v.item):  # numpy scalars
+        return jsonable(v.item())
+    return v
+
+
+def write_json(path: Path, data: Any) -> None:
+    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def ids_hash(ids: Iterable[str]) -> str:
+    return hashlib.sha256("\n".join(sorted(ids)).encode()).hexdigest()[:16]
+
+
+def utc_now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+class Store:
+    """The parts of one study folder."""
+
+    def __init__(self, out: str | os.PathLike) -> None:
+        self.out = Path(out)
+        self.parts = self.out / PARTS
+
+    # -- rows -------------------------------------------------------------------------------
+    def done_ids(self) -> set[str]:
+        if not self.parts.is_dir():
+            return set()
+        return {p.stem for p in self.parts.glob("*.parquet") if not p.name.startswith(".")}
+
+    def write_row(self, row: dict[str, Any]) -> Path:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist([row])
+        path = self.parts / f"{row['run_id']}.parquet"
+        atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+        return path
+
+    def read_row(self, rid: str) -> dict[str, Any]:
+        import pyarrow.parquet as pq
+
+        return pq.read_table(self.parts / f"{rid}.parquet").to_pylist()[0]
+
+    def rows(self, order: Iterable[str] | None = None):
+        """All parts as one pyarrow table (types unified), in `order` (run ids) first."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        ids = self.done_ids()
+        ordered = [r for r in (order or []) if r in ids]
+        seen = set(ordered)
+        ordered += sorted(ids - seen)
+        if not ordered:
+            return None
+        tables = [pq.read_table(self.parts / f"{r}.parquet") for r in ordered]
+        return pa.concat_tables(tables, promote_options="permissive")
+
+    def merge(self, order: Iterable[str] | None = None) -> int:
+        """Write runs.parquet from the parts; the number of rows."""
+        import pyarrow.parquet as pq
+
+        table = self.rows(order)
+        if table is None:
+            return 0
+        ids = table.column("run_id").to_pylist()
+        if len(set(ids)) != len(ids):  # pragma: no cover - parts are named by run id
+            raise MonopodError(f"{self.out}: a run id appears twice among the parts")
+        atomic_write(self.out / RUNS, lambda tmp: pq.write_table(table, tmp))
+        return table.num_rows
+
+    # -- the manifest -----------------------------------------------------------------------
+    def read_manifest(self) -> dict[str, Any] | None:
+        p = self.out / MANIFEST
+        if not p.is_file():
+            return None
+        try:
+            return json.loads(p.read_text())
+        except json.JSONDecodeError as exc:
+            raise ParameterError("--out", str(self.out), f"holds a damaged {MANIFEST} ({exc}); "
+                                 "remove it or choose another folder") from None
+
+    def open(self, kind: str, grid: Mapping[str, Any], fixed: Mapping[str, Any],
+             key: str, n_runs: int | None, option: str = "--out") -> dict[str, Any]:
+        """Start or resume the study in this folder; `key` identifies what it runs (a
+        sweep: `ids_hash` of its run ids). A folder that holds another study is an error
+        naming `option`."""
+        h = key
+        m = self.read_manifest()
+        if m is None:
+            if self.done_ids() or (self.out / RUNS).exists():
+                raise ParameterError(option, str(self.out), "holds runs of a study without "
+                                     f"its {MANIFEST}; choose an empty folder")
+            m = {"format": "monopod-sweep", "version": 1, "kind": kind,
+                 "grid": jsonable(dict(grid)), "fixed": jsonable(dict(fixed)),
+                 "ids_hash": h, "n_runs": n_runs, "created_utc": utc_now(),
+                 "sessions": []}
+        elif m.get("format") != "monopod-sweep" or m.get("ids_hash") != h or m.get(
+                "kind") != kind:
+            raise ParameterError(option, str(self.out), f"holds a {m.get('kind', 'other')} "
+                                 f"study of another grid ({m.get('n_runs')} runs of "
+                                 f"{_grid_text(m.get('grid'))}, fixed "
+                                 f"{m.get('fixed')}); to resume it repeat its command, "
+                                 "else choose another folder")
+        m["sessions"].append({"started_utc": utc_now(), "wall_s": None})
+        write_json(self.out / MANIFEST, m)
+        return m
+
+    def close_session(self, m: dict[str, Any], wall_s: float, done: int) -> None:
+        m["sessions"][-1].update(wall_s=wall_s, runs_recorded=done)
+        write_json(self.out / MANIFEST, m)
+
+
+def _grid_text(grid: Any) -> str:
+    if not isinstance(grid, dict):
+        return str(grid)
+    return ", ".join(f"{k}={v}" for k, v in grid.items()) or "(one point)"
