@@ -117,13 +117,14 @@ class Bisection:
 
     tol: the search stops when the bracket is at most this wide (> 0; with `integer`, the
     values are integers and tol >= 1). Ask `pending()` for the values to evaluate next
-    (the two ends first, together; then one midpoint at a time), `tell(x, outcomes)` each
+    (the two ends first, together, or the safe end alone first with `safe_first`; then
+    one midpoint at a time), `tell(x, outcomes)` each
     one's per-seed survival, until `done`; then `result()`.
     """
 
     def __init__(self, safe: float, unsafe: float, tol: float, rule: Rule | None = None, *,
                  integer: bool = False, strict: bool = True, open_ends: bool = False,
-                 name: str = "x") -> None:
+                 safe_first: bool = False, name: str = "x") -> None:
         self.name = name
         self.rule = rule or Rule()
         self.safe = float(check_range(f"{name} (safe end)", safe))
@@ -144,7 +145,8 @@ class Bisection:
         self.violations: list[str] = []
         self._pass: float | None = None  # last passing value (towards unsafe)
         self._fail: float | None = None  # first failing value
-        self._queue: list[float] = [self.safe, self.unsafe]
+        self.safe_first = safe_first
+        self._queue: list[float] = [self.safe] if safe_first else [self.safe, self.unsafe]
         self._asked: set[float] = set()
         self._censored: str | None = None
         self._done = False
@@ -229,6 +231,18 @@ class Bisection:
         self._done = True
 
     def _advance(self) -> None:
+        told = {e.x for e in self.evaluations}
+        if self.safe_first and self.unsafe not in told:
+            safe_ok = next(e.passed for e in self.evaluations if e.x == self.safe)
+            if safe_ok:
+                self._queue.append(self.unsafe)
+                return
+            if not self.open_ends:
+                raise BracketError(f"{self.name}: the safe end {self.safe:g} fails the rule "
+                                   "(give another bracket, or open_ends=True)")
+            self._censored = "safe end fails"
+            self._done = True
+            return
         if self._pass is None and self._fail is None:
             self._ends()
             if self._done:
@@ -265,11 +279,11 @@ class Bisection:
 
 def bisect(survives: Callable[[float], Sequence[bool] | bool], safe: float, unsafe: float,
            tol: float, rule: Rule | None = None, *, integer: bool = False, strict: bool = True,
-           open_ends: bool = False, name: str = "x",
+           open_ends: bool = False, safe_first: bool = False, name: str = "x",
            max_evaluations: int = 200) -> Threshold:
     """Run one `Bisection` with `survives(x)` -> per-seed survival (or one bool)."""
     b = Bisection(safe, unsafe, tol, rule, integer=integer, strict=strict,
-                  open_ends=open_ends, name=name)
+                  open_ends=open_ends, safe_first=safe_first, name=name)
     n = 0
     while not b.done:
         xs = b.pending()

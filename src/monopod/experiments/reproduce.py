@@ -53,6 +53,7 @@ from .store import RUNS, Store, jsonable, write_json
 SCENARIOS = (1, 2, 3, 4, 5)
 MUS = (1.0, 3.0)
 SIGMA_MAX_CM = 8.0
+NOISE_MAX = 2.0  # sensor noise scale s: cm and deg on positions, 10 s per s on rates
 SLOPE_MAX_DEG = 60.0
 TRACK_SPEEDS_CM_S = (9.0, 14.5, 20.0)
 TRACK_TOL = 0.05
@@ -107,8 +108,8 @@ class Settings:
 
     @classmethod
     def quick_settings(cls) -> Settings:
-        return cls(quick=True, duration_s=4.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=1.0,
-                   slope_tol_deg=8.0, noise_tol=0.5, mismatch_tol=0.1, saturation_tol=0.2,
+        return cls(quick=True, duration_s=8.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=0.5,
+                   slope_tol_deg=4.0, noise_tol=0.1, mismatch_tol=0.05, saturation_tol=0.05,
                    delay_max_ticks=40, track_speeds=(9.0, 20.0), fig5_slopes=(-5.0, 0.0, 5.0),
                    fig5_speeds=(9.0, 14.5, 20.0), fig5_mus=(1.0,))
 
@@ -333,13 +334,14 @@ class Reproduction:
                     return [_base(sc, mu, s, sigma_cm=x, seed=k) for k in range(n)]
 
                 b = Bisection(0.0, SIGMA_MAX_CM, s.sigma_tol_cm, s.rule(n), strict=False,
-                              open_ends=True, name=f"sigma_cm (scenario {sc}, mu {mu:g})")
+                              open_ends=True, safe_first=True,
+                              name=f"sigma_cm (scenario {sc}, mu {mu:g})")
                 self.rough[(sc, mu)] = Search(b.name, b, rough_pts, n)
                 self.d.search(self.rough[(sc, mu)], lambda _s: None)
                 for side, end in (("up", SLOPE_MAX_DEG), ("down", -SLOPE_MAX_DEG)):
                     b = Bisection(0.0, end, s.slope_tol_deg, s.rule(1), strict=False,
-                                  open_ends=True, name=f"slope_deg {side} (scenario {sc}, "
-                                  f"mu {mu:g})")
+                                  open_ends=True, safe_first=True,
+                                  name=f"slope_deg {side} (scenario {sc}, mu {mu:g})")
                     srch = Search(b.name, b, lambda x, sc=sc, mu=mu: [
                         _base(sc, mu, s, slope_deg=x)], 1)
                     self.slope[(sc, mu, side)] = srch
@@ -366,7 +368,7 @@ class Reproduction:
                          noise_rate_deg_s=10 * x, noise_seed=k) for k in range(n)]
 
         specs = [
-            ("sensor_noise", Bisection(0.0, 5.0, s.noise_tol, s.rule(n), strict=False,
+            ("sensor_noise", Bisection(0.0, NOISE_MAX, s.noise_tol, s.rule(n), strict=False,
                                        open_ends=True, name="sensor noise"), noise_pts, n,
              "std s cm on x, y, l and s deg on phi, alpha; 10 s cm/s and 10 s deg/s on "
              "their rates"),
