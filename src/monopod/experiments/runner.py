@@ -26,6 +26,7 @@ from .space import CFG_PREFIX, ROBOT_PREFIX, run_id
 
 LOG_RATE_HZ = 10.0  # stored log rate of a sweep run (a 150 s run: 1500 rows, 350 kB)
 CRASH_HOOK_ENV = "MONOPOD_SWEEP_TEST_CRASH"  # tests only: "name=value" -> os._exit(3)
+# (name: a parameter or run_id): the worker process dies in the middle of that run
 
 # the summary columns of a row (contract: docs/file-formats.md, runs.parquet)
 SUMMARY_COLUMNS = (
@@ -77,6 +78,7 @@ def terrain_of(point: dict[str, Any]):
 def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
     """The arguments of `run_scenario` for a validated point (without the knobs)."""
     from ..control.scenarios import load_scenario_gait, scenario
+    from ..errors import ParameterError
 
     overrides = {k[len(CFG_PREFIX):]: v for k, v in point.items() if k.startswith(CFG_PREFIX)}
     robot = {k[len(ROBOT_PREFIX):]: v for k, v in point.items() if k.startswith(ROBOT_PREFIX)}
@@ -89,7 +91,11 @@ def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
         sc = scenario(point["scenario"])
         gait = load_scenario_gait(sc, family=point["gait_family"],
                                   speed_cm_s=point["gait_speed_cm_s"])
-        kw["robot"] = gait.robot_params.replace(**robot)
+        try:
+            kw["robot"] = gait.robot_params.replace(**robot)
+        except ParameterError as exc:
+            raise ParameterError(ROBOT_PREFIX + exc.field if exc.field in robot else exc.field,
+                                 exc.value, exc.allowed) from None
     return kw
 
 
@@ -187,7 +193,7 @@ def run_point(point: dict[str, Any], log_dir: str | None = None,
     hook = os.environ.get(CRASH_HOOK_ENV)
     if hook:  # tests: a worker that dies in the middle of a run
         k, _, v = hook.partition("=")
-        if k in point and str(point[k]) == v:
+        if (k == "run_id" and rid == v) or (k in point and str(point[k]) == v):
             os._exit(3)
     try:
         from ..control.scenarios import run_scenario

@@ -50,7 +50,8 @@ class Field:
             return f"must be one of {list(self.choices)}"
         b0 = "(" if self.lo_open else "["
         u = f" {self.unit}" if self.unit else ""
-        rng = f"{b0}{self.lo:g}, {self.hi:g}]{u}"
+        lo, hi = (int(self.lo), int(self.hi)) if self.kind == "int" else (self.lo, self.hi)
+        rng = f"{b0}{lo:g}, {hi:g}]{u}" if self.kind != "int" else f"{b0}{lo}, {hi}]{u}"
         what = {"int": "an integer", "float": "a number"}.get(self.kind, "a number")
         extra = " or inf" if self.allow_inf else ""
         extra += " or off" if self.kind == "float_or_none" else ""

@@ -117,6 +117,16 @@ class Store:
         atomic_write(self.out / RUNS, lambda tmp: pq.write_table(table, tmp))
         return table.num_rows
 
+    def remove_temporaries(self) -> int:
+        """Delete the temporary files a killed session left (never a finished part)."""
+        n = 0
+        for d in (self.out, self.parts):
+            if d.is_dir():
+                for p in d.glob(".*.tmp*"):
+                    p.unlink(missing_ok=True)
+                    n += 1
+        return n
+
     # -- the manifest -----------------------------------------------------------------------
     def read_manifest(self) -> dict[str, Any] | None:
         p = self.out / MANIFEST
@@ -150,6 +160,7 @@ class Store:
                                  f"{_grid_text(m.get('grid'))}, fixed "
                                  f"{m.get('fixed')}); to resume it repeat its command, "
                                  "else choose another folder")
+        self.remove_temporaries()
         m["sessions"].append({"started_utc": utc_now(), "wall_s": None})
         write_json(self.out / MANIFEST, m)
         return m

@@ -21,6 +21,7 @@ import logging
 import os
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -58,14 +59,17 @@ class Farm:
             self.client = Client(scheduler, timeout="20s")
         else:
             n = workers or default_workers()
+            # one task at a time per single-threaded worker: a worker that dies takes only
+            # its own run with it
             with dask.config.set({"distributed.scheduler.allowed-failures": retries,
-                                  "distributed.worker.daemon": True}):
+                                  "distributed.scheduler.worker-saturation": 1.0}):
                 self.cluster = LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR,
+                    dashboard_address=None, silence_logs=logging.CRITICAL,
                     memory_limit=memory_limit, death_timeout=30)
                 self.client = Client(self.cluster)
         self._futures: dict[Any, tuple[dict[str, Any], str | None]] = {}
+        self._queue: deque = deque()
         self._ac = None
 
     @property
@@ -89,26 +93,39 @@ class Farm:
     def submit(self, point: dict[str, Any], *, task: Callable | None = None,
                tag: str | None = None) -> None:
         """Queue one validated point: `runner.run_point` on a worker, or `task(point, kind)`
-        returning (row, payload) with kind = the part of `tag` before ':'."""
+        returning (row, payload) with kind = the part of `tag` before ':'. At most one run
+        per worker thread is handed to the cluster at a time, so a worker that dies takes
+        only the run it was doing with it."""
+        self._queue.append((point, task, tag))
+        self._fill()
+
+    def _capacity(self) -> int:
+        info = self.client.scheduler_info().get("workers", {})
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info.values()))
+
+    def _fill(self) -> None:
         from distributed import as_completed
 
-        rid = run_id(point)
-        if task is None:
-            log_dir = str(self.store.out / LOGS) if self.keep_logs else None
-            fut = self.client.submit(run_point, point, log_dir, self.log_rate_hz,
-                                     key=f"run-{rid}-{time.monotonic_ns()}", pure=False)
-        else:
-            fut = self.client.submit(task, point, (tag or "").split(":")[0],
-                                     key=f"task-{rid}-{time.monotonic_ns()}", pure=False)
-        self._futures[fut] = (point, tag)
-        if self._ac is None:
-            self._ac = as_completed([fut])
-        else:
-            self._ac.add(fut)
+        cap = self._capacity() if self._queue else 0
+        while self._queue and len(self._futures) < cap:
+            point, task, tag = self._queue.popleft()
+            rid = run_id(point)
+            if task is None:
+                log_dir = str(self.store.out / LOGS) if self.keep_logs else None
+                fut = self.client.submit(run_point, point, log_dir, self.log_rate_hz,
+                                         key=f"run-{rid}-{time.monotonic_ns()}", pure=False)
+            else:
+                fut = self.client.submit(task, point, (tag or "").split(":")[0],
+                                         key=f"task-{rid}-{time.monotonic_ns()}", pure=False)
+            self._futures[fut] = (point, tag)
+            if self._ac is None:
+                self._ac = as_completed([fut])
+            else:
+                self._ac.add(fut)
 
     @property
     def pending(self) -> int:
-        return len(self._futures)
+        return len(self._futures) + len(self._queue)
 
     def next_done(self) -> tuple[dict[str, Any], dict[str, Any], str | None, Any]:
         """Wait for the next finished submission: (its point; its row, written to disk; its
@@ -126,10 +143,11 @@ class Farm:
             row = error_row(point, f"{name}: {why}", str(exc)[:2000])
         fut.release()
         self.store.write_row(row)
+        self._fill()
         return point, row, tag, payload
 
     def rows_as_completed(self) -> Iterable[dict[str, Any]]:
-        while self._futures:
+        while self.pending:
             yield self.next_done()[1]
 
 
