@@ -39,7 +39,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "fig5.parquet, robustness.json, animation/) and its report. Resumes an interrupted "
         "run in the same folder.")
     sp.add_argument("--quick", action="store_true",
-                    help="smoke version: 8 s runs, 2 seeds, coarse bisection (under 2 min); "
+                    help="smoke version: 15 s runs, 2 seeds, coarse bisection (under 2 min); "
                     "labelled quick in the study and the table")
     sp.add_argument("--out", default=None,
                     help="study folder (default runs/reproduce, or runs/reproduce-quick)")

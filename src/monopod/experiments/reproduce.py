@@ -74,6 +74,11 @@ PAPER: dict[str, dict[str, str]] = {  # Table I of the paper (no friction limit 
     "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
                             "5": "4.21 J (optimal gait 3.16 J)"},
 }
+SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
+    "main body closer": "body low", "|phi| > 90": "pitched over", "leg shorter": "leg short",
+    "leg longer": "leg long", "inconsistent contact": "inconsistent contact",
+    "Zeno": "Zeno", "non-finite": "non-finite state",
+}
 LABELS = {
     "stability": "stability (flat ground, no fall for the whole run)",
     "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
@@ -108,7 +113,7 @@ class Settings:
 
     @classmethod
     def quick_settings(cls) -> Settings:
-        return cls(quick=True, duration_s=8.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=0.5,
+        return cls(quick=True, duration_s=15.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=0.5,
                    slope_tol_deg=4.0, noise_tol=0.1, mismatch_tol=0.05, saturation_tol=0.05,
                    delay_max_ticks=40, track_speeds=(9.0, 20.0), fig5_slopes=(-5.0, 0.0, 5.0),
                    fig5_speeds=(9.0, 14.5, 20.0), fig5_mus=(1.0,))
@@ -413,7 +418,9 @@ class Reproduction:
     def _fell_text(self, row: dict[str, Any]) -> str:
         if row["status"] == "error":
             return f"error: {row['error'].splitlines()[0]}"
-        return f"falls at {row['end_time_s']:.2f} s ({row['failure_reason']})"
+        why = row["failure_reason"]
+        short = next((v for k, v in SHORT_FAILURES.items() if why.startswith(k)), why)
+        return f"falls at {row['end_time_s']:.2f} s ({short})"
 
     def table1(self) -> dict[str, Any]:
         s = self.s
@@ -440,7 +447,7 @@ class Reproduction:
                     hi_t = f"{up.value:+g}" + (" or steeper" if up.censored else "")
                     cells["slope_range_deg"][k] = {
                         "value": [dn.value, up.value],
-                        "text": f"{lo_t} to {hi_t} deg (to {s.slope_tol_deg:g} deg)"}
+                        "text": f"{lo_t} to {hi_t} deg"}
                 if ok:
                     cells["speed_reached"][k] = {
                         "value": st["steady_speed_cm_s"],
@@ -467,7 +474,7 @@ class Reproduction:
         if r.censored == "unsafe end survives":
             return {"value": r.value, "text": f">= {r.value:g} {unit} (the whole range)"}
         return {"value": r.value, "text": f"{r.value:.{nd}f} {unit} (fails at "
-                f"{r.failing:.{nd}f}; {r.rule})"}
+                f"{r.failing:.{nd}f})"}
 
     def _tracking_cell(self, sc: int, mu: float) -> dict[str, Any]:
         parts, good = [], True
@@ -606,10 +613,12 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
     store = Store(out)
     manifest = store.open("reproduce", {}, asdict(s), s.key(), None)
     farm = Farm(out, workers=workers, scheduler=scheduler)
+    drv = Driver(farm, say)
     try:
-        say(f"monopod reproduce{' --quick' if s.quick else ''}: {farm.n_workers} workers, "
-            f"runs of {s.duration_s:g} s, {s.n_seeds} seeds")
-        drv = Driver(farm, say)
+        say(f"monopod reproduce{' --quick' if s.quick else ''}: runs of {s.duration_s:g} s, "
+            f"{s.n_seeds} seeds, friction mu = {', '.join(f'{m:g}' for m in s.mus)}"
+            + (f"; {len(drv.done_ids)} runs already recorded in {out}" if drv.done_ids
+               else ""))
         drv.bar = _bar(0, 0, progress)
         rep = Reproduction(s, drv)
         rep.plan_figures(out)

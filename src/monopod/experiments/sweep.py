@@ -48,29 +48,38 @@ class Farm:
                  scheduler: str | None = None, keep_logs: bool = False,
                  retries: int = DEFAULT_RETRIES, log_rate_hz: float | None = LOG_RATE_HZ,
                  memory_limit: str | float | None = "auto") -> None:
-        import dask
-        from distributed import Client, LocalCluster
-
         self.store = Store(out)
         self.keep_logs = keep_logs
         self.log_rate_hz = log_rate_hz
         self.cluster = None
-        if scheduler:
-            self.client = Client(scheduler, timeout="20s")
-        else:
-            n = workers or default_workers()
-            # one task at a time per single-threaded worker: a worker that dies takes only
-            # its own run with it
-            with dask.config.set({"distributed.scheduler.allowed-failures": retries,
-                                  "distributed.scheduler.worker-saturation": 1.0}):
-                self.cluster = LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.CRITICAL,
-                    memory_limit=memory_limit, death_timeout=30)
-                self.client = Client(self.cluster)
+        self._client = None
+        self._how = (workers, scheduler, retries, memory_limit)
         self._futures: dict[Any, tuple[dict[str, Any], str | None]] = {}
         self._queue: deque = deque()
         self._ac = None
+
+    @property
+    def client(self):
+        """The dask client, connected (a local cluster started) on first use."""
+        if self._client is None:
+            import dask
+            from distributed import Client, LocalCluster
+
+            workers, scheduler, retries, memory_limit = self._how
+            if scheduler:
+                self._client = Client(scheduler, timeout="20s")
+            else:
+                n = workers or default_workers()
+                # one task at a time per single-threaded worker: a worker that dies takes
+                # only its own run with it
+                with dask.config.set({"distributed.scheduler.allowed-failures": retries,
+                                      "distributed.scheduler.worker-saturation": 1.0}):
+                    self.cluster = LocalCluster(
+                        n_workers=n, threads_per_worker=1, processes=True,
+                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                        memory_limit=memory_limit, death_timeout=30)
+                    self._client = Client(self.cluster)
+        return self._client
 
     @property
     def n_workers(self) -> int:
@@ -78,7 +87,8 @@ class Farm:
 
     def close(self) -> None:
         try:
-            self.client.close()
+            if self._client is not None:
+                self._client.close()
         finally:
             if self.cluster is not None:
                 self.cluster.close()
