@@ -47,7 +47,8 @@ class Field:
 
     def allowed(self) -> str:
         if self.kind == "choice":
-            return f"must be one of {list(self.choices)}"
+            names = [c for c in self.choices if c is not None]
+            return f"must be one of {names}" + (" or off" if None in self.choices else "")
         b0 = "(" if self.lo_open else "["
         u = f" {self.unit}" if self.unit else ""
         lo, hi = (int(self.lo), int(self.hi)) if self.kind == "int" else (self.lo, self.hi)
@@ -60,7 +61,8 @@ class Field:
     def check(self, value: Any) -> Any:
         """The value converted to this field's type, or ParameterError naming the field."""
         if self.kind == "choice":
-            if value is None and None in self.choices:
+            if None in self.choices and (value is None or (
+                    isinstance(value, str) and value.strip().lower() in ("off", "none"))):
                 return None
             v = str(value) if value is not None else None
             if v not in self.choices:
