@@ -170,3 +170,25 @@ def test_a_run_that_raises_and_a_worker_that_dies_are_recorded(tmp_path, monkeyp
         assert r["end_time_s"] > 0 and r["strides"] >= 1 and 0 < r["peak_rss_mb"] < 500
         assert r["wall_s"] > 0 and r["worker"]
     assert not (out / "logs").exists()
+
+
+def test_a_sweep_on_an_existing_scheduler(tmp_path, capsys):
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster:
+        out = tmp_path / "sweep"
+        assert main(["sweep", "--param", "speed_cm_s=9,20", "--duration", "1", "--out",
+                     str(out), "--scheduler", cluster.scheduler_address, "--no-progress"]) == 0
+        assert "on 1 workers" in capsys.readouterr().err
+        assert main(["sweep", "--param", "speed_cm_s=9", "--workers", "2", "--scheduler",
+                     cluster.scheduler_address, "--out", str(tmp_path / "x")]) == 2
+    rows = _table(out)
+    assert [r["speed_cm_s"] for r in rows] == [9.0, 20.0]
+    assert all(r["status"] == "ok" and r["desired_speed_cm_s"] == r["speed_cm_s"]
+               for r in rows)
+    assert main(["sweep", "--list-params"]) == 0
+    listed = capsys.readouterr().out
+    assert all(name in listed for name in space.FIELDS)

@@ -76,7 +76,7 @@ class Farm:
                                       "distributed.scheduler.worker-saturation": 1.0}):
                     self.cluster = LocalCluster(
                         n_workers=n, threads_per_worker=1, processes=True,
-                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                        dashboard_address=":0", silence_logs=logging.CRITICAL,
                         memory_limit=memory_limit, death_timeout=30)
                     self._client = Client(self.cluster)
         return self._client
