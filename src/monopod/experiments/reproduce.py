@@ -329,7 +329,7 @@ class Reproduction:
             for sc in s.scenarios:
                 self.d.want(_base(sc, mu, s), lambda r, k=(sc, mu): self.stab.__setitem__(k, r))
                 self.track[(sc, mu)] = {}
-                for v in s.track_speeds:
+                for v in s.track_speeds if sc == 5 else ():  # 1-4 have no speed input
                     self.d.want(_base(sc, mu, s, speed_cm_s=v),
                                 lambda r, k=(sc, mu), v=v: self.track[k].__setitem__(v, r))
 
@@ -477,6 +477,14 @@ class Reproduction:
                 f"{r.failing:.{nd}f})"}
 
     def _tracking_cell(self, sc: int, mu: float) -> dict[str, Any]:
+        if sc != 5:  # no desired-speed input: it hops at what its gait and laws give
+            st = self.stab[(sc, mu)]
+            if st["status"] != "ok":
+                return {"value": False, "text": "no: no speed input (and it falls)"}
+            # (its desired speed is the tracked gait's own)
+            return {"value": False, "text": f"no: no speed input (hops at "
+                    f"{_fmt(st['steady_speed_cm_s'])} cm/s, its gait's "
+                    f"{_fmt(st['desired_speed_cm_s'], 1)})"}
         parts, good = [], True
         for v in self.s.track_speeds:
             r = self.track[(sc, mu)][v]
@@ -536,9 +544,11 @@ class Reproduction:
             "slope": f"at each end the steepest slope that survives (one run per angle: "
                      f"deterministic); bisection from 0 to +-{SLOPE_MAX_DEG:g} deg to "
                      f"{s.slope_tol_deg:g} deg",
-            "speed_tracking": f"each of {list(s.track_speeds)} cm/s reached within "
-                              f"{100 * TRACK_TOL:g} % (average over the second half, no "
-                              "fall); scenarios 1-4 track the library gait of that speed",
+            "speed_tracking": f"scenario 5 asked for each of {list(s.track_speeds)} cm/s "
+                              f"reaches it within {100 * TRACK_TOL:g} % (average over the "
+                              "second half, no fall; the tracked gait: the library's nearest "
+                              "to the desired speed); scenarios 1-4 have no desired-speed "
+                              "input (they hop at their gait's speed): no",
             "speed_reached": "average speed over the second half of the flat-ground run, "
                              "+- the std of its per-stride speeds",
             "energy": "positive motor work per stride over the second half of the "
@@ -624,6 +634,10 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
         rep.plan_figures(out)
         rep.plan()
         drv.run()
+    except KeyboardInterrupt:
+        say(f"monopod reproduce: interrupted; {len(store.done_ids())} runs are recorded in "
+            f"{out / 'parts'}; run the same command again to resume")
+        raise
     finally:
         if drv.bar is not None:
             drv.bar.close()
