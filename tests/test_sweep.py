@@ -192,3 +192,24 @@ def test_a_sweep_on_an_existing_scheduler(tmp_path, capsys):
     assert main(["sweep", "--list-params"]) == 0
     listed = capsys.readouterr().out
     assert all(name in listed for name in space.FIELDS)
+
+
+def test_run_point_applies_every_kind_of_parameter():
+    from monopod.experiments.runner import run_point, scenario_kwargs
+
+    base = {"duration_s": 1.0}
+    variants = [{}, {"robot.k_l": 18.0}, {"cfg.stance_settle": 0.4}, {"delay_ticks": 2},
+                {"friction_mu": "inf", "sigma_cm": 1.0, "seed": 3}, {"speed_cm_s": 9.0},
+                {"noise_angle_deg": 0.5, "noise_seed": 1}, {"mismatch_mass": 1.1},
+                {"saturation": 0.2}]
+    rows = [run_point(validate_point({**base, **v})) for v in variants]
+    assert all(r["status"] == "ok" and r["error"] == "" for r in rows), [r["error"] for r in rows]
+    # every knob changes the run (the first second of rough ground is its flat start)
+    key = [(r["distance_cm"], r["energy_per_stride_J"], r["peak_tau_hip_Nm"],
+            r["peak_force_leg_N"]) for i, r in enumerate(rows) if i != 4]
+    assert len(set(key)) == len(key)
+    assert rows[0]["terrain"] == "flat" and "rough" in rows[4]["terrain"]
+    assert rows[5]["desired_speed_cm_s"] == 9.0
+    kw = scenario_kwargs(validate_point({**base, "robot.k_l": 18.0}))
+    assert kw["robot"].k_l == 18.0 and kw["robot"].m1 == 0.7222
+    assert rows[8]["peak_tau_hip_Nm"] <= 1.4 * (1 + 1e-12)
