@@ -34,8 +34,6 @@ At the end the report is drawn when `monopod.reporting.report` is installed.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import sys
 import time
@@ -97,6 +95,7 @@ class Settings:
     duration_s: float = 150.0
     n_seeds: int = 10
     min_fraction: float = 0.9
+    min_progress: float = 0.5
     sigma_tol_cm: float = 0.1
     slope_tol_deg: float = 1.0
     noise_tol: float = 0.05
@@ -118,13 +117,10 @@ class Settings:
                    delay_max_ticks=40, track_speeds=(9.0, 20.0), fig5_slopes=(-5.0, 0.0, 5.0),
                    fig5_speeds=(9.0, 14.5, 20.0), fig5_mus=(1.0,))
 
-    def key(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[
-            :16]
-
     @property
     def survive(self) -> str:
-        return f"the run hops {self.duration_s:g} s without a fall"
+        return (f"the run hops {self.duration_s:g} s without a fall, on average at "
+                f"{100 * self.min_progress:g} % of its desired speed or faster")
 
     def rule(self, seeds: int) -> Rule:
         return Rule(self.min_fraction if seeds > 1 else 1.0, seeds, self.survive)
@@ -147,8 +143,16 @@ class Search:
         return self.bisection.pending()
 
 
-def _survived(row: dict[str, Any]) -> bool:
-    return row["status"] == "ok"
+def survived(row: dict[str, Any], min_progress: float) -> bool:
+    """The survival of a search: no fall for the whole run, and on average at least
+    `min_progress` of the desired speed (a robot trapped hopping in place in a pit of rough
+    ground, or sliding back down a slope, is not crossing the terrain)."""
+    if row["status"] != "ok":
+        return False
+    v, vd = row.get("average_speed_cm_s"), row.get("desired_speed_cm_s")
+    if not min_progress or vd is None or vd <= 0:
+        return True
+    return v is not None and v >= min_progress * vd
 
 
 class Driver:
@@ -166,6 +170,7 @@ class Driver:
         self.payloads: dict[str, Any] = {}
         self.notes: list[str] = []
         self.bar = None
+        self.min_progress = 0.0
 
     def want(self, point: dict[str, Any], then: Callable[[dict[str, Any]], None],
              task: Callable | None = None, tag: str | None = None) -> None:
@@ -228,7 +233,7 @@ class Driver:
 
         def answer(x: float, i: int, n: int, row: dict[str, Any]) -> None:
             w = s.waiting[x]
-            w[i] = _survived(row)
+            w[i] = survived(row, self.min_progress)
             if row["status"] == "error":
                 s.notes.append(f"{s.name} at {x:g}: run {row['run_id']} raised "
                                f"({row['error'].splitlines()[0]}); counted as a fall")
@@ -402,17 +407,19 @@ class Reproduction:
             self.d.search(srch, lambda _s: None)
 
     def plan_figures(self, out: Path) -> None:
+        """The runs of the figures: with their arrays unless the figure is on disk (then
+        their rows only, from the store)."""
         s = self.s
-        if not (out / "fig3.npz").exists():
-            for sc in (1, 2, 3):
-                self.d.want(_base(sc, 1.0, s), lambda r: None,
-                            task=figure_run, tag=f"fig3:{sc}")
-        if not (out / "fig4.npz").exists():
-            self.d.want(_base(5, 1.0, s), lambda r: None, task=figure_run, tag="fig4")
-        if not (out / "animation" / "result.npz").exists():
-            self.d.want(_base(5, 1.0, s, sigma_cm=ANIMATION_SIGMA_CM, seed=0,
-                              duration_s=min(ANIMATION_S, s.duration_s)),
-                        lambda r: None, task=figure_run, tag="animation")
+        runs = [("fig3", f"fig3:{sc}", _base(sc, 1.0, s)) for sc in (1, 2, 3)]
+        runs += [("fig4", "fig4", _base(5, 1.0, s)),
+                 ("animation/result", "animation",
+                  _base(5, 1.0, s, sigma_cm=ANIMATION_SIGMA_CM, seed=0,
+                        duration_s=min(ANIMATION_S, s.duration_s)))]
+        for name, tag, point in runs:
+            if (out / f"{name}.npz").exists():
+                self.d.want(point, lambda r: None)
+            else:
+                self.d.want(point, lambda r: None, task=figure_run, tag=tag)
 
     # -- tables -----------------------------------------------------------------------------
     def _fell_text(self, row: dict[str, Any]) -> str:
@@ -537,7 +544,10 @@ class Reproduction:
         q = "QUICK smoke version: short runs, few seeds, coarse tolerances; not the paper's " \
             "protocol. " if s.quick else ""
         return {
-            "survival": q + f"a run survives when it hops {s.duration_s:g} s without a fall",
+            "survival": q + f"a run survives when it hops {s.duration_s:g} s without a fall "
+                        f"and its average speed is at least {100 * s.min_progress:g} % of "
+                        "the desired speed (a robot trapped hopping in place is not "
+                        "crossing the terrain); stability: the first part alone",
             "rough": f"largest sigma (heights N(0, sigma^2) every 2.9 cm) at which at least "
                      f"{100 * s.min_fraction:g} % of {s.n_seeds} terrain seeds survive; "
                      f"bisection from 0 to {SIGMA_MAX_CM:g} cm to {s.sigma_tol_cm:g} cm",
@@ -621,9 +631,13 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
     out = check_sweep_dir(out)
     t0 = time.perf_counter()
     store = Store(out)
-    manifest = store.open("reproduce", {}, asdict(s), s.key(), None)
+    # any earlier reproduction in this folder is resumed: a run's row depends on its
+    # parameters only (run_id), whatever the settings that asked for it
+    manifest = store.open("reproduce", {}, asdict(s), "reproduce", None)
+    manifest["fixed"] = jsonable(asdict(s))
     farm = Farm(out, workers=workers, scheduler=scheduler)
     drv = Driver(farm, say)
+    drv.min_progress = s.min_progress
     try:
         say(f"monopod reproduce{' --quick' if s.quick else ''}: runs of {s.duration_s:g} s, "
             f"{s.n_seeds} seeds, friction mu = {', '.join(f'{m:g}' for m in s.mus)}"
@@ -654,7 +668,7 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
     atomic_write(out / "fig5.parquet", lambda tmp: pq.write_table(f5, tmp))
     wall = time.perf_counter() - t0
     store.close_session(manifest, wall, len(store.done_ids()))
-    store.merge(order=drv.order)
+    store.merge(order=drv.order, only=True)  # the runs of this study
     notes = drv.notes + [n for srch in list(rep.rough.values()) + list(rep.slope.values())
              for n in srch.notes] + [v for srch in list(rep.rough.values()) + list(
                  rep.slope.values()) + list(rep.robust.values())

@@ -90,25 +90,28 @@ class Store:
 
         return pq.read_table(self.parts / f"{rid}.parquet").to_pylist()[0]
 
-    def rows(self, order: Iterable[str] | None = None):
-        """All parts as one pyarrow table (types unified), in `order` (run ids) first."""
+    def rows(self, order: Iterable[str] | None = None, only: bool = False):
+        """The parts as one pyarrow table (types unified), in `order` (run ids) first;
+        with `only`, just those."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         ids = self.done_ids()
-        ordered = [r for r in (order or []) if r in ids]
+        ordered = list(dict.fromkeys(r for r in (order or []) if r in ids))
         seen = set(ordered)
-        ordered += sorted(ids - seen)
+        if not only:
+            ordered += sorted(ids - seen)
         if not ordered:
             return None
         tables = [pq.read_table(self.parts / f"{r}.parquet") for r in ordered]
         return pa.concat_tables(tables, promote_options="permissive")
 
-    def merge(self, order: Iterable[str] | None = None) -> int:
-        """Write runs.parquet from the parts; the number of rows."""
+    def merge(self, order: Iterable[str] | None = None, only: bool = False) -> int:
+        """Write runs.parquet from the parts (with `only`, the runs of `order`); the number
+        of rows."""
         import pyarrow.parquet as pq
 
-        table = self.rows(order)
+        table = self.rows(order, only)
         if table is None:
             return 0
         ids = table.column("run_id").to_pylist()
