@@ -43,6 +43,87 @@ def frame_count(start_s: float, end_s: float, fps: float, speedup: float) -> int
     return int(np.arange(start_s, end_s + 1e-12, speedup / fps).size)
 
 
+class Stage:
+    """The drawing of `monopod animate`: the figure (800 x 450, axes in cm), its artists and
+    `pose(...)`, which draws the hopper in one state (used frame by frame by `Scene` and per
+    `render()` by the Gymnasium environment, `monopod.envs`)."""
+
+    def __init__(self, params, terrain, title: str, *, window: float = 4.2) -> None:
+        u = params.units
+        self.params, self.terrain, self.window = params, terrain, window
+        self.units, self.cm = u, u.factor("length_cm")
+        cm = self.cm
+        fig, ax = plt.subplots(figsize=FIGSIZE_IN, dpi=DPI)
+        ax.set_aspect("equal")
+        (self.ground,) = ax.plot([], [], color="saddlebrown", lw=1.5, label="terrain")
+        (self.path_ln,) = ax.plot([], [], color="C2", lw=0.8, alpha=0.7, label="foot path")
+        (self.body_ln,) = ax.plot([], [], color="k", lw=4, solid_capstyle="round")
+        (self.thigh_ln,) = ax.plot([], [], color="C0", lw=5, solid_capstyle="round")
+        (self.shank_ln,) = ax.plot([], [], color="C1", lw=3)
+        (self.spring_ln,) = ax.plot([], [], color="0.4", lw=1)
+        (self.hip_spring_ln,) = ax.plot([], [], color="0.4", lw=1)
+        (self.foot_pt,) = ax.plot([], [], "o", color="C3", ms=4)
+        self.txt = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
+                           family="monospace")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.set_xlabel("x [cm]")
+        ax.set_ylabel("y [cm]")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.25)
+        # lay out once, with limits of the size every frame has (a layout engine would redo it
+        # for each frame, several times slower)
+        ax.set_xlim(0.0, window * cm)
+        ax.set_ylim(-0.3 * cm, (HEIGHT_L0 - 0.3) * cm)
+        fig.tight_layout()
+        self.fig, self.ax = fig, ax
+
+    def pose(self, q, u, xd: float, contact: int, t_s: float, feet_cm: np.ndarray) -> tuple:
+        """Draw the hopper at q (normalized), motor positions u, forward speed xd
+        (normalized), contact mode (0 flight, 1 stick, 2 slide) at time t_s [s], with the
+        foot path `feet_cm` (k x 2, cm); returns the artists."""
+        cm, p, window, ter = self.cm, self.params, self.window, self.terrain
+        x, y, phi, alpha, ll = q
+        g = phi + alpha
+        e = np.array([np.sin(g), -np.cos(g)])
+        hip = np.array([x, y])
+        half = 0.35
+        b = np.array([np.cos(phi), np.sin(phi)]) * half
+        self.body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm],
+                              [(y - b[1]) * cm, (y + b[1]) * cm])
+        th_end = hip + 0.55 * e
+        self.thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
+        ft = hip + ll * e
+        sh_top = ft - 0.45 * e
+        self.shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
+        z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
+        self.spring_ln.set_data(z[:, 0], z[:, 1])
+        # hip spring: arc from body to leg, its size showing the motor offset
+        ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + u[0], -np.pi / 2 + g, 12)
+        self.hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm,
+                                    (y + 0.12 * np.sin(ang)) * cm)
+        self.foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
+        x0, x1 = x - window / 2, x + window / 2
+        xx = np.linspace(x0, x1, 300)
+        self.ground.set_data(xx * cm, ter.height(xx) * cm)
+        self.path_ln.set_data(feet_cm[:, 0], feet_cm[:, 1])
+        zc = ter.height(x)
+        self.ax.set_xlim(x0 * cm, x1 * cm)
+        self.ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
+        st = core.CONTACT_MODES[int(contact)]  # flight, stick or slide
+        v = xd * self.units.factor("speed_cm")
+        self.txt.set_text(f"t = {t_s:6.2f} s  {st:6s}  x' = {v:6.1f} cm/s")
+        return (self.body_ln, self.thigh_ln, self.shank_ln, self.spring_ln, self.foot_pt,
+                self.ground, self.path_ln, self.txt)
+
+    def rgb(self) -> np.ndarray:
+        """The figure as drawn, an (450, 800, 3) uint8 image."""
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        plt.close(self.fig)
+
+
 class Scene:
     """The animation's figure and its per-frame update `draw(k)` (axes in cm)."""
 
@@ -61,71 +142,21 @@ class Scene:
         frame_t = np.arange(start_s, end_s + 1e-12, speedup / fps)
         idx = np.clip(np.searchsorted(t, frame_t), 0, t.size - 1)
         m = Monopod(result.params)
-        p = result.params
         q = result.q
         contact = result.contact
         feet = np.array([m.foot(qq) for qq in q[idx]]) * cm
-        ter = result.terrain
-
-        fig, ax = plt.subplots(figsize=FIGSIZE_IN, dpi=DPI)
-        ax.set_aspect("equal")
-        (ground,) = ax.plot([], [], color="saddlebrown", lw=1.5, label="terrain")
-        (path_ln,) = ax.plot([], [], color="C2", lw=0.8, alpha=0.7, label="foot path")
-        (body_ln,) = ax.plot([], [], color="k", lw=4, solid_capstyle="round")
-        (thigh_ln,) = ax.plot([], [], color="C0", lw=5, solid_capstyle="round")
-        (shank_ln,) = ax.plot([], [], color="C1", lw=3)
-        (spring_ln,) = ax.plot([], [], color="0.4", lw=1)
-        (hip_spring_ln,) = ax.plot([], [], color="0.4", lw=1)
-        (foot_pt,) = ax.plot([], [], "o", color="C3", ms=4)
-        txt = ax.text(0.01, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
-                      family="monospace")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.set_xlabel("x [cm]")
-        ax.set_ylabel("y [cm]")
         ctl = controller_text(result.meta.get("controller", {}), u)
-        ax.set_title(f"{ctl} on {terrain_text(ter, u)}", fontsize=9)
-        ax.grid(alpha=0.25)
-        # lay out once, with limits of the size every frame has (a layout engine would redo it
-        # for each frame, several times slower)
-        ax.set_xlim(0.0, window * cm)
-        ax.set_ylim(-0.3 * cm, (HEIGHT_L0 - 0.3) * cm)
-        fig.tight_layout()
+        stage = Stage(result.params, result.terrain,
+                      f"{ctl} on {terrain_text(result.terrain, u)}", window=window)
 
         def draw(k):
             i = idx[k]
-            x, y, phi, alpha, ll = q[i]
-            g = phi + alpha
-            e = np.array([np.sin(g), -np.cos(g)])
-            hip = np.array([x, y])
-            half = 0.35
-            b = np.array([np.cos(phi), np.sin(phi)]) * half
-            body_ln.set_data([(x - b[0]) * cm, (x + b[0]) * cm],
-                             [(y - b[1]) * cm, (y + b[1]) * cm])
-            th_end = hip + 0.55 * e
-            thigh_ln.set_data([hip[0] * cm, th_end[0] * cm], [hip[1] * cm, th_end[1] * cm])
-            ft = hip + ll * e
-            sh_top = ft - 0.45 * e
-            shank_ln.set_data([sh_top[0] * cm, ft[0] * cm], [sh_top[1] * cm, ft[1] * cm])
-            z = _zigzag(th_end, sh_top, n=6, width=0.035) * cm
-            spring_ln.set_data(z[:, 0], z[:, 1])
-            # hip spring: arc from body to leg, its size showing the motor offset
-            ang = np.linspace(-np.pi / 2 + phi + p.alpha0 + result.u[i, 0], -np.pi / 2 + g, 12)
-            hip_spring_ln.set_data((x + 0.12 * np.cos(ang)) * cm, (y + 0.12 * np.sin(ang)) * cm)
-            foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
-            x0, x1 = x - window / 2, x + window / 2
-            xx = np.linspace(x0, x1, 300)
-            ground.set_data(xx * cm, ter.height(xx) * cm)
             lo = max(0, k - 400)
-            path_ln.set_data(feet[lo : k + 1, 0], feet[lo : k + 1, 1])
-            zc = ter.height(x)
-            ax.set_xlim(x0 * cm, x1 * cm)
-            ax.set_ylim((zc - 0.3) * cm, (zc - 0.3 + HEIGHT_L0) * cm)
-            st = core.CONTACT_MODES[int(contact[i])]  # flight, stick or slide
-            v = result.qd[i, 0] * u.factor("speed_cm")
-            txt.set_text(f"t = {t[i]:6.2f} s  {st:6s}  x' = {v:6.1f} cm/s")
-            return body_ln, thigh_ln, shank_ln, spring_ln, foot_pt, ground, path_ln, txt
+            return stage.pose(q[i], result.u[i], result.qd[i, 0], int(contact[i]), t[i],
+                              feet[lo : k + 1])
 
-        self.fig, self.ax, self.draw, self.n_frames = fig, ax, draw, len(frame_t)
+        self.stage = stage
+        self.fig, self.ax, self.draw, self.n_frames = stage.fig, stage.ax, draw, len(frame_t)
         self.frame_t = frame_t
 
 

@@ -1,0 +1,176 @@
+"""Compiled kernels of the Gymnasium environment: the held command and a batch step.
+
+The environment drives the simulator's own compiled loop (`simulator.core.run_chunk`): per
+environment step, every robot of a batch advances `n_ticks` control ticks of 1 ms with the
+action held, in one compiled call for the whole batch. The controller the loop calls is
+`held_command`, whose parameters the kernel sets from the action at the start of the step:
+
+- force level (mode 0): cmd = (hip torque, leg force), constant over the step;
+- motor level (mode 1): the motor positions ramp linearly from where they stand at the step's
+  start to the commanded ones at its end (cmd = positions on the ramp and its velocity), so
+  the motors move continuously: no jump, no impulsive work.
+
+Held-command parameters (a row of `cprm`): mode, cmd0, cmd1, velocity0, velocity1, t0.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from .. import _jitcache
+from .. import terrain as tr
+from ..model import _generated as _gen
+from ..model._generated import com, foot
+from ..simulator import core
+
+# the batch step links the simulator's loop: its cache follows everything the loop inlines
+_jitcache.guard(__file__, core.__file__, *_jitcache.GUARDS[str(Path(core.__file__).resolve())],
+                tr.__file__, _gen.__file__)
+
+H_MODE, H_C0, H_C1, H_V0, H_V1, H_T0 = range(6)
+N_HELD = 6
+STATUS_INACTIVE = -1
+
+
+@njit(cache=True)
+def held_command(t, q, qd, u, phase, prm, state, cmd):
+    """The action held over an environment step (module docstring)."""
+    if prm[H_MODE] == 0.0:
+        cmd[0] = prm[H_C0]
+        cmd[1] = prm[H_C1]
+        cmd[2] = 0.0
+        cmd[3] = 0.0
+    else:
+        s = t - prm[H_T0]
+        cmd[0] = prm[H_C0] + prm[H_V0] * s
+        cmd[1] = prm[H_C1] + prm[H_V1] * s
+        cmd[2] = prm[H_V0]
+        cmd[3] = prm[H_V1]
+
+
+# per-step outputs of each robot (a row of OUT)
+(O_REWARD, O_TERM, O_TRUNC, O_R_SPEED, O_R_ENERGY, O_R_ALIVE, O_DUR, O_SPEED_CM, O_WORK_J,
+ O_K0) = range(10)  # fmt: skip
+N_OUT = 10
+# reward weights and unit factors (the array `wts`)
+W_SPEED, W_VDES_CM, W_VSCALE_CM, W_ENERGY, W_ALIVE, W_TIME_S, W_SPEED_CM, W_ENERGY_J = range(8)
+N_WTS = 8
+STATUS_BAD_ACTION = -2
+
+
+@njit(cache=True)
+def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST, FST,
+               CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look, OBS,
+               XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
+    """One environment step of every active robot i: `n_ticks` control ticks (fewer at the
+    time limit n_max) of the simulator's loop with its action held, then its observation,
+    reward and ending into OBS and OUT (the O_* columns).
+
+    fresh: a new step (clear the step's event buffer, set the held command from action[i],
+    clipped to [-1, 1] and scaled by `scale`); otherwise resume the robots whose step
+    stopped to grow the event buffers. status[i]: run_chunk's status (STATUS_INACTIVE if not
+    stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs among the
+    step's events."""
+    dt = opts[core.O_DT]
+    motor = opts[core.O_ACT] == core.MOTOR
+    for i in range(Z.shape[0]):
+        if not active[i]:
+            status[i] = STATUS_INACTIVE
+            if fresh:
+                for j in range(O_K0):
+                    OUT[i, j] = 0.0
+            continue
+        if fresh:
+            a0 = action[i, 0]
+            a1 = action[i, 1]
+            if not (np.isfinite(a0) and np.isfinite(a1)):
+                status[i] = STATUS_BAD_ACTION
+                continue
+            k0 = IST[i, core.S_TICK]
+            OUT[i, O_K0] = k0
+            IST[i, core.S_NEV] = 0
+            a0 = min(max(a0, -1.0), 1.0)
+            a1 = min(max(a1, -1.0), 1.0)
+            if motor:
+                T = (min(k0 + n_ticks, n_max) - k0) * dt
+                cprm[i, H_MODE] = 1.0
+                cprm[i, H_C0] = Z[i, core.IU]
+                cprm[i, H_C1] = Z[i, core.IU + 1]
+                cprm[i, H_V0] = (a0 * scale[0] - Z[i, core.IU]) / T
+                cprm[i, H_V1] = (a1 * scale[1] - Z[i, core.IU + 1]) / T
+                cprm[i, H_T0] = k0 * dt
+            else:
+                cprm[i, H_MODE] = 0.0
+                cprm[i, H_C0] = a0 * scale[0]
+                cprm[i, H_C1] = a1 * scale[1]
+        k0 = int(OUT[i, O_K0])
+        kend = min(k0 + n_ticks, n_max)
+        a, b = OFF[i], OFF[i + 1]
+        status[i] = core.run_chunk(ctrl, cprm[i], cst[i], Z[i], IST[i], FST[i], CMD[i], kend, p,
+                                   XS[a:b], ZS[a:b], TAN[i], opts, LOG[i], k0, EVT[i], EVK[i],
+                                   EVZ[i], EVI[i])  # fmt: skip
+        n = 0
+        for k in range(IST[i, core.S_NEV]):
+            if EVK[i, k] == core.K_TOUCHDOWN:
+                n += 1
+        n_td[i] = n
+        if status[i] != core.STATUS_OK:
+            continue  # resumed after the buffers grow
+        observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+        failed = IST[i, core.S_FAIL] != 0
+        t1 = FST[i, core.F_TFAIL] if failed else IST[i, core.S_TICK] * dt
+        dur = t1 - k0 * dt
+        dur_s = dur * wts[W_TIME_S]
+        w = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
+        dw = (w - WPREV[i]) * wts[W_ENERGY_J]
+        v_cm = (XCOM[i] - XPREV[i]) / dur * wts[W_SPEED_CM] if dur > 0.0 else 0.0
+        r_speed = wts[W_SPEED] * dur_s * (1.0 - abs(v_cm - wts[W_VDES_CM]) / wts[W_VSCALE_CM])
+        r_energy = -wts[W_ENERGY] * dw
+        r_alive = wts[W_ALIVE] * dur_s
+        OUT[i, O_REWARD] = r_speed + r_energy + r_alive
+        OUT[i, O_TERM] = 1.0 if failed else 0.0
+        OUT[i, O_TRUNC] = 1.0 if (not failed and IST[i, core.S_TICK] >= n_max) else 0.0
+        OUT[i, O_R_SPEED] = r_speed
+        OUT[i, O_R_ENERGY] = r_energy
+        OUT[i, O_R_ALIVE] = r_alive
+        OUT[i, O_DUR] = dur
+        OUT[i, O_SPEED_CM] = v_cm
+        OUT[i, O_WORK_J] = dw
+        XPREV[i] = XCOM[i]
+        WPREV[i] = w
+
+
+@njit(cache=True, inline="always")
+def observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
+    """Robot i's observation into OBS[i] (layout in `monopod.envs.hopper`) and its centre of
+    mass's x into XCOM[i] (normalized)."""
+    v = np.empty(2)
+    a, b = OFF[i], OFF[i + 1]
+    xs, zs, tan = XS[a:b], ZS[a:b], TAN[i]
+    z = Z[i]
+    q = z[core.IQ : core.IQ + 5]
+    h_hip = tr.height(z[core.IQ], xs, zs, tan)
+    OBS[i, 0] = z[core.IQ + 1] - h_hip
+    for j in range(3):
+        OBS[i, 1 + j] = z[core.IQ + 2 + j]
+    for j in range(5):
+        OBS[i, 4 + j] = z[core.IQD + j]
+    OBS[i, 9] = z[core.IU]
+    OBS[i, 10] = z[core.IU + 1]
+    OBS[i, 11] = 0.0 if IST[i, core.S_CONTACT] == core.FLIGHT else 1.0
+    if n_look > 0:
+        foot(q, p, v)
+        for j in range(n_look):
+            OBS[i, 12 + j] = tr.height(v[0] + j * dx_look, xs, zs, tan) - h_hip
+    com(q, p, v)
+    XCOM[i] = v[0]
+
+
+@njit(cache=True)
+def batch_observe(Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
+    """The observation of every robot (`observe_one`)."""
+    for i in range(Z.shape[0]):
+        observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
