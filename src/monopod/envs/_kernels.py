@@ -174,3 +174,36 @@ def batch_observe(Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
     """The observation of every robot (`observe_one`)."""
     for i in range(Z.shape[0]):
         observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+
+
+@njit(cache=True)
+def reset_one(i, z, dt, Z, Z0, IST, FST, CMD, cprm, OUT, p, XS, ZS, OFF, TAN, n_look, dx_look,
+              OBS, XCOM, XPREV, WPREV):  # fmt: skip
+    """Start robot i from state z in flight: the simulator's run state as `simulate` sets it
+    up, its observation; returns the foot's gap above the terrain (a negative gap leaves
+    the robot unchanged: the caller refuses the state)."""
+    v = np.empty(2)
+    foot(z[core.IQ : core.IQ + 5], p, v)
+    a, b = OFF[i], OFF[i + 1]
+    gap = v[1] - tr.height(v[0], XS[a:b], ZS[a:b], TAN[i])
+    if not gap >= 0.0:
+        return gap
+    for k in range(z.shape[0]):
+        Z[i, k] = z[k]
+        Z0[i, k] = z[k]
+    for k in range(IST.shape[1]):
+        IST[i, k] = 0
+    IST[i, core.S_VERTEX] = -1
+    for k in range(FST.shape[1]):
+        FST[i, k] = 0.0
+    FST[i, core.F_H] = dt
+    for k in range(CMD.shape[1]):
+        CMD[i, k] = 0.0
+    for k in range(cprm.shape[1]):
+        cprm[i, k] = 0.0
+    for k in range(O_K0):
+        OUT[i, k] = 0.0
+    observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+    XPREV[i] = XCOM[i]
+    WPREV[i] = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
+    return gap

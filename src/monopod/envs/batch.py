@@ -169,8 +169,13 @@ class HopperConfig:
             za = np.zeros(core.NZ)
             za[:12] = gait_apex(self.gait)
             self.derived["apex"] = za
-        z = self.derived["apex"].copy()
-        z[1] += ter.height(float(z[0]))  # as `control.scenarios.initial_state`
+        last = self.derived.get("start")
+        if last is not None and last[0] is ter:
+            z = last[1].copy()
+        else:
+            z = self.derived["apex"].copy()
+            z[1] += ter.height(float(z[0]))  # as `control.scenarios.initial_state`
+            self.derived["start"] = (ter, z.copy())
         if noise is not None:
             z[1:5] += noise[:4]
             z[5:10] += noise[4:9]
@@ -275,36 +280,27 @@ class HopperBatch:
     def reset(self, i: int, ter: terrain_mod.Terrain, state) -> np.ndarray:
         """Start robot i on `ter` from `state` (a state vector z, as `HopperConfig.
         start_state` gives, or a `monopod.State`), in flight; returns its observation."""
-        from ..model._generated import foot
-
-        z = state.vector() if hasattr(state, "vector") else np.array(state, dtype=float)
-        if getattr(state, "phase", "flight") != "flight":
-            raise ParameterError("state.phase", state.phase, "must be 'flight'")
-        if z.shape != (core.NZ,) or not np.all(np.isfinite(z)):
-            raise ParameterError("state", z.shape, f"must be {core.NZ} finite numbers")
-        f = np.empty(2)
-        foot(z[:5], self.p, f)
-        gap = f[1] - ter.height(float(f[0]))
-        if gap < 0.0:
+        if hasattr(state, "vector"):
+            if state.phase != "flight":
+                raise ParameterError("state.phase", state.phase, "must be 'flight'")
+            z = state.vector()
+        else:
+            z = np.asarray(state, dtype=np.float64)
+            if z.shape != (core.NZ,) or not np.isfinite(z).all():
+                raise ParameterError("state", z.shape, f"must be {core.NZ} finite numbers")
+        if self.terrains[i] is not ter:
+            self._set_terrain(i, ter)
+        gap = _k.reset_one(i, z, self.dt, self.Z, self.z0, self.IST, self.FST, self.CMD,
+                           self.CPRM, self.OUT, self.p, self.XS, self.ZS, self.OFF, self.TAN,
+                           self.n_look, self.dx_look, self.OBS, self.XCOM, self._x_prev,
+                           self._w_prev)  # fmt: skip
+        if not gap >= 0.0:
             raise ParameterError("state", z[:5].tolist(),
                                  f"puts the foot {-gap:.3g} l0 below the terrain")
-        self._set_terrain(i, ter)
-        self.IST[i] = 0
-        self.IST[i, core.S_VERTEX] = -1
-        self.FST[i] = 0.0
-        self.FST[i, core.F_H] = self.dt
-        self.Z[i] = z
-        self.z0[i] = z
-        self.CMD[i] = 0.0
-        self.CPRM[i] = 0.0
         self.running[i] = True
         self.last_td[i] = np.nan
         self.episode[i] = 0.0
         self.last_strides[i] = []
-        self.OUT[i, :_k.O_K0] = 0.0
-        self.observe()
-        self._x_prev[i] = self.XCOM[i]
-        self._w_prev[i] = 0.0
         return self.OBS[i]
 
     def observe(self) -> np.ndarray:

@@ -164,7 +164,7 @@ class MonopodHopperEnv(gym.Env):
         self.episodes += 1
         self._feet.clear()
         self._rows, self._events = [], []
-        if self._stage is not None:
+        if self._stage is not None and self._stage.terrain is not ter:
             self._stage.close()
             self._stage = None
         self._remember_foot()

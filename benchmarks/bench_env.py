@@ -1,0 +1,206 @@
+"""Benchmark: environment steps per second of `monopod/Hopper-v0` beside Gymnasium's MuJoCo
+Hopper-v5, single and vectorized, on this machine, in one run.
+
+    PYTHONPATH=src python benchmarks/bench_env.py [--seconds 2] [--repeat 3] [--num-envs 16]
+
+Rows (each the best of --repeat timed windows of about --seconds, after a warm-up that
+compiles everything; steps/s counts environment steps, summed over the sub-environments of a
+vector env):
+- monopod random: `gymnasium.make("monopod/Hopper-v0")` (frame skip 10 = 10 ms of simulated
+  time per step, force-level action), uniform random actions, reset at every end (a random
+  policy falls within ~0.1 s, so resets are part of the cost, as for Hopper-v5);
+- monopod hopping: the same environment replaying the actions the paper's controller
+  (scenario 5, `monopod.envs.policies.paper_policy`) chose at frame skip 10 on flat ground:
+  the environment is deterministic, so the replay hops the same 20 s episode (stance and
+  flight, every touch-down located); the policy's own time is not counted;
+- Hopper-v5 random: `gymnasium.make("Hopper-v5")` (its defaults: frame skip 4, 8 ms per
+  step), uniform random actions, reset at every end;
+- vectorized: `gymnasium.make_vec("monopod/Hopper-v0", num_envs=N)` (one compiled call
+  steps all N robots) with random actions (next-step autoreset) and with N copies of the
+  hopping replay; Hopper-v5 through `make_vec(..., vectorization_mode="sync")` (Gymnasium's
+  SyncVectorEnv; MuJoCo's environments have no batched entry point).
+The ratio printed is monopod / Hopper-v5 in steps per second (target >= 1 per environment,
+more when vectorized).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import monopod.envs  # noqa: F401 - registers monopod/Hopper-v0
+from monopod.envs import ENV_ID
+from monopod.envs.policies import paper_policy
+
+
+def best_rate(fn, seconds: float, repeat: int) -> tuple[float, list[float]]:
+    """Best steps per second over `repeat` windows; fn(seconds) -> (steps, wall)."""
+    rates, loads = [], []
+    for _ in range(repeat):
+        loads.append(os.getloadavg()[0])
+        n, wall = fn(seconds)
+        rates.append(n / wall)
+    return max(rates), loads
+
+
+def single_random(env_id: str, **kw):
+    env = gym.make(env_id, **kw)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    acts = [env.action_space.sample() for _ in range(4096)]
+
+    def run(seconds):
+        env.reset(seed=0)
+        n = 0
+        t0 = time.perf_counter()
+        while True:
+            for a in acts:
+                _, _, te, tr, _ = env.step(a)
+                n += 1
+                if te or tr:
+                    env.reset()
+            wall = time.perf_counter() - t0
+            if wall >= seconds:
+                return n, wall
+
+    return run
+
+
+def paper_actions() -> list[np.ndarray]:
+    """The paper's controller's actions over one 20 s flat-ground episode at frame skip 10."""
+    env = gym.make(ENV_ID)
+    pol = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    acts = []
+    while True:
+        a = pol(obs)
+        acts.append(a)
+        obs, _, te, tr, info = env.step(a)
+        if te or tr:
+            break
+    if te:
+        raise SystemExit(f"the paper's policy fell at frame skip 10: {info['failure']}")
+    return acts
+
+
+def single_replay(acts):
+    env = gym.make(ENV_ID)
+
+    def run(seconds):
+        n = 0
+        t0 = time.perf_counter()
+        while True:
+            env.reset(seed=0)
+            for a in acts:
+                _, _, te, tr, _ = env.step(a)
+                n += 1
+            assert tr and not te  # the replay hops the whole episode
+            wall = time.perf_counter() - t0
+            if wall >= seconds:
+                return n, wall
+
+    return run
+
+
+def vector_random(env_id: str, num_envs: int, **kw):
+    envs = gym.make_vec(env_id, num_envs=num_envs, **kw)
+    envs.action_space.seed(0)
+    envs.reset(seed=0)
+    acts = [envs.action_space.sample() for _ in range(512)]
+
+    def run(seconds):
+        envs.reset(seed=0)
+        n = 0
+        t0 = time.perf_counter()
+        while True:
+            for a in acts:
+                envs.step(a)
+                n += num_envs
+            wall = time.perf_counter() - t0
+            if wall >= seconds:
+                return n, wall
+
+    return run
+
+
+def vector_replay(acts, num_envs: int):
+    envs = gym.make_vec(ENV_ID, num_envs=num_envs)
+    batch = [np.tile(a, (num_envs, 1)) for a in acts]
+
+    def run(seconds):
+        n = 0
+        t0 = time.perf_counter()
+        while True:
+            envs.reset(seed=[0] * num_envs)
+            for a in batch:
+                _, _, te, tr, _ = envs.step(a)
+                n += num_envs
+            assert tr.all() and not te.any()
+            wall = time.perf_counter() - t0
+            if wall >= seconds:
+                return n, wall
+
+    return run
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=2.0, help="length of a timed window")
+    ap.add_argument("--repeat", type=int, default=3, help="timed windows per row (best of)")
+    ap.add_argument("--num-envs", type=int, default=16, help="sub-environments of a vector env")
+    a = ap.parse_args()
+    import mujoco
+    import numba
+
+    n = a.num_envs
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+          f"{platform.python_version()}, gymnasium {gym.__version__}, mujoco "
+          f"{mujoco.__version__}, numba {numba.__version__}")
+    print(f"load averages at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    t0 = time.perf_counter()
+    acts = paper_actions()
+    print(f"paper's policy at frame skip 10: {len(acts)} steps (20 s) on flat ground, "
+          f"recorded in {time.perf_counter() - t0:.1f} s (compiles included)")
+    rows = [
+        ("monopod/Hopper-v0 random, frame skip 10", single_random(ENV_ID)),
+        ("monopod/Hopper-v0 hopping (paper's actions), frame skip 10", single_replay(acts)),
+        ("Hopper-v5 random, frame skip 4", single_random("Hopper-v5")),
+        (f"monopod/Hopper-v0 vector x{n} random", vector_random(ENV_ID, n)),
+        (f"monopod/Hopper-v0 vector x{n} hopping", vector_replay(acts, n)),
+        (f"Hopper-v5 SyncVectorEnv x{n} random", vector_random("Hopper-v5", n,
+                                                               vectorization_mode="sync")),
+    ]
+    for _, fn in rows:  # warm-up: every compile and first call out of the timed windows
+        fn(0.05)
+    res = {}
+    print(f"\n{'environment':<60} {'steps/s':>10} {'per env':>10}   load")
+    for name, fn in rows:
+        rate, loads = best_rate(fn, a.seconds, a.repeat)
+        res[name] = rate
+        per = rate / n if "vector" in name else rate
+        print(f"{name:<60} {rate:>10.0f} {per:>10.0f}   {max(loads):.2f}")
+    hop = res["Hopper-v5 random, frame skip 4"]
+    hop_v = res[f"Hopper-v5 SyncVectorEnv x{n} random"]
+    print("\nratios monopod / Hopper-v5 (steps per second):")
+    for name in res:
+        if name.startswith("monopod"):
+            ref = hop_v if "vector" in name else hop
+            print(f"  {name:<58} {res[name] / ref:5.2f} (vs Hopper-v5 "
+                  f"{'SyncVectorEnv' if 'vector' in name else 'single'})")
+    print(f"  vectorized x{n} random / Hopper-v5 single random: "
+          f"{res[f'monopod/Hopper-v0 vector x{n} random'] / hop:5.2f}")
+    print(f"  vectorized x{n} hopping / Hopper-v5 single random: "
+          f"{res[f'monopod/Hopper-v0 vector x{n} hopping'] / hop:5.2f}")
+    print(f"  vectorized / single (monopod random): "
+          f"{res[f'monopod/Hopper-v0 vector x{n} random'] / res[rows[0][0]]:5.2f}, "
+          f"(hopping): {res[f'monopod/Hopper-v0 vector x{n} hopping'] / res[rows[1][0]]:5.2f}")
+    print(f"load averages at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
