@@ -17,8 +17,10 @@ vector env):
   step), uniform random actions, reset at every end;
 - vectorized: `gymnasium.make_vec("monopod/Hopper-v0", num_envs=N)` (one compiled call
   steps all N robots) with random actions (next-step autoreset) and with N copies of the
-  hopping replay; Hopper-v5 through `make_vec(..., vectorization_mode="sync")` (Gymnasium's
-  SyncVectorEnv; MuJoCo's environments have no batched entry point).
+  hopping replay, on one thread and with `threads=2` (the robots of a step shared among
+  two threads: both cores of this machine, when they are free); Hopper-v5 through
+  `make_vec(..., vectorization_mode="sync")` (Gymnasium's SyncVectorEnv; MuJoCo's
+  environments have no batched entry point).
 The ratio printed is monopod / Hopper-v5 in steps per second (target >= 1 per environment,
 more when vectorized).
 """
@@ -35,7 +37,7 @@ import numpy as np
 
 import monopod.envs  # noqa: F401 - registers monopod/Hopper-v0
 from monopod.envs import ENV_ID
-from monopod.envs.policies import paper_policy
+from monopod.envs.policies import paper_policy, raibert_policy
 
 
 def best_rate(fn, seconds: float, repeat: int) -> tuple[float, list[float]]:
@@ -71,10 +73,10 @@ def single_random(env_id: str, **kw):
     return run
 
 
-def paper_actions() -> list[np.ndarray]:
-    """The paper's controller's actions over one 20 s flat-ground episode at frame skip 10."""
-    env = gym.make(ENV_ID)
-    pol = paper_policy(env)
+def policy_episode(make_policy, frame_skip: int):
+    """One 20 s flat-ground episode (reset seed 0) of a ready policy: (actions, last info)."""
+    env = gym.make(ENV_ID, frame_skip=frame_skip)
+    pol = make_policy(env)
     obs, _ = env.reset(seed=0)
     acts = []
     while True:
@@ -82,10 +84,16 @@ def paper_actions() -> list[np.ndarray]:
         acts.append(a)
         obs, _, te, tr, info = env.step(a)
         if te or tr:
-            break
-    if te:
-        raise SystemExit(f"the paper's policy fell at frame skip 10: {info['failure']}")
-    return acts
+            return acts, info
+
+
+def describe(name: str, info: dict) -> str:
+    e = info["episode"]
+    j = e["energy_per_stride_J"]
+    out = (f"{name}: {e['duration_s']:.2f} s, {e['strides']} strides, "
+           f"{e['average_speed_cm_s']:.1f} cm/s, "
+           f"{'-' if j is None else f'{j:.3f}'} J/stride")
+    return out + (f", fell: {e['failure']}" if e["fell"] else "")
 
 
 def single_replay(acts):
@@ -128,8 +136,8 @@ def vector_random(env_id: str, num_envs: int, **kw):
     return run
 
 
-def vector_replay(acts, num_envs: int):
-    envs = gym.make_vec(ENV_ID, num_envs=num_envs)
+def vector_replay(acts, num_envs: int, threads: int = 1):
+    envs = gym.make_vec(ENV_ID, num_envs=num_envs, threads=threads)
     batch = [np.tile(a, (num_envs, 1)) for a in acts]
 
     def run(seconds):
@@ -162,10 +170,15 @@ def main() -> None:
           f"{platform.python_version()}, gymnasium {gym.__version__}, mujoco "
           f"{mujoco.__version__}, numba {numba.__version__}")
     print(f"load averages at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    t0 = time.perf_counter()
-    acts = paper_actions()
-    print(f"paper's policy at frame skip 10: {len(acts)} steps (20 s) on flat ground, "
-          f"recorded in {time.perf_counter() - t0:.1f} s (compiles included)")
+    print("ready policies through the environment (flat ground, 14.5 cm/s, reset seed 0):")
+    for skip in (1, 10):
+        for pname, mk in (("paper_policy", paper_policy), ("raibert_policy", raibert_policy)):
+            acts_, info = policy_episode(mk, skip)
+            print("  " + describe(f"{pname}, frame skip {skip}", info))
+            if skip == 10 and pname == "paper_policy":
+                acts = acts_
+                if info["episode"]["fell"]:
+                    raise SystemExit("the paper's policy fell at frame skip 10: no replay")
     rows = [
         ("monopod/Hopper-v0 random, frame skip 10", single_random(ENV_ID)),
         ("monopod/Hopper-v0 hopping (paper's actions), frame skip 10", single_replay(acts)),
@@ -174,16 +187,18 @@ def main() -> None:
         (f"monopod/Hopper-v0 vector x{n} hopping", vector_replay(acts, n)),
         (f"Hopper-v5 SyncVectorEnv x{n} random", vector_random("Hopper-v5", n,
                                                                vectorization_mode="sync")),
+        (f"monopod/Hopper-v0 vector x{n} random, 2 threads", vector_random(ENV_ID, n,
+                                                                          threads=2)),
+        (f"monopod/Hopper-v0 vector x{n} hopping, 2 threads", vector_replay(acts, n, 2)),
     ]
     for _, fn in rows:  # warm-up: every compile and first call out of the timed windows
         fn(0.05)
     res = {}
-    print(f"\n{'environment':<60} {'steps/s':>10} {'per env':>10}   load")
+    print(f"\n{'environment':<60} {'steps/s':>10}   load")
     for name, fn in rows:
         rate, loads = best_rate(fn, a.seconds, a.repeat)
         res[name] = rate
-        per = rate / n if "vector" in name else rate
-        print(f"{name:<60} {rate:>10.0f} {per:>10.0f}   {max(loads):.2f}")
+        print(f"{name:<60} {rate:>10.0f}   {max(loads):.2f}")
     hop = res["Hopper-v5 random, frame skip 4"]
     hop_v = res[f"Hopper-v5 SyncVectorEnv x{n} random"]
     print("\nratios monopod / Hopper-v5 (steps per second):")

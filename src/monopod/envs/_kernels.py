@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .. import _jitcache
 from .. import terrain as tr
@@ -74,73 +74,95 @@ def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cs
     stopped to grow the event buffers. status[i]: run_chunk's status (STATUS_INACTIVE if not
     stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs among the
     step's events."""
+    for i in range(Z.shape[0]):
+        step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
+                 FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
+                 OBS, XCOM, XPREV, WPREV, OUT, status, n_td)  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def batch_step_threads(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z,
+                       IST, FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look,
+                       dx_look, OBS, XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
+    """`batch_step` with the robots shared among numba's threads (each robot's step touches
+    only its own rows)."""
+    for i in prange(Z.shape[0]):
+        step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
+                 FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
+                 OBS, XCOM, XPREV, WPREV, OUT, status, n_td)  # fmt: skip
+
+
+@njit(cache=True)
+def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST, FST,
+             CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look, OBS,
+             XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
+    """Robot i's part of `batch_step`."""
     dt = opts[core.O_DT]
     motor = opts[core.O_ACT] == core.MOTOR
-    for i in range(Z.shape[0]):
-        if not active[i]:
-            status[i] = STATUS_INACTIVE
-            if fresh:
-                for j in range(O_K0):
-                    OUT[i, j] = 0.0
-            continue
+    if not active[i]:
+        status[i] = STATUS_INACTIVE
         if fresh:
-            a0 = action[i, 0]
-            a1 = action[i, 1]
-            if not (np.isfinite(a0) and np.isfinite(a1)):
-                status[i] = STATUS_BAD_ACTION
-                continue
-            k0 = IST[i, core.S_TICK]
-            OUT[i, O_K0] = k0
-            IST[i, core.S_NEV] = 0
-            a0 = min(max(a0, -1.0), 1.0)
-            a1 = min(max(a1, -1.0), 1.0)
-            if motor:
-                T = (min(k0 + n_ticks, n_max) - k0) * dt
-                cprm[i, H_MODE] = 1.0
-                cprm[i, H_C0] = Z[i, core.IU]
-                cprm[i, H_C1] = Z[i, core.IU + 1]
-                cprm[i, H_V0] = (a0 * scale[0] - Z[i, core.IU]) / T
-                cprm[i, H_V1] = (a1 * scale[1] - Z[i, core.IU + 1]) / T
-                cprm[i, H_T0] = k0 * dt
-            else:
-                cprm[i, H_MODE] = 0.0
-                cprm[i, H_C0] = a0 * scale[0]
-                cprm[i, H_C1] = a1 * scale[1]
-        k0 = int(OUT[i, O_K0])
-        kend = min(k0 + n_ticks, n_max)
-        a, b = OFF[i], OFF[i + 1]
-        status[i] = core.run_chunk(ctrl, cprm[i], cst[i], Z[i], IST[i], FST[i], CMD[i], kend, p,
-                                   XS[a:b], ZS[a:b], TAN[i], opts, LOG[i], k0, EVT[i], EVK[i],
-                                   EVZ[i], EVI[i])  # fmt: skip
-        n = 0
-        for k in range(IST[i, core.S_NEV]):
-            if EVK[i, k] == core.K_TOUCHDOWN:
-                n += 1
-        n_td[i] = n
-        if status[i] != core.STATUS_OK:
-            continue  # resumed after the buffers grow
-        observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
-        failed = IST[i, core.S_FAIL] != 0
-        t1 = FST[i, core.F_TFAIL] if failed else IST[i, core.S_TICK] * dt
-        dur = t1 - k0 * dt
-        dur_s = dur * wts[W_TIME_S]
-        w = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
-        dw = (w - WPREV[i]) * wts[W_ENERGY_J]
-        v_cm = (XCOM[i] - XPREV[i]) / dur * wts[W_SPEED_CM] if dur > 0.0 else 0.0
-        r_speed = wts[W_SPEED] * dur_s * (1.0 - abs(v_cm - wts[W_VDES_CM]) / wts[W_VSCALE_CM])
-        r_energy = -wts[W_ENERGY] * dw
-        r_alive = wts[W_ALIVE] * dur_s
-        OUT[i, O_REWARD] = r_speed + r_energy + r_alive
-        OUT[i, O_TERM] = 1.0 if failed else 0.0
-        OUT[i, O_TRUNC] = 1.0 if (not failed and IST[i, core.S_TICK] >= n_max) else 0.0
-        OUT[i, O_R_SPEED] = r_speed
-        OUT[i, O_R_ENERGY] = r_energy
-        OUT[i, O_R_ALIVE] = r_alive
-        OUT[i, O_DUR] = dur
-        OUT[i, O_SPEED_CM] = v_cm
-        OUT[i, O_WORK_J] = dw
-        XPREV[i] = XCOM[i]
-        WPREV[i] = w
+            for j in range(O_K0):
+                OUT[i, j] = 0.0
+        return
+    if fresh:
+        a0 = action[i, 0]
+        a1 = action[i, 1]
+        if not (np.isfinite(a0) and np.isfinite(a1)):
+            status[i] = STATUS_BAD_ACTION
+            return
+        k0 = IST[i, core.S_TICK]
+        OUT[i, O_K0] = k0
+        IST[i, core.S_NEV] = 0
+        a0 = min(max(a0, -1.0), 1.0)
+        a1 = min(max(a1, -1.0), 1.0)
+        if motor:
+            T = (min(k0 + n_ticks, n_max) - k0) * dt
+            cprm[i, H_MODE] = 1.0
+            cprm[i, H_C0] = Z[i, core.IU]
+            cprm[i, H_C1] = Z[i, core.IU + 1]
+            cprm[i, H_V0] = (a0 * scale[0] - Z[i, core.IU]) / T
+            cprm[i, H_V1] = (a1 * scale[1] - Z[i, core.IU + 1]) / T
+            cprm[i, H_T0] = k0 * dt
+        else:
+            cprm[i, H_MODE] = 0.0
+            cprm[i, H_C0] = a0 * scale[0]
+            cprm[i, H_C1] = a1 * scale[1]
+    k0 = int(OUT[i, O_K0])
+    kend = min(k0 + n_ticks, n_max)
+    a, b = OFF[i], OFF[i + 1]
+    status[i] = core.run_chunk(ctrl, cprm[i], cst[i], Z[i], IST[i], FST[i], CMD[i], kend, p,
+                               XS[a:b], ZS[a:b], TAN[i], opts, LOG[i], k0, EVT[i], EVK[i],
+                               EVZ[i], EVI[i])  # fmt: skip
+    n = 0
+    for k in range(IST[i, core.S_NEV]):
+        if EVK[i, k] == core.K_TOUCHDOWN:
+            n += 1
+    n_td[i] = n
+    if status[i] != core.STATUS_OK:
+        return  # resumed after the buffers grow
+    observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+    failed = IST[i, core.S_FAIL] != 0
+    t1 = FST[i, core.F_TFAIL] if failed else IST[i, core.S_TICK] * dt
+    dur = t1 - k0 * dt
+    dur_s = dur * wts[W_TIME_S]
+    w = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
+    dw = (w - WPREV[i]) * wts[W_ENERGY_J]
+    v_cm = (XCOM[i] - XPREV[i]) / dur * wts[W_SPEED_CM] if dur > 0.0 else 0.0
+    r_speed = wts[W_SPEED] * dur_s * (1.0 - abs(v_cm - wts[W_VDES_CM]) / wts[W_VSCALE_CM])
+    r_energy = -wts[W_ENERGY] * dw
+    r_alive = wts[W_ALIVE] * dur_s
+    OUT[i, O_REWARD] = r_speed + r_energy + r_alive
+    OUT[i, O_TERM] = 1.0 if failed else 0.0
+    OUT[i, O_TRUNC] = 1.0 if (not failed and IST[i, core.S_TICK] >= n_max) else 0.0
+    OUT[i, O_R_SPEED] = r_speed
+    OUT[i, O_R_ENERGY] = r_energy
+    OUT[i, O_R_ALIVE] = r_alive
+    OUT[i, O_DUR] = dur
+    OUT[i, O_SPEED_CM] = v_cm
+    OUT[i, O_WORK_J] = dw
+    XPREV[i] = XCOM[i]
+    WPREV[i] = w
 
 
 @njit(cache=True, inline="always")
