@@ -2,6 +2,7 @@
 Hopper-v5, single and vectorized, on this machine, in one run.
 
     PYTHONPATH=src python benchmarks/bench_env.py [--seconds 2] [--repeat 3] [--num-envs 16]
+                                                  [--threads T]
 
 Rows (each the best of --repeat timed windows of about --seconds, after a warm-up that
 compiles everything; steps/s counts environment steps, summed over the sub-environments of a
@@ -17,12 +18,16 @@ vector env):
   step), uniform random actions, reset at every end;
 - vectorized: `gymnasium.make_vec("monopod/Hopper-v0", num_envs=N)` (one compiled call
   steps all N robots) with random actions (next-step autoreset) and with N copies of the
-  hopping replay, on one thread and with `threads=2` (the robots of a step shared among
-  two threads: both cores of this machine, when they are free); Hopper-v5 through
-  `make_vec(..., vectorization_mode="sync")` (Gymnasium's SyncVectorEnv; MuJoCo's
-  environments have no batched entry point).
-The ratio printed is monopod / Hopper-v5 in steps per second (target >= 1 per environment,
-more when vectorized).
+  hopping replay (`--threads T`: also with the robots of a step shared among T threads);
+  Hopper-v5 through `make_vec(..., vectorization_mode="sync")` (Gymnasium's SyncVectorEnv;
+  MuJoCo's environments have no batched entry point);
+- the random rows again at rtol 1e-6 (the integrator's tolerance, default 1e-9: events are
+  located exactly at any tolerance; see README, "What the tolerance buys"; an open-loop
+  replay of the hopping actions at another tolerance parts from the recorded episode, as
+  the gait is open-loop unstable).
+The rows take turns window after window (the machine is shared; its load is printed). The
+ratios printed are monopod / Hopper-v5 in steps per second (target >= 1 per environment,
+more when vectorized); "sim s/s" is simulated seconds per wall second.
 """
 
 from __future__ import annotations
@@ -38,16 +43,6 @@ import numpy as np
 import monopod.envs  # noqa: F401 - registers monopod/Hopper-v0
 from monopod.envs import ENV_ID
 from monopod.envs.policies import paper_policy, raibert_policy
-
-
-def best_rate(fn, seconds: float, repeat: int) -> tuple[float, list[float]]:
-    """Best steps per second over `repeat` windows; fn(seconds) -> (steps, wall)."""
-    rates, loads = [], []
-    for _ in range(repeat):
-        loads.append(os.getloadavg()[0])
-        n, wall = fn(seconds)
-        rates.append(n / wall)
-    return max(rates), loads
 
 
 def single_random(env_id: str, **kw):
@@ -96,8 +91,8 @@ def describe(name: str, info: dict) -> str:
     return out + (f", fell: {e['failure']}" if e["fell"] else "")
 
 
-def single_replay(acts):
-    env = gym.make(ENV_ID)
+def single_replay(acts, **kw):
+    env = gym.make(ENV_ID, **kw)
 
     def run(seconds):
         n = 0
@@ -136,8 +131,8 @@ def vector_random(env_id: str, num_envs: int, **kw):
     return run
 
 
-def vector_replay(acts, num_envs: int, threads: int = 1):
-    envs = gym.make_vec(ENV_ID, num_envs=num_envs, threads=threads)
+def vector_replay(acts, num_envs: int, threads: int = 1, **kw):
+    envs = gym.make_vec(ENV_ID, num_envs=num_envs, threads=threads, **kw)
     batch = [np.tile(a, (num_envs, 1)) for a in acts]
 
     def run(seconds):
@@ -161,6 +156,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=2.0, help="length of a timed window")
     ap.add_argument("--repeat", type=int, default=3, help="timed windows per row (best of)")
     ap.add_argument("--num-envs", type=int, default=16, help="sub-environments of a vector env")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="also time the vector env with this many threads (default: no)")
     a = ap.parse_args()
     import mujoco
     import numba
@@ -179,41 +176,57 @@ def main() -> None:
                 acts = acts_
                 if info["episode"]["fell"]:
                     raise SystemExit("the paper's policy fell at frame skip 10: no replay")
-    rows = [
-        ("monopod/Hopper-v0 random, frame skip 10", single_random(ENV_ID)),
-        ("monopod/Hopper-v0 hopping (paper's actions), frame skip 10", single_replay(acts)),
-        ("Hopper-v5 random, frame skip 4", single_random("Hopper-v5")),
-        (f"monopod/Hopper-v0 vector x{n} random", vector_random(ENV_ID, n)),
-        (f"monopod/Hopper-v0 vector x{n} hopping", vector_replay(acts, n)),
-        (f"Hopper-v5 SyncVectorEnv x{n} random", vector_random("Hopper-v5", n,
-                                                               vectorization_mode="sync")),
-        (f"monopod/Hopper-v0 vector x{n} random, 2 threads", vector_random(ENV_ID, n,
-                                                                          threads=2)),
-        (f"monopod/Hopper-v0 vector x{n} hopping, 2 threads", vector_replay(acts, n, 2)),
-    ]
-    for _, fn in rows:  # warm-up: every compile and first call out of the timed windows
+    rows = {
+        "M1": ("monopod/Hopper-v0 random", single_random(ENV_ID)),
+        "M2": ("monopod/Hopper-v0 hopping (paper's actions)", single_replay(acts)),
+        "M3": ("monopod/Hopper-v0 random, rtol 1e-6", single_random(ENV_ID, rtol=1e-6)),
+        "H1": ("Hopper-v5 random", single_random("Hopper-v5")),
+        "V1": (f"monopod/Hopper-v0 vector x{n} random", vector_random(ENV_ID, n)),
+        "V2": (f"monopod/Hopper-v0 vector x{n} hopping", vector_replay(acts, n)),
+        "V3": (f"monopod/Hopper-v0 vector x{n} random, rtol 1e-6",
+               vector_random(ENV_ID, n, rtol=1e-6)),
+        "H2": (f"Hopper-v5 SyncVectorEnv x{n} random",
+               vector_random("Hopper-v5", n, vectorization_mode="sync")),
+    }
+    if a.threads > 1:
+        rows["T1"] = (f"monopod/Hopper-v0 vector x{n} random, {a.threads} threads",
+                      vector_random(ENV_ID, n, threads=a.threads))
+        rows["T2"] = (f"monopod/Hopper-v0 vector x{n} hopping, {a.threads} threads",
+                      vector_replay(acts, n, threads=a.threads))
+    for _, fn in rows.values():  # warm-up: every compile and first call out of the timing
         fn(0.05)
-    res = {}
-    print(f"\n{'environment':<60} {'steps/s':>10}   load")
-    for name, fn in rows:
-        rate, loads = best_rate(fn, a.seconds, a.repeat)
-        res[name] = rate
-        print(f"{name:<60} {rate:>10.0f}   {max(loads):.2f}")
-    hop = res["Hopper-v5 random, frame skip 4"]
-    hop_v = res[f"Hopper-v5 SyncVectorEnv x{n} random"]
-    print("\nratios monopod / Hopper-v5 (steps per second):")
-    for name in res:
-        if name.startswith("monopod"):
-            ref = hop_v if "vector" in name else hop
-            print(f"  {name:<58} {res[name] / ref:5.2f} (vs Hopper-v5 "
-                  f"{'SyncVectorEnv' if 'vector' in name else 'single'})")
-    print(f"  vectorized x{n} random / Hopper-v5 single random: "
-          f"{res[f'monopod/Hopper-v0 vector x{n} random'] / hop:5.2f}")
-    print(f"  vectorized x{n} hopping / Hopper-v5 single random: "
-          f"{res[f'monopod/Hopper-v0 vector x{n} hopping'] / hop:5.2f}")
-    print(f"  vectorized / single (monopod random): "
-          f"{res[f'monopod/Hopper-v0 vector x{n} random'] / res[rows[0][0]]:5.2f}, "
-          f"(hopping): {res[f'monopod/Hopper-v0 vector x{n} hopping'] / res[rows[1][0]]:5.2f}")
+    # the rows take turns, window after window, so that each sees the machine's load alike
+    rates: dict[str, list[float]] = {k: [] for k in rows}
+    loads: dict[str, list[float]] = {k: [] for k in rows}
+    for _ in range(a.repeat):
+        for k, (_, fn) in rows.items():
+            loads[k].append(os.getloadavg()[0])
+            steps, wall = fn(a.seconds)
+            rates[k].append(steps / wall)
+    res = {k: max(v) for k, v in rates.items()}
+    print(f"\nsteps per second, best of {a.repeat} windows of {a.seconds:g} s (monopod: frame "
+          "skip 10 = 10 ms per step; Hopper-v5: frame skip 4 = 8 ms per step)")
+    print(f"{'environment':<52} {'steps/s':>9} {'sim s/s':>8}   load")
+    for k, (name, _) in rows.items():
+        dt = 0.008 if k.startswith("H") else 0.010
+        print(f"{name:<52} {res[k]:>9.0f} {res[k] * dt:>8.1f}   {max(loads[k]):.2f}")
+    print("\nratios (steps per second):")
+    for num, den, what in (
+        ("M1", "H1", "single, random / Hopper-v5 single random"),
+        ("M2", "H1", "single, hopping / Hopper-v5 single random"),
+        ("M3", "H1", "single, random at rtol 1e-6 / Hopper-v5 single random"),
+        ("V1", "H2", f"vector x{n} random / Hopper-v5 SyncVectorEnv x{n}"),
+        ("V2", "H2", f"vector x{n} hopping / Hopper-v5 SyncVectorEnv x{n}"),
+        ("V3", "H2", f"vector x{n} random at rtol 1e-6 / Hopper-v5 SyncVectorEnv x{n}"),
+        ("V1", "M1", f"vector x{n} random / monopod single random"),
+        ("V2", "M2", f"vector x{n} hopping / monopod single hopping"),
+        ("V1", "H1", f"vector x{n} random / Hopper-v5 single random"),
+        ("V2", "H1", f"vector x{n} hopping / Hopper-v5 single random"),
+        ("T1", "V1", f"{a.threads} threads / 1 thread, random"),
+        ("T2", "V2", f"{a.threads} threads / 1 thread, hopping"),
+    ):
+        if num in res:
+            print(f"  {what:<58} {res[num] / res[den]:5.2f}")
     print(f"load averages at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
