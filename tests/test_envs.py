@@ -357,3 +357,15 @@ def test_threads_share_a_batch_step_with_the_same_results():
             out.append(obs)
         runs.append(np.array(out))
     assert np.array_equal(runs[0], runs[1])
+
+
+def test_a_rough_slope_per_reset_is_make_terrains_ground_and_step_needs_a_reset():
+    env = make(sigma_cm=2.0, slope_deg=-5.0)
+    _, info = env.reset(seed=3)
+    mine = env.unwrapped.terrain
+    ref = make_terrain("rough-slope", sigma_cm=2.0, slope_deg=-5.0, seed=info["terrain_seed"])
+    assert np.array_equal(mine.xs, ref.xs) and np.array_equal(mine.zs, ref.zs)
+    assert mine.tan_slope == ref.tan_slope and mine.to_dict() == ref.to_dict()
+    env.unwrapped.batch.running[0] = False  # as after an end
+    with pytest.raises(gym.error.ResetNeeded):
+        env.unwrapped.step(np.zeros(2))

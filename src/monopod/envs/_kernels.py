@@ -229,3 +229,10 @@ def reset_one(i, z, dt, Z, Z0, IST, FST, CMD, cprm, OUT, p, XS, ZS, OFF, TAN, n_
     XPREV[i] = XCOM[i]
     WPREV[i] = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
     return gap
+
+
+@njit(cache=True)
+def add_heights(x, xs, zs, out):
+    """out[k] += the profile (xs, zs) at x[k] (`terrain.height`, no slope)."""
+    for k in range(x.shape[0]):
+        out[k] += tr.height(x[k], xs, zs, 0.0)

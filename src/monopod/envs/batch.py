@@ -33,6 +33,25 @@ MOTOR_JOINT_RANGE = (math.pi / 4.0, 0.5)
 EVENT_CAP_PER_TICK = 48  # event buffer per step: never full in practice (grown if it is)
 
 
+class _Sum(terrain_mod.Composite):
+    """`terrain.Composite` with the parts' profiles summed by a compiled loop: the same
+    breakpoints and heights (the same `terrain.height` on each), without a Python call per
+    breakpoint (a rough slope has thousands: 6 ms per new ground in Python)."""
+
+    def __post_init__(self) -> None:
+        parts: list[terrain_mod.Terrain] = []
+        for t in self.parts:
+            parts.extend(t.parts if isinstance(t, terrain_mod.Composite) else [t])
+        object.__setattr__(self, "parts", tuple(parts))
+        xs = np.unique(np.concatenate([t.xs for t in parts]))
+        zs = np.zeros_like(xs)
+        for t in parts:
+            _k.add_heights(xs, t.xs, t.zs, zs)
+        object.__setattr__(self, "tan_slope", float(sum(t.tan_slope for t in parts)))
+        object.__setattr__(self, "xs", xs)
+        object.__setattr__(self, "zs", zs)
+
+
 def _int(name: str, v, lo: int, hi: int) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
         raise ParameterError(name, v, f"must be an integer in [{lo}, {hi}]")
@@ -152,8 +171,14 @@ class HopperConfig:
         fixed = self.seed is not None or not rough  # one ground for every episode: kept
         if fixed and "terrain" in self.derived:
             return self.derived["terrain"]
-        ter = make_terrain(kind, slope_deg=self.slope_deg, sigma_cm=self.sigma_cm,
-                            seed=int(s or 0), spacing_cm=self.spacing_cm, params=self.params)
+        if kind == "rough-slope":  # as make_terrain's, summed faster
+            rough = make_terrain("rough", sigma_cm=self.sigma_cm, seed=int(s or 0),
+                                 spacing_cm=self.spacing_cm, params=self.params)
+            ter = _Sum((terrain_mod.Slope(self.slope_deg), rough))
+        else:
+            ter = make_terrain(kind, slope_deg=self.slope_deg, sigma_cm=self.sigma_cm,
+                               seed=int(s or 0), spacing_cm=self.spacing_cm,
+                               params=self.params)
         if fixed:
             self.derived["terrain"] = ter
         return ter

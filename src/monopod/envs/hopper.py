@@ -173,6 +173,8 @@ class MonopodHopperEnv(gym.Env):
 
     def step(self, action):
         b = self.batch
+        if not b.running[0]:
+            raise gym.error.ResetNeeded("the episode has ended (or not begun): call reset()")
         a = np.asarray(action, dtype=np.float64).reshape(1, 2)
         k0 = self.tick
         obs, rew, term, trunc = b.step(a)
