@@ -278,12 +278,36 @@ def test_the_vector_env_steps_like_single_envs_and_autoresets():
     assert ended_once and autoreset_checked >= 1
 
 
-def test_the_sync_vector_wrapper_of_gymnasium_works_too():
-    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="sync", slope_deg=3.0)
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_gymnasiums_own_vector_wrappers_work_too(mode):
+    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, slope_deg=3.0)
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (2, 12)
-    obs, r, te, tr, _ = venv.step(np.zeros((2, 2)))
-    assert obs.shape == (2, 12) and r.shape == (2,)
+    ours = gym.make_vec(ENV_ID, num_envs=2, slope_deg=3.0)
+    ref, _ = ours.reset(seed=0)
+    assert np.array_equal(obs, ref)  # the same seeding convention: robot i gets seed + i
+    for _ in range(5):
+        obs, r, te, tr, _ = venv.step(np.full((2, 2), 0.1))
+        ref, r_ref, *_ = ours.step(np.full((2, 2), 0.1))
+    assert np.array_equal(obs, ref) and np.array_equal(r, r_ref)
+    venv.close()
+
+
+def test_a_recorded_episode_is_a_simulation_result_that_saves_and_loads(tmp_path):
+    from monopod.simulator import SimulationResult
+
+    env = make(record=True, sigma_cm=1.0, seed=2, frame_skip=1)
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(700):
+        obs, *_ = env.step(policy(obs))
+    res = env.unwrapped.result()
+    assert res.t.size == 700 and np.allclose(np.diff(res.t), res.meta["dt"])
+    assert res.events("touchdown") and not res.failed
+    back = SimulationResult.load(res.save(tmp_path / "episode.npz"))
+    assert np.array_equal(back.q, res.q) and back.summary()["run"]["terrain"]["seed"] == 2
+    assert back.summary()["positive_motor_work_J"] == pytest.approx(
+        env.unwrapped.batch.episode_summary(0)["positive_motor_work_J"], rel=1e-12)
 
 
 def test_raibert_policy_hops_through_the_env():
