@@ -329,6 +329,7 @@ def test_raibert_policy_hops_through_the_env():
                                                               "speed_cm_s"),
     ({"friction": 0.0}, "friction"), ({"terrain_lookahead": 2.5}, "terrain_lookahead"),
     ({"render_mode": "ansi"}, "render_mode"), ({"max_episode_s": 0.0}, "max_episode_s"),
+    ({"frame_skip": 1001}, "frame_skip"),
 ])
 def test_bad_settings_are_one_error_naming_the_field(kw, field):
     from monopod.envs import MonopodHopperEnv
@@ -393,3 +394,12 @@ def test_a_rough_slope_per_reset_is_make_terrains_ground_and_step_needs_a_reset(
     env.unwrapped.batch.running[0] = False  # as after an end
     with pytest.raises(gym.error.ResetNeeded):
         env.unwrapped.step(np.zeros(2))
+
+
+def test_a_recorded_episode_longer_than_memory_is_refused_up_front():
+    from monopod.envs import MonopodHopperEnv
+
+    with pytest.raises(ParameterError) as e:
+        MonopodHopperEnv(record=True, max_episode_s=1e5)  # 23 GB of ticks
+    assert e.value.field == "max_episode_s" and "record=True" in str(e.value)
+    MonopodHopperEnv(max_episode_s=1e5)  # without the record, nothing grows with the episode

@@ -30,7 +30,9 @@ N_OBS_STATE = len(OBS_NAMES)
 # motor-level action range: the joint's working range plus the spring deflection at which
 # the actuator's limit effort is reached (hip +-45 deg, leg +-0.5 l0, the fall limits)
 MOTOR_JOINT_RANGE = (math.pi / 4.0, 0.5)
-EVENT_CAP_PER_TICK = 48  # event buffer per step: never full in practice (grown if it is)
+# event buffer per robot and step: never full in practice (grown if it is)
+EVENT_CAP_PER_TICK = 48
+EVENT_CAP_MAX = 4096
 
 
 class _Sum(terrain_mod.Composite):
@@ -97,7 +99,7 @@ class HopperConfig:
     def __post_init__(self) -> None:
         from ..control.scenarios import nearest_library_speed
         from ..gaits.library import load_library_gait
-        from ..simulator import check_friction
+        from ..simulator import check_friction, well_posed_friction
 
         check_range("sigma_cm", self.sigma_cm, 0.0, 14.5, unit="cm")
         check_range("spacing_cm", self.spacing_cm, 0.1, 290.0, unit="cm")
@@ -109,7 +111,7 @@ class HopperConfig:
             _int("seed", self.seed, 0, 2**63 - 1)
         mu = check_friction(self.friction)
         check_range("speed_cm_s", self.speed_cm_s, 0.0, 25.0, unit="cm/s")
-        _int("frame_skip", self.frame_skip, 1, 10000)
+        _int("frame_skip", self.frame_skip, 1, 1000)
         if self.action_mode not in ACTION_MODES:
             raise ParameterError("action_mode", self.action_mode, f"must be one of {ACTION_MODES}")
         _int("terrain_lookahead", self.terrain_lookahead, 0, 1000)
@@ -123,6 +125,14 @@ class HopperConfig:
 
         gait = load_library_gait(nearest_library_speed(self.speed_cm_s), family="clear4cm")
         p = gait.robot_params
+        if math.isfinite(mu) and mu > 2.0 and mu > (mu_star := well_posed_friction(p)):
+            import warnings
+
+            warnings.warn(  # as `simulate` warns
+                f"friction mu = {mu:g} is above the range in which sliding is always well "
+                f"posed for this robot (mu* = {mu_star:.2f}): a sliding foot may meet "
+                "Painleve's paradox, which ends the episode as an inconsistent contact",
+                stacklevel=3)
         u = p.units
         lim = p.tau_limits
         if self.action_mode == "force":
@@ -213,8 +223,9 @@ class HopperBatch:
 
     reset(i, terrain, state) starts robot i; step(action) advances every running robot by
     one environment step (action: (num_envs, 2) in [-1, 1]) and returns (obs, reward,
-    terminated, truncated); what else the step measured is in the `last_*` arrays and
-    `strides(i)`. A robot that ended stays put (its rows are not stepped) until reset."""
+    terminated, truncated); what else the step measured is in the `last_*` arrays,
+    `last_strides[i]` and `episode_summary(i)`. A robot that ended stays put (its rows are
+    not stepped) until reset."""
 
     def __init__(self, num_envs: int, config: HopperConfig, *, threads: int = 1) -> None:
         self.n = n = _int("num_envs", num_envs, 1, 100000)
@@ -242,7 +253,9 @@ class HopperBatch:
         self.CPRM = np.zeros((n, _k.N_HELD))
         self.CST = np.zeros((n, 1))
         self.LOG = np.zeros((n, self.skip, core.NCOL))
-        self._alloc_events(core.EV_MARGIN + EVENT_CAP_PER_TICK * self.skip)
+        cap = core.EV_MARGIN + min(EVENT_CAP_PER_TICK * self.skip, EVENT_CAP_MAX)
+        self._check_memory(cap)
+        self._alloc_events(cap)
         self.terrains: list[terrain_mod.Terrain | None] = [None] * n
         self.XS = np.zeros(n)
         self.ZS = np.zeros(n)
@@ -257,7 +270,7 @@ class HopperBatch:
         self.z0 = np.zeros((n, core.NZ))
         # last touch-down that starts a stride: t, contact x, W+ hip, W+ leg, slip, impact loss
         self.last_td = np.full((n, 6), np.nan)
-        self.episode = np.zeros((n, 4))  # strides, their W+, their |distance|, tick at start
+        self.episode = np.zeros((n, 3))  # strides, their W+, their |distance|
         self.n_look = cfg.terrain_lookahead
         self.dx_look = cfg.lookahead_spacing_cm / d["cm"]
         self.OUT = np.zeros((n, _k.N_OUT))  # per step and robot: reward, ending, terms
@@ -271,6 +284,19 @@ class HopperBatch:
                              cfg.energy_cost_weight, cfg.healthy_reward, u.time_s,
                              d["speed_cm"], u.energy_J])
         self._entry = None
+
+    def _check_memory(self, cap: int) -> None:
+        """Refuse a batch whose arrays would not fit in 80 % of the available memory."""
+        from ..simulator.recorder import EVENT_BYTES, ROW_BYTES, _gib, available_memory_bytes
+
+        per = self.skip * ROW_BYTES + cap * EVENT_BYTES + 8 * (core.NZ * 2 + 64)
+        need = self.n * per
+        avail = available_memory_bytes()
+        if avail is not None and need > 0.8 * avail:
+            raise ParameterError("num_envs", self.n, f"needs {_gib(need)} ({_gib(per)} per "
+                                 f"robot at frame_skip {self.skip}), over 80 % of the "
+                                 f"available memory ({_gib(avail)}); use at most "
+                                 f"{int(0.8 * avail // per)} robots")
 
     def _alloc_events(self, cap: int) -> None:
         n = self.n

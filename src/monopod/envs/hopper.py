@@ -105,6 +105,20 @@ class MonopodHopperEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ParameterError("render_mode", render_mode, "must be None or 'rgb_array'")
         self.config = cfg = HopperConfig(**kwargs)
+        if record:  # every tick and event kept: the simulator's memory plan, up front
+            from ..simulator.recorder import _gib, plan_memory
+
+            try:
+                plan_memory(cfg.max_episode_s, 1000.0, 1000.0)
+            except ParameterError as e:
+                plan = plan_memory(1.0, 1000.0, 1000.0)
+                longest = plan.budget_bytes / plan.bytes_per_simulated_s
+                raise ParameterError(
+                    "max_episode_s", cfg.max_episode_s,
+                    f"with record=True every tick is kept, {_gib(plan.bytes_per_simulated_s)} "
+                    f"per simulated second: at most {longest:.0f} s fit in "
+                    f"{_gib(plan.budget_bytes)} (the simulator's memory budget: "
+                    f"{plan.budget_source.replace('max_memory_mb = ', '')})") from e
         self.render_mode = render_mode
         self.batch = HopperBatch(1, cfg)
         self.observation_space = _observation_space(cfg)
