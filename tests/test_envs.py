@@ -403,3 +403,30 @@ def test_a_recorded_episode_longer_than_memory_is_refused_up_front():
         MonopodHopperEnv(record=True, max_episode_s=1e5)  # 23 GB of ticks
     assert e.value.field == "max_episode_s" and "record=True" in str(e.value)
     MonopodHopperEnv(max_episode_s=1e5)  # without the record, nothing grows with the episode
+
+
+def test_a_step_whose_events_overflow_the_buffer_resumes_where_it_stopped():
+    # the buffers grow mid-step (run_chunk stops, the batch grows them, the step resumes):
+    # the episode is the one with ample buffers, event for event
+    from monopod.envs import HopperBatch, HopperConfig
+
+    cfg = HopperConfig(reset_noise_scale=0.0, frame_skip=50)
+    ter = cfg.terrain(None)
+    small, big = HopperBatch(1, cfg), HopperBatch(1, cfg)
+    small._alloc_events(core.EV_MARGIN + 1)
+    for b in (small, big):
+        b.reset(0, ter, cfg.start_state(ter))
+    n_events = 0
+    for _ in range(40):
+        a = np.array([[0.0, 0.35]])
+        o1, r1, t1, _ = small.step(a)
+        o2, r2, t2, _ = big.step(a)
+        assert np.array_equal(o1, o2) and r1[0] == r2[0] and t1[0] == t2[0]
+        assert small.last_strides[0] == big.last_strides[0]
+        n = int(small.IST[0, core.S_NEV])
+        assert n == int(big.IST[0, core.S_NEV])
+        assert np.array_equal(small.EVT[0, :n], big.EVT[0, :n])
+        n_events += n
+        if t1[0]:
+            break
+    assert small.EVT.shape[1] > core.EV_MARGIN + 1 and n_events >= 3  # it did grow

@@ -391,13 +391,12 @@ class HopperBatch:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.n, 2):
             raise ParameterError("action", a.shape, f"must have shape ({self.n}, 2)")
+        if not np.isfinite(a).all():
+            raise ParameterError("action", a.tolist(), "must be finite numbers in [-1, 1]")
         self.action[:] = a
         act = self.running if active is None else (self.running & active)
         self._kernel(True, act)
         st = self.status
-        if st.min() == _k.STATUS_BAD_ACTION:
-            bad = np.flatnonzero(st == _k.STATUS_BAD_ACTION)
-            raise ParameterError("action", a[bad].tolist(), "must be finite numbers in [-1, 1]")
         while st.max() == core.STATUS_GROW:
             grow = st == core.STATUS_GROW
             self._grow_events()
