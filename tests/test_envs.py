@@ -430,3 +430,26 @@ def test_a_step_whose_events_overflow_the_buffer_resumes_where_it_stopped():
         if t1[0]:
             break
     assert small.EVT.shape[1] > core.EV_MARGIN + 1 and n_events >= 3  # it did grow
+
+
+def test_the_observation_is_the_documented_state():
+    from monopod.model import Monopod
+
+    env = make(sigma_cm=2.32, slope_deg=4.0, terrain_lookahead=6, lookahead_spacing_cm=5.8)
+    u = env.unwrapped
+    policy = paper_policy(env)
+    obs, _ = env.reset(seed=11)
+    for _ in range(25):
+        obs, *_ = env.step(policy(obs))
+    z = u.state
+    ter = u.terrain
+    cm = u.config.params.units.factor("length_cm")
+    foot = Monopod(u.config.params).foot(z[:5])
+    assert obs[0] == pytest.approx(z[1] - ter.height(z[0]), abs=1e-14)
+    np.testing.assert_array_equal(obs[1:4], z[2:5])
+    np.testing.assert_array_equal(obs[4:9], z[5:10])
+    np.testing.assert_array_equal(obs[9:11], z[10:12])
+    assert obs[11] == u.phase
+    ahead = [ter.height(foot[0] + j * 5.8 / cm) - ter.height(z[0]) for j in range(6)]
+    np.testing.assert_allclose(obs[12:], ahead, atol=1e-12)
+    assert obs.shape == env.observation_space.shape == (18,)
