@@ -7,9 +7,10 @@ Hopper-v5, single and vectorized, on this machine, in one run.
 Rows (each the best of --repeat timed windows of about --seconds, after a warm-up that
 compiles everything; steps/s counts environment steps, summed over the sub-environments of a
 vector env):
-- monopod random: `gymnasium.make("monopod/Hopper-v0")` (frame skip 10 = 10 ms of simulated
-  time per step, force-level action), uniform random actions, reset at every end (a random
-  policy falls within ~0.1 s, so resets are part of the cost, as for Hopper-v5);
+- monopod random: `gymnasium.make("monopod/Hopper-v0")` (its defaults: frame skip 10 = 10 ms
+  of simulated time per step, force-level action, rtol 1e-6), uniform random actions, reset
+  at every end (a random policy falls within ~0.1 s, so resets are part of the cost, as for
+  Hopper-v5);
 - monopod hopping: the same environment replaying the actions the paper's controller
   (scenario 5, `monopod.envs.policies.paper_policy`) chose at frame skip 10 on flat ground:
   the environment is deterministic, so the replay hops the same 20 s episode (stance and
@@ -21,10 +22,10 @@ vector env):
   hopping replay (`--threads T`: also with the robots of a step shared among T threads);
   Hopper-v5 through `make_vec(..., vectorization_mode="sync")` (Gymnasium's SyncVectorEnv;
   MuJoCo's environments have no batched entry point);
-- the random rows again at rtol 1e-6 (the integrator's tolerance, default 1e-9: events are
-  located exactly at any tolerance; see README, "What the tolerance buys"; an open-loop
-  replay of the hopping actions at another tolerance parts from the recorded episode, as
-  the gait is open-loop unstable).
+- the random rows again at rtol 1e-9, the simulator's default (the environment's is 1e-6:
+  events are located exactly at any tolerance; see README, "What the tolerance buys"; an
+  open-loop replay of the hopping actions at another tolerance parts from the recorded
+  episode, as the gait is open-loop unstable).
 The rows take turns window after window (the machine is shared; its load is printed). The
 ratios printed are monopod / Hopper-v5 in steps per second (target >= 1 per environment,
 more when vectorized); "sim s/s" is simulated seconds per wall second.
@@ -179,12 +180,12 @@ def main() -> None:
     rows = {
         "M1": ("monopod/Hopper-v0 random", single_random(ENV_ID)),
         "M2": ("monopod/Hopper-v0 hopping (paper's actions)", single_replay(acts)),
-        "M3": ("monopod/Hopper-v0 random, rtol 1e-6", single_random(ENV_ID, rtol=1e-6)),
+        "M3": ("monopod/Hopper-v0 random, rtol 1e-9", single_random(ENV_ID, rtol=1e-9)),
         "H1": ("Hopper-v5 random", single_random("Hopper-v5")),
         "V1": (f"monopod/Hopper-v0 vector x{n} random", vector_random(ENV_ID, n)),
         "V2": (f"monopod/Hopper-v0 vector x{n} hopping", vector_replay(acts, n)),
-        "V3": (f"monopod/Hopper-v0 vector x{n} random, rtol 1e-6",
-               vector_random(ENV_ID, n, rtol=1e-6)),
+        "V3": (f"monopod/Hopper-v0 vector x{n} random, rtol 1e-9",
+               vector_random(ENV_ID, n, rtol=1e-9)),
         "H2": (f"Hopper-v5 SyncVectorEnv x{n} random",
                vector_random("Hopper-v5", n, vectorization_mode="sync")),
     }
@@ -214,10 +215,10 @@ def main() -> None:
     for num, den, what in (
         ("M1", "H1", "single, random / Hopper-v5 single random"),
         ("M2", "H1", "single, hopping / Hopper-v5 single random"),
-        ("M3", "H1", "single, random at rtol 1e-6 / Hopper-v5 single random"),
+        ("M3", "H1", "single, random at rtol 1e-9 / Hopper-v5 single random"),
         ("V1", "H2", f"vector x{n} random / Hopper-v5 SyncVectorEnv x{n}"),
         ("V2", "H2", f"vector x{n} hopping / Hopper-v5 SyncVectorEnv x{n}"),
-        ("V3", "H2", f"vector x{n} random at rtol 1e-6 / Hopper-v5 SyncVectorEnv x{n}"),
+        ("V3", "H2", f"vector x{n} random at rtol 1e-9 / Hopper-v5 SyncVectorEnv x{n}"),
         ("V1", "M1", f"vector x{n} random / monopod single random"),
         ("V2", "M2", f"vector x{n} hopping / monopod single hopping"),
         ("V1", "H1", f"vector x{n} random / Hopper-v5 single random"),

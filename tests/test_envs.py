@@ -120,11 +120,31 @@ def _paper_through_env(n_steps, **kw):
     ({"slope_deg": -5.0}, ("slope", {"slope_deg": -5.0})),
 ])
 def test_scenario_5_through_the_env_reproduces_the_direct_run_tick_for_tick(kw, terrain):
+    # at the simulator's tolerance (rtol 1e-9, atol 1e-10) against `run_scenario` itself
     seconds = 3.0
-    env = _paper_through_env(int(seconds * 1000), **kw)
+    env = _paper_through_env(int(seconds * 1000), rtol=1e-9, **kw)
     ter = make_terrain(terrain[0], **terrain[1])
     run = run_scenario(5, terrain=ter, duration_s=seconds, speed_cm_s=14.5, friction=1.0)
-    mine, ref = env.result(), run.result
+    _same_ticks(env.result(), run.result)
+
+
+def test_scenario_5_through_the_env_at_its_default_tolerance_is_simulate_at_the_same():
+    from monopod.control.scenarios import build_controller, initial_state, scenario
+    from monopod.envs import HopperConfig
+    from monopod.simulator import simulate
+
+    env = _paper_through_env(3000)
+    cfg = env.config
+    ter = make_terrain("flat")
+    p = cfg.params
+    ctl = build_controller(scenario(5), cfg.gait, duration=4.0 / p.units.time_s,
+                           desired_speed=14.5 / p.units.factor("speed_cm"))
+    res = simulate(p, ter, ctl, duration_s=3.0, initial_state=initial_state(cfg.gait, ter),
+                   friction=1.0, rtol=HopperConfig.rtol, atol=HopperConfig.rtol / 10)
+    _same_ticks(env.result(), res)
+
+
+def _same_ticks(mine, ref):
     assert not ref.failed and not mine.failed
     assert mine.q.shape == ref.q.shape == (3000, 5)
     # the same law on the same state every tick: equal to round-off (the action is the
@@ -215,7 +235,7 @@ def test_reward_terms_are_the_simulators_accounts_and_do_not_depend_on_frame_ski
 
 
 def test_motor_level_actions_ramp_the_motors_and_the_energy_account_closes():
-    env = make(action_mode="motor", record=True, reset_noise_scale=0.0)
+    env = make(action_mode="motor", record=True, reset_noise_scale=0.0, rtol=1e-9)
     env.reset(seed=0)
     rng = np.random.default_rng(1)
     z0 = env.unwrapped.state

@@ -74,7 +74,11 @@ class HopperConfig:
     (0: none), every lookahead_spacing_cm from the foot forward; max_episode_s: the time
     limit [s]; reset_noise_scale: uniform noise on the start's y, phi, alpha, l and velocities
     (normalized units); rewards: speed_reward_weight [1/s], speed_scale_cm_s [cm/s],
-    energy_cost_weight [1/J], healthy_reward [1/s]; rtol: the integrator's tolerance.
+    energy_cost_weight [1/J], healthy_reward [1/s]; rtol: the integrator's relative
+    tolerance (atol = rtol / 10; default 1e-6, where `simulate`'s is 1e-9: events are
+    located exactly at any tolerance, and at the 1 kHz tick 1e-6 follows the 1e-12
+    trajectory to 2e-10 over 3 s, README "What the tolerance buys"; 1.3-1.7 times the steps
+    per second).
     """
 
     sigma_cm: float = 0.0
@@ -93,7 +97,7 @@ class HopperConfig:
     speed_scale_cm_s: float = 10.0
     energy_cost_weight: float = 0.2
     healthy_reward: float = 1.0
-    rtol: float = 1e-9
+    rtol: float = 1e-6
     derived: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:

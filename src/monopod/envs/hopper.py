@@ -14,7 +14,8 @@ frame_skip (default 10: 100 steps per simulated second), action_mode ("force" or
 terrain_lookahead (number of terrain heights in the observation, default 0),
 lookahead_spacing_cm (2.9), max_episode_s (time limit, 20 s), reset_noise_scale (0.005),
 speed_reward_weight (1 per s), speed_scale_cm_s (10), energy_cost_weight (0.2 per J),
-healthy_reward (1 per s), rtol (1e-9), render_mode (None or "rgb_array").
+healthy_reward (1 per s), rtol (1e-6; `simulate`'s default is 1e-9), render_mode (None or
+"rgb_array"), record (keep every tick: `result()`).
 
 Observation (float64, the package's normalized units: lengths in l0 = 29 cm, times in
 sqrt(l0/g) = 0.172 s, speeds in sqrt(g l0) = 1.687 m/s, angles in rad; not rescaled):
