@@ -2,7 +2,6 @@
 Hopper-v5, single and vectorized, on this machine, in one run.
 
     PYTHONPATH=src python benchmarks/bench_env.py [--seconds 2] [--repeat 3] [--num-envs 16]
-                                                  [--threads T]
 
 Rows (each the best of --repeat timed windows of about --seconds, after a warm-up that
 compiles everything; steps/s counts environment steps, summed over the sub-environments of a
@@ -19,9 +18,8 @@ vector env):
   step), uniform random actions, reset at every end;
 - vectorized: `gymnasium.make_vec("monopod/Hopper-v0", num_envs=N)` (one compiled call
   steps all N robots) with random actions (next-step autoreset) and with N copies of the
-  hopping replay (`--threads T`: also with the robots of a step shared among T threads);
-  Hopper-v5 through `make_vec(..., vectorization_mode="sync")` (Gymnasium's SyncVectorEnv;
-  MuJoCo's environments have no batched entry point);
+  hopping replay; Hopper-v5 through `make_vec(..., vectorization_mode="sync")`
+  (Gymnasium's SyncVectorEnv; MuJoCo's environments have no batched entry point);
 - the random rows again at rtol 1e-9, the simulator's default (the environment's is 1e-6:
   events are located exactly at any tolerance; see README, "What the tolerance buys"; an
   open-loop replay of the hopping actions at another tolerance parts from the recorded
@@ -132,8 +130,8 @@ def vector_random(env_id: str, num_envs: int, **kw):
     return run
 
 
-def vector_replay(acts, num_envs: int, threads: int = 1, **kw):
-    envs = gym.make_vec(ENV_ID, num_envs=num_envs, threads=threads, **kw)
+def vector_replay(acts, num_envs: int, **kw):
+    envs = gym.make_vec(ENV_ID, num_envs=num_envs, **kw)
     batch = [np.tile(a, (num_envs, 1)) for a in acts]
 
     def run(seconds):
@@ -157,8 +155,6 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=2.0, help="length of a timed window")
     ap.add_argument("--repeat", type=int, default=3, help="timed windows per row (best of)")
     ap.add_argument("--num-envs", type=int, default=16, help="sub-environments of a vector env")
-    ap.add_argument("--threads", type=int, default=1,
-                    help="also time the vector env with this many threads (default: no)")
     a = ap.parse_args()
     import mujoco
     import numba
@@ -189,11 +185,6 @@ def main() -> None:
         "H2": (f"Hopper-v5 SyncVectorEnv x{n} random",
                vector_random("Hopper-v5", n, vectorization_mode="sync")),
     }
-    if a.threads > 1:
-        rows["T1"] = (f"monopod/Hopper-v0 vector x{n} random, {a.threads} threads",
-                      vector_random(ENV_ID, n, threads=a.threads))
-        rows["T2"] = (f"monopod/Hopper-v0 vector x{n} hopping, {a.threads} threads",
-                      vector_replay(acts, n, threads=a.threads))
     for _, fn in rows.values():  # warm-up: every compile and first call out of the timing
         fn(0.05)
     # the rows take turns, window after window, so that each sees the machine's load alike
@@ -223,8 +214,6 @@ def main() -> None:
         ("V2", "M2", f"vector x{n} hopping / monopod single hopping"),
         ("V1", "H1", f"vector x{n} random / Hopper-v5 single random"),
         ("V2", "H1", f"vector x{n} hopping / Hopper-v5 single random"),
-        ("T1", "V1", f"{a.threads} threads / 1 thread, random"),
-        ("T2", "V2", f"{a.threads} threads / 1 thread, hopping"),
     ):
         if num in res:
             print(f"  {what:<58} {res[num] / res[den]:5.2f}")

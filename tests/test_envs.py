@@ -389,21 +389,6 @@ def test_the_batch_api_steps_many_robots_in_one_call():
     assert b.IST[:, core.S_TICK].min() > 50
 
 
-def test_threads_share_a_batch_step_with_the_same_results():
-    kw = {"sigma_cm": 1.0}
-    runs = []
-    for threads in (1, 2):
-        venv = gym.make_vec(ENV_ID, num_envs=4, threads=threads, **kw)
-        obs, _ = venv.reset(seed=5)
-        rng = np.random.default_rng(0)
-        out = [obs]
-        for _ in range(30):
-            obs, r, *_ = venv.step(rng.uniform(-0.2, 0.2, (4, 2)))
-            out.append(obs)
-        runs.append(np.array(out))
-    assert np.array_equal(runs[0], runs[1])
-
-
 def test_a_rough_slope_per_reset_is_make_terrains_ground_and_step_needs_a_reset():
     env = make(sigma_cm=2.0, slope_deg=-5.0)
     _, info = env.reset(seed=3)

@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .. import _jitcache
 from .. import terrain as tr
@@ -75,18 +75,6 @@ def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cs
     stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs among the
     step's events."""
     for i in range(Z.shape[0]):
-        step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
-                 FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
-                 OBS, XCOM, XPREV, WPREV, OUT, status, n_td)  # fmt: skip
-
-
-@njit(cache=True, parallel=True)
-def batch_step_threads(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z,
-                       IST, FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look,
-                       dx_look, OBS, XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
-    """`batch_step` with the robots shared among numba's threads (each robot's step touches
-    only its own rows)."""
-    for i in prange(Z.shape[0]):
         step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
                  FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
                  OBS, XCOM, XPREV, WPREV, OUT, status, n_td)  # fmt: skip

@@ -222,8 +222,7 @@ class HopperConfig:
 
 
 class HopperBatch:
-    """`num_envs` robots stepped together inside the compiled simulator (threads > 1: the
-    robots shared among that many of numba's threads).
+    """`num_envs` robots stepped together inside the compiled simulator.
 
     reset(i, terrain, state) starts robot i; step(action) advances every running robot by
     one environment step (action: (num_envs, 2) in [-1, 1]) and returns (obs, reward,
@@ -231,12 +230,8 @@ class HopperBatch:
     `last_strides[i]` and `episode_summary(i)`. A robot that ended stays put (its rows are
     not stepped) until reset."""
 
-    def __init__(self, num_envs: int, config: HopperConfig, *, threads: int = 1) -> None:
+    def __init__(self, num_envs: int, config: HopperConfig) -> None:
         self.n = n = _int("num_envs", num_envs, 1, 100000)
-        import numba
-
-        self.threads = _int("threads", threads, 1, numba.config.NUMBA_NUM_THREADS)
-        self._kernel_fn = _k.batch_step if self.threads == 1 else _k.batch_step_threads
         self.cfg = cfg = config
         d = cfg.derived
         self.p = cfg.params.array()
@@ -375,15 +370,11 @@ class HopperBatch:
                 self.XS, self.ZS, self.OFF, self.TAN, self.opts, self.LOG, self.EVT, self.EVK,
                 self.EVZ, self.EVI, self.n_look, self.dx_look, self.OBS, self.XCOM,
                 self._x_prev, self._w_prev, self.OUT, self.status, self.n_td)
-        if self.threads > 1:
-            import numba
-
-            numba.set_num_threads(self.threads)
         if self._entry is None:
-            self._kernel_fn(*args)
+            _k.batch_step(*args)
             # later calls skip the dispatcher's type resolution (~10 us per call; the
             # argument types never change)
-            sigs = list(self._kernel_fn.overloads.values())
+            sigs = list(_k.batch_step.overloads.values())
             self._entry = sigs[0].entry_point if len(sigs) == 1 else None
         else:
             self._entry(*args)

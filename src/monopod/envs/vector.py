@@ -30,19 +30,17 @@ STRIDE_KEYS = ("duration_s", "distance_cm", "speed_cm_s", "positive_work_J", "im
 
 
 class MonopodHopperVectorEnv(VectorEnv):
-    """`num_envs` monopods in one batch (module docstring); threads > 1 shares the robots
-    of a step among that many threads (numba's prange)."""
+    """`num_envs` monopods in one batch (module docstring)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 8, render_mode: str | None = None, threads: int = 1,
-                 **kwargs) -> None:
+    def __init__(self, num_envs: int = 8, render_mode: str | None = None, **kwargs) -> None:
         if render_mode is not None:
             raise ParameterError("render_mode", render_mode, "must be None for the vector "
                                  "environment (render a single MonopodHopperEnv)")
         kwargs.pop("max_episode_steps", None)  # the time limit is max_episode_s
         self.config = cfg = HopperConfig(**kwargs)
-        self.batch = HopperBatch(num_envs, cfg, threads=threads)
+        self.batch = HopperBatch(num_envs, cfg)
         self.num_envs = self.batch.n
         self.single_observation_space = _observation_space(cfg)
         self.single_action_space = _action_space()
