@@ -85,9 +85,7 @@ class MonopodHopperVectorEnv(VectorEnv):
         stepping = ~self._autoreset
         obs, rew, term, trunc = b.step(a, active=stepping)
         for i in np.flatnonzero(self._autoreset):
-            self._reset_one(int(i))
-        if self._autoreset.any():
-            obs = b.observe()
+            self._reset_one(int(i))  # its first observation into obs
         infos = self._infos(stepping, term | trunc)
         self._autoreset = term | trunc
         return obs.copy(), rew.copy(), term.copy(), trunc.copy(), infos
