@@ -5,6 +5,7 @@ environments, the reward terms against the simulator's accounts."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import warnings
@@ -74,6 +75,29 @@ def test_import_monopod_does_not_import_gymnasium():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_without_gymnasium_the_batch_api_works_and_registering_says_what_to_install():
+    code = """
+import sys
+sys.modules["gymnasium"] = None  # as if it were not installed
+import numpy as np
+import monopod.envs as E
+cfg = E.HopperConfig(reset_noise_scale=0.0)
+b = E.HopperBatch(2, cfg)
+ter = cfg.terrain(None)
+for i in range(2):
+    b.reset(i, ter, cfg.start_state(ter))
+print(b.step(np.zeros((2, 2)))[1].tolist())
+try:
+    E.register()
+except E.MonopodError as e:
+    print(e)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    rewards, message = out.stdout.strip().splitlines()
+    assert json.loads(rewards)[0] > 0.0 and "pip install 'monopod[envs]'" in message
 
 
 def _episode(env, seed, n_steps, action_seed):

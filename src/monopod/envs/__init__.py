@@ -25,7 +25,7 @@ _LAZY = {
     "MonopodHopperEnv": "hopper", "MonopodHopperVectorEnv": "vector",
     "paper_policy": "policies", "raibert_policy": "policies",
 }
-__all__ = ["ENV_ID", "register", *_LAZY]
+__all__ = ["ENV_ID", "MonopodError", "register", *_LAZY]
 
 
 def register() -> None:
