@@ -76,6 +76,7 @@ from gymnasium import spaces
 
 from ..simulator import core
 from ..simulator.result import FAILURES, NUMERICAL_FAILURES
+from . import _kernels as _k
 from .batch import OBS_NAMES, HopperBatch, HopperConfig
 
 __all__ = ["MonopodHopperEnv", "OBS_NAMES"]
@@ -122,6 +123,8 @@ class MonopodHopperEnv(gym.Env):
                     f"{plan.budget_source.replace('max_memory_mb = ', '')})") from e
         self.render_mode = render_mode
         self.batch = HopperBatch(1, cfg)
+        self._time_s = cfg.params.units.time_s
+        self._cm = cfg.derived["cm"]
         self.observation_space = _observation_space(cfg)
         self.action_space = _action_space()
         self.record = bool(record)
@@ -206,16 +209,17 @@ class MonopodHopperEnv(gym.Env):
 
     def _info(self, ended: bool) -> dict:
         b = self.batch
-        u = b.units
+        ts = self._time_s
         fail = int(b.IST[0, core.S_FAIL])
+        out = b.OUT[0].tolist()
         info = {
-            "t_s": self.t * u.time_s if not fail else float(b.FST[0, core.F_TFAIL] * u.time_s),
-            "x_cm": float(b.Z[0, core.IQ] * self.config.derived["cm"]),
-            "speed_cm_s": float(b.last_speed_cm_s[0]),
-            "positive_work_J": float(b.last_work_J[0]),
-            "reward_speed": float(b.last_terms[0, 0]),
-            "reward_energy": float(b.last_terms[0, 1]),
-            "reward_healthy": float(b.last_terms[0, 2]),
+            "t_s": (float(b.FST[0, core.F_TFAIL]) if fail else self.t) * ts,
+            "x_cm": float(b.Z[0, core.IQ]) * self._cm,
+            "speed_cm_s": out[_k.O_SPEED_CM],
+            "positive_work_J": out[_k.O_WORK_J],
+            "reward_speed": out[_k.O_R_SPEED],
+            "reward_energy": out[_k.O_R_ENERGY],
+            "reward_healthy": out[_k.O_R_ALIVE],
             "contact": core.CONTACT_MODES[int(b.IST[0, core.S_CONTACT])],
             "strides": b.last_strides[0],
             "failure_code": fail,
