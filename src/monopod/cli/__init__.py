@@ -35,6 +35,9 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".plot",
     ".gait",
     ".scenario",
+    ".sweep",
+    ".reproduce",
+    ".report",
 )
 
 
