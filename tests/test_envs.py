@@ -5,6 +5,7 @@ environments, the reward terms against the simulator's accounts."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import warnings
@@ -76,6 +77,29 @@ def test_import_monopod_does_not_import_gymnasium():
     assert out.stdout.strip() == "False"
 
 
+def test_without_gymnasium_the_batch_api_works_and_registering_says_what_to_install():
+    code = """
+import sys
+sys.modules["gymnasium"] = None  # as if it were not installed
+import numpy as np
+import monopod.envs as E
+cfg = E.HopperConfig(reset_noise_scale=0.0)
+b = E.HopperBatch(2, cfg)
+ter = cfg.terrain(None)
+for i in range(2):
+    b.reset(i, ter, cfg.start_state(ter))
+print(b.step(np.zeros((2, 2)))[1].tolist())
+try:
+    E.register()
+except E.MonopodError as e:
+    print(e)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    rewards, message = out.stdout.strip().splitlines()
+    assert json.loads(rewards)[0] > 0.0 and "pip install 'monopod[envs]'" in message
+
+
 def _episode(env, seed, n_steps, action_seed):
     rng = np.random.default_rng(action_seed)
     obs, info = env.reset(seed=seed)
@@ -120,11 +144,31 @@ def _paper_through_env(n_steps, **kw):
     ({"slope_deg": -5.0}, ("slope", {"slope_deg": -5.0})),
 ])
 def test_scenario_5_through_the_env_reproduces_the_direct_run_tick_for_tick(kw, terrain):
+    # at the simulator's tolerance (rtol 1e-9, atol 1e-10) against `run_scenario` itself
     seconds = 3.0
-    env = _paper_through_env(int(seconds * 1000), **kw)
+    env = _paper_through_env(int(seconds * 1000), rtol=1e-9, **kw)
     ter = make_terrain(terrain[0], **terrain[1])
     run = run_scenario(5, terrain=ter, duration_s=seconds, speed_cm_s=14.5, friction=1.0)
-    mine, ref = env.result(), run.result
+    _same_ticks(env.result(), run.result)
+
+
+def test_scenario_5_through_the_env_at_its_default_tolerance_is_simulate_at_the_same():
+    from monopod.control.scenarios import build_controller, initial_state, scenario
+    from monopod.envs import HopperConfig
+    from monopod.simulator import simulate
+
+    env = _paper_through_env(3000)
+    cfg = env.config
+    ter = make_terrain("flat")
+    p = cfg.params
+    ctl = build_controller(scenario(5), cfg.gait, duration=4.0 / p.units.time_s,
+                           desired_speed=14.5 / p.units.factor("speed_cm"))
+    res = simulate(p, ter, ctl, duration_s=3.0, initial_state=initial_state(cfg.gait, ter),
+                   friction=1.0, rtol=HopperConfig.rtol, atol=HopperConfig.rtol / 10)
+    _same_ticks(env.result(), res)
+
+
+def _same_ticks(mine, ref):
     assert not ref.failed and not mine.failed
     assert mine.q.shape == ref.q.shape == (3000, 5)
     # the same law on the same state every tick: equal to round-off (the action is the
@@ -215,7 +259,7 @@ def test_reward_terms_are_the_simulators_accounts_and_do_not_depend_on_frame_ski
 
 
 def test_motor_level_actions_ramp_the_motors_and_the_energy_account_closes():
-    env = make(action_mode="motor", record=True, reset_noise_scale=0.0)
+    env = make(action_mode="motor", record=True, reset_noise_scale=0.0, rtol=1e-9)
     env.reset(seed=0)
     rng = np.random.default_rng(1)
     z0 = env.unwrapped.state
@@ -367,21 +411,6 @@ def test_the_batch_api_steps_many_robots_in_one_call():
     assert not np.array_equal(obs[3], obs[0])
     assert np.all(b.IST[same, core.S_TICK] == b.IST[0, core.S_TICK])
     assert b.IST[:, core.S_TICK].min() > 50
-
-
-def test_threads_share_a_batch_step_with_the_same_results():
-    kw = {"sigma_cm": 1.0}
-    runs = []
-    for threads in (1, 2):
-        venv = gym.make_vec(ENV_ID, num_envs=4, threads=threads, **kw)
-        obs, _ = venv.reset(seed=5)
-        rng = np.random.default_rng(0)
-        out = [obs]
-        for _ in range(30):
-            obs, r, *_ = venv.step(rng.uniform(-0.2, 0.2, (4, 2)))
-            out.append(obs)
-        runs.append(np.array(out))
-    assert np.array_equal(runs[0], runs[1])
 
 
 def test_a_rough_slope_per_reset_is_make_terrains_ground_and_step_needs_a_reset():

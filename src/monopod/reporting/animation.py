@@ -79,8 +79,9 @@ def frame_count(start_s: float, end_s: float, fps: float, speedup: float) -> int
 
 class Stage:
     """The drawing of `monopod animate`: the figure (800 x 450, axes in cm), its artists and
-    `pose(...)`, which draws the hopper in one state (used frame by frame by `Scene` and per
-    `render()` by the Gymnasium environment, `monopod.envs`)."""
+    `pose(...)`, which draws the hopper (`hopper_pose`) in one state on its terrain,
+    following it. `Scene` draws the frames of a result with it, the Gymnasium environment
+    (`monopod.envs`) its `render()` frames."""
 
     def __init__(self, params, terrain, title: str, *, window: float = 4.2) -> None:
         u = params.units
@@ -115,13 +116,15 @@ class Stage:
         """Draw the hopper at q (normalized), motor positions u, forward speed xd
         (normalized), contact mode (0 flight, 1 stick, 2 slide) at time t_s [s], with the
         foot path `feet_cm` (k x 2, cm); returns the artists."""
-        cm, p, window, ter = self.cm, self.params, self.window, self.terrain
+        cm, window, ter = self.cm, self.window, self.terrain
         x = float(q[0])
-        g = hopper_pose(q, u, p.alpha0)
-        for ln, key in ((self.body_ln, "body"), (self.thigh_ln, "thigh"),
-                        (self.shank_ln, "shank"), (self.spring_ln, "leg_spring"),
-                        (self.hip_spring_ln, "hip_spring")):
-            ln.set_data(g[key][:, 0] * cm, g[key][:, 1] * cm)
+        g = hopper_pose(q, u, self.params.alpha0)
+        self.body_ln.set_data(g["body"][:, 0] * cm, g["body"][:, 1] * cm)
+        self.thigh_ln.set_data(g["thigh"][:, 0] * cm, g["thigh"][:, 1] * cm)
+        self.shank_ln.set_data(g["shank"][:, 0] * cm, g["shank"][:, 1] * cm)
+        z = g["leg_spring"] * cm
+        self.spring_ln.set_data(z[:, 0], z[:, 1])
+        self.hip_spring_ln.set_data(g["hip_spring"][:, 0] * cm, g["hip_spring"][:, 1] * cm)
         ft = g["foot"]
         self.foot_pt.set_data([ft[0] * cm], [ft[1] * cm])
         x0, x1 = x - window / 2, x + window / 2
