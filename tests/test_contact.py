@@ -13,7 +13,15 @@ from scipy.integrate import solve_ivp
 
 from monopod import Monopod, RobotParams, terrain
 from monopod.control.raibert import raibert_hopper
-from monopod.simulator import State, contact, core, energy_account, passive, simulate
+from monopod.simulator import (
+    PythonController,
+    State,
+    contact,
+    core,
+    energy_account,
+    passive,
+    simulate,
+)
 
 P = RobotParams.reference()
 M = Monopod(P)
@@ -49,6 +57,93 @@ def test_mode_at_rest_on_a_slope_is_stick_iff_tan_theta_le_mu(mu):
             lt, ln = r.lam[0]
             assert lt == pytest.approx(mu * ln, rel=1e-12)  # on the cone's edge, uphill
             assert M.foot(r.q[-1])[0] < M.foot(r.q[0])[0] - 1e-6  # the foot slides downhill
+
+
+def _stick_force(q, qd, tau):
+    """The pinned foot's force and q'' by a dense KKT solve of M q'' - Jc^T lam = S^T tau - h,
+    Jc q'' = -Jc' q' (Monopod's public API only, not the simulator's contact code)."""
+    J = M.contact_jacobian(q)
+    K = np.zeros((7, 7))
+    K[:5, :5] = M.mass_matrix(q)
+    K[:5, 5:] = -J.T
+    K[5:, :5] = J
+    rhs = np.concatenate([np.r_[0, 0, 0, tau] - M.bias(q, qd), -M.contact_jacobian_dot_qd(q, qd)])
+    sol = np.linalg.solve(K, rhs)
+    return sol[5:], sol[:5]
+
+
+_ZENO_AT_TICK = (
+    "core.advance_interval: at a control tick whose stick force lies on the cone's edge "
+    "within round-off (event value <= 0 but above -MARGIN_TOL), settle keeps STICK by the "
+    "rates while _mode_broken still reports the cone broken: 16 re-selections, FAIL_ZENO"
+)
+
+
+@pytest.mark.parametrize(
+    ("edge", "demand"),
+    [(+1, "grows"), (-1, "grows"),
+     pytest.param(+1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK)),
+     pytest.param(-1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK))],
+)  # fmt: skip
+def test_switching_point_on_the_cone_edge_is_decided_by_the_friction_demand_rate(edge, demand):
+    """A foot at rest whose stick force lies on an edge of the friction cone: stick and slide
+    are both admissible at this instant (both margins vanish) and the next derivative decides.
+    Physics, computed here without the simulator: the stick force lam(t) along the pinned
+    flow; if the friction demand |lam_t| / lam_n grows, the stick force would leave the cone at
+    once, so the foot slides (the way friction resists: against lam_t); if it shrinks, the
+    force moves into the cone and the foot sticks. The state: the body pitching and the leg
+    extending over a foot at rest, under a constant force-level command. Reversing q' keeps
+    lam(0) (it depends on q' quadratically) and reverses lam'(0): the same slope and mu give
+    both cases."""
+    mu = 0.5
+    tau = np.array([0.05, 1.0])  # hip torque, leg force [m0 g l0, m0 g]
+    q = np.array([0.0, 1.0, 0.1, -0.1, 1.0])
+    J = M.contact_jacobian(q)
+    v = np.array([0.0, 0.0, 0.8, -0.5, 0.3])
+    v = v - np.linalg.pinv(J) @ (J @ v)  # the foot at rest
+    lam, _ = _stick_force(q, v, tau)
+    # the terrain whose cone has lam on its right (edge +1: n + mu t) or left (n - mu t) edge
+    a = edge * math.atan(mu)
+    lh = lam / np.linalg.norm(lam)
+    n = np.array([math.cos(a) * lh[0] - math.sin(a) * lh[1],
+                  math.sin(a) * lh[0] + math.cos(a) * lh[1]])  # fmt: skip
+    ter = terrain.Slope(math.degrees(math.atan2(-n[0], n[1])))
+    n = ter.normal(0.0)
+    t = np.array([n[1], -n[0]])
+    ratio0 = (lam @ t) / (lam @ n)
+    assert ratio0 == pytest.approx(edge * mu, rel=1e-12)
+    # the rate of the demand along the stick flow, for +q' and -q'
+    rates = {}
+    for sgn in (1.0, -1.0):
+        l0, qdd = _stick_force(q, sgn * v, tau)
+        hstep = 1e-6
+        l1, _ = _stick_force(q + hstep * sgn * v, sgn * v + hstep * qdd, tau)
+        rates[sgn] = (abs(l1 @ t) / (l1 @ n) - abs(l0 @ t) / (l0 @ n)) / hstep
+    assert rates[1.0] == pytest.approx(-rates[-1.0], rel=1e-4) and abs(rates[1.0]) > 0.05
+    sgn = max(rates, key=rates.get) if demand == "grows" else min(rates, key=rates.get)
+    # mu a relative 1e-12 off the edge, far inside MARGIN_TOL (a switching point), on the
+    # side where the sign of the margins alone would choose the other mode
+    mu_run = abs(ratio0) * (1.0 + 1e-12 if demand == "grows" else 1.0 - 1e-12)
+    qq = q.copy()
+    f = M.foot(q)
+    qq[1] += ter.height(f[0]) - f[1]  # put the foot on the slope
+    st = State(q=tuple(qq), qd=tuple(sgn * v), phase="stance")
+    ctl = PythonController(lambda *_: np.array([tau[0], tau[1], 0.0, 0.0]), "force")
+    r = simulate(P, ter, ctl, duration=0.05, initial_state=st, friction=mu_run)
+    assert not r.failed, r.failure_reason
+    if demand == "grows":
+        slides = r.events("slide")
+        assert slides and slides[0]["t"] < 1e-9  # at once
+        s = -edge  # friction pushes along +edge t: the foot slides the other way
+        assert slides[0]["info"][5] == 2 * s
+        assert set(r.contact[1:]) == {core.SLIDE}
+        lt, ln = r.lam[-1]
+        assert lt == pytest.approx(-s * mu_run * ln, rel=1e-9)  # on the cone's edge
+        assert s * (M.foot(r.q[-1]) - M.foot(r.q[0])) @ t > 1e-9
+    else:
+        assert not r.events("slide") and set(r.contact) == {core.STICK}
+        lt, ln = r.lam[-1]
+        assert abs(lt) / ln < mu_run - 1e-4  # the force went into the cone
 
 
 def _slide_rhs_independent(mu, nrm, u):
