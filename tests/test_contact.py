@@ -146,6 +146,89 @@ def test_switching_point_on_the_cone_edge_is_decided_by_the_friction_demand_rate
         assert abs(lt) / ln < mu_run - 1e-4  # the force went into the cone
 
 
+def _free_foot_bias(q, qd, J, Mi):
+    """The foot's acceleration at zero torque and zero contact force: Jc M^-1 (-h) + Jc' q'."""
+    return J @ Mi @ -M.bias(q, qd) + M.contact_jacobian_dot_qd(q, qd)
+
+
+def _switching_points(rng, n):
+    """Random switching points of a foot at rest (body moving over it, random torques) for mu
+    in the well-posed range: the stick force on an edge of the cone (the terrain chosen so),
+    or lambda = 0 (the torques chosen so that the free foot does not accelerate, b = 0);
+    and lambda = 0 under a sliding foot (n.b = 0 by the leg force)."""
+    Sa = np.eye(5)[:, 3:5]
+    for _ in range(n):
+        q = np.array([0.0, 1.0, rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6),
+                      rng.uniform(0.7, 1.2)])  # fmt: skip
+        mu = float(rng.choice([0.3, 1.0, 2.0]))
+        J = M.contact_jacobian(q)
+        Mi = np.linalg.inv(M.mass_matrix(q))
+        W, Bt = J @ Mi @ J.T, J @ Mi @ Sa
+        v = rng.normal(0, 0.7, 5)
+        v -= np.linalg.pinv(J) @ (J @ v)  # the foot at rest
+        kind = rng.integers(3)
+        if kind == 0:  # the stick force on a cone edge
+            tau = rng.normal(0, 0.3, 2)
+            lam = -np.linalg.solve(W, _free_foot_bias(q, v, J, Mi) + Bt @ tau)
+            a = rng.choice([-1, 1]) * math.atan(mu)  # n: lam turned by -+atan(mu)
+            th = -(math.atan2(lam[0], lam[1]) - a)
+            if abs(th) < 1.2:
+                yield "edge", q, v, tau, mu, 0, th
+        elif kind == 1:  # lambda = 0 at rest
+            tau = np.linalg.solve(Bt, -_free_foot_bias(q, v, J, Mi))
+            yield "lambda=0", q, v, tau, mu, 0, rng.uniform(-0.6, 0.6)
+        else:  # lambda = 0 under a sliding foot: n.b = 0
+            th = rng.uniform(-0.6, 0.6)
+            nrm = np.array([-math.sin(th), math.cos(th)])
+            vt = rng.choice([-1, 1]) * rng.uniform(0.05, 0.5)
+            qd = v + np.linalg.pinv(J) @ (np.array([nrm[1], -nrm[0]]) * vt)
+            t_a = rng.normal(0, 0.3)
+            t_l = -(nrm @ (_free_foot_bias(q, qd, J, Mi) + Bt[:, 0] * t_a)) / (nrm @ Bt[:, 1])
+            yield "sliding lambda=0", q, qd, np.array([t_a, t_l]), mu, int(np.sign(vt)), th
+
+
+def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
+    """At a switching point the tied candidates share one contact force (the stick force on
+    the cone's edge is that edge's sliding force; a lift-off has lambda = 0), so their flows
+    agree to first order and the margins' rates are the margins of one next-order problem,
+    which below mu* has one solution: exactly one tied candidate's margin rises, and the
+    selection takes it (the rate rule, not the order of the candidates or the vanishing
+    margins: every candidate rises somewhere)."""
+    p = P.array()
+    ws = core.workspace()
+    ws0, sc = ws[0], ws[18]
+    tau_s, ud_s, b_s = sc[0:2], sc[2:4], sc[11:13]
+    xs = zs = np.zeros(1)
+    g = np.empty(contact.N_G)
+    chosen = {}
+    rng = np.random.default_rng(7)
+    for kind, q, qd, tau, mu, mv, th in _switching_points(rng, 600):
+        contact.segment_geometry(0, mu, xs, zs, math.tan(th), g)
+        cmd = np.array([tau[0], tau[1], 0.0, 0.0])
+        u = np.zeros(2)
+        rates = {}
+        for c in range(4):
+            sgn = (0, g[contact.G_SA], g[contact.G_SB], 0)[c]
+            if (c == contact.C_STICK and mv) or (mv and sgn and sgn != mv):
+                continue
+            m = contact._margin(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, ws0, tau_s, ud_s, b_s)
+            if abs(m) <= 1e-12:  # tied (the others are clearly inadmissible)
+                rates[c] = contact._margin_rate(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, m,
+                                                ws0, sc)  # fmt: skip
+            else:
+                assert m < -1e-6, (kind, c, m)
+        assert len(rates) >= 2, (kind, rates)
+        rising = [c for c, r in rates.items() if r > 1e-6]
+        assert len(rising) == 1 and all(r < -1e-6 for c, r in rates.items() if c != rising[0])
+        got = contact.choose_mode(q, qd, u, cmd, 0, p, mu, mv, g, ws0, sc)
+        assert got == rising[0], (kind, rates, got)
+        chosen.setdefault(kind, set()).add(got)
+    assert chosen["edge"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B}
+    assert chosen["lambda=0"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B,
+                                  contact.C_FLIGHT}  # fmt: skip
+    assert chosen["sliding lambda=0"] == {contact.C_SLIDE_A, contact.C_SLIDE_B, contact.C_FLIGHT}
+
+
 def _slide_rhs_independent(mu, nrm, u):
     """Sliding on a plane of normal n by a dense 6x6 solve of M q'' - Jc^T d lam_n = S^T tau - h,
     n^T (Jc q'' + Jc' q') = 0, written from the SPEC's equations with Monopod's public API."""
