@@ -13,7 +13,15 @@ from scipy.integrate import solve_ivp
 
 from monopod import Monopod, RobotParams, terrain
 from monopod.control.raibert import raibert_hopper
-from monopod.simulator import State, contact, core, energy_account, passive, simulate
+from monopod.simulator import (
+    PythonController,
+    State,
+    contact,
+    core,
+    energy_account,
+    passive,
+    simulate,
+)
 
 P = RobotParams.reference()
 M = Monopod(P)
@@ -49,6 +57,176 @@ def test_mode_at_rest_on_a_slope_is_stick_iff_tan_theta_le_mu(mu):
             lt, ln = r.lam[0]
             assert lt == pytest.approx(mu * ln, rel=1e-12)  # on the cone's edge, uphill
             assert M.foot(r.q[-1])[0] < M.foot(r.q[0])[0] - 1e-6  # the foot slides downhill
+
+
+def _stick_force(q, qd, tau):
+    """The pinned foot's force and q'' by a dense KKT solve of M q'' - Jc^T lam = S^T tau - h,
+    Jc q'' = -Jc' q' (Monopod's public API only, not the simulator's contact code)."""
+    J = M.contact_jacobian(q)
+    K = np.zeros((7, 7))
+    K[:5, :5] = M.mass_matrix(q)
+    K[:5, 5:] = -J.T
+    K[5:, :5] = J
+    rhs = np.concatenate([np.r_[0, 0, 0, tau] - M.bias(q, qd), -M.contact_jacobian_dot_qd(q, qd)])
+    sol = np.linalg.solve(K, rhs)
+    return sol[5:], sol[:5]
+
+
+_ZENO_AT_TICK = (
+    "core.advance_interval: at a control tick whose stick force lies on the cone's edge "
+    "within round-off (event value <= 0 but above -MARGIN_TOL), settle keeps STICK by the "
+    "rates while _mode_broken still reports the cone broken: 16 re-selections, FAIL_ZENO"
+)
+
+
+@pytest.mark.parametrize(
+    ("edge", "demand"),
+    [(+1, "grows"), (-1, "grows"),
+     pytest.param(+1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK)),
+     pytest.param(-1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK))],
+)  # fmt: skip
+def test_switching_point_on_the_cone_edge_is_decided_by_the_friction_demand_rate(edge, demand):
+    """A foot at rest whose stick force lies on an edge of the friction cone: stick and slide
+    are both admissible at this instant (both margins vanish) and the next derivative decides.
+    Physics, computed here without the simulator: the stick force lam(t) along the pinned
+    flow; if the friction demand |lam_t| / lam_n grows, the stick force would leave the cone at
+    once, so the foot slides (the way friction resists: against lam_t); if it shrinks, the
+    force moves into the cone and the foot sticks. The state: the body pitching and the leg
+    extending over a foot at rest, under a constant force-level command. Reversing q' keeps
+    lam(0) (it depends on q' quadratically) and reverses lam'(0): the same slope and mu give
+    both cases."""
+    mu = 0.5
+    tau = np.array([0.05, 1.0])  # hip torque, leg force [m0 g l0, m0 g]
+    q = np.array([0.0, 1.0, 0.1, -0.1, 1.0])
+    J = M.contact_jacobian(q)
+    v = np.array([0.0, 0.0, 0.8, -0.5, 0.3])
+    v = v - np.linalg.pinv(J) @ (J @ v)  # the foot at rest
+    lam, _ = _stick_force(q, v, tau)
+    # the terrain whose cone has lam on its right (edge +1: n + mu t) or left (n - mu t) edge
+    a = edge * math.atan(mu)
+    lh = lam / np.linalg.norm(lam)
+    n = np.array([math.cos(a) * lh[0] - math.sin(a) * lh[1],
+                  math.sin(a) * lh[0] + math.cos(a) * lh[1]])  # fmt: skip
+    ter = terrain.Slope(math.degrees(math.atan2(-n[0], n[1])))
+    n = ter.normal(0.0)
+    t = np.array([n[1], -n[0]])
+    ratio0 = (lam @ t) / (lam @ n)
+    assert ratio0 == pytest.approx(edge * mu, rel=1e-12)
+    # the rate of the demand along the stick flow, for +q' and -q'
+    rates = {}
+    for sgn in (1.0, -1.0):
+        l0, qdd = _stick_force(q, sgn * v, tau)
+        hstep = 1e-6
+        l1, _ = _stick_force(q + hstep * sgn * v, sgn * v + hstep * qdd, tau)
+        rates[sgn] = (abs(l1 @ t) / (l1 @ n) - abs(l0 @ t) / (l0 @ n)) / hstep
+    assert rates[1.0] == pytest.approx(-rates[-1.0], rel=1e-4) and abs(rates[1.0]) > 0.05
+    sgn = max(rates, key=rates.get) if demand == "grows" else min(rates, key=rates.get)
+    # mu a relative 1e-12 off the edge, far inside MARGIN_TOL (a switching point), on the
+    # side where the sign of the margins alone would choose the other mode
+    mu_run = abs(ratio0) * (1.0 + 1e-12 if demand == "grows" else 1.0 - 1e-12)
+    qq = q.copy()
+    f = M.foot(q)
+    qq[1] += ter.height(f[0]) - f[1]  # put the foot on the slope
+    st = State(q=tuple(qq), qd=tuple(sgn * v), phase="stance")
+    ctl = PythonController(lambda *_: np.array([tau[0], tau[1], 0.0, 0.0]), "force")
+    r = simulate(P, ter, ctl, duration=0.05, initial_state=st, friction=mu_run)
+    assert not r.failed, r.failure_reason
+    if demand == "grows":
+        slides = r.events("slide")
+        assert slides and slides[0]["t"] < 1e-9  # at once
+        s = -edge  # friction pushes along +edge t: the foot slides the other way
+        assert slides[0]["info"][5] == 2 * s
+        assert set(r.contact[1:]) == {core.SLIDE}
+        lt, ln = r.lam[-1]
+        assert lt == pytest.approx(-s * mu_run * ln, rel=1e-9)  # on the cone's edge
+        assert s * (M.foot(r.q[-1]) - M.foot(r.q[0])) @ t > 1e-9
+    else:
+        assert not r.events("slide") and set(r.contact) == {core.STICK}
+        lt, ln = r.lam[-1]
+        assert abs(lt) / ln < mu_run - 1e-4  # the force went into the cone
+
+
+def _free_foot_bias(q, qd, J, Mi):
+    """The foot's acceleration at zero torque and zero contact force: Jc M^-1 (-h) + Jc' q'."""
+    return J @ Mi @ -M.bias(q, qd) + M.contact_jacobian_dot_qd(q, qd)
+
+
+def _switching_points(rng, n):
+    """Random switching points of a foot at rest (body moving over it, random torques) for mu
+    in the well-posed range: the stick force on an edge of the cone (the terrain chosen so),
+    or lambda = 0 (the torques chosen so that the free foot does not accelerate, b = 0);
+    and lambda = 0 under a sliding foot (n.b = 0 by the leg force)."""
+    Sa = np.eye(5)[:, 3:5]
+    for _ in range(n):
+        q = np.array([0.0, 1.0, rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6),
+                      rng.uniform(0.7, 1.2)])  # fmt: skip
+        mu = float(rng.choice([0.3, 1.0, 2.0]))
+        J = M.contact_jacobian(q)
+        Mi = np.linalg.inv(M.mass_matrix(q))
+        W, Bt = J @ Mi @ J.T, J @ Mi @ Sa
+        v = rng.normal(0, 0.7, 5)
+        v -= np.linalg.pinv(J) @ (J @ v)  # the foot at rest
+        kind = rng.integers(3)
+        if kind == 0:  # the stick force on a cone edge
+            tau = rng.normal(0, 0.3, 2)
+            lam = -np.linalg.solve(W, _free_foot_bias(q, v, J, Mi) + Bt @ tau)
+            a = rng.choice([-1, 1]) * math.atan(mu)  # n: lam turned by -+atan(mu)
+            th = -(math.atan2(lam[0], lam[1]) - a)
+            if abs(th) < 1.2:
+                yield "edge", q, v, tau, mu, 0, th
+        elif kind == 1:  # lambda = 0 at rest
+            tau = np.linalg.solve(Bt, -_free_foot_bias(q, v, J, Mi))
+            yield "lambda=0", q, v, tau, mu, 0, rng.uniform(-0.6, 0.6)
+        else:  # lambda = 0 under a sliding foot: n.b = 0
+            th = rng.uniform(-0.6, 0.6)
+            nrm = np.array([-math.sin(th), math.cos(th)])
+            vt = rng.choice([-1, 1]) * rng.uniform(0.05, 0.5)
+            qd = v + np.linalg.pinv(J) @ (np.array([nrm[1], -nrm[0]]) * vt)
+            t_a = rng.normal(0, 0.3)
+            t_l = -(nrm @ (_free_foot_bias(q, qd, J, Mi) + Bt[:, 0] * t_a)) / (nrm @ Bt[:, 1])
+            yield "sliding lambda=0", q, qd, np.array([t_a, t_l]), mu, int(np.sign(vt)), th
+
+
+def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
+    """At a switching point the tied candidates share one contact force (the stick force on
+    the cone's edge is that edge's sliding force; a lift-off has lambda = 0), so their flows
+    agree to first order and the margins' rates are the margins of one next-order problem,
+    which below mu* has one solution: exactly one tied candidate's margin rises, and the
+    selection takes it (the rate rule, not the order of the candidates or the vanishing
+    margins: every candidate rises somewhere)."""
+    p = P.array()
+    ws = core.workspace()
+    ws0, sc = ws[0], ws[18]
+    tau_s, ud_s, b_s = sc[0:2], sc[2:4], sc[11:13]
+    xs = zs = np.zeros(1)
+    g = np.empty(contact.N_G)
+    chosen = {}
+    rng = np.random.default_rng(7)
+    for kind, q, qd, tau, mu, mv, th in _switching_points(rng, 600):
+        contact.segment_geometry(0, mu, xs, zs, math.tan(th), g)
+        cmd = np.array([tau[0], tau[1], 0.0, 0.0])
+        u = np.zeros(2)
+        rates = {}
+        for c in range(4):
+            sgn = (0, g[contact.G_SA], g[contact.G_SB], 0)[c]
+            if (c == contact.C_STICK and mv) or (mv and sgn and sgn != mv):
+                continue
+            m = contact._margin(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, ws0, tau_s, ud_s, b_s)
+            if abs(m) <= 1e-12:  # tied (the others are clearly inadmissible)
+                rates[c] = contact._margin_rate(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, m,
+                                                ws0, sc)  # fmt: skip
+            else:
+                assert m < -1e-6, (kind, c, m)
+        assert len(rates) >= 2, (kind, rates)
+        rising = [c for c, r in rates.items() if r > 1e-6]
+        assert len(rising) == 1 and all(r < -1e-6 for c, r in rates.items() if c != rising[0])
+        got = contact.choose_mode(q, qd, u, cmd, 0, p, mu, mv, g, ws0, sc)
+        assert got == rising[0], (kind, rates, got)
+        chosen.setdefault(kind, set()).add(got)
+    assert chosen["edge"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B}
+    assert chosen["lambda=0"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B,
+                                  contact.C_FLIGHT}  # fmt: skip
+    assert chosen["sliding lambda=0"] == {contact.C_SLIDE_A, contact.C_SLIDE_B, contact.C_FLIGHT}
 
 
 def _slide_rhs_independent(mu, nrm, u):
