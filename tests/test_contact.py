@@ -72,18 +72,11 @@ def _stick_force(q, qd, tau):
     return sol[5:], sol[:5]
 
 
-_ZENO_AT_TICK = (
-    "core.advance_interval: at a control tick whose stick force lies on the cone's edge "
-    "within round-off (event value <= 0 but above -MARGIN_TOL), settle keeps STICK by the "
-    "rates while _mode_broken still reports the cone broken: 16 re-selections, FAIL_ZENO"
-)
-
-
 @pytest.mark.parametrize(
     ("edge", "demand"),
-    [(+1, "grows"), (-1, "grows"),
-     pytest.param(+1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK)),
-     pytest.param(-1, "shrinks", marks=pytest.mark.xfail(strict=True, reason=_ZENO_AT_TICK))],
+    # (the "shrinks" cases once ended as FAIL_ZENO: advance_interval re-selected the kept
+    # stick 16 times at a tick whose cone value was <= 0 by round-off)
+    [(+1, "grows"), (-1, "grows"), (+1, "shrinks"), (-1, "shrinks")],
 )  # fmt: skip
 def test_switching_point_on_the_cone_edge_is_decided_by_the_friction_demand_rate(edge, demand):
     """A foot at rest whose stick force lies on an edge of the friction cone: stick and slide
@@ -453,3 +446,22 @@ def test_a_jammed_wedge_lets_go_when_the_free_foot_clears_both_segments():
         else:  # pushed in by its weight: held in the wedge
             assert "liftoff" not in kinds, kinds
             assert np.allclose(M.foot(r.q[-1]), (x0, z0), atol=1e-9)
+
+
+def test_a_sliding_foot_stays_on_its_segments_line_to_round_off():
+    # the slide flow holds the foot on the line only to the integrator's tolerance; each
+    # accepted step projects it back (positions and velocities), so at a loose tolerance the
+    # foot still stays on the line to round-off
+    mu, deg = 0.5, 35.0
+    st, ter = standing_on_slope(deg)
+    r = simulate(P, ter, passive(st.u), duration=0.6, initial_state=st, friction=mu,
+                 rtol=1e-5, atol=1e-6)
+    k = r.contact == core.SLIDE
+    assert k.sum() > 50
+    n = ter.normal(0.3)
+    feet = np.array([M.foot(q) for q in r.q[k]])
+    gap = (feet[:, 0] - 0.3) * n[0] + (feet[:, 1] - ter.height(0.3)) * n[1]
+    assert np.abs(gap).max() < 1e-12
+    vn = np.array([n @ (M.contact_jacobian(q) @ qd) for q, qd in zip(r.q[k], r.qd[k],
+                                                                      strict=True)])
+    assert np.abs(vn).max() < 1e-12

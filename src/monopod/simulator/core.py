@@ -626,11 +626,16 @@ def advance_interval(
     n_switch = 0
     while _mode_broken(contact, g0):
         # the new command changes the contact force at once: the mode it admits from here
+        prev = contact
         contact = _switch(EV_CONE_R, z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
                           ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+        if contact == prev:
+            # a force on the mode's boundary that the rates keep in it (the friction demand
+            # falls): the boundary's value is <= 0 by round-off only and rises from here
+            break
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
             _fail(FAIL_ZENO, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
