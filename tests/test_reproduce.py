@@ -105,7 +105,8 @@ def test_figure_data(study):
         assert k in f4
     assert f4["q"].shape == f4["q_des"].shape == (f4["t"].size, 5)
     n = f4["stride_t_start"].size
-    assert n >= 3 and f4["stride_energy_J"].shape == f4["speed_cm_s"].shape == (n,)
+    assert n >= 3 and f4["stride_energy_J"].shape == f4["stride_speed_cm_s"].shape == (n,)
+    assert f4["speed_cm_s"].shape == () and 10 < float(f4["speed_cm_s"]) < 20
     assert float(f4["gait_energy_J"]) == pytest.approx(0.555, abs=0.01)  # clear4cm 14.5
     assert float(f4["desired_speed_cm_s"]) == pytest.approx(14.5)
     f5 = pq.read_table(out / "fig5.parquet").to_pylist()

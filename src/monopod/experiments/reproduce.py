@@ -61,29 +61,34 @@ ANIMATION_SIGMA_CM = 1.0
 ANIMATION_S = 10.0
 FIG4_WINDOW_S = 3.0
 
-PAPER: dict[str, dict[str, str]] = {  # Table I of the paper (no friction limit modelled)
-    "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
-    "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
-    "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
-                        "5": "-35 to 15 deg"},
-    "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
-                      "5": "about 14.5 cm/s"},
-    "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
-    "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
-                            "5": "4.21 J (optimal gait 3.16 J)"},
-}
+try:  # the paper's cells and the row labels: one source with the report, when installed
+    from ..reporting.study import LABELS
+    from ..reporting.study import PAPER_TABLE1 as PAPER
+except ImportError:
+    PAPER = {  # Table I of the paper (no friction limit modelled)
+        "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
+        "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
+        "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
+                            "5": "-35 to 15 deg"},
+        "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
+                          "5": "about 14.5 cm/s"},
+        "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
+        "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
+                                "5": "4.21 J (optimal gait 3.16 J)"},
+    }
+    LABELS = {
+        "stability": "stability (flat ground, no fall for the whole run)",
+        "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
+        "slope_range_deg": "sloped terrain: range hopped [deg]",
+        "speed_reached": "speed reached on flat ground [cm/s]",
+        "speed_tracking": "following a desired speed",
+        "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
+    }
+
 SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
     "main body closer": "body low", "|phi| > 90": "pitched over", "leg shorter": "leg short",
     "leg longer": "leg long", "inconsistent contact": "inconsistent contact",
     "Zeno": "Zeno", "non-finite": "non-finite state",
-}
-LABELS = {
-    "stability": "stability (flat ground, no fall for the whole run)",
-    "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
-    "slope_range_deg": "sloped terrain: range hopped [deg]",
-    "speed_reached": "speed reached on flat ground [cm/s]",
-    "speed_tracking": "following a desired speed",
-    "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
 }
 
 
@@ -287,7 +292,9 @@ def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[s
             stride_energy_J=st["positive_work"] * u.energy_J,
             stride_cot=np.asarray(st["cot"], float),
             gait_energy_J=float(gait.work_positive_J), gait_cot=float(gait.cot),
-            speed_cm_s=st["speed"] * u.factor("speed_cm"),
+            stride_speed_cm_s=st["speed"] * u.factor("speed_cm"),
+            speed_cm_s=float(run.summary["steady_speed_cm_s"]),
+            speed_std_cm_s=float(run.summary["speed_std_cm_s"]),
             desired_speed_cm_s=float(run.summary["desired_speed_cm_s"]))
     if kind == "animation":
         import os
@@ -614,8 +621,8 @@ def format_table(t1: dict[str, Any]) -> str:
                      + " | ".join(r["cells"][s]["text"] for s in scs) + " |")
     lines.append("| paper (no slip) | - | " + " | ".join("" for _ in scs) + " |")
     for key in PAPER:
-        lines.append(f"| {LABELS[key]} | paper | " + " | ".join(PAPER[key][s] for s in scs)
-                     + " |")
+        lines.append(f"| {LABELS[key]} | paper | "
+                     + " | ".join(PAPER[key].get(s, "-") for s in scs) + " |")
     return "\n".join(lines)
 
 
