@@ -4,8 +4,10 @@ While a sweep runs, each finished run is one small Parquet file ``parts/<run_id>
 written atomically (a temporary file, fsync, rename: a kill leaves either the whole row or
 nothing). A killed sweep therefore resumes from what is on disk: a run whose part exists is
 not run again, one without is (its result was never recorded), and since a part is named
-by its run id no row can be there twice. `merge` joins the parts into ``runs.parquet``
-(pyarrow; the column types unified, rows in the order asked for).
+by its run id no row can be there twice. `merge` joins the parts and the rows of an earlier
+``runs.parquet`` into a new ``runs.parquet`` (pyarrow; the column types unified, rows in the
+order asked for), then removes the parts it holds (about 13 kB each: a finished study of
+10 000 runs is one file of about 1.5 MB). A later session reads recorded rows from both.
 
 ``sweep.json`` (the manifest) is written before the first run: the grid, the fixed values
 and the hash of the set of run ids, so a second sweep into the same folder resumes only if
@@ -64,17 +66,36 @@ def utc_now() -> str:
 
 
 class Store:
-    """The parts of one study folder."""
+    """The rows of one study folder: the parts of runs not yet merged, and runs.parquet."""
 
     def __init__(self, out: str | os.PathLike) -> None:
         self.out = Path(out)
         self.parts = self.out / PARTS
+        self._merged: dict[str, int] | None = None  # run id -> row of runs.parquet
+        self._merged_table = None
 
     # -- rows -------------------------------------------------------------------------------
-    def done_ids(self) -> set[str]:
+    def part_ids(self) -> set[str]:
         if not self.parts.is_dir():
             return set()
         return {p.stem for p in self.parts.glob("*.parquet") if not p.name.startswith(".")}
+
+    def _load_merged(self) -> dict[str, int]:
+        if self._merged is None:
+            import pyarrow.parquet as pq
+
+            p = self.out / RUNS
+            if p.is_file():
+                self._merged_table = pq.read_table(p)
+                ids = self._merged_table.column("run_id").to_pylist()
+                self._merged = {r: i for i, r in enumerate(ids)}
+            else:
+                self._merged = {}
+        return self._merged
+
+    def done_ids(self) -> set[str]:
+        """Every run recorded: in a part or in runs.parquet."""
+        return self.part_ids() | set(self._load_merged())
 
     def write_row(self, row: dict[str, Any]) -> Path:
         import pyarrow as pa
@@ -88,36 +109,56 @@ class Store:
     def read_row(self, rid: str) -> dict[str, Any]:
         import pyarrow.parquet as pq
 
-        return pq.read_table(self.parts / f"{rid}.parquet").to_pylist()[0]
+        p = self.parts / f"{rid}.parquet"
+        if p.is_file():
+            return pq.read_table(p).to_pylist()[0]
+        i = self._load_merged()[rid]
+        return self._merged_table.slice(i, 1).to_pylist()[0]
 
     def rows(self, order: Iterable[str] | None = None, only: bool = False):
-        """The parts as one pyarrow table (types unified), in `order` (run ids) first;
-        with `only`, just those."""
+        """Every recorded row as one pyarrow table (types unified; a part wins over an
+        older merged row), in `order` (run ids) first; with `only`, just those."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        ids = self.done_ids()
+        parts = self.part_ids()
+        merged = self._load_merged()
+        ids = parts | set(merged)
         ordered = list(dict.fromkeys(r for r in (order or []) if r in ids))
-        seen = set(ordered)
         if not only:
+            seen = set(ordered)
             ordered += sorted(ids - seen)
         if not ordered:
             return None
-        tables = [pq.read_table(self.parts / f"{r}.parquet") for r in ordered]
+        tables = []
+        for r in ordered:
+            if r in parts:
+                tables.append(pq.read_table(self.parts / f"{r}.parquet"))
+            else:
+                tables.append(self._merged_table.slice(merged[r], 1))
         return pa.concat_tables(tables, promote_options="permissive")
 
     def merge(self, order: Iterable[str] | None = None, only: bool = False) -> int:
-        """Write runs.parquet from the parts (with `only`, the runs of `order`); the number
-        of rows."""
+        """Write runs.parquet from every recorded row (with `only`, the runs of `order`),
+        then delete the parts it now holds; the number of rows. A kill at any point leaves
+        every row on disk: the parts go only after runs.parquet is complete."""
         import pyarrow.parquet as pq
 
         table = self.rows(order, only)
         if table is None:
             return 0
         ids = table.column("run_id").to_pylist()
-        if len(set(ids)) != len(ids):  # pragma: no cover - parts are named by run id
-            raise MonopodError(f"{self.out}: a run id appears twice among the parts")
+        if len(set(ids)) != len(ids):  # pragma: no cover - one row per run id by construction
+            raise MonopodError(f"{self.out}: a run id appears twice among the rows")
         atomic_write(self.out / RUNS, lambda tmp: pq.write_table(table, tmp))
+        self._merged = None
+        self._merged_table = None
+        for r in set(ids) & self.part_ids():
+            (self.parts / f"{r}.parquet").unlink(missing_ok=True)
+        try:
+            self.parts.rmdir()
+        except OSError:  # not empty (runs of no interest to this study) or absent
+            pass
         return table.num_rows
 
     def remove_temporaries(self) -> int:
