@@ -126,8 +126,9 @@ def test_robustness_thresholds(study):
     out, _ = study
     rob = json.loads((out / "robustness.json").read_text())
     knobs = [r["knob"] for r in rob]
-    assert knobs == ["sensor_noise", "delay_ticks", "mass_mismatch", "mass_mismatch",
-                     "saturation"]
+    assert knobs == ["sensor_noise"] * 3 + ["delay_ticks", "mass_mismatch", "mass_mismatch",
+                                            "saturation"]
+    assert [r["side"] for r in rob[:3]] == ["all", "positions", "rates"]
     for r in rob:
         assert set(r) >= {"knob", "unit", "threshold", "rule"} and r["unit"] and r["rule"]
         assert r["threshold"] is None or math.isfinite(r["threshold"])

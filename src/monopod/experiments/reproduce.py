@@ -103,7 +103,7 @@ class Settings:
     min_progress: float = 0.5
     sigma_tol_cm: float = 0.1
     slope_tol_deg: float = 1.0
-    noise_tol: float = 0.05
+    noise_tol: float = 0.005
     mismatch_tol: float = 0.01
     saturation_tol: float = 0.02
     delay_max_ticks: int = 60
@@ -378,17 +378,28 @@ class Reproduction:
         n = s.n_seeds
         base = _base(5, 1.0, s)
 
-        def noise_pts(x):
+        def noise_pts(x, pos=1.0, rate=10.0):
             if x == 0.0:
                 return [dict(base)]
-            return [dict(base, noise_pos_cm=x, noise_angle_deg=x, noise_vel_cm_s=10 * x,
-                         noise_rate_deg_s=10 * x, noise_seed=k) for k in range(n)]
+            return [dict(base, noise_pos_cm=pos * x, noise_angle_deg=pos * x,
+                         noise_vel_cm_s=rate * x, noise_rate_deg_s=rate * x, noise_seed=k)
+                    for k in range(n)]
 
         specs = [
             ("sensor_noise", Bisection(0.0, NOISE_MAX, s.noise_tol, s.rule(n), strict=False,
                                        open_ends=True, name="sensor noise"), noise_pts, n,
              "std s cm on x, y, l and s deg on phi, alpha; 10 s cm/s and 10 s deg/s on "
              "their rates"),
+            ("sensor_noise_positions", Bisection(0.0, NOISE_MAX, s.noise_tol, s.rule(n),
+                                                 strict=False, open_ends=True,
+                                                 name="sensor noise on positions"),
+             lambda x: noise_pts(x, 1.0, 0.0), n,
+             "std s cm on x, y, l and s deg on phi, alpha; rates exact"),
+            ("sensor_noise_rates", Bisection(0.0, 10 * NOISE_MAX, 10 * s.noise_tol,
+                                             s.rule(n), strict=False, open_ends=True,
+                                             name="sensor noise on rates"),
+             lambda x: noise_pts(x, 0.0, 1.0), n,
+             "std s cm/s on x', y', l' and s deg/s on phi', alpha'; positions exact"),
             ("delay_ticks", Bisection(0, s.delay_max_ticks, 1, s.rule(1), integer=True,
                                       strict=False, open_ends=True, name="delay"),
              lambda x: [dict(base, delay_ticks=int(x))], 1, "control ticks (1 ms)"),
@@ -515,14 +526,18 @@ class Reproduction:
     def robustness(self) -> list[dict[str, Any]]:
         out = []
         units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s)",
+                 "sensor_noise_positions": "s (cm | deg)",
+                 "sensor_noise_rates": "s (cm/s | deg/s)",
                  "delay_ticks": "ticks (1 ms)", "mass_mismatch": "factor",
                  "mass_mismatch_light": "factor", "saturation": "x real limits"}
         for key, srch in self.robust.items():
             r = srch.bisection.result()
             out.append({
-                "knob": "mass_mismatch" if key.startswith("mass_mismatch") else key,
-                "side": {"mass_mismatch": "heavier", "mass_mismatch_light": "lighter"}.get(
-                    key, ""),
+                "knob": key.removesuffix("_light").removesuffix("_positions").removesuffix(
+                    "_rates"),
+                "side": {"mass_mismatch": "heavier", "mass_mismatch_light": "lighter",
+                         "sensor_noise": "all", "sensor_noise_positions": "positions",
+                         "sensor_noise_rates": "rates"}.get(key, ""),
                 "unit": units[key], "threshold": r.value, "failing": r.failing,
                 "censored": r.censored, "rule": r.rule + f"; bisection to {r.tol:g}",
                 "meaning": srch.notes[0], "notes": srch.notes[1:],
