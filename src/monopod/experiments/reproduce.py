@@ -171,6 +171,7 @@ class Driver:
         self.inflight: dict[str, list[Callable[[dict[str, Any]], None]]] = {}
         self.done_ids = self.store.done_ids()
         self.order: list[str] = []
+        self._ordered: set[str] = set()
         self.n_runs = 0
         self.payloads: dict[str, Any] = {}
         self.notes: list[str] = []
@@ -184,7 +185,8 @@ class Driver:
         `payloads[tag]`."""
         point = validate_point(point)
         rid = run_id(point)
-        if rid not in self.order:
+        if rid not in self._ordered:
+            self._ordered.add(rid)
             self.order.append(rid)
         if task is None:
             if rid in self.rows:
