@@ -135,6 +135,9 @@ def test_a_killed_sweep_resumes_with_no_lost_and_no_repeated_rows(tmp_path):
     assert len({row["worker"] for row in rows}) == 2  # one worker per session
     study = json.loads((out / "study.json").read_text())
     assert study["n_runs"] == n and study["kind"] == "sweep" and len(study["sessions"]) == 2
+    killed, resumed = study["sessions"]
+    assert killed["interrupted"] and killed["wall_s"] is None and killed["wall_s_at_most"] > 0
+    assert study["wall_s"] == pytest.approx(killed["wall_s_at_most"] + resumed["wall_s"])
     # a third run: nothing to do; another grid into the same folder is refused
     assert main(["sweep", "--param", f"seed=0..{n - 1}", "--param", "sigma_cm=0.5",
                  "--duration", "3", "--out", str(out), "--no-progress"]) == 0

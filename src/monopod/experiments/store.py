@@ -205,7 +205,14 @@ class Store:
                                  f"{m.get('fixed')}); to resume it repeat its command, "
                                  "else choose another folder")
         self.remove_temporaries()
-        m["sessions"].append({"started_utc": utc_now(), "wall_s": None})
+        now = utc_now()
+        for ses in m["sessions"]:
+            if ses.get("wall_s") is None:  # killed: it lasted at most until now
+                ses["interrupted"] = True
+                ses["wall_s_at_most"] = (_dt.datetime.fromisoformat(now)
+                                         - _dt.datetime.fromisoformat(ses["started_utc"])
+                                         ).total_seconds()
+        m["sessions"].append({"started_utc": now, "wall_s": None})
         write_json(self.out / MANIFEST, m)
         return m
 

@@ -259,7 +259,9 @@ def write_study(out: Path, *, kind: str, title: str, command: str, grid: Mapping
         "format": "monopod-study", "version": 1, "kind": kind, "title": title,
         "command": command, "created_utc": manifest.get("created_utc", utc_now()),
         "finished_utc": utc_now(),
-        "wall_s": sum(s.get("wall_s") or 0.0 for s in manifest.get("sessions", [])),
+        # every session's wall time; a killed one's at most the time to the next start
+        "wall_s": sum(s.get("wall_s") or s.get("wall_s_at_most") or 0.0
+                      for s in manifest.get("sessions", [])),
         "sessions": manifest.get("sessions", []),
         "quick": bool(quick), "package_version": __version__, "rules": dict(rules or {}),
         "grid": jsonable(dict(grid)), "fixed": jsonable(dict(fixed)),
