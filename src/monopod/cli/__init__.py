@@ -37,6 +37,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".scenario",
     ".sweep",
     ".reproduce",
+    ".report",
 )
 
 

@@ -784,16 +784,20 @@ def apply_command(z, cmd, opts, p):
 
 @njit(cache=True, error_model="numpy")
 def place_stance(z, p, mu, xs, zs, tan, ist, fst):
-    """Pin a foot that starts on the terrain where it stands (stick on its segment); the
-    first tick re-chooses the mode if the command makes sticking inadmissible."""
+    """Pin a foot that starts on the terrain where it stands (stick on its segment, or
+    wedged in the concave vertex it stands in); the first tick re-chooses the mode if the
+    command makes sticking inadmissible."""
     f = np.empty(2)
     foot(z[IQ : IQ + 5], p, f)
     seg = segment_of(f[0], xs)
     pc = np.array([f[0], tr.height(f[0], xs, zs, tan)])
     g = np.empty(_contact.N_G)
     segment_geometry(seg, mu, xs, zs, tan, g)
+    v = _contact.concave_vertex_at(f[0], xs, zs, tan)
+    if v >= 0:  # standing in a concave vertex: wedged, with the cone both segments span
+        _contact.vertex_geometry(v, mu, xs, zs, tan, g)
     ist[S_SEG] = seg
-    ist[S_VERTEX] = -1
+    ist[S_VERTEX] = v
     ist[S_SIGN] = 0
     ws = dyn_workspace()
     q = z[IQ : IQ + 5]
