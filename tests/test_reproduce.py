@@ -43,7 +43,8 @@ def test_study_json_and_runs_table(study):
     rows = pq.read_table(out / "runs.parquet").to_pylist()
     ids = [r["run_id"] for r in rows]
     assert len(ids) == len(set(ids)) == j["n_runs"] > 20
-    assert j["n_failed_runs"] == sum(r["status"] == "error" for r in rows)
+    assert j["n_failed_runs"] == sum(r["status"] != "ok" for r in rows)
+    assert j["n_errors"] == sum(r["status"] == "error" for r in rows)
     for col in ("scenario", "speed_cm_s", "slope_deg", "sigma_cm", "seed", "friction_mu",
                 "noise_pos_cm", "delay_ticks", "mismatch_mass", "status", "failure_reason",
                 "error", "end_time_s", "duration_s", "strides", "steady_speed_cm_s",
@@ -66,10 +67,17 @@ def test_table1_cells_are_the_runs(study):
     for r in t["rows"]:
         assert set(r["cells"]) == {"1", "5"} and r["paper"] == PAPER[r["key"]]
         assert "quick" in r["label"] and all(c["text"] for c in r["cells"].values())
-    flat = [r for r in rows.values() if r["slope_deg"] == 0 and r["sigma_cm"] == 0
-            and r["speed_cm_s"] is None and r["noise_pos_cm"] == 0 and r["delay_ticks"] == 0
-            and r["saturation"] is None and r["mismatch_mass"] == 1.0]
-    by_sc = {r["scenario"]: r for r in flat}
+    knobs_off = {"slope_deg": 0.0, "sigma_cm": 0.0, "speed_cm_s": None, "noise_pos_cm": 0.0,
+                 "noise_angle_deg": 0.0, "noise_vel_cm_s": 0.0, "noise_rate_deg_s": 0.0,
+                 "delay_ticks": 0, "saturation": None, "mismatch_mass": 1.0,
+                 "mismatch_inertia": 1.0, "friction_mu": 1.0}
+
+    def plain(r, **but):
+        return all(r[k] == v for k, v in {**knobs_off, **but}.items() if k not in but) and all(
+            r[k] == v for k, v in but.items() if v is not ...)
+
+    by_sc = {r["scenario"]: r for r in rows.values() if plain(r)}
+    assert sorted(by_sc) == [1, 2, 3, 5]  # the table's and Fig. 3's
     assert cell["stability"]["1"]["value"] is False  # the open loop falls at 2.2 s
     assert cell["stability"]["5"]["value"] is (by_sc[5]["status"] == "ok")
     if by_sc[5]["status"] == "ok":
@@ -82,9 +90,7 @@ def test_table1_cells_are_the_runs(study):
     assert -60 <= lo <= 0 <= hi <= 60
     # the slope ends: the runs at lo and hi survived
     slope_runs = {r["slope_deg"]: r["status"] for r in rows.values()
-                  if r["scenario"] == 5 and r["sigma_cm"] == 0 and r["speed_cm_s"] is None
-                  and r["noise_pos_cm"] == 0 and r["delay_ticks"] == 0
-                  and r["saturation"] is None and r["mismatch_mass"] == 1.0}
+                  if r["scenario"] == 5 and plain(r, slope_deg=...)}
     assert slope_runs[lo] == "ok" and slope_runs[hi] == "ok"
 
 
@@ -105,7 +111,8 @@ def test_figure_data(study):
         assert k in f4
     assert f4["q"].shape == f4["q_des"].shape == (f4["t"].size, 5)
     n = f4["stride_t_start"].size
-    assert n >= 3 and f4["stride_energy_J"].shape == f4["stride_speed_cm_s"].shape == (n,)
+    assert n >= 3 and np.all(f4["stride_t_start"] >= 0.5 * float(f4["end_s"]))  # 2nd half
+    assert f4["stride_energy_J"].shape == f4["stride_speed_cm_s"].shape == (n,)
     assert f4["speed_cm_s"].shape == () and 10 < float(f4["speed_cm_s"]) < 20
     assert float(f4["gait_energy_J"]) == pytest.approx(0.555, abs=0.01)  # clear4cm 14.5
     assert float(f4["desired_speed_cm_s"]) == pytest.approx(14.5)

@@ -168,7 +168,8 @@ def test_a_run_that_raises_and_a_worker_that_dies_are_recorded(tmp_path, monkeyp
     fine = [r for r in rows.values() if r["robot.damping_ratio_hip"] == 0.2
             and r["run_id"] != crash]
     assert len(fine) == 4 and all(r["status"] in ("ok", "fell") for r in fine)
-    assert study["n_failed_runs"] == 6
+    assert study["n_errors"] == 6
+    assert study["n_failed_runs"] == 6 + sum(r["status"] == "fell" for r in fine)
     for r in fine:  # summaries, not logs; measured memory of the worker
         assert r["end_time_s"] > 0 and r["strides"] >= 1 and 0 < r["peak_rss_mb"] < 500
         assert r["wall_s"] > 0 and r["worker"]

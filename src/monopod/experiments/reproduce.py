@@ -288,6 +288,8 @@ def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[s
                        failure=res.failure_reason or "")
     if kind == "fig4":
         st = res.strides()
+        half = st["t_start"] >= 0.5 * res.end_time  # the strides of the second half
+        st = {k: np.asarray(v)[half] for k, v in st.items()}
         gait = run.gait
         payload.update(
             stride_t_start=st["t_start"] * u.time_s,
@@ -527,11 +529,16 @@ class Reproduction:
 
     def robustness(self) -> list[dict[str, Any]]:
         out = []
-        units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s)",
-                 "sensor_noise_positions": "s (cm | deg)",
-                 "sensor_noise_rates": "s (cm/s | deg/s)",
-                 "delay_ticks": "ticks (1 ms)", "mass_mismatch": "factor",
-                 "mass_mismatch_light": "factor", "saturation": "x real limits"}
+        units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s), all coordinates",
+                 "sensor_noise_positions": "s (cm | deg), positions only",
+                 "sensor_noise_rates": "s (cm/s | deg/s), rates only",
+                 "delay_ticks": "ticks (1 ms)",
+                 "mass_mismatch": "factor on the model's masses and inertias (heavier)",
+                 "mass_mismatch_light": "factor on the model's masses and inertias (lighter: "
+                                        "the smallest survived)",
+                 "saturation": "x real limits (the smallest fraction survived)"}
+        censored = {None: "", "unsafe end survives": "; the whole range searched survives",
+                    "safe end fails": "; even the safe end fails"}
         for key, srch in self.robust.items():
             r = srch.bisection.result()
             out.append({
@@ -541,7 +548,9 @@ class Reproduction:
                          "sensor_noise": "all", "sensor_noise_positions": "positions",
                          "sensor_noise_rates": "rates"}.get(key, ""),
                 "unit": units[key], "threshold": r.value, "failing": r.failing,
-                "censored": r.censored, "rule": r.rule + f"; bisection to {r.tol:g}",
+                "censored": r.censored,
+                "rule": r.rule + f"; bisection from {r.safe:g} towards {r.unsafe:g} to "
+                        f"{r.tol:g}" + censored[r.censored],
                 "meaning": srch.notes[0], "notes": srch.notes[1:],
                 "evaluations": [{"x": e.x, "fraction": e.fraction} for e in r.evaluations],
                 "scenario": 5, "terrain": "flat", "friction_mu": 1.0,

@@ -233,7 +233,7 @@ def run_sweep(grid: Mapping[str, list[Any]], out: str | os.PathLike, *,
     n = store.merge(order=ids)
     study = write_study(out, kind="sweep", title=title or "parameter sweep", command=command,
                         grid=grid, fixed=fixed or {}, manifest=manifest)
-    say(f"monopod sweep: {n} runs in {out / RUNS} ({study['n_failed_runs']} errors, "
+    say(f"monopod sweep: {n} runs in {out / RUNS} ({study['n_errors']} errors, "
         f"{study['n_fell']} falls); wall {wall:.1f} s this session")
     return study
 
@@ -265,8 +265,10 @@ def write_study(out: Path, *, kind: str, title: str, command: str, grid: Mapping
         "sessions": manifest.get("sessions", []),
         "quick": bool(quick), "package_version": __version__, "rules": dict(rules or {}),
         "grid": jsonable(dict(grid)), "fixed": jsonable(dict(fixed)),
-        "n_runs": len(status), "n_failed_runs": status.count("error"),
-        "n_fell": status.count("fell"), "n_ok": status.count("ok"),
+        # failed: did not end well (fell or error), as the report reads it
+        "n_runs": len(status), "n_failed_runs": len(status) - status.count("ok"),
+        "n_fell": status.count("fell"), "n_errors": status.count("error"),
+        "n_ok": status.count("ok"),
         "run_wall_s_total": sum(run_wall),
         "worker_peak_rss_mb": workers,
         "max_worker_peak_rss_mb": max(workers.values()) if workers else None,
