@@ -70,6 +70,8 @@ class Rule:
 
     def text(self, n_seeds: int | None = None) -> str:
         n = n_seeds if n_seeds is not None else self.min_seeds
+        if n == 1:
+            return f"passes when its one run survives (deterministic): {self.survive}"
         return (f"passes when at least {100 * self.min_fraction:g} % of {n} seeds "
                 f"({self.required(n)} of {n}) survive: {self.survive}")
 
