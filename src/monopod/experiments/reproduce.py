@@ -61,29 +61,34 @@ ANIMATION_SIGMA_CM = 1.0
 ANIMATION_S = 10.0
 FIG4_WINDOW_S = 3.0
 
-PAPER: dict[str, dict[str, str]] = {  # Table I of the paper (no friction limit modelled)
-    "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
-    "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
-    "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
-                        "5": "-35 to 15 deg"},
-    "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
-                      "5": "about 14.5 cm/s"},
-    "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
-    "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
-                            "5": "4.21 J (optimal gait 3.16 J)"},
-}
+try:  # the paper's cells and the row labels: one source with the report, when installed
+    from ..reporting.study import LABELS
+    from ..reporting.study import PAPER_TABLE1 as PAPER
+except ImportError:
+    PAPER = {  # Table I of the paper (no friction limit modelled)
+        "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
+        "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
+        "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
+                            "5": "-35 to 15 deg"},
+        "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
+                          "5": "about 14.5 cm/s"},
+        "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
+        "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
+                                "5": "4.21 J (optimal gait 3.16 J)"},
+    }
+    LABELS = {
+        "stability": "stability (flat ground, no fall for the whole run)",
+        "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
+        "slope_range_deg": "sloped terrain: range hopped [deg]",
+        "speed_reached": "speed reached on flat ground [cm/s]",
+        "speed_tracking": "following a desired speed",
+        "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
+    }
+
 SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
     "main body closer": "body low", "|phi| > 90": "pitched over", "leg shorter": "leg short",
     "leg longer": "leg long", "inconsistent contact": "inconsistent contact",
     "Zeno": "Zeno", "non-finite": "non-finite state",
-}
-LABELS = {
-    "stability": "stability (flat ground, no fall for the whole run)",
-    "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
-    "slope_range_deg": "sloped terrain: range hopped [deg]",
-    "speed_reached": "speed reached on flat ground [cm/s]",
-    "speed_tracking": "following a desired speed",
-    "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
 }
 
 
@@ -98,7 +103,7 @@ class Settings:
     min_progress: float = 0.5
     sigma_tol_cm: float = 0.1
     slope_tol_deg: float = 1.0
-    noise_tol: float = 0.05
+    noise_tol: float = 0.005
     mismatch_tol: float = 0.01
     saturation_tol: float = 0.02
     delay_max_ticks: int = 60
@@ -166,6 +171,7 @@ class Driver:
         self.inflight: dict[str, list[Callable[[dict[str, Any]], None]]] = {}
         self.done_ids = self.store.done_ids()
         self.order: list[str] = []
+        self._ordered: set[str] = set()
         self.n_runs = 0
         self.payloads: dict[str, Any] = {}
         self.notes: list[str] = []
@@ -179,7 +185,8 @@ class Driver:
         `payloads[tag]`."""
         point = validate_point(point)
         rid = run_id(point)
-        if rid not in self.order:
+        if rid not in self._ordered:
+            self._ordered.add(rid)
             self.order.append(rid)
         if task is None:
             if rid in self.rows:
@@ -281,13 +288,17 @@ def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[s
                        failure=res.failure_reason or "")
     if kind == "fig4":
         st = res.strides()
+        half = st["t_start"] >= 0.5 * res.end_time  # the strides of the second half
+        st = {k: np.asarray(v)[half] for k, v in st.items()}
         gait = run.gait
         payload.update(
             stride_t_start=st["t_start"] * u.time_s,
             stride_energy_J=st["positive_work"] * u.energy_J,
             stride_cot=np.asarray(st["cot"], float),
             gait_energy_J=float(gait.work_positive_J), gait_cot=float(gait.cot),
-            speed_cm_s=st["speed"] * u.factor("speed_cm"),
+            stride_speed_cm_s=st["speed"] * u.factor("speed_cm"),
+            speed_cm_s=float(run.summary["steady_speed_cm_s"]),
+            speed_std_cm_s=float(run.summary["speed_std_cm_s"]),
             desired_speed_cm_s=float(run.summary["desired_speed_cm_s"]))
     if kind == "animation":
         import os
@@ -371,17 +382,28 @@ class Reproduction:
         n = s.n_seeds
         base = _base(5, 1.0, s)
 
-        def noise_pts(x):
+        def noise_pts(x, pos=1.0, rate=10.0):
             if x == 0.0:
                 return [dict(base)]
-            return [dict(base, noise_pos_cm=x, noise_angle_deg=x, noise_vel_cm_s=10 * x,
-                         noise_rate_deg_s=10 * x, noise_seed=k) for k in range(n)]
+            return [dict(base, noise_pos_cm=pos * x, noise_angle_deg=pos * x,
+                         noise_vel_cm_s=rate * x, noise_rate_deg_s=rate * x, noise_seed=k)
+                    for k in range(n)]
 
         specs = [
             ("sensor_noise", Bisection(0.0, NOISE_MAX, s.noise_tol, s.rule(n), strict=False,
                                        open_ends=True, name="sensor noise"), noise_pts, n,
              "std s cm on x, y, l and s deg on phi, alpha; 10 s cm/s and 10 s deg/s on "
              "their rates"),
+            ("sensor_noise_positions", Bisection(0.0, NOISE_MAX, s.noise_tol, s.rule(n),
+                                                 strict=False, open_ends=True,
+                                                 name="sensor noise on positions"),
+             lambda x: noise_pts(x, 1.0, 0.0), n,
+             "std s cm on x, y, l and s deg on phi, alpha; rates exact"),
+            ("sensor_noise_rates", Bisection(0.0, 10 * NOISE_MAX, 10 * s.noise_tol,
+                                             s.rule(n), strict=False, open_ends=True,
+                                             name="sensor noise on rates"),
+             lambda x: noise_pts(x, 0.0, 1.0), n,
+             "std s cm/s on x', y', l' and s deg/s on phi', alpha'; positions exact"),
             ("delay_ticks", Bisection(0, s.delay_max_ticks, 1, s.rule(1), integer=True,
                                       strict=False, open_ends=True, name="delay"),
              lambda x: [dict(base, delay_ticks=int(x))], 1, "control ticks (1 ms)"),
@@ -507,17 +529,28 @@ class Reproduction:
 
     def robustness(self) -> list[dict[str, Any]]:
         out = []
-        units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s)",
-                 "delay_ticks": "ticks (1 ms)", "mass_mismatch": "factor",
-                 "mass_mismatch_light": "factor", "saturation": "x real limits"}
+        units = {"sensor_noise": "s (cm | deg; rates 10 s cm/s | deg/s), all coordinates",
+                 "sensor_noise_positions": "s (cm | deg), positions only",
+                 "sensor_noise_rates": "s (cm/s | deg/s), rates only",
+                 "delay_ticks": "ticks (1 ms)",
+                 "mass_mismatch": "factor on the model's masses and inertias (heavier)",
+                 "mass_mismatch_light": "factor on the model's masses and inertias (lighter: "
+                                        "the smallest survived)",
+                 "saturation": "x real limits (the smallest fraction survived)"}
+        censored = {None: "", "unsafe end survives": "; the whole range searched survives",
+                    "safe end fails": "; even the safe end fails"}
         for key, srch in self.robust.items():
             r = srch.bisection.result()
             out.append({
-                "knob": "mass_mismatch" if key.startswith("mass_mismatch") else key,
-                "side": {"mass_mismatch": "heavier", "mass_mismatch_light": "lighter"}.get(
-                    key, ""),
+                "knob": key.removesuffix("_light").removesuffix("_positions").removesuffix(
+                    "_rates"),
+                "side": {"mass_mismatch": "heavier", "mass_mismatch_light": "lighter",
+                         "sensor_noise": "all", "sensor_noise_positions": "positions",
+                         "sensor_noise_rates": "rates"}.get(key, ""),
                 "unit": units[key], "threshold": r.value, "failing": r.failing,
-                "censored": r.censored, "rule": r.rule + f"; bisection to {r.tol:g}",
+                "censored": r.censored,
+                "rule": r.rule + f"; bisection from {r.safe:g} towards {r.unsafe:g} to "
+                        f"{r.tol:g}" + censored[r.censored],
                 "meaning": srch.notes[0], "notes": srch.notes[1:],
                 "evaluations": [{"x": e.x, "fraction": e.fraction} for e in r.evaluations],
                 "scenario": 5, "terrain": "flat", "friction_mu": 1.0,
@@ -614,8 +647,8 @@ def format_table(t1: dict[str, Any]) -> str:
                      + " | ".join(r["cells"][s]["text"] for s in scs) + " |")
     lines.append("| paper (no slip) | - | " + " | ".join("" for _ in scs) + " |")
     for key in PAPER:
-        lines.append(f"| {LABELS[key]} | paper | " + " | ".join(PAPER[key][s] for s in scs)
-                     + " |")
+        lines.append(f"| {LABELS[key]} | paper | "
+                     + " | ".join(PAPER[key].get(s, "-") for s in scs) + " |")
     return "\n".join(lines)
 
 
