@@ -298,3 +298,60 @@ def test_rule_table_changes_only_by_the_performance_tables_rule():
     u = rg.tick(reg, rs, v_des - 0.0305)
     assert u - u_before == pytest.approx(
         reg[rg.R_DUSC] * rg.infer(rg.rules(rs), 3.05, 0.0), abs=1e-15)
+
+
+def _pinned_accel_map(q, qd):
+    """theta''(tau) = A tau + b of the pinned robot, by the independent forward dynamics
+    (`Monopod.forward_dynamics`, linear in tau): columns from unit torques."""
+    base, _ = M.forward_dynamics(q, qd, np.zeros(2), stance=True)
+    A = np.stack([M.forward_dynamics(q, qd, e, stance=True)[0][2:] - base[2:]
+                  for e in np.eye(2)], axis=1)
+    return A, base[2:]
+
+
+def test_weighted_stance_fit_meets_a_consistent_demand_and_minimizes_the_weighted_error():
+    from monopod.control.feedforward import weighted_stance_fit
+
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        q, qd = _stance_state(rng)
+        A, b = _pinned_accel_map(q, qd)
+        w = rng.uniform(0.05, 20.0, 3)
+        # a demand the state admits is met exactly, contact force included
+        tau0 = rng.standard_normal(2)
+        qdd0, lam0 = M.forward_dynamics(q, qd, tau0, stance=True)
+        tau, lam = weighted_stance_fit(P, q, qd, qdd0[2:], w)
+        np.testing.assert_allclose(tau, tau0, atol=1e-10)
+        np.testing.assert_allclose(lam, lam0, atol=1e-10)
+        # an inconsistent one: the weighted least-squares solution of A tau = want - b
+        want = qdd0[2:] + rng.standard_normal(3)
+        tau, lam = weighted_stance_fit(P, q, qd, want, w)
+        sw = np.sqrt(w)
+        ref = np.linalg.lstsq(sw[:, None] * A, sw * (want - b), rcond=None)[0]
+        np.testing.assert_allclose(tau, ref, atol=1e-9)
+        _, lam_fd = M.forward_dynamics(q, qd, tau, stance=True)
+        np.testing.assert_allclose(lam, lam_fd, atol=1e-9)
+
+
+def test_eq8_meets_a_pitch_demand_with_the_leg_angle_and_pitches_the_body_the_other_way():
+    # which directions eq. 8 tracks, measured at the tracked gait's mid-stance: a pure pitch
+    # demand (phi'' = +1) comes out as an absolute leg-angle acceleration, the body pitching
+    # down (measured -3.26 at 14.5 cm/s); the acceleration-space fit pitches it up
+    from monopod.control.feedforward import weighted_stance_fit
+
+    g = load_library_gait(14.5, family="clear4cm")
+    p = g.robot_params
+    m = Monopod(p)
+    q, qd = g.state(g.durations["flight"] + 0.5 * g.durations["stance"])
+    base = pinned_acceleration(q, qd, np.zeros(3))
+    tau_b, _ = inverse_dynamics(p, q, qd, base, stance=True)
+    want = pinned_acceleration(q, qd, np.array([1.0, 0.0, 0.0]))
+    tau_p, _ = inverse_dynamics(p, q, qd, want, stance=True)
+    got = m.forward_dynamics(q, qd, tau_p, stance=True)[0] - m.forward_dynamics(
+        q, qd, tau_b, stance=True)[0]
+    assert got[2] < -1.0 and got[2] + got[3] > 0.2  # body down, leg angle up
+    th0 = m.forward_dynamics(q, qd, weighted_stance_fit(p, q, qd, np.zeros(3),
+                                                          np.ones(3))[0], stance=True)[0][2:]
+    th1 = m.forward_dynamics(q, qd, weighted_stance_fit(p, q, qd, np.array([1.0, 0.0, 0.0]),
+                                                          np.ones(3))[0], stance=True)[0][2:]
+    assert th1[0] - th0[0] > 0.2

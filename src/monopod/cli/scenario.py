@@ -94,7 +94,7 @@ def cmd_scenario(a) -> int:
         if a.terrain != "flat":
             raise ParameterError("--terrain", a.terrain, "must be flat for --floquet")
         fr, info = scenario_floquet(a.n, speed_cm_s=a.speed, gait_family=a.gait_family,
-                                    control_rate_hz=a.control_rate)
+                                    control_rate_hz=a.control_rate, **_actuation(a))
         print(f"monopod scenario {a.n} --floquet: closed-loop apex map, gait "
               f"{info['gait_family']} {info['gait_speed_cm_s']:.1f} cm/s"
               + (f", regulator frozen at u = {info['u_frozen']:.5f}" if "u_frozen" in info
@@ -115,7 +115,8 @@ def cmd_scenario(a) -> int:
     progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
     run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
                        gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
-                       friction=a.friction, control_rate_hz=a.control_rate, progress=progress)
+                       friction=a.friction, control_rate_hz=a.control_rate, progress=progress,
+                       **_actuation(a))
     run.result.save(out / "result.npz")
     text = json.dumps(run.summary, indent=2, default=float) + "\n"
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
@@ -127,6 +128,16 @@ def cmd_scenario(a) -> int:
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
           + ("" if a.no_plot else f", {out / 'plot.png'}"))
     return 0
+
+
+def _actuation(a) -> dict:
+    """The --actuation override (scenarios 2-5; scenario 1 replays the motors already)."""
+    if a.actuation is None:
+        return {}
+    if a.n == 1:
+        raise ParameterError("--actuation", a.actuation,
+                             "applies to scenarios 2-5 (scenario 1 is the motor-level replay)")
+    return {"actuation": a.actuation}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -161,6 +172,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="Coulomb friction coefficient of the foot (default 1.0; inf: no slip)")
     sp.add_argument("--control-rate", type=_num("--control-rate", 100, 1e5, "Hz"),
                     default=1000.0, help="controller rate [Hz] (default 1000)")
+    sp.add_argument("--actuation", choices=["force", "motor"], default=None,
+                    help="how the torque reaches the joints: force (ideal SEA force loop, "
+                    "the default) or motor (the motor velocity held over each tick; the "
+                    "spring and damper carry the force)")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers (scenarios 4, 5; flat)")
     sp.add_argument("--out", default="runs/scenario", help="output folder")

@@ -271,8 +271,129 @@ def inverse_dynamics(params, q, qd, qdd_des, stance: bool) -> tuple[np.ndarray, 
     return tau, lam
 
 
+@njit(cache=True)
+def _ff_weighted(p, q, qd, thdd, w, M, h, J, jd, f, v1, v2, qt, tau, lam):
+    stance_weighted(p, q, qd, thdd, w, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau, lam)
+
+
+def weighted_stance_fit(params, q, qd, thdd_des, weights) -> tuple[np.ndarray, np.ndarray]:
+    """(tau, lambda) of `stance_weighted` for `params` (a RobotParams), normalized."""
+    tau, lam = np.empty(2), np.empty(2)
+    _ff_weighted(params.array(), _arr(q, 5), _arr(qd, 5), _arr(thdd_des, 3),
+                 _arr(weights, 3), *workspace(), tau, lam)
+    return tau, lam
+
+
 def pinned_acceleration(q, qd, thdd) -> np.ndarray:
     """q'' of the pinned robot for theta'' = (phi'', alpha'', l'') (`stance_acceleration`)."""
     out = np.empty(5)
     _stance_acc(_arr(q, 5), _arr(qd, 5), _arr(thdd, 3), out)
     return out
+
+
+@njit(cache=True, inline="always")
+def _pinned_column(q, j, i):
+    """T[i, j] of q'' = T theta'' + c (`stance_acceleration` is affine in theta'')."""
+    g = q[2] + q[3]
+    if i == 0:
+        return -q[4] * math.cos(g) if j < 2 else -math.sin(g)
+    if i == 1:
+        return -q[4] * math.sin(g) if j < 2 else math.cos(g)
+    return 1.0 if i - 2 == j else 0.0
+
+
+@njit(cache=True, inline="always")
+def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
+    """Stance inverse dynamics as a weighted least-squares fit in the accelerations of
+    theta = (phi, alpha, l): tau = argmin sum_i w_i (theta''(tau) - theta''_des)_i^2.
+
+    With q'' = T theta'' + c the pinned kinematics (`stance_acceleration`; T spans the
+    motions that keep the foot still, so the contact force does no work on them), the
+    pinned robot obeys M_t theta'' + h_t = (0, tau_h, tau_l), M_t = T^T M T,
+    h_t = T^T (M c + h); so theta''(tau) = A tau + b with A the alpha and l columns of
+    M_t^-1 and b = -M_t^-1 h_t. Eq. 8 instead fits the free rows' generalized forces in the
+    QR frame: a pitch demand alone is then met by the leg's absolute angle, and the body
+    pitches the other way (README, "The stance fit"). Here the weights say, in the task's
+    own accelerations, which error to give up; a model-consistent theta''_des is met
+    exactly for any positive weights. Outputs tau (2) and the contact force lam (world)."""
+    stance_terms(q, qd, p, ws.M, ws.h, ws.J, ws.jd)
+    c = ws.v2
+    for i in range(3):
+        ws.v1[i] = 0.0
+    stance_acceleration(q, qd, ws.v1[:3], c)
+    Mc = ws.f
+    for i in range(5):
+        acc = ws.h[i]
+        for k in range(5):
+            acc += ws.M[i, k] * c[k]
+        Mc[i] = acc
+    # M_t (symmetric 3x3) and h_t as scalars: no allocation per tick
+    a = b = cc = d = e = f = 0.0  # m00 m01 m02 m11 m12 m22
+    ht0 = ht1 = ht2 = 0.0
+    for i in range(5):
+        t0 = _pinned_column(q, 0, i)
+        t1 = _pinned_column(q, 1, i)
+        t2 = _pinned_column(q, 2, i)
+        ht0 += t0 * Mc[i]
+        ht1 += t1 * Mc[i]
+        ht2 += t2 * Mc[i]
+        for k in range(5):
+            mik = ws.M[i, k]
+            u0 = _pinned_column(q, 0, k)
+            u1 = _pinned_column(q, 1, k)
+            u2 = _pinned_column(q, 2, k)
+            a += t0 * mik * u0
+            b += t0 * mik * u1
+            cc += t0 * mik * u2
+            d += t1 * mik * u1
+            e += t1 * mik * u2
+            f += t2 * mik * u2
+    det = a * (d * f - e * e) - b * (b * f - e * cc) + cc * (b * e - d * cc)
+    i00 = (d * f - e * e) / det
+    i01 = (cc * e - b * f) / det
+    i02 = (b * e - cc * d) / det
+    i11 = (a * f - cc * cc) / det
+    i12 = (b * cc - a * e) / det
+    i22 = (a * d - b * b) / det
+    rows = ((i00, i01, i02), (i01, i11, i12), (i02, i12, i22))
+    g00 = g01 = g11 = r0 = r1 = 0.0
+    for i in range(3):
+        ri = rows[i]
+        bi = -(ri[0] * ht0 + ri[1] * ht1 + ri[2] * ht2)
+        err = thdd_des[i] - bi
+        g00 += w[i] * ri[1] * ri[1]
+        g01 += w[i] * ri[1] * ri[2]
+        g11 += w[i] * ri[2] * ri[2]
+        r0 += w[i] * ri[1] * err
+        r1 += w[i] * ri[2] * err
+    dg = g00 * g11 - g01 * g01
+    tau[0] = (g11 * r0 - g01 * r1) / dg
+    tau[1] = (-g01 * r0 + g00 * r1) / dg
+    # the achieved theta'' and q'', and the contact force Jc^T lam = M q'' + h - S^T tau
+    gen0, gen1, gen2 = -ht0, tau[0] - ht1, tau[1] - ht2
+    th = ws.v1
+    for i in range(3):
+        ri = rows[i]
+        th[i] = ri[0] * gen0 + ri[1] * gen1 + ri[2] * gen2
+    qdd = ws.qt
+    for i in range(5):
+        qdd[i] = c[i] + (_pinned_column(q, 0, i) * th[0] + _pinned_column(q, 1, i) * th[1]
+                         + _pinned_column(q, 2, i) * th[2])
+    for i in range(5):
+        acc = ws.h[i]
+        for k in range(5):
+            acc += ws.M[i, k] * qdd[k]
+        Mc[i] = acc
+    Mc[3] -= tau[0]
+    Mc[4] -= tau[1]
+    J = ws.J
+    a00 = a01 = a11 = b0 = b1 = 0.0
+    for i in range(5):
+        a00 += J[0, i] * J[0, i]
+        a01 += J[0, i] * J[1, i]
+        a11 += J[1, i] * J[1, i]
+        b0 += J[0, i] * Mc[i]
+        b1 += J[1, i] * Mc[i]
+    dd = a00 * a11 - a01 * a01
+    lam[0] = (a11 * b0 - a01 * b1) / dd
+    lam[1] = (a00 * b1 - a01 * b0) / dd

@@ -37,6 +37,7 @@ from .. import params as _params
 from ..errors import ParameterError, check_range
 from ..model import _generated as _gen
 from ..model._generated import com, com_velocity
+from ..model.dynamics import sea_motor_velocity_for_torque
 from ..params import N_P, RobotParams
 from ..simulator.controller import CompiledController
 from . import feedback as _fb
@@ -50,14 +51,20 @@ from .feedforward import (
     feedforward_flight,
     feedforward_stance,
     stance_acceleration,
+    stance_weighted,
     workspace_in,
 )
 from .layout import Layout
 from .modifier import (
+    CONTINUATIONS,
+    DERIVATIVES,
+    EXTRAPOLATE,
     M_RAIBERT,
     M_SOFT,
     MOD,
     MS,
+    MS_CMDPREV,
+    RAIBERT_PITCH,
     anchor_transition,
     command_continuity,
     modifier_clock,
@@ -75,9 +82,11 @@ _jitcache.guard(__file__, _fb.__file__, _ff.__file__, _mod.__file__, _reg.__file
 
 CTL = Layout("paper_controller", [
     ("robot", N_P), ("ff_stance", 1), ("ff_flight", 1), ("fb_stance", 1), ("fb_flight", 1),
-    ("fb", FB.size), ("mod", MOD.size), ("reg", REG.size),
+    ("fb", FB.size), ("mod", MOD.size), ("reg", REG.size), ("motor_out", 1),
+    ("stance_w", 3),
 ])
-C_ROBOT, C_FFS, C_FFF, C_FBS, C_FBF, C_FB, C_MOD, C_REG = (CTL.fields[f][0] for f in CTL.fields)
+(C_ROBOT, C_FFS, C_FFF, C_FBS, C_FBF, C_FB, C_MOD, C_REG,
+ C_MOTOR_OUT, C_STANCE_W) = (CTL.fields[f][0] for f in CTL.fields)
 C_TRJ = CTL.size  # the trajectory table follows
 N_FB, N_MOD, N_REG, N_MS, N_RS = FB.size, MOD.size, REG.size, MS.size, RS.size
 ST = Layout("paper_controller_state", [
@@ -86,11 +95,11 @@ ST = Layout("paper_controller_state", [
     ("q_opt", 5), ("qd_opt", 5), ("qdd_opt", 5),
     ("q_des", 5), ("qd_des", 5), ("qdd_des", 5), ("thdd", 3), ("qacc", 5),
     ("tau_ff", 2), ("tau_fb", 2), ("lam", 2), ("v2", 2), ("tau", 1), ("u_reg", 1),
-    ("v_stride", 1),
+    ("v_stride", 1), ("ud", 2),
 ])
 (S_MS, S_RS, S_WS, S_STRT, S_STRX, S_NTD, S_QOPT, S_QDOPT, S_QDDOPT, S_QDES, S_QDDES,
  S_QDDDES, S_THDD, S_QACC, S_TFF, S_TFB, S_LAM, S_V2, S_TAU, S_UREG,
- S_VSTR) = (ST.fields[f][0] for f in ST.fields)
+ S_VSTR, S_UD) = (ST.fields[f][0] for f in ST.fields)
 
 
 @njit(cache=True)
@@ -116,6 +125,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     tau_fb = st[S_TFB:S_TFB + 2]
     lam = st[S_LAM:S_LAM + 2]
     v2 = st[S_V2:S_V2 + 2]
+    ud = st[S_UD:S_UD + 2]
     # 1. speed regulator: one tick per stride, at a detected touch-down
     if phase == 1 and ms[0] == 0.0:
         com(q, p, v2)
@@ -160,8 +170,12 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
                 stance_pd(fb, q, qd, q_des, qd_des, qacc)
                 for i in range(3):
                     thdd[i] += qacc[i]
-            stance_acceleration(q, qd, thdd, qacc)
-            feedforward_stance(p, q, qd, qacc, ws, tau_ff, lam)
+            if prm[C_STANCE_W] > 0.0:
+                stance_weighted(p, q, qd, thdd, prm[C_STANCE_W:C_STANCE_W + 3], ws, tau_ff,
+                                lam)
+            else:
+                stance_acceleration(q, qd, thdd, qacc)
+                feedforward_stance(p, q, qd, qacc, ws, tau_ff, lam)
     else:
         if prm[C_FFF] > 0.0:
             feedforward_flight(p, q, qd, qdd_des, ws, tau_ff)
@@ -170,10 +184,24 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     cmd[0] = tau_ff[0] + tau_fb[0]
     cmd[1] = tau_ff[1] + tau_fb[1]
     command_continuity(mod, ms, phase, s, cmd)
-    cmd[2] = 0.0
-    cmd[3] = 0.0
+    if prm[C_MOTOR_OUT] > 0.0:
+        # the SEA's motor velocity that delivers the command now, held over the tick
+        sea_motor_velocity_for_torque(q, qd, u, cmd, p, ud)
+        cmd[2] = ud[0]
+        cmd[3] = ud[1]
+        cmd[0] = u[0]
+        cmd[1] = u[1]
+    else:
+        cmd[2] = 0.0
+        cmd[3] = 0.0
     st[S_TAU] = tau
     st[S_UREG] = u_reg
+
+
+ACTUATIONS = ("force", "motor")
+CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": ("linear", "spline"),
+                  "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
+                  "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}
 
 
 # -- builder --------------------------------------------------------------------------------
@@ -187,6 +215,19 @@ class PaperConfig:
     arc-shaped foot path; regulator: the SOC (its psi, desired speed and scalings below).
     Gains: `feedback.feedback_gains` with stance_settle, flight_settle, zeta. mu: the
     attack-angle coefficient of eq. 16 [time / l0] (None: `raibert_mu`).
+
+    stance_weights: None (eq. 8: the least-squares fit of the free rows' generalized
+    forces, the paper's) or (w_phi, w_alpha, w_l) > 0: the fit of the stance accelerations
+    weighted so (`feedforward.stance_weighted`).
+
+    actuation: how a tick's torque/force reaches the joints (the law is the same).
+    "force" (the paper's torque source): the ideal SEA force loop holds the command
+    exactly through the tick, whatever the joints do, even through an impact. "motor": the
+    motor velocity that delivers the command at the tick's start is held over the tick
+    (`simulator` motor level), and the series spring and damper carry the force from
+    there, as on the hardware. Measured both ways (README, "Actuation"): the ideal loop's
+    motor zig-zags against the spring every tick and pays for it in motor work; the held
+    velocity lets the damper pass a touch-down's impact straight into the leg force.
     """
 
     interpolation: str = "linear"
@@ -218,6 +259,8 @@ class PaperConfig:
     u_range: tuple[float, float] = (-0.1, 0.1)
     u0: float | None = None
     learn: bool = True
+    actuation: str = "force"
+    stance_weights: tuple[float, float, float] | None = None
 
     def replace(self, **kw) -> PaperConfig:
         d = asdict(self)
@@ -274,6 +317,14 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
     started at the gait's apex state). The gait's robot parameters are the controller's
     model (`model` in info: the same physics hash as the gait)."""
     cfg = config or PaperConfig()
+    if cfg.actuation not in ACTUATIONS:
+        raise ParameterError("actuation", cfg.actuation, f"must be one of {list(ACTUATIONS)}")
+    if cfg.stance_weights is not None:
+        w = np.asarray(cfg.stance_weights, dtype=float)
+        if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+            raise ParameterError("stance_weights", cfg.stance_weights,
+                                 "must be three positive finite weights (phi, alpha, l), "
+                                 "or None for eq. 8's fit")
     if not (cfg.ff_stance or cfg.fb_stance):
         raise ParameterError("config", cfg, "needs the stance feed-forward or feedback")
     if cfg.fb_stance and not cfg.ff_stance:
@@ -308,6 +359,9 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         "fb_flight": float(cfg.fb_flight), "fb": feedback_params(gains), "mod": mod,
         "reg": reg,
     })
+    head[C_MOTOR_OUT] = float(cfg.actuation == "motor")
+    if cfg.stance_weights is not None:
+        head[C_STANCE_W:C_STANCE_W + 3] = cfg.stance_weights
     params = np.concatenate([head, trajectory_params(gait, cfg.interpolation)])
     state = ST.pack({"ms": modifier_state(), "rs": regulator_state(u0)})
     info = {
@@ -320,7 +374,8 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
                                              if k != "design"},
         "gain_design": gains["design"], "modifier_design": mod_design,
     }
-    return CompiledController(paper_step, params, state, "force", name, info)
+    return CompiledController(paper_step, params, state,
+                              "motor" if cfg.actuation == "motor" else "force", name, info)
 
 
 # -- the law's decisions, recovered from a result -------------------------------------------
@@ -342,8 +397,8 @@ def _replay(ctrl_params, st, t, q, qd, u, phase, out):
         out[k, 21] = st[S_TAU]
         out[k, 22] = st[S_UREG]
         out[k, 23] = st[S_VSTR]
-        out[k, 24] = cmd[0]
-        out[k, 25] = cmd[1]
+        out[k, 24] = st[S_MS + MS_CMDPREV]  # the torque/force decided (either actuation)
+        out[k, 25] = st[S_MS + MS_CMDPREV + 1]
 
 
 DECISIONS = (["q_des" + str(i) for i in range(5)] + ["qd_des" + str(i) for i in range(5)]

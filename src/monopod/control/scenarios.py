@@ -282,6 +282,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
             s["steady_energy_vs_gait"] = e / gait.work_positive_J - 1.0
     if not sc.open_loop:
         s["controller"] = {k: ctl.info[k] for k in ("mu", "psi", "gamma0", "v_des", "tau_start")}
+        s["controller"]["actuation"] = ctl.info["config"]["actuation"]
         s["controller"]["gain_design"] = ctl.info["gain_design"]
     return ScenarioRun(sc, gait, ctl, res, s)
 

@@ -165,6 +165,11 @@ def _check_open(name: str, value: Any) -> Any:
             return value
         raise ParameterError(name, value, "must be true or false")
     if isinstance(d, str):
+        from ..control.paper import CONFIG_CHOICES
+
+        allowed = CONFIG_CHOICES.get(key)
+        if allowed is not None and str(value) not in allowed:
+            raise ParameterError(name, value, f"must be one of {list(allowed)}")
         return str(value)
     if isinstance(d, tuple):
         raise ParameterError(name, value, "cannot be swept (a pair)")

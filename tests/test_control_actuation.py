@@ -1,0 +1,70 @@
+"""How the controller's torque reaches the joints: the ideal SEA force loop ("force", the
+paper's torque source) or the motor velocity held over each tick ("motor", the spring and
+damper carrying the force within the tick). The law is the same; a model assumption that
+decides the energy and the robustness, so it is measured both ways (README, "Actuation")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from monopod.cli import main
+from monopod.control.paper import PaperConfig, paper_controller
+from monopod.control.scenarios import load_scenario_gait, run_scenario, scenario
+from monopod.errors import ParameterError
+from monopod.experiments.space import check_value
+from monopod.params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
+
+
+def test_an_unknown_actuation_is_refused_naming_the_field_and_the_choices():
+    gait = load_scenario_gait(scenario(5))
+    with pytest.raises(ParameterError, match=r"actuation.*force.*motor"):
+        paper_controller(gait, PaperConfig(actuation="torque"))
+    with pytest.raises(ParameterError, match=r"cfg\.actuation.*force.*motor"):
+        check_value("cfg.actuation", "torque")
+    assert check_value("cfg.actuation", "motor") == "motor"
+
+
+def test_the_cli_refuses_actuation_for_the_open_loop_replay(capsys):
+    assert main(["scenario", "1", "--actuation", "motor", "--duration", "1", "--no-plot",
+                 "--out", "/nonexistent/never-written"]) != 0
+    err = capsys.readouterr().err
+    assert "--actuation" in err and "scenario 1" in err
+
+
+@pytest.mark.parametrize("actuation", ["force", "motor"])
+def test_each_tick_delivers_the_decided_force(actuation):
+    # the logged torque at a tick is the one the law decided there, to round-off, whether the
+    # force loop holds it (force) or the motor velocity that produces it is held (motor)
+    run = run_scenario(5, duration_s=3.0, friction=1.0, actuation=actuation)
+    assert run.controller.mode == actuation
+    assert run.summary["controller"]["actuation"] == actuation
+    d = run.decisions()
+    assert np.max(np.abs(d["cmd"] - run.result.tau[:, :2])) < 1e-12
+    # what is held over the tick: with "motor" the motor velocity that delivers the force at
+    # the tick's start (u advances by it exactly; the spring and damper carry the force
+    # from there); with "force" the force, the motor moving as the loop needs
+    res = run.result
+    pa = res.params.array()
+    u, q, qd, tau = res.u, res.q, res.qd, res.tau[:, :2]
+    ud = np.empty_like(u)
+    for j, (k, b, rest) in enumerate(((P_KA, P_BA, P_ALPHA0), (P_KL, P_BL, P_L0))):
+        ud[:, j] = qd[:, 3 + j] + (tau[:, j] - pa[k] * (pa[rest] + u[:, j] - q[:, 3 + j])) / pa[b]
+    dt = np.diff(res.t)
+    gap = np.abs(u[1:] - u[:-1] - ud[:-1] * dt[:, None]).max()
+    if actuation == "motor":
+        assert gap < 1e-12
+    else:
+        assert gap > 1e-4
+
+def test_motor_actuation_hops_150s_without_sliding_and_pays_less_than_the_force_loop():
+    # measured (30 s and 150 s): the ideal loop 0.792 J per stride (+43 % over the gait's
+    # 0.555 J), the held motor velocity 0.697 J (+26 %): the ideal loop's motor zig-zags
+    # against the spring every tick to hold the force constant, and answers the
+    # touch-down's micro-bounce with a one-tick spike (62 mJ of the stride)
+    s_f = run_scenario(5, duration_s=150.0, friction=1.0).summary
+    s_m = run_scenario(5, duration_s=150.0, friction=1.0, actuation="motor").summary
+    assert not s_m["fell"], s_m["failure"]
+    assert abs(s_m["steady_speed_cm_s"] - 14.5) <= 0.05 * 14.5
+    assert s_m["max_friction_ratio"] < 1.0
+    assert s_m["steady_energy_per_stride_J"] < 0.92 * s_f["steady_energy_per_stride_J"]
