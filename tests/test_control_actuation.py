@@ -68,3 +68,13 @@ def test_motor_actuation_hops_150s_without_sliding_and_pays_less_than_the_force_
     assert abs(s_m["steady_speed_cm_s"] - 14.5) <= 0.05 * 14.5
     assert s_m["max_friction_ratio"] < 1.0
     assert s_m["steady_energy_per_stride_J"] < 0.92 * s_f["steady_energy_per_stride_J"]
+
+
+def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinates():
+    # held motor velocity: the motor positions set the spring's force within a tick, so the
+    # apex map has them as coordinates (measured spectral radius 0.5816; force: 0.581)
+    from monopod.control.scenarios import scenario_floquet
+
+    fr, info = scenario_floquet(4, actuation="motor")
+    assert "u_l" in fr.names and info["refined"] and fr.residual < 1e-9
+    assert fr.stable and fr.spectral_radius < 0.7

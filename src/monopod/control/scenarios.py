@@ -338,8 +338,10 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     code = {v: k for k, v in EVENT_NAMES.items()}["apex"]
     z_apex = res.ev_z[res.ev_kind == code][-1][:12]
     # force level: the motor positions do not act on the dynamics (tau = cmd), so they are
-    # no coordinates of the map (they would only add neutral multipliers 1)
-    section = ApexSection(p, include_motors=False, x=float(z_apex[0]),
+    # no coordinates of the map (they would only add neutral multipliers 1); with the motor
+    # velocity held over a tick they set the spring's force within it: coordinates
+    motors = cfg.actuation == "motor"
+    section = ApexSection(p, include_motors=motors, x=float(z_apex[0]),
                           u=(float(z_apex[10]), float(z_apex[11])))
     r0 = section.reduce(z_apex)
     duration = 1.5 * gait.period + 0.2
