@@ -4,9 +4,12 @@ MuJoCo stepping the equivalent model under a Python controller doing the same pe
     PYTHONPATH=src python benchmarks/bench_controller.py [--repeat 3]
 
 Rows (best of --repeat after a warm-up that compiles everything):
-- monopod, scenario 5 at 14.5 cm/s on rough ground (sigma 2.32 cm, the paper's scenario-5
-  roughness, seed 0) and on flat ground: the compiled law inside the compiled simulation
-  loop at 1 kHz (no-slip contact: today's simulator ends a slip as a fall);
+- monopod, scenario 5 at 14.5 cm/s on rough ground of sigma 0.5 cm (seed 0: the README's
+  main job, which hops the whole 150 s) at the simulator's default tolerance (rtol 1e-9)
+  and at rtol 1e-7 (with the two runs' speed and energy side by side), on the paper's
+  scenario-5 roughness (sigma 2.32 cm, where it falls: its wall time is scaled to 150 s)
+  and on flat ground: the compiled law inside the compiled simulation loop at 1 kHz, on
+  the Coulomb contact at mu = 1;
 - the law alone: its compiled kernel re-run over the episode's 150 000 logged ticks
   (`paper.replay_decisions`), and one regulator tick called from Python;
 - MuJoCo (benchmarks/mujoco_monopod.py, mj_step at 0.5 ms, flat plane: the model has no
@@ -104,15 +107,20 @@ def main(argv=None) -> int:
 
     # warm-up: compile / load the caches
     run_scenario(5, duration_s=1.0, friction=1.0)
-    rough = make_terrain("rough", sigma_cm=2.32, seed=0)
+    main_job = make_terrain("rough", sigma_cm=0.5, seed=0)
     rows = []
-    for label, ter in (("monopod scenario 5, rough sigma 2.32 cm", rough),
-                       ("monopod scenario 5, flat", make_terrain("flat"))):
-        wall, run = best_of(lambda ter=ter: run_scenario(5, terrain=ter, duration_s=DURATION_S,
-                                                         friction=1.0), a.repeat)
+    for label, ter, rtol in (
+            ("monopod scenario 5, rough sigma 0.5 cm", main_job, 1e-9),
+            ("monopod scenario 5, rough sigma 0.5 cm, rtol 1e-7", main_job, 1e-7),
+            ("monopod scenario 5, rough sigma 2.32 cm", make_terrain("rough", sigma_cm=2.32,
+                                                                     seed=0), 1e-9),
+            ("monopod scenario 5, flat", make_terrain("flat"), 1e-9)):
+        wall, run = best_of(lambda ter=ter, rtol=rtol: run_scenario(
+            5, terrain=ter, duration_s=DURATION_S, friction=1.0, rtol=rtol), a.repeat)
         s = run.summary
         rows.append((label, wall, s["duration_s"], "fell " + s["failure"] if s["fell"] else
-                     f"{s['strides']} strides, {s['steady_speed_cm_s']:.2f} cm/s"))
+                     f"{s['strides']} strides, {s['steady_speed_cm_s']:.3f} cm/s, "
+                     f"{s['steady_energy_per_stride_J']:.4f} J/stride"))
         last = run
     n = last.result.t.size
     wall, _ = best_of(lambda: replay_decisions(last.controller, last.result), a.repeat)
@@ -125,7 +133,7 @@ def main(argv=None) -> int:
     for i in range(k):
         rg.tick(reg, rs, 0.08 + 1e-4 * (i % 5))
     per = (time.perf_counter() - t0) / k
-    per_stride = rows[1][1] / max(last.summary["strides"], 1)
+    per_stride = rows[3][1] / max(last.summary["strides"], 1)
     print(f"one regulator tick (from Python, call overhead included): {per * 1e6:.2f} us, "
           f"{per / per_stride:.1e} of a stride's simulation ({per_stride * 1e3:.2f} ms)")
 
@@ -148,9 +156,11 @@ def main(argv=None) -> int:
     for label, w, sim, out in rows:
         print(f"{label:<52} {w:7.2f} {sim:7.1f}  {w * DURATION_S / max(sim, 1e-9):9.2f}  {out}")
     ours = rows[0][1] * DURATION_S / max(rows[0][2], 1e-9)
-    mj = rows[2][1] * DURATION_S / max(rows[2][2], 1e-9)
-    print(f"\nratio monopod (rough) / MuJoCo (flat) per 150 s: {ours / mj:.2f}; target: "
-          f"monopod under 1.0 s per episode on one core (measured {ours:.2f} s)")
+    loose = rows[1][1] * DURATION_S / max(rows[1][2], 1e-9)
+    mj = rows[4][1] * DURATION_S / max(rows[4][2], 1e-9)
+    print(f"\nratio monopod (rough sigma 0.5 cm) / MuJoCo (flat) per 150 s: {ours / mj:.2f} "
+          f"(rtol 1e-7: {loose / mj:.2f}); target: monopod under 1.0 s per episode on one "
+          f"core (measured {ours:.2f} s at rtol 1e-9, {loose:.2f} s at rtol 1e-7)")
     print(f"(controller state size {ST.size} floats)")
     return 0
 
