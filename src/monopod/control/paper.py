@@ -36,6 +36,7 @@ from .. import _jitcache
 from .. import params as _params
 from ..errors import ParameterError, check_range
 from ..model import _generated as _gen
+from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity
 from ..model.dynamics import sea_motor_velocity_for_torque
 from ..params import N_P, RobotParams
@@ -78,7 +79,7 @@ from .regulator import R_ACTIVE, REG, RS, RS_U, regulator_params, regulator_stat
 from .trajectory import trajectory_params, trajectory_sample
 
 _jitcache.guard(__file__, _fb.__file__, _ff.__file__, _mod.__file__, _reg.__file__,
-                _trj.__file__, _gen.__file__, _params.__file__)
+                _trj.__file__, _gen.__file__, _dyn.__file__, _params.__file__)
 
 CTL = Layout("paper_controller", [
     ("robot", N_P), ("ff_stance", 1), ("ff_flight", 1), ("fb_stance", 1), ("fb_flight", 1),
