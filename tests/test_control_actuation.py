@@ -78,3 +78,12 @@ def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinate
     fr, info = scenario_floquet(4, actuation="motor")
     assert "u_l" in fr.names and info["refined"] and fr.residual < 1e-9
     assert fr.stable and fr.spectral_radius < 0.7
+
+
+def test_the_scenario_summary_names_the_actuation(tmp_path, capsys):
+    assert main(["scenario", "5", "--duration", "0.5", "--no-plot", "--actuation", "motor",
+                 "--out", str(tmp_path / "m")]) == 0
+    assert "actuation                motor" in capsys.readouterr().out
+    assert main(["scenario", "5", "--duration", "0.5", "--no-plot",
+                 "--out", str(tmp_path / "f")]) == 0
+    assert "actuation                force" in capsys.readouterr().out

@@ -62,6 +62,10 @@ def _print_summary(s: dict, file=None) -> None:
          else f"no fall in {s['duration_s']:.1f} s"),
         ("tracked gait", f"{s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s, "
                          f"{s['gait_energy_per_stride_J']:.3f} J/stride (optimum)"),
+        ("actuation", {"force": "force (ideal SEA force loop)",
+                       "motor": "motor (the velocity that delivers the torque, held per "
+                                "tick)"}.get(s.get("controller", {}).get("actuation"),
+                                             "motor (open-loop replay)")),
         ("strides", f"{s['strides']}"),
         ("desired speed", f(s["desired_speed_cm_s"], "%.2f cm/s")),
         ("steady speed (2nd half)", f(s["steady_speed_cm_s"], "%.2f cm/s") + " +- "
