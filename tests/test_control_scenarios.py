@@ -37,14 +37,32 @@ def test_scenario_4_hops_150s_on_slopes(deg, mu):
 
 
 @pytest.mark.xfail(reason="measured at mu = 1 on sigma 4.06 cm, seeds 0, 1, 2: physical falls "
-                   "at 12.9, 13.5, 11.5 s (pitch, body low); with the pinned foot the same "
-                   "runs last 80.5, 29.8, 103.8 s before an inconsistent contact",
+                   "at 12.9, 13.5, 11.5 s (pitch, body low); seeds 0-9 hop 150 s on 0 of 10 "
+                   "at mu = 3, 2 of 10 at mu = 5, 5 of 10 with the pinned foot (the paper's "
+                   "assumption; the other 5 end in an inconsistent contact)",
                    raises=AssertionError, strict=False)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_scenario_4_hops_150s_on_rough_ground_of_sigma_4_06cm(seed):
     ter = make_terrain("rough", sigma_cm=4.06, seed=seed)
     s = run_scenario(4, terrain=ter, duration_s=EPISODE_S, friction=1.0).summary
     assert not s["fell"], s["failure"]
+
+
+def test_scenario_4_with_the_pinned_foot_does_not_fall_on_sigma_4_06cm():
+    # the paper's no-slip idealization: over seeds 0-9 every run either hops the 150 s (5 of
+    # 10 measured) or ends where the pinned foot's contact problem has no solution; none
+    # falls by pitch or height
+    from monopod.simulator.layout import FAIL_INCONSISTENT
+
+    hops = 0
+    for seed in range(10):
+        run = run_scenario(4, terrain=make_terrain("rough", sigma_cm=4.06, seed=seed),
+                           duration_s=EPISODE_S, friction=np.inf)
+        if run.result.failed:
+            assert run.result.failure_code == FAIL_INCONSISTENT, run.summary["failure"]
+        else:
+            hops += 1
+    assert hops >= 4
 
 
 @pytest.mark.parametrize("v", [14.5, 3.2, 9.0, 20.0, 25.0])
