@@ -256,7 +256,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
 
 @njit(cache=True, error_model="numpy", inline="always")
 def rhs(z, cmd, act, contact, fst, p, dz, ws):
-    """rhs_flat with the workspace tuple (for tools and benchmarks; not the hot path)."""
+    """rhs_flat with the workspace tuple (the tick's first stage, tools, benchmarks)."""
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
     return rhs_flat(z, cmd, act, contact, fst, p, dz, ws[10], ws[11], ws[12], ws[13], ws[15],
                     ws[16], ws[17], M, L, J, B, A, h, jd, col)  # fmt: skip
@@ -622,7 +622,12 @@ def advance_interval(
     g0, g1 = ws[7], ws[8]
     pc = fst[F_PCX : F_PCY + 1]
     contact = ist[S_CONTACT]
-    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+    K = ws[1]
+    # the derivative at the tick's start under the new command: the first stage of the first
+    # step, and (its contact force and Jc left in the workspace) the events' values
+    ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+    ist[S_NFEV] += 1
+    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
     n_switch = 0
     while _mode_broken(contact, g0):
         # the new command changes the contact force at once: the mode it admits from here
@@ -631,7 +636,9 @@ def advance_interval(
                           ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+        ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+        ist[S_NFEV] += 1
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
         if contact == prev:
             # a force on the mode's boundary that the rates keep in it (the friction demand
             # falls): the boundary's value is <= 0 by round-off only and rises from here
@@ -645,9 +652,11 @@ def advance_interval(
     if code != FAIL_NONE:
         _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
+    if not ok0:
+        _fail(FAIL_SINGULAR, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return
     t = 0.0
-    fsal = False  # K[0] holds the derivative at z (valid while the command and z stand)
-    K = ws[1]
+    fsal = True  # K[0] holds the derivative at z (valid while the command and z stand)
     while dt - t > 1e-14:
         h = min(fst[F_H], dt - t)
         while True:
