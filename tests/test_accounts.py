@@ -357,3 +357,21 @@ def test_saturation_delivers_each_joints_own_clipped_command():
         clipped += bool(np.any(want != cmd[:2]))
     assert clipped > 10  # the hip saturates often at these gains
     assert np.abs(r.tau[:, 1]).max() > 2 * lim[0]  # the leg is held to its own, higher limit
+
+
+def test_a_stride_needs_an_apex_since_the_last_one_began():
+    # touch-downs that start strides: not a touch-and-go (lift-off at the impact instant),
+    # not a foot landing again before the body has passed an apex
+    from monopod.simulator import core as c
+    from monopod.simulator.result import stride_touchdowns
+
+    TD, LO, AP, ST = c.K_TOUCHDOWN, c.K_LIFTOFF, c.K_APEX, c.K_STICK
+    kind = np.array([AP, TD, LO, TD, LO, AP, TD, LO, TD, ST, LO, AP, TD])
+    t = np.array([0.0, 1.0, 1.05, 1.1, 2.0, 2.5, 3.0, 3.05, 3.1, 3.2, 4.0, 4.5, 5.0])
+    # 1 starts the first stride; 3 lands again before an apex; 6 follows the apex at 2.5;
+    # 8 lands again before an apex; 12 follows the apex at 4.5
+    assert stride_touchdowns(kind, t).tolist() == [1, 6, 12]
+    kind2 = np.array([AP, TD, LO, AP, TD, LO, TD, LO, AP, TD])
+    t2 = np.array([0.0, 1.0, 1.5, 1.7, 2.0, 2.0, 2.001, 2.5, 2.7, 3.0])
+    # 4 is a touch-and-go (the apex before it stays), so 6 starts the stride
+    assert stride_touchdowns(kind2, t2).tolist() == [1, 6, 9]

@@ -72,8 +72,8 @@ def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cs
     fresh: a new step (clear the step's event buffer, set the held command from action[i],
     clipped to [-1, 1] and scaled by `scale`); otherwise resume the robots whose step
     stopped to grow the event buffers. status[i]: run_chunk's status (STATUS_INACTIVE if not
-    stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs among the
-    step's events."""
+    stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs and apexes
+    among the step's events (what the strides' bookkeeping reads)."""
     for i in range(Z.shape[0]):
         step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
                  FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
@@ -124,7 +124,7 @@ def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, c
                                EVZ[i], EVI[i])  # fmt: skip
     n = 0
     for k in range(IST[i, core.S_NEV]):
-        if EVK[i, k] == core.K_TOUCHDOWN:
+        if EVK[i, k] == core.K_TOUCHDOWN or EVK[i, k] == core.K_APEX:
             n += 1
     n_td[i] = n
     if status[i] != core.STATUS_OK:

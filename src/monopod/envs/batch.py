@@ -269,6 +269,7 @@ class HopperBatch:
         self.z0 = np.zeros((n, core.NZ))
         # last touch-down that starts a stride: t, contact x, W+ hip, W+ leg, slip, impact loss
         self.last_td = np.full((n, 6), np.nan)
+        self.apex_seen = np.zeros(n, dtype=bool)  # an apex since the last stride's start
         self.episode = np.zeros((n, 3))  # strides, their W+, their |distance|
         self.n_look = cfg.terrain_lookahead
         self.dx_look = cfg.lookahead_spacing_cm / d["cm"]
@@ -354,6 +355,7 @@ class HopperBatch:
                                  f"puts the foot {-gap:.3g} l0 below the terrain")
         self.running[i] = True
         self.last_td[i] = np.nan
+        self.apex_seen[i] = False
         self.episode[i] = 0.0
         self.last_strides[i] = []
         return self.OBS[i]
@@ -438,18 +440,26 @@ class HopperBatch:
     # -- strides ------------------------------------------------------------------------------
     def _collect_strides(self, i: int) -> None:
         """Strides completed in robot i's last step (touch-down to touch-down; a touch-and-go
-        starts none), as `SimulationResult.strides` counts them; SI."""
+        starts none, nor a touch-down before an apex since the last stride began), as
+        `SimulationResult.strides` counts them; SI."""
         n = int(self.IST[i, core.S_NEV])
         kind, t, z, info = self.EVK[i, :n], self.EVT[i, :n], self.EVZ[i, :n], self.EVI[i, :n]
         u = self.units
         cm = self.cfg.derived["cm"]
         out = []
-        for k in np.flatnonzero(kind == core.K_TOUCHDOWN):
+        for k in range(n):
+            if kind[k] == core.K_APEX:
+                self.apex_seen[i] = True
+            if kind[k] != core.K_TOUCHDOWN:
+                continue
             if k + 1 < n and kind[k + 1] == core.K_LIFTOFF and t[k + 1] == t[k]:
                 continue  # touch-and-go
+            prev = self.last_td[i]
+            if np.isfinite(prev[0]) and not self.apex_seen[i]:
+                continue  # the foot landing again within a hop
+            self.apex_seen[i] = False
             rec = np.array([t[k], info[k, 0], z[k, core.W_POS_A], z[k, core.W_POS_L],
                             z[k, core.SLIP], info[k, 4]])
-            prev = self.last_td[i]
             if np.isfinite(prev[0]):
                 dur = rec[0] - prev[0]
                 dist = rec[1] - prev[1]

@@ -95,6 +95,28 @@ def energy_account(model, z: np.ndarray) -> float:
                  + z[core.D_DAMP] + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
 
 
+def stride_touchdowns(ev_kind: np.ndarray, ev_t: np.ndarray) -> np.ndarray:
+    """Indices of the events that start a stride (see `SimulationResult.strides`): touch-
+    downs that are no touch-and-go and follow an apex since the previous one counted (the
+    first touch-down counts)."""
+    out = []
+    first = True
+    apex_seen = False
+    n = ev_kind.size
+    for k in range(n):
+        kind = ev_kind[k]
+        if kind == core.K_APEX:
+            apex_seen = True
+        elif kind == core.K_TOUCHDOWN:
+            if k + 1 < n and ev_kind[k + 1] == core.K_LIFTOFF and ev_t[k + 1] == ev_t[k]:
+                continue  # touch-and-go
+            if first or apex_seen:
+                out.append(k)
+                first = False
+                apex_seen = False
+    return np.asarray(out, dtype=np.int64)
+
+
 @dataclass
 class SimulationResult:
     """Everything one run logged. Arrays are views into `log` (normalized units)."""
@@ -249,17 +271,13 @@ class SimulationResult:
         """Per-stride summaries, a stride running from one touch-down to the next.
 
         A touch-down whose impact leaves no compressive force (an immediate lift-off, a
-        "touch-and-go") does not start a stride. Normalized: duration, distance (between the
-        contact points), average speed, positive motor work (per joint and total), impact loss
-        at the stride's touch-down, slip distance of the foot, COT.
+        "touch-and-go") does not start a stride, nor does one that comes before the body
+        has passed an apex since the last stride began (the foot landing again within a
+        hop). Normalized: duration, distance (between the contact points), average speed,
+        positive motor work (per joint and total), impact loss at the stride's touch-down,
+        slip distance of the foot, COT.
         """
-        td = np.flatnonzero(self.ev_kind == core.K_TOUCHDOWN)
-        # a touch-and-go (lift-off at the impact instant) does not start a stride
-        nxt = np.minimum(td + 1, self.ev_kind.size - 1)
-        tag = (
-            (self.ev_kind[nxt] == core.K_LIFTOFF) & (self.ev_t[nxt] == self.ev_t[td]) & (nxt != td)
-        )
-        td = td[~tag]
+        td = stride_touchdowns(self.ev_kind, self.ev_t)
         n = max(td.size - 1, 0)
         a, b = td[:-1], td[1:]
         dur = self.ev_t[b] - self.ev_t[a]
