@@ -176,6 +176,16 @@ def projected_torque(v1, v2, f, col, tau, lam):
 
 
 @njit(cache=True, inline="always")
+def _dynamics_force(ws, qdd, out):
+    """out = M q'' + h (the generalized force the motion q'' asks for)."""
+    for i in range(5):
+        acc = ws.h[i]
+        for j in range(5):
+            acc += ws.M[i, j] * qdd[j]
+        out[i] = acc
+
+
+@njit(cache=True, inline="always")
 def feedforward_stance(p, q, qd, qdd_des, ws, tau, lam):
     """Stance projected inverse dynamics (eqs. 5-8, 10).
 
@@ -188,11 +198,7 @@ def feedforward_stance(p, q, qd, qdd_des, ws, tau, lam):
     qr_contact(ws.J, ws.v1, ws.v2, ws.f, R)
     r00, r01, r11 = R[0], R[1], R[2]
     f = ws.f
-    for i in range(5):
-        acc = ws.h[i]
-        for j in range(5):
-            acc += ws.M[i, j] * qdd_des[j]
-        f[i] = acc
+    _dynamics_force(ws, qdd_des, f)
     projected_torque(ws.v1, ws.v2, f, ws.qt, tau, lam)
     # R lambda = residual (upper triangular back substitution)
     lam[1] = lam[1] / r11
@@ -322,11 +328,7 @@ def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
         ws.v1[i] = 0.0
     stance_acceleration(q, qd, ws.v1[:3], c)
     Mc = ws.f
-    for i in range(5):
-        acc = ws.h[i]
-        for k in range(5):
-            acc += ws.M[i, k] * c[k]
-        Mc[i] = acc
+    _dynamics_force(ws, c, Mc)
     # M_t (symmetric 3x3) and h_t as scalars: no allocation per tick
     a = b = cc = d = e = f = 0.0  # m00 m01 m02 m11 m12 m22
     ht0 = ht1 = ht2 = 0.0
@@ -379,11 +381,7 @@ def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
     for i in range(5):
         qdd[i] = c[i] + (_pinned_column(q, 0, i) * th[0] + _pinned_column(q, 1, i) * th[1]
                          + _pinned_column(q, 2, i) * th[2])
-    for i in range(5):
-        acc = ws.h[i]
-        for k in range(5):
-            acc += ws.M[i, k] * qdd[k]
-        Mc[i] = acc
+    _dynamics_force(ws, qdd, Mc)
     Mc[3] -= tau[0]
     Mc[4] -= tau[1]
     J = ws.J
