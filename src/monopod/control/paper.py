@@ -76,7 +76,7 @@ from .modifier import (
     soft_transition,
 )
 from .regulator import R_ACTIVE, REG, RS, RS_U, regulator_params, regulator_state, regulator_tick
-from .trajectory import trajectory_params, trajectory_sample
+from .trajectory import INTERPOLATIONS, trajectory_params, trajectory_sample
 
 _jitcache.guard(__file__, _fb.__file__, _ff.__file__, _mod.__file__, _reg.__file__,
                 _trj.__file__, _gen.__file__, _dyn.__file__, _params.__file__)
@@ -200,7 +200,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
 
 
 ACTUATIONS = ("force", "motor")
-CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": ("linear", "spline"),
+CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": INTERPOLATIONS,
                   "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
                   "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}
 
