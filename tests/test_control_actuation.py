@@ -18,11 +18,22 @@ from monopod.params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 
 def test_an_unknown_actuation_is_refused_naming_the_field_and_the_choices():
     gait = load_scenario_gait(scenario(5))
-    with pytest.raises(ParameterError, match=r"actuation.*force.*motor"):
+    with pytest.raises(ParameterError, match=r"actuation.*force.*force-ramp.*motor"):
         paper_controller(gait, PaperConfig(actuation="torque"))
     with pytest.raises(ParameterError, match=r"cfg\.actuation.*force.*motor"):
         check_value("cfg.actuation", "torque")
     assert check_value("cfg.actuation", "motor") == "motor"
+
+
+def test_the_cli_offers_every_actuation_of_the_controller():
+    import argparse
+
+    from monopod.cli import build_parser
+    from monopod.control.paper import ACTUATIONS
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    act = next(a for a in sub.choices["scenario"]._actions if a.dest == "actuation")
+    assert tuple(act.choices) == ACTUATIONS
 
 
 def test_the_cli_refuses_actuation_for_the_open_loop_replay(capsys):
@@ -32,14 +43,19 @@ def test_the_cli_refuses_actuation_for_the_open_loop_replay(capsys):
     assert "--actuation" in err and "scenario 1" in err
 
 
-@pytest.mark.parametrize("actuation", ["force", "motor"])
+@pytest.mark.parametrize("actuation", ["force", "force-ramp", "motor"])
 def test_each_tick_delivers_the_decided_force(actuation):
     # the logged torque at a tick is the one the law decided there, to round-off, whether the
-    # force loop holds it (force) or the motor velocity that produces it is held (motor)
+    # force loop holds it (force) or the motor velocity that produces it is held (motor);
+    # the ramp starts each tick from the last tick's decision and reaches this one's at its end
     run = run_scenario(5, duration_s=3.0, friction=1.0, actuation=actuation)
     assert run.controller.mode == actuation
     assert run.summary["controller"]["actuation"] == actuation
     d = run.decisions()
+    if actuation == "force-ramp":
+        assert np.max(np.abs(d["cmd"][:-1] - run.result.tau[1:, :2])) < 1e-12
+        assert np.max(np.abs(d["cmd"][1:] - run.result.tau[1:, :2])) > 1e-3
+        return
     assert np.max(np.abs(d["cmd"] - run.result.tau[:, :2])) < 1e-12
     # what is held over the tick: with "motor" the motor velocity that delivers the force at
     # the tick's start (u advances by it exactly; the spring and damper carry the force
@@ -68,6 +84,18 @@ def test_motor_actuation_hops_150s_without_sliding_and_pays_less_than_the_force_
     assert abs(s_m["steady_speed_cm_s"] - 14.5) <= 0.05 * 14.5
     assert s_m["max_friction_ratio"] < 1.0
     assert s_m["steady_energy_per_stride_J"] < 0.92 * s_f["steady_energy_per_stride_J"]
+
+
+def test_the_ramped_force_loop_hops_150s_at_the_speed_and_pays_less_than_the_held_force():
+    # measured (150 s, flat): 0.733 J per stride against the held force's 0.792 J. The
+    # ramp's torque has no step at lift-off, so the foot slides as it unloads (the friction
+    # ratio reaches mu there; the slip is under 0.001 cm)
+    s_f = run_scenario(5, duration_s=150.0, friction=1.0).summary
+    s_r = run_scenario(5, duration_s=150.0, friction=1.0, actuation="force-ramp").summary
+    assert not s_r["fell"], s_r["failure"]
+    assert abs(s_r["steady_speed_cm_s"] - 14.5) <= 0.05 * 14.5
+    assert s_r["steady_energy_per_stride_J"] < 0.95 * s_f["steady_energy_per_stride_J"]
+    assert s_r["slip_distance_cm"] < 1e-3
 
 
 def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinates():

@@ -63,6 +63,8 @@ def _print_summary(s: dict, file=None) -> None:
         ("tracked gait", f"{s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s, "
                          f"{s['gait_energy_per_stride_J']:.3f} J/stride (optimum)"),
         ("actuation", {"force": "force (ideal SEA force loop)",
+                       "force-ramp": "force-ramp (ideal SEA force loop, its reference "
+                                     "ramped over each tick)",
                        "motor": "motor (the velocity that delivers the torque, held per "
                                 "tick)"}.get(s.get("controller", {}).get("actuation"),
                                              "motor (open-loop replay)")),
@@ -176,9 +178,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="Coulomb friction coefficient of the foot (default 1.0; inf: no slip)")
     sp.add_argument("--control-rate", type=_num("--control-rate", 100, 1e5, "Hz"),
                     default=1000.0, help="controller rate [Hz] (default 1000)")
-    sp.add_argument("--actuation", choices=["force", "motor"], default=None,
+    sp.add_argument("--actuation", choices=["force", "force-ramp", "motor"], default=None,
                     help="how the torque reaches the joints: force (ideal SEA force loop, "
-                    "the default) or motor (the motor velocity held over each tick; the "
+                    "the torque held over each tick; the default), force-ramp (the same "
+                    "loop, its torque ramped linearly from the last command to this one "
+                    "over each tick) or motor (the motor velocity held over each tick; the "
                     "spring and damper carry the force)")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers (scenarios 4, 5; flat)")

@@ -199,7 +199,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     st[S_UREG] = u_reg
 
 
-ACTUATIONS = ("force", "motor")
+ACTUATIONS = ("force", "force-ramp", "motor")
 CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": INTERPOLATIONS,
                   "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
                   "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}
@@ -226,9 +226,13 @@ class PaperConfig:
     exactly through the tick, whatever the joints do, even through an impact. "motor": the
     motor velocity that delivers the command at the tick's start is held over the tick
     (`simulator` motor level), and the series spring and damper carry the force from
-    there, as on the hardware. Measured both ways (README, "Actuation"): the ideal loop's
-    motor zig-zags against the spring every tick and pays for it in motor work; the held
-    velocity lets the damper pass a touch-down's impact straight into the leg force.
+    there, as on the hardware. "force-ramp": the ideal loop with its reference running
+    linearly from the last command to this one over the tick (one tick of delay), so the
+    torque is continuous, as from an inner force loop faster than the control rate.
+    Measured three ways (README, "Actuation"): the ideal loop's motor zig-zags against the
+    spring every tick and pays for it in motor work; the held velocity lets the damper
+    pass a touch-down's impact straight into the leg force; the ramp pays less and, with
+    no torque step at lift-off, lets the foot slide as it unloads.
     """
 
     interpolation: str = "linear"
@@ -376,7 +380,7 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         "gain_design": gains["design"], "modifier_design": mod_design,
     }
     return CompiledController(paper_step, params, state,
-                              "motor" if cfg.actuation == "motor" else "force", name, info)
+                              cfg.actuation, name, info)
 
 
 # -- the law's decisions, recovered from a result -------------------------------------------

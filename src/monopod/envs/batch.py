@@ -248,7 +248,7 @@ class HopperBatch:
         self.Z = np.zeros((n, core.NZ))
         self.IST = np.zeros((n, core.N_IST), dtype=np.int64)
         self.FST = np.zeros((n, core.N_FST))
-        self.CMD = np.zeros((n, 4))
+        self.CMD = np.zeros((n, core.N_CMD))
         self.CPRM = np.zeros((n, _k.N_HELD))
         self.CST = np.zeros((n, 1))
         self.LOG = np.zeros((n, self.skip, core.NCOL))

@@ -196,6 +196,7 @@ def simulate(
     ist[core.S_VERTEX] = -1
     fst = np.zeros(core.N_FST)
     fst[core.F_H] = dt
+    fst[core.F_LASTA] = fst[core.F_LASTL] = np.nan  # no command delivered yet
     _place_initial_contact(state, z, p, mu, terrain, ist, fst)
     z0 = z.copy()
 
@@ -205,8 +206,8 @@ def simulate(
         raise ParameterError(
             "controller", controller, "must be a CompiledController, a PythonController or None"
         )
-    act = core.FORCE if controller.mode == "force" else core.MOTOR
-    if act == core.FORCE and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
+    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.mode, core.MOTOR)
+    if act != core.MOTOR and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
         raise ParameterError(
             "damping_ratio_hip/leg",
             (params.damping_ratio_hip, params.damping_ratio_leg),
@@ -226,7 +227,7 @@ def simulate(
     ev_kind = np.zeros(cap, dtype=np.int64)
     ev_z = np.zeros((cap, core.NZ))
     ev_info = np.zeros((cap, core.N_EV_INFO))
-    cmd = np.zeros(4)
+    cmd = np.zeros(core.N_CMD)
 
     if isinstance(controller, CompiledController):
         ctrl = controller_callback(controller.step)

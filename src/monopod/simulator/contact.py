@@ -66,8 +66,10 @@ from .layout import (
     FAIL_INCONSISTENT,
     FAIL_NONE,
     FAIL_SINGULAR,
+    CMD_CLOCK,
     FLIGHT,
     FORCE,
+    FORCE_RAMP,
     IQ,
     IQD,
     IU,
@@ -77,6 +79,7 @@ from .layout import (
     S_VERTEX,
     SLIDE,
     STICK,
+    T_INTERVAL,
 )
 
 # the kernels here inline the dynamics, the generated equations, the terrain and the layouts:
@@ -212,10 +215,15 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
 # -- flows --------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def actuator(q, qd, u, cmd, act, p, tau, ud):
-    """Joint torques and motor velocities of the SEAs under the held command."""
+    """Joint torques and motor velocities of the SEAs under the command (force ramp: at the
+    time cmd[CMD_CLOCK] into the interval)."""
     if act == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
+        sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
+    elif act == FORCE_RAMP:
+        tau[0] = cmd[0] + cmd[2] * cmd[CMD_CLOCK]
+        tau[1] = cmd[1] + cmd[3] * cmd[CMD_CLOCK]
         sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
     else:
         ud[0] = cmd[2]
@@ -232,6 +240,14 @@ def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, 
                                            A, h, jd, col)  # fmt: skip
     return forward_dynamics_flat(q, qd, tau, p, contact == STICK, qdd, lam, M, L, J, B, A, h,
                                  jd, col)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def clock_in(z, cmd, act):
+    """Hand the state's time into the interval to the actuator (force ramp only: the other
+    actuations hold their command, and their command arrays may be shorter)."""
+    if act == FORCE_RAMP:
+        cmd[CMD_CLOCK] = z[T_INTERVAL]
 
 
 # -- mode selection -----------------------------------------------------------------------------
@@ -294,7 +310,11 @@ def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc):
         qd1[i] = qd[i] + RATE_STEP * qdd[i]
     u1[0] = u[0] + RATE_STEP * ud[0]
     u1[1] = u[1] + RATE_STEP * ud[1]
+    if act == FORCE_RAMP:  # the ramp moves on with the flow
+        cmd[CMD_CLOCK] += RATE_STEP
     m1 = _margin(c, q1, qd1, u1, cmd, act, p, mu, moving, g, ws, tau, ud, b)
+    if act == FORCE_RAMP:
+        cmd[CMD_CLOCK] -= RATE_STEP
     return (m1 - m0) / RATE_STEP
 
 
@@ -382,6 +402,7 @@ def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
+    clock_in(z, cmd, act)
     v = ist[S_VERTEX]
     if v >= 0:
         vertex_geometry(v, mu, xs, zs, tan_slope, g)

@@ -6,6 +6,9 @@ encoders. It answers with a command held until the next tick:
 
 - force level (``mode="force"``): cmd[0:2] = commanded joint torque/force; the ideal SEA
   force loop drives the motors so that the actuators deliver exactly that (needs b > 0);
+- force level, ramped (``mode="force-ramp"``): the same loop, with its reference running
+  linearly from the last command to this one over the interval (one interval of delay;
+  the delivered torque is continuous, as from an inner loop faster than the control rate);
 - motor level (``mode="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
   velocities u' held over the tick (open-loop replay of a gait).
 
@@ -24,7 +27,7 @@ from numba import carray, cfunc, njit
 from ..errors import ParameterError
 from .core import CONTROLLER_SIG
 
-MODES = ("force", "motor")
+MODES = ("force", "force-ramp", "motor")
 
 
 def _check_mode(mode: str) -> str:

@@ -49,6 +49,7 @@ from .contact import (
     G_NX,
     G_NY,
     actuator,
+    clock_in,
     contact_dynamics,
     jammed,
     plastic_impact,
@@ -97,7 +98,10 @@ from .layout import (
     F_ELY,
     F_ERX,
     F_ERY,
+    CMD_CLOCK,
     F_H,
+    F_LASTA,
+    F_LASTL,
     F_N1X,
     F_N1Y,
     F_N2X,
@@ -115,6 +119,7 @@ from .layout import (
     FAIL_STEP,
     FAIL_ZENO,
     FLIGHT,
+    FORCE_RAMP,
     IQ,
     IQD,
     IU,
@@ -126,6 +131,7 @@ from .layout import (
     K_STICK,
     K_TOUCHDOWN,
     MOTOR,
+    N_CMD,
     NERR,
     NEV,
     NZ,
@@ -152,6 +158,7 @@ from .layout import (
     SLIDE,
     SLIP,
     STICK,
+    T_INTERVAL,
     T_SLIDE,
     W_JOINT,
     W_NET_A,
@@ -195,7 +202,7 @@ def workspace():
         np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
         np.empty(2), np.empty(2), np.empty(5), np.empty(2), np.empty(2),
         np.empty(5), np.empty(5), np.empty(2), np.empty(40), np.empty(_contact.N_G),
-        np.zeros(4),
+        np.zeros(N_CMD),
     )  # fmt: skip
 
 
@@ -221,6 +228,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
+    clock_in(z, cmd, act)
     actuator(q, qd, u, cmd, act, p, tau, ud)
     ok = contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY],
                           qdd, lam, M, L, J, B, A, h, jd, col)  # fmt: skip
@@ -238,6 +246,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
     dz[W_JOINT] = tau[0] * qd[3] + tau[1] * qd[4]
     dz[D_DAMP] = p[P_BA] * (ud[0] - qd[3]) ** 2 + p[P_BL] * (ud[1] - qd[4]) ** 2
     dz[E_IMPACT] = 0.0
+    dz[T_INTERVAL] = 1.0
     if contact == SLIDE:
         vx = 0.0
         vy = 0.0
@@ -285,6 +294,8 @@ def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=Fals
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
             ytmp[i] = z0[i] + h * acc
+        if s < 6:  # the stage's time, for the force ramp
+            ytmp[T_INTERVAL] = z0[T_INTERVAL] + _C[s] * h
         ok = (
             rhs_flat(ytmp, cmd, act, contact, fst, p, K[s], tau, ud, qdd, lam, q, qd, u, M, L,
                      J, B, A, hh, jd, col)  # fmt: skip
@@ -331,6 +342,7 @@ def contact_force(z, cmd, act, contact, fst, p, ws):
     """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
     q, qd, u = _split(z, ws)
+    clock_in(z, cmd, act)
     actuator(q, qd, u, cmd, act, p, tau, ud)
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
     contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY], qdd,
@@ -756,6 +768,7 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
     q, qd, u = _split(z, ws)
+    clock_in(z, cmd, act)
     actuator(q, qd, u, cmd, act, p, tau, ud)
     row[C_T] = t
     for i in range(5):
@@ -778,11 +791,15 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def apply_command(z, cmd, opts, p):
+def apply_command(z, cmd, opts, p, fst):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,
-    so the energy accounts stay closed. Force level: optional saturation at the limits."""
-    if int(opts[O_ACT]) == MOTOR:
+    so the energy accounts stay closed. Force level: optional saturation at the limits;
+    the force ramp runs from the last command delivered to this one over the interval.
+    The state's interval clock restarts."""
+    z[T_INTERVAL] = 0.0
+    act = int(opts[O_ACT])
+    if act == MOTOR:
         for j, (kk, rest) in enumerate(((P_KA, P_ALPHA0), (P_KL, P_L0))):
             d_old = p[rest] + z[IU + j] - z[IQ + 3 + j]
             d_new = p[rest] + cmd[j] - z[IQ + 3 + j]
@@ -791,9 +808,17 @@ def apply_command(z, cmd, opts, p):
             if dw > 0.0:
                 z[W_POS_A + j] += dw
             z[IU + j] = cmd[j]
-    elif opts[O_SAT] > 0.0:
+        return
+    if opts[O_SAT] > 0.0:
         cmd[0] = min(max(cmd[0], -opts[O_LIMA]), opts[O_LIMA])
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
+    if act == FORCE_RAMP:
+        for j, last in enumerate((F_LASTA, F_LASTL)):
+            start = cmd[j] if math.isnan(fst[last]) else fst[last]
+            fst[last] = cmd[j]
+            cmd[2 + j] = (cmd[j] - start) / opts[O_DT]
+            cmd[j] = start
+        cmd[CMD_CLOCK] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -859,7 +884,7 @@ def run_chunk(
         phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
         ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
-        apply_command(z, cmd, opts, p)
+        apply_command(z, cmd, opts, p, fst)
         advance_interval(
             z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
             log[k - log_k0],

@@ -15,8 +15,15 @@ import numpy as np
 FLIGHT, STICK, SLIDE = 0, 1, 2
 STANCE = 1
 CONTACT_MODES = ("flight", "stick", "slide")
-# actuation of the SEAs by the held command
-FORCE, MOTOR = 0, 1
+# actuation of the SEAs by the command: force held over the interval, motor velocity held,
+# force ramped from the previous command to this one over the interval
+FORCE, MOTOR, FORCE_RAMP = 0, 1, 2
+# the command vector: [0:2] torques (force), motor positions (motor) or the ramp's start
+# torques (force ramp, written by the simulator); [2:4] motor velocities (motor) or the
+# ramp's rates; [4] the time since the interval's start at the state being evaluated (force
+# ramp: written from the state's clock by every evaluation)
+N_CMD = 5
+CMD_CLOCK = 4
 
 # state vector z
 STATE = (
@@ -24,12 +31,12 @@ STATE = (
     + [f"qd{i}" for i in range(5)]
     + ["u0", "u1"]
     + ["Wpos0", "Wpos1", "Wnet0", "Wnet1", "Wjoint", "Ddamp", "Eimpact", "Dfric", "slip",
-       "tslide"]
+       "tslide", "tinterval"]
 )  # fmt: skip
 NZ = len(STATE)
 IQ, IQD, IU = 0, 5, 10
 (W_POS_A, W_POS_L, W_NET_A, W_NET_L, W_JOINT, D_DAMP, E_IMPACT, D_FRIC, SLIP,
- T_SLIDE) = range(12, 22)  # fmt: skip
+ T_SLIDE, T_INTERVAL) = range(12, 23)  # fmt: skip
 NERR = 12  # error control on q, q', u only; the accounts follow their accuracy
 
 # integer run state: contact mode, tick, events logged, failure code; integrator statistics
@@ -41,10 +48,11 @@ N_IST = 11
 # float run state: contact point (stick: the pin; slide: a point of the segment's line), the
 # segment's normal, failure time, step size, the slide force direction d = n - mu s t, the
 # stick cone's edges (right, left), the normals a lift-off must clear (two at a vertex), the
-# sliding segment's x-range
+# sliding segment's x-range, the last command delivered (the force ramp's next start; NaN
+# before the first tick)
 (F_PCX, F_PCY, F_NX, F_NY, F_TFAIL, F_H, F_DX, F_DY, F_ERX, F_ERY, F_ELX, F_ELY, F_N1X,
- F_N1Y, F_N2X, F_N2Y, F_XA, F_XB) = range(18)  # fmt: skip
-N_FST = 18
+ F_N1Y, F_N2X, F_N2Y, F_XA, F_XB, F_LASTA, F_LASTL) = range(20)  # fmt: skip
+N_FST = 20
 # options
 O_RTOL, O_ATOL, O_MU, O_SAT, O_ACT, O_LIMA, O_LIML, O_DT, O_HMIN = range(9)
 N_OPTS = 9

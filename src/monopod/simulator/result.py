@@ -1,6 +1,7 @@
 """Simulation results: logged channels, events, per-stride summaries, save/load.
 
-File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result", version 2):
+File format (``.npz``, read with ``allow_pickle=False``; format "monopod-result", version 3;
+version 2 files, whose state lacks the interval clock ``tinterval``, are read too):
 - ``log``: float64 (N, 29), one row per stored control tick (every tick, or every
   ``meta.log_decimation``-th at ``meta.log_rate_hz``) at the tick's start; columns are named
   in ``meta.columns``: t, q0..q4, qd0..qd4, u0..u1, ud0..ud1, tau0..tau1, lam_t, lam_n (contact
@@ -36,7 +37,8 @@ from . import core
 from .recorder import friction_ratio as _friction_ratio
 
 FORMAT = "monopod-result"
-VERSION = 2
+VERSION = 3
+READABLE_VERSIONS = (2, 3)  # 2: the state without its last entry, the interval clock
 COLUMNS = core.COLUMNS
 STATE_LAYOUT = core.STATE
 FAILURES = {
@@ -484,8 +486,15 @@ class SimulationResult:
             raise ParameterError("format", meta.get("format"),
                                  f"must be {FORMAT!r} (a result written by `monopod "
                                  f"simulate`): {path} is {what}, not a result")
-        if meta.get("version") != VERSION:
-            raise ParameterError("version", meta.get("version"), f"must be {VERSION}")
+        if meta.get("version") not in READABLE_VERSIONS:
+            raise ParameterError("version", meta.get("version"),
+                                 f"must be one of {list(READABLE_VERSIONS)}")
+        if meta["version"] == 2:
+            for key in ("ev_z", "final_state"):
+                a = arrays.get(key)
+                if a is not None and a.ndim in (1, 2) and a.shape[-1] == core.NZ - 1:
+                    arrays[key] = np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)
+            meta = {**meta, "version": VERSION, "state_layout": list(STATE_LAYOUT)}
         for key in ("params", "terrain", "end_time", "failure_code"):
             if key not in meta:
                 raise ParameterError(f"meta.{key}", None, "must be present")
