@@ -47,6 +47,7 @@ from ..model.dynamics import (
 )
 from . import layout as _layout
 from .layout import (
+    CMD_CLOCK,
     F_DX,
     F_DY,
     F_ELX,
@@ -66,7 +67,6 @@ from .layout import (
     FAIL_INCONSISTENT,
     FAIL_NONE,
     FAIL_SINGULAR,
-    CMD_CLOCK,
     FLIGHT,
     FORCE,
     FORCE_RAMP,
