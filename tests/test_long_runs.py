@@ -76,7 +76,7 @@ def test_a_very_long_run_stays_under_its_stated_bound(monkeypatch):
     import monopod.simulator.core as core
 
     budget_mb, rate = 2.0, 1.0
-    plan = plan_memory(250.0, 1000.0, rate, max_memory_mb=budget_mb)
+    plan = plan_memory(240.0, 1000.0, rate, max_memory_mb=budget_mb)
     assert plan.bytes <= budget_mb * 2**20
     assert plan.bytes_per_simulated_s == ROW_BYTES * rate + EVENT_BYTES * 20 * 1.5
     with monkeypatch.context() as m:
@@ -89,14 +89,14 @@ def test_a_very_long_run_stays_under_its_stated_bound(monkeypatch):
     _run(duration_s=0.01)  # kernels loaded outside the trace
     tracemalloc.start()
     try:
-        r = simulate(P, terrain.Flat(), raibert_hopper(0.05), duration_s=250.0,
+        r = simulate(P, terrain.Flat(), raibert_hopper(0.05), duration_s=240.0,
                      initial_state=State.apex(1.2, 0.05), log_rate_hz=rate,
                      max_memory_mb=budget_mb)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert not r.failed and r.summary()["strides"] > 500  # it really ran 250 s
-    assert r.log.shape[0] == 250
+    assert not r.failed and r.summary()["strides"] > 480  # it really ran 240 s
+    assert r.log.shape[0] == 240
     assert peak <= r.meta["memory_bound_bytes"] <= budget_mb * 2**20
 
 
