@@ -68,6 +68,22 @@ def test_regulator_ticks_once_per_stride_and_costs_nothing_beside_a_stride(run5)
     assert per_tick < 0.02 * per_stride
 
 
+def test_a_foot_that_lands_again_within_a_hop_ticks_the_regulator_once():
+    # the held motor velocity on rough ground: the foot lands, lifts and lands again within
+    # a hop; the regulator ticks at the first touch-down after an apex only, once per
+    # stride as `SimulationResult.strides` counts them (before: at every touch-down, which
+    # read 16.2 cm/s for the desired 14.5 on sigma 0.25 cm over 150 s)
+    from monopod.control.scenarios import make_terrain
+
+    run = run_scenario(5, terrain=make_terrain("rough", sigma_cm=0.25, seed=0), duration_s=30.0,
+                       friction=1.0, actuation="motor")
+    d = run.decisions()
+    ticks = np.count_nonzero(np.diff(d["v_stride"]))
+    strides = run.summary["strides"]
+    assert run.result.event_times("touchdown").size > 1.5 * strides  # the case arises
+    assert abs(ticks - strides) <= 1
+
+
 def test_presets_are_table_one():
     t = {n: PRESETS[n].config for n in (2, 3, 4, 5)}
     assert scenario(1).open_loop

@@ -6,9 +6,9 @@
 
 Per control tick, in the order of Fig. 2:
 
-1. speed regulator, once per stride: at a detected touch-down, the average speed of the
-   centre of mass since the previous touch-down ticks the SOC (`regulator`), which
-   integrates u;
+1. speed regulator, once per stride: at the first detected touch-down after a flight apex
+   (the apex: the centre of mass stops rising), the average speed of the centre of mass
+   since the previous such touch-down ticks the SOC (`regulator`), which integrates u;
 2. trajectory modifier clock: restart at the nominal phase start after a transition,
    continuation into the next phase's samples (`modifier.modifier_clock`);
 3. trajectory source: the gait's q, q', q'' at that stride time (`trajectory`);
@@ -96,11 +96,11 @@ ST = Layout("paper_controller_state", [
     ("q_opt", 5), ("qd_opt", 5), ("qdd_opt", 5),
     ("q_des", 5), ("qd_des", 5), ("qdd_des", 5), ("thdd", 3), ("qacc", 5),
     ("tau_ff", 2), ("tau_fb", 2), ("lam", 2), ("v2", 2), ("tau", 1), ("u_reg", 1),
-    ("v_stride", 1), ("ud", 2),
+    ("v_stride", 1), ("ud", 2), ("apex", 2),
 ])
 (S_MS, S_RS, S_WS, S_STRT, S_STRX, S_NTD, S_QOPT, S_QDOPT, S_QDDOPT, S_QDES, S_QDDES,
  S_QDDDES, S_THDD, S_QACC, S_TFF, S_TFB, S_LAM, S_V2, S_TAU, S_UREG,
- S_VSTR, S_UD) = (ST.fields[f][0] for f in ST.fields)
+ S_VSTR, S_UD, S_APEX) = (ST.fields[f][0] for f in ST.fields)
 
 
 @njit(cache=True)
@@ -127,8 +127,16 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     lam = st[S_LAM:S_LAM + 2]
     v2 = st[S_V2:S_V2 + 2]
     ud = st[S_UD:S_UD + 2]
-    # 1. speed regulator: one tick per stride, at a detected touch-down
-    if phase == 1 and ms[0] == 0.0:
+    # 1. speed regulator: one tick per stride, at the first touch-down after a flight apex
+    #    (a foot that lands again within a hop starts no stride: the rule of
+    #    `SimulationResult.strides`); the apex is where the centre of mass stops rising
+    if phase == 0:
+        com_velocity(q, qd, p, v2)
+        if v2[1] > 0.0:
+            st[S_APEX] = 1.0
+        elif st[S_APEX] > 0.0:
+            st[S_APEX + 1] = 1.0
+    if phase == 1 and ms[0] == 0.0 and (st[S_NTD] == 0.0 or st[S_APEX + 1] > 0.0):
         com(q, p, v2)
         if st[S_NTD] > 0.0 and t > st[S_STRT]:
             v = (v2[0] - st[S_STRX]) / (t - st[S_STRT])
@@ -138,6 +146,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
         st[S_STRT] = t
         st[S_STRX] = v2[0]
         st[S_NTD] += 1.0
+        st[S_APEX] = st[S_APEX + 1] = 0.0
     u_reg = rs[RS_U]
     # 2.-3. modifier clock and trajectory source
     tau, s, new = modifier_clock(mod, ms, t, phase)
