@@ -108,6 +108,16 @@ def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinate
     assert fr.stable and fr.spectral_radius < 0.7
 
 
+def test_scenario_4_with_the_ramped_force_loop_is_stable():
+    # the ramp carries one command into the next tick; the map restarts it at each return
+    # (measured spectral radius 0.5826; force: 0.581)
+    from monopod.control.scenarios import scenario_floquet
+
+    fr, info = scenario_floquet(4, actuation="force-ramp")
+    assert "u_l" not in fr.names and info["refined"] and fr.residual < 1e-9
+    assert fr.stable and fr.spectral_radius < 0.7
+
+
 def test_the_scenario_summary_names_the_actuation(tmp_path, capsys):
     assert main(["scenario", "5", "--duration", "0.5", "--no-plot", "--actuation", "motor",
                  "--out", str(tmp_path / "m")]) == 0

@@ -193,7 +193,7 @@ def robust_controller(controller: CompiledController, *, noise_std=(0.0,) * 10, 
         raise ParameterError("controller", controller, "must be a CompiledController")
     k = Knobs(noise_std=tuple(noise_std), noise_seed=seed, delay_ticks=delay_ticks,
               saturation=saturation)
-    if saturation is not None and controller.mode != "force":
+    if saturation is not None and controller.mode not in ("force", "force-ramp"):
         raise ParameterError("saturation", saturation, "applies to force-level controllers "
                              f"(this one commands at {controller.mode} level)")
     lim = np.asarray(RobotParams.reference().tau_limits if limits is None else limits, float)

@@ -143,8 +143,10 @@ class ApexReturn:
 
 
 def _controller_mode(ctrl) -> str:
+    from ..simulator.controller import MODES
+
     mode = getattr(ctrl, "mode", None)
-    if mode not in ("force", "motor"):
+    if mode not in MODES:
         raise ParameterError("controller_factory", ctrl,
                              "must return a CompiledController or PythonController")
     return mode
@@ -408,7 +410,7 @@ def gait_floquet(
     factory = controller_factory or replay_factory(gait, duration=duration,
                                                    control_rate_hz=control_rate_hz)
     if include_motors is None:
-        include_motors = _controller_mode(factory()) == "force"
+        include_motors = _controller_mode(factory()) != "motor"
     section = gait_section(gait, include_motors=include_motors)
     params = gait.robot_params
     kw = dict(section=section, duration=duration, control_rate_hz=control_rate_hz,
