@@ -89,7 +89,8 @@ def test_scenario_5_at_14_5_cm_s_hops_without_sliding():
 @pytest.mark.xfail(reason="measured +43 % over the tracked gait's optimum (0.792 J vs "
                    "0.555 J); replaying the optimum's own torques at a 1 kHz zero-order "
                    "hold already costs +18 % of positive work; with the held motor "
-                   "velocity (actuation='motor') +26 %", strict=True)
+                   "velocity (actuation='motor') +26 %, with the torque ramped over each "
+                   "tick (actuation='force-ramp') +32 %", strict=True)
 def test_scenario_5_energy_within_20pct_of_the_tracked_gait():
     s = run_scenario(5, duration_s=EPISODE_S, friction=1.0).summary
     assert s["steady_energy_vs_gait"] < 0.2
