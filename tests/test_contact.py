@@ -204,16 +204,17 @@ def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
             sgn = (0, g[contact.G_SA], g[contact.G_SB], 0)[c]
             if (c == contact.C_STICK and mv) or (mv and sgn and sgn != mv):
                 continue
-            m = contact._margin(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, ws0, tau_s, ud_s, b_s)
+            m = contact._margin(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, ws0, tau_s, ud_s, b_s,
+                                0.0)  # fmt: skip
             if abs(m) <= 1e-12:  # tied (the others are clearly inadmissible)
                 rates[c] = contact._margin_rate(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, m,
-                                                ws0, sc)  # fmt: skip
+                                                ws0, sc, 0.0)  # fmt: skip
             else:
                 assert m < -1e-6, (kind, c, m)
         assert len(rates) >= 2, (kind, rates)
         rising = [c for c, r in rates.items() if r > 1e-6]
         assert len(rising) == 1 and all(r < -1e-6 for c, r in rates.items() if c != rising[0])
-        got = contact.choose_mode(q, qd, u, cmd, 0, p, mu, mv, g, ws0, sc)
+        got = contact.choose_mode(q, qd, u, cmd, 0, p, mu, mv, g, ws0, sc, 0.0)
         assert got == rising[0], (kind, rates, got)
         chosen.setdefault(kind, set()).add(got)
     assert chosen["edge"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B}

@@ -41,7 +41,7 @@ qd = np.array([0.1, -0.2, 0.3, 0.4, 0.5])
 u = np.array([0.05, -0.02])
 cmd = np.array([0.3, 1.2, 0.0, 0.0])
 tau, ud = np.empty(2), np.empty(2)
-core.actuator(q, qd, u, cmd, core.FORCE, p, tau, ud)
+core.actuator(q, qd, u, cmd, core.FORCE, p, tau, ud, 0.0)
 z = np.zeros(core.NZ)
 z[:5], z[5:10], z[10:12] = q, qd, u
 fst = np.zeros(core.N_FST)

@@ -47,7 +47,6 @@ from ..model.dynamics import (
 )
 from . import layout as _layout
 from .layout import (
-    CMD_CLOCK,
     F_DX,
     F_DY,
     F_ELX,
@@ -214,16 +213,16 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
 
 # -- flows --------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def actuator(q, qd, u, cmd, act, p, tau, ud):
-    """Joint torques and motor velocities of the SEAs under the command (force ramp: at the
-    time cmd[CMD_CLOCK] into the interval)."""
+def actuator(q, qd, u, cmd, act, p, tau, ud, s):
+    """Joint torques and motor velocities of the SEAs under the command, at the time s into
+    the control interval (the state's `T_INTERVAL`; only the force ramp depends on it)."""
     if act == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
         sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
     elif act == FORCE_RAMP:
-        tau[0] = cmd[0] + cmd[2] * cmd[CMD_CLOCK]
-        tau[1] = cmd[1] + cmd[3] * cmd[CMD_CLOCK]
+        tau[0] = cmd[0] + cmd[2] * s
+        tau[1] = cmd[1] + cmd[3] * s
         sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)
     else:
         ud[0] = cmd[2]
@@ -242,19 +241,12 @@ def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, 
                                  jd, col)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def clock_in(z, cmd, act):
-    """Hand the state's time into the interval to the actuator (force ramp only: the other
-    actuations hold their command, and their command arrays may be shorter)."""
-    if act == FORCE_RAMP:
-        cmd[CMD_CLOCK] = z[T_INTERVAL]
-
-
 # -- mode selection -----------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b):
-    """Margin of candidate c at (q, qd, u): the least of its admissibility inequalities."""
-    actuator(q, qd, u, cmd, act, p, tau, ud)
+def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b, s_int):
+    """Margin of candidate c at (q, qd, u) and the time s_int into the interval: the least
+    of its admissibility inequalities."""
+    actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
     if not free_foot_terms(q, qd, tau, p, b, ws):
         return -INF
     A = ws[4]
@@ -284,11 +276,11 @@ def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc):
+def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc, s_int):
     """d(margin)/dt along candidate c's own flow (one Euler step of RATE_STEP)."""
     tau, ud, qdd, lam, b, q1, qd1, u1 = sc[0:2], sc[2:4], sc[4:9], sc[9:11], sc[11:13], \
         sc[13:18], sc[18:23], sc[23:25]
-    actuator(q, qd, u, cmd, act, p, tau, ud)
+    actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
     M, L, J, B, A, h, jd, col, _, _ = ws
     if c == C_FLIGHT:
         contact = FLIGHT
@@ -310,16 +302,13 @@ def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc):
         qd1[i] = qd[i] + RATE_STEP * qdd[i]
     u1[0] = u[0] + RATE_STEP * ud[0]
     u1[1] = u[1] + RATE_STEP * ud[1]
-    if act == FORCE_RAMP:  # the ramp moves on with the flow
-        cmd[CMD_CLOCK] += RATE_STEP
-    m1 = _margin(c, q1, qd1, u1, cmd, act, p, mu, moving, g, ws, tau, ud, b)
-    if act == FORCE_RAMP:
-        cmd[CMD_CLOCK] -= RATE_STEP
+    # the ramp moves on with the flow
+    m1 = _margin(c, q1, qd1, u1, cmd, act, p, mu, moving, g, ws, tau, ud, b, s_int + RATE_STEP)
     return (m1 - m0) / RATE_STEP
 
 
 @njit(cache=True, error_model="numpy")
-def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc):
+def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc, s_int):
     """The admissible candidate (C_STICK, C_SLIDE_A, C_SLIDE_B, C_FLIGHT) of the contact
     described by g, or -1 if none is (an inconsistent contact). moving_sign: the sign of the
     foot's tangential velocity (0 at rest): a moving foot can only slide on or fly."""
@@ -334,7 +323,8 @@ def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc):
             sgn = g[G_SA] if c == C_SLIDE_A else g[G_SB]
             if moving_sign != 0 and sgn != moving_sign:
                 continue
-        m[c] = _margin(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, ws, tau, ud, b)
+        m[c] = _margin(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, ws, tau, ud, b,
+                       s_int)
     if m[C_FLIGHT] > MARGIN_TOL:  # a free motion that clears the terrain: no force needed
         return C_FLIGHT
     best = int(np.argmax(m))
@@ -345,7 +335,8 @@ def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc):
     rate_best = -INF
     for c in range(4):
         if m[c] >= -MARGIN_TOL:
-            r = _margin_rate(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, m[c], ws, sc)
+            r = _margin_rate(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, m[c], ws, sc,
+                             s_int)
             if r > rate_best:
                 best = c
                 rate_best = r
@@ -402,7 +393,7 @@ def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
-    clock_in(z, cmd, act)
+    s_int = z[T_INTERVAL]
     v = ist[S_VERTEX]
     if v >= 0:
         vertex_geometry(v, mu, xs, zs, tan_slope, g)
@@ -410,14 +401,14 @@ def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
     else:
         segment_geometry(ist[S_SEG], mu, xs, zs, tan_slope, g)
         tau, ud, b = sc[0:2], sc[2:4], sc[11:13]
-        actuator(q, qd, u, cmd, act, p, tau, ud)
+        actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
         if not free_foot_terms(q, qd, tau, p, b, ws):
             return -FAIL_SINGULAR
         vf = sc[37:39]
         foot_velocity(q, qd, ws[2], vf)
         vt = g[G_NY] * vf[0] - g[G_NX] * vf[1]
         moving = 0 if abs(vt) <= V_STICK else (1 if vt > 0.0 else -1)
-    c = choose_mode(q, qd, u, cmd, act, p, mu, moving, g, ws, sc)
+    c = choose_mode(q, qd, u, cmd, act, p, mu, moving, g, ws, sc, s_int)
     if c < 0:
         return -FAIL_INCONSISTENT
     return enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst)

@@ -49,7 +49,6 @@ from .contact import (
     G_NX,
     G_NY,
     actuator,
-    clock_in,
     contact_dynamics,
     jammed,
     plastic_impact,
@@ -76,7 +75,6 @@ from .layout import (
     C_U,
     C_UD,
     C_WPOS,
-    CMD_CLOCK,
     D_DAMP,
     D_FRIC,
     E_IMPACT,
@@ -228,8 +226,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
-    clock_in(z, cmd, act)
-    actuator(q, qd, u, cmd, act, p, tau, ud)
+    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
     ok = contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY],
                           qdd, lam, M, L, J, B, A, h, jd, col)  # fmt: skip
     for i in range(5):
@@ -342,8 +339,7 @@ def contact_force(z, cmd, act, contact, fst, p, ws):
     """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
     q, qd, u = _split(z, ws)
-    clock_in(z, cmd, act)
-    actuator(q, qd, u, cmd, act, p, tau, ud)
+    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
     contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY], qdd,
                      lam, M, L, J, B, A, h, jd, col)  # fmt: skip
@@ -768,8 +764,7 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
     q, qd, u = _split(z, ws)
-    clock_in(z, cmd, act)
-    actuator(q, qd, u, cmd, act, p, tau, ud)
+    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
     row[C_T] = t
     for i in range(5):
         row[C_Q + i] = q[i]
@@ -818,7 +813,6 @@ def apply_command(z, cmd, opts, p, fst):
             fst[last] = cmd[j]
             cmd[2 + j] = (cmd[j] - start) / opts[O_DT]
             cmd[j] = start
-        cmd[CMD_CLOCK] = 0.0
 
 
 @njit(cache=True, error_model="numpy")

@@ -20,10 +20,8 @@ CONTACT_MODES = ("flight", "stick", "slide")
 FORCE, MOTOR, FORCE_RAMP = 0, 1, 2
 # the command vector: [0:2] torques (force), motor positions (motor) or the ramp's start
 # torques (force ramp, written by the simulator); [2:4] motor velocities (motor) or the
-# ramp's rates; [4] the time since the interval's start at the state being evaluated (force
-# ramp: written from the state's clock by every evaluation)
-N_CMD = 5
-CMD_CLOCK = 4
+# ramp's rates (force ramp: the torque at time s into the interval is [0:2] + s [2:4])
+N_CMD = 4
 
 # state vector z
 STATE = (
