@@ -131,7 +131,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     #    (a foot that lands again within a hop starts no stride: the rule of
     #    `SimulationResult.strides`); the apex is where the centre of mass stops rising
     if phase == 0:
-        com_velocity(q, qd, p, v2)
+        com_velocity(q, qd, p, v2)  # also Raibert's forward speed below
         if v2[1] > 0.0:
             st[S_APEX] = 1.0
         elif st[S_APEX] > 0.0:
@@ -158,7 +158,6 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
             qdd_opt[i] = 0.0
     # 4. flight laws, soft transitions
     if phase == 0 and mod[M_RAIBERT] > 0.0:
-        com_velocity(q, qd, p, v2)
         raibert_attack(mod, v2[0], u_reg, q[2], qd[2], q_opt, qd_opt, qdd_opt)
     if new:
         anchor_transition(mod, ms, s, q, qd, q_opt, qd_opt)
