@@ -33,7 +33,7 @@ from numba import njit
 
 from ..errors import ParameterError, check_range
 from ..params import N_P, RobotParams
-from ..simulator.controller import CompiledController
+from ..simulator.controller import FORCE_MODES, CompiledController
 
 MAX_DELAY_TICKS = 1000
 MISMATCH_RANGE = (0.5, 1.5)
@@ -193,7 +193,7 @@ def robust_controller(controller: CompiledController, *, noise_std=(0.0,) * 10, 
         raise ParameterError("controller", controller, "must be a CompiledController")
     k = Knobs(noise_std=tuple(noise_std), noise_seed=seed, delay_ticks=delay_ticks,
               saturation=saturation)
-    if saturation is not None and controller.mode not in ("force", "force-ramp"):
+    if saturation is not None and controller.mode not in FORCE_MODES:
         raise ParameterError("saturation", saturation, "applies to force-level controllers "
                              f"(this one commands at {controller.mode} level)")
     lim = np.asarray(RobotParams.reference().tau_limits if limits is None else limits, float)

@@ -28,6 +28,7 @@ from ..errors import ParameterError
 from .core import CONTROLLER_SIG
 
 MODES = ("force", "force-ramp", "motor")
+FORCE_MODES = ("force", "force-ramp")  # the command is a torque, whatever the hold
 
 
 def _check_mode(mode: str) -> str:
