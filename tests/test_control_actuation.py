@@ -1,7 +1,8 @@
 """How the controller's torque reaches the joints: the ideal SEA force loop ("force", the
 paper's torque source) or the motor velocity held over each tick ("motor", the spring and
 damper carrying the force within the tick). The law is the same; a model assumption that
-decides the energy and the robustness, so it is measured both ways (README, "Actuation")."""
+decides the energy and the robustness, so it is measured both ways (docs/results.md,
+"Actuation")."""
 
 from __future__ import annotations
 

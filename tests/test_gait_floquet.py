@@ -140,7 +140,7 @@ def test_passive_vertical_hop_multipliers(passive):
     assert np.sum(fr.multipliers < 1e-6) == 3
 
 
-QUOTED = {3.2: 5.09, 14.5: 5.34}  # README: |lambda|max of the library gaits
+QUOTED = {3.2: 5.09, 14.5: 5.34}  # docs/gaits.md: |lambda|max of the library gaits
 
 
 @pytest.fixture(scope="module", params=[3.2, 14.5])
@@ -159,7 +159,7 @@ def test_library_gait_floquet(library_floquet):
     assert np.sum(fr.multipliers < 1e-6) == 2
     # measured: open-loop unstable, the body tips over (pitch with forward speed)
     assert fr.spectral_radius > 1.0 and not fr.stable
-    # the README quotes |lambda|max = 5.09 (3.2 cm/s) and 5.34 (14.5 cm/s)
+    # docs/gaits.md quotes |lambda|max = 5.09 (3.2 cm/s) and 5.34 (14.5 cm/s)
     assert fr.spectral_radius == pytest.approx(QUOTED[speed], abs=0.005)
     assert fr.dominant_direction in ("phi", "x'", "phi'")
     d = fr.to_dict()

@@ -1,5 +1,5 @@
 """Validation against the simulator: a library gait replayed open loop at motor level
-reproduces its stride (SPEC 4). Tolerances are stated here and in the README."""
+reproduces its stride (docs/gaits.md). Tolerances are stated here and in docs/gaits.md."""
 
 from __future__ import annotations
 

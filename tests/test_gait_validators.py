@@ -1,5 +1,5 @@
 """What people read about gaits, recomputed from the files: the library's costs (its index,
-the gait headers and the README table) from the raw samples, and the validators fed
+the gait headers and the table of docs/results.md) from the raw samples, and the validators fed
 deliberately broken gaits (each defect must show in its own residual, at its own size)."""
 
 from __future__ import annotations
@@ -116,11 +116,13 @@ def test_library_index_matches_its_files(library):
         assert worst < 1e-9 and e["max_collocation_residual"] < 1e-9, (v, res)
 
 
-def test_readme_library_table_is_what_the_files_say(library):
-    text = (ROOT / "README.md").read_text()
+def test_the_results_library_table_is_what_the_files_say(library):
+    text = (ROOT / "docs" / "results.md").read_text()
+    text = text[text.index("## The gait library"):]
+    text = text[:text.index("\n## ", 1)]
     rows = re.findall(r"^\| (\d+\.\d) \| (.+) \|$", text, re.M)
     table = {float(v): [c.strip() for c in rest.split("|")] for v, rest in rows}
-    assert sorted(table) == sorted(LIBRARY_SPEEDS_CM_S), "README's library table: one row each"
+    assert sorted(table) == sorted(LIBRARY_SPEEDS_CM_S), "the library table: one row each"
     for v, cells in table.items():
         g = library[v]
         meta, c = g["meta"], g["costs"]
