@@ -140,12 +140,25 @@ def check_outputs(argv: list[str], cwd: Path) -> None:
         assert Path(cwd / argv[1]).with_suffix(".gif").is_file()
 
 
-def run_monopod(argv: list[str], cwd: Path) -> str:
-    env = dict(os.environ, MPLBACKEND="Agg")
-    p = subprocess.run(monopod_cmd() + argv, cwd=cwd, env=env, capture_output=True, text=True,
-                       timeout=3600)
-    assert p.returncode == 0, f"monopod {shlex.join(argv)}\n{p.stdout}\n{p.stderr}"
-    return p.stdout
+def run_monopod(argv: list[str], cwd: Path) -> None:
+    """`monopod argv` in `cwd`: the installed `monopod` script in full mode; in smoke mode
+    its entry point (`monopod.cli:main`) in this process, which spares each command the
+    imports and the loading of the compiled kernels."""
+    if FULL:
+        env = dict(os.environ, MPLBACKEND="Agg")
+        p = subprocess.run(monopod_cmd() + argv, cwd=cwd, env=env, capture_output=True,
+                           text=True, timeout=3600)
+        assert p.returncode == 0, f"monopod {shlex.join(argv)}\n{p.stdout}\n{p.stderr}"
+        return
+    from monopod.cli import main
+
+    here = os.getcwd()
+    os.chdir(cwd)
+    try:
+        rc = main(list(argv))
+    finally:
+        os.chdir(here)
+    assert rc == 0, f"monopod {shlex.join(argv)} exited {rc}"
 
 
 # -- the tests ----------------------------------------------------------------------------------
@@ -221,7 +234,8 @@ def test_usage_blocks_match_the_parser(line):
                 assert value == a.default, (name, opt, value)
 
 
-def test_bash_blocks_run_and_show_what_they_say(tmp_path):
+def test_bash_blocks_run_and_show_what_they_say(tmp_path, monkeypatch):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
     parser = build_parser()
     ran = []
     for block in run_blocks():
