@@ -3,8 +3,10 @@ and `python` block of README.md runs as written, against the installed package, 
 what it says; every usage block lists exactly the options its subcommand takes, with the
 parser's defaults.
 
-Smoke mode (the default, for CI): simulated durations, episode lengths and time windows are
-cut to `SMOKE_S` seconds (`--duration`, `--end`, `duration_s=`, `max_episode_s=`), and
+Smoke mode (the default, for CI): simulated durations and episode lengths are cut to
+`SMOKE_S` seconds (`--duration`, `duration_s=`, `max_episode_s=`), plotted and animated
+windows to `SMOKE_WINDOW_S` (`--end`), the commands run through the `monopod` entry point in
+this process, and
 `monopod reproduce` is only parsed (its quickest study is 133 runs). `MONOPOD_README_FULL=1`
 runs every block verbatim. In either mode the set-up blocks' `python3 -m venv` and
 `pip install` steps are skipped (the package under test is installed already), the test
@@ -29,7 +31,8 @@ from monopod.cli import build_parser
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 FULL = os.environ.get("MONOPOD_README_FULL") == "1"
-SMOKE_S = 2.0
+SMOKE_S = 10.0  # smoke mode: the longest simulated run or episode, s
+SMOKE_WINDOW_S = 2.0  # smoke mode: the longest plotted or animated window, s
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
 HOPPING = {"scenario", "simulate"}  # subcommands whose run must hop its whole duration
 TIMED = {"scenario", "simulate", "sweep"}  # subcommands with a --duration
@@ -93,14 +96,14 @@ def _set_option(argv: list[str], opt: str, cap: float, *, add: bool) -> list[str
 
 
 def smoke(argv: list[str]) -> list[str]:
-    """The smoke version of one command: durations and windows cut to SMOKE_S."""
+    """The smoke version of one command: durations and windows cut short."""
     if FULL:
         return argv
     name = _command_name(argv)
     if name in TIMED:
         argv = _set_option(argv, "--duration", SMOKE_S, add=True)
     if name in {"plot", "animate"}:
-        argv = _set_option(argv, "--end", SMOKE_S, add=False)
+        argv = _set_option(argv, "--end", SMOKE_WINDOW_S, add=False)
     return argv
 
 
