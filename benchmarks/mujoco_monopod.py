@@ -3,7 +3,7 @@
 Normalized units throughout (m0 = 1, l0 = 1, g = 1), the same as ``monopod``; the step size is
 given in physical seconds and converted with ``params.units.time_s``.
 
-Axis mapping (planar picture of SPEC section 3 -> MuJoCo world):
+Axis mapping (planar picture of docs/model.md -> MuJoCo world):
 
     planar x (forward)        -> MuJoCo +x
     planar y (up)             -> MuJoCo +z            gravity "0 0 -1" (|g| = 1)

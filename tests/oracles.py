@@ -1,4 +1,4 @@
-"""Independent oracle models of the planar monopod (SPEC section 3), for tests and benchmarks.
+"""Independent oracle models of the planar monopod (docs/model.md), for tests and benchmarks.
 
 Two third-party rigid-body libraries describe the same robot as ``monopod.Monopod`` without
 sharing any code or symbolic derivation with it:

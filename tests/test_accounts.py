@@ -80,7 +80,7 @@ def _vertical_flight(U=0.05, v=0.2, k_drop=3, duration=1.2, y0=5.0):
     assert not r.failed and r.event_times("touchdown").size == 0
     m_a, m3 = P.m1 + P.m2, P.m3
     mu = m_a * m3 / (m_a + m3)
-    k, b = P.k_l, 2 * P.damping_ratio_leg * math.sqrt(P.k_l * P.m3)  # SPEC's formula
+    k, b = P.k_l, 2 * P.damping_ratio_leg * math.sqrt(P.k_l * P.m3)  # docs/model.md's formula
     t1 = k_drop * dt
     s1 = Oscillator(mu, k, b, 0.0, -U, -v)  # l(0) = 1, l'(0) = 0: s = -U, s' = -v
     s2 = Oscillator(mu, k, b, t1, float(s1(t1)) + U, float(s1(t1, 1)))

@@ -225,7 +225,7 @@ def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
 
 def _slide_rhs_independent(mu, nrm, u):
     """Sliding on a plane of normal n by a dense 6x6 solve of M q'' - Jc^T d lam_n = S^T tau - h,
-    n^T (Jc q'' + Jc' q') = 0, written from the SPEC's equations with Monopod's public API."""
+    n^T (Jc q'' + Jc' q') = 0, from docs/contact.md's equations with Monopod's public API."""
     n = np.asarray(nrm)
     t = np.array([n[1], -n[0]])
 

@@ -1,5 +1,5 @@
 """Falls and apexes are located where their conditions say: at the failure event the
-quantity sits on its threshold (SPEC 3: body 0.5 l0 above the terrain beneath it,
+quantity sits on its threshold (docs/model.md: body 0.5 l0 above the terrain beneath it,
 |phi| = 90 deg, leg 0.5 or 1.5 l0), and at every apex the centre of mass stops rising."""
 
 from __future__ import annotations

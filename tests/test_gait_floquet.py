@@ -1,4 +1,4 @@
-"""Floquet analysis through the apex Poincaré map (SPEC 4): a hand-checkable passive case
+"""Floquet analysis through the apex Poincaré map (docs/gaits.md): a hand-checkable passive case
 against its closed-form solution, structural multipliers, the library gaits, determinism."""
 
 from __future__ import annotations

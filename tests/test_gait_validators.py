@@ -37,7 +37,7 @@ def _simpson(t, y):
 
 
 def _costs_from_samples(arrays, meta):
-    """Energy bookkeeping of one stride from the raw samples (SPEC 3 and 4)."""
+    """Energy bookkeeping of one stride from the raw samples (docs/model.md, docs/gaits.md)."""
     prm = RobotParams.from_dict(meta["params"])
     m = Monopod(prm)
     b = (2 * prm.damping_ratio_hip * math.sqrt(prm.k_alpha * prm.leg_inertia),

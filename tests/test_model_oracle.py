@@ -2,7 +2,7 @@
 
 Every quantity of the model (M, h, foot kinematics, stance/flight dynamics, impact map,
 energies, momenta and their rates) is recomputed with third-party rigid-body algorithms on a
-model built from the SPEC's description only (tests/oracles.py), over random physical states
+model built from docs/model.md alone (tests/oracles.py), over random physical states
 of both parameter sets. Tolerances are 1e-10 (scaled by the magnitude where it exceeds 1).
 """
 

@@ -1,4 +1,4 @@
-"""Off-line energy-optimal periodic gaits (SPEC section 4): optimizer, gait files, library."""
+"""Off-line energy-optimal periodic gaits (docs/gaits.md): optimizer, gait files, library."""
 
 from __future__ import annotations
 

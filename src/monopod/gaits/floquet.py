@@ -1,4 +1,4 @@
-"""Floquet stability of periodic hopping through the one-stride Poincaré map (SPEC 4).
+"""Floquet stability of periodic hopping through the one-stride Poincaré map (docs/gaits.md).
 
 Poincaré section: the flight apex, where the vertical velocity of the *total* centre of mass
 vanishes (v_y,com = 0, going from up to down). The simulator records an "apex" event

@@ -1,4 +1,4 @@
-"""The shipped library of energy-optimal gaits of the `reference` robot (SPEC 4).
+"""The shipped library of energy-optimal gaits of the `reference` robot (docs/gaits.md).
 
 Files live in ``monopod/data/gaits/``: one gait file per family and speed (`gait.py` format)
 and ``index.json`` listing them with their headline numbers. A *family* is one set of

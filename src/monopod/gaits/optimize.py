@@ -1,4 +1,4 @@
-"""Energy-optimal periodic gaits by multi-phase direct collocation (SPEC 4), CasADi + IPOPT.
+"""Energy-optimal periodic gaits by multi-phase direct collocation (docs/gaits.md), CasADi + IPOPT.
 
 Transcription of one stride, starting at lift-off:
 

@@ -25,7 +25,7 @@ def _simpson(y: np.ndarray, dur: float) -> np.ndarray:
 def stride_costs(gait: Gait) -> dict[str, float]:
     """Energy bookkeeping of one stride (normalized unless the key ends in _J).
 
-    work_positive = sum_i int max(0, tau_i u'_i) dt (the SPEC's stride energy); cot divides
+    work_positive = sum_i int max(0, tau_i u'_i) dt (docs/model.md); cot divides
     it by the distance (m0 = g = 1); also net motor work, joint work, damper dissipation,
     impact loss and peak torques.
     """

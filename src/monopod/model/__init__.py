@@ -1,4 +1,4 @@
-"""The monopod's rigid-body model (SPEC section 3 and 7), normalized units, numpy in and out.
+"""The monopod's rigid-body model (docs/model.md), normalized units, numpy in and out.
 
 `Monopod` is the convenient, checked face of the compiled kernels in `dynamics` and the
 generated equations of motion; the simulator and controllers call those kernels directly.

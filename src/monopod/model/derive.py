@@ -5,7 +5,7 @@ writes into preallocated arrays) and ``_generated_casadi.py`` (CasADi expression
 optimizer). Both come from the same sympy expressions, so the simulator and the optimizer
 agree by construction; ``tests/test_codegen.py`` checks the committed files are current.
 
-Model (SPEC section 3): q = [x, y, phi, alpha, l]; the leg points along
+Model (docs/model.md): q = [x, y, phi, alpha, l]; the leg points along
 e(gamma) = (sin gamma, -cos gamma), gamma = phi + alpha. Main body (m1, j1) at the hip (x, y);
 thigh (m2, j2) at l2 along e; shank (m3, j3) at l - l3 along e; point foot at l along e.
 """

@@ -1,6 +1,6 @@
 """A small study directory made of real short simulations, in the format `monopod reproduce`
 writes (docs/file-formats.md, "Study directory"): for the report's tests, its documentation
-and its README figure, while the full `reproduce` runs elsewhere.
+and the Fig. 3 of docs/cli.md, while the full `reproduce` runs elsewhere.
 
 Every number in it comes from a run made here (Table I's scenarios at mu = 1 and 3 for a few
 seconds, scenario 5 over a few slopes and desired speeds, a bisection of scenario 5's uphill

@@ -1,4 +1,4 @@
-"""Hybrid flight/stance simulator of the monopod (SPEC section 3)."""
+"""Hybrid flight/stance simulator of the monopod (docs/simulator.md)."""
 
 from __future__ import annotations
 
