@@ -32,6 +32,21 @@ def test_links_stay_inside_the_repository_and_resolve(doc):
         assert path.exists(), f"{doc.name}: {target} does not exist"
 
 
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation but '-' dropped, spaces to '-'."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+def test_links_to_a_section_name_one_that_exists(doc):
+    for target, anchor in re.findall(r"\]\(([^)#\s]*)#([^)\s]+)\)", doc.read_text()):
+        path = (doc.parent / target).resolve() if target else doc
+        if path.suffix != ".md":
+            continue
+        headings = re.findall(r"^#+ (.*)$", path.read_text(), re.M)
+        assert anchor in {_slug(h) for h in headings}, f"{doc.name}: {target}#{anchor}"
+
+
 def test_the_readme_cites_the_paper_by_title_and_authors():
     text = " ".join((ROOT / "README.md").read_text().split())
     assert "Compliant and Adaptive Control of a Planar Monopod Hopper in Rough Terrain" in text

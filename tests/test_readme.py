@@ -6,9 +6,9 @@ parser's defaults.
 Smoke mode (the default, for CI): simulated durations and episode lengths are cut to
 `SMOKE_S` seconds (`--duration`, `duration_s=`, `max_episode_s=`), plotted and animated
 windows to `SMOKE_WINDOW_S` (`--end`), the commands run through the `monopod` entry point in
-this process, and
-`monopod reproduce` is only parsed (its quickest study is 133 runs). `MONOPOD_README_FULL=1`
-runs every block verbatim. In either mode the set-up blocks' `python3 -m venv` and
+this process, and the commands of `PARSED_ONLY` (`monopod reproduce`: even `--quick` is 133
+runs) are only parsed. `MONOPOD_README_FULL=1` runs every block verbatim, through the
+installed `monopod` script. In either mode the set-up blocks' `python3 -m venv` and
 `pip install` steps are skipped (the package under test is installed already), the test
 command block is left to tests/test_ci.py (which checks that .ci/run runs it), and every
 scenario, simulation, Python run and environment episode a block starts must hop its whole
@@ -36,6 +36,9 @@ SMOKE_WINDOW_S = 2.0  # smoke mode: the longest plotted or animated window, s
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
 HOPPING = {"scenario", "simulate"}  # subcommands whose run must hop its whole duration
 TIMED = {"scenario", "simulate", "sweep"}  # subcommands with a --duration
+PARSED_ONLY = {"reproduce"}  # smoke mode parses these (even `--quick` is 133 runs)
+NO_EXAMPLE = {"gait library"}  # a usage block but no example to run (regenerating the
+#                                library takes minutes)
 
 
 def blocks(lang: str) -> list[str]:
@@ -174,7 +177,7 @@ def test_the_test_command_block_is_the_ci_command():
 
 def test_every_subcommand_has_a_usage_block_and_a_runnable_example():
     runnable = {_command_name(c) for b in run_blocks() for c in commands(b)}
-    examples = runnable | {"gait library"}  # regenerating the library takes minutes
+    examples = runnable | NO_EXAMPLE
     assert set(_subparsers()) <= examples, set(_subparsers()) - examples
     usage = {_command_name(u.split()[1:]) for u in _usage_lines()}
     assert set(_subparsers()) <= usage, set(_subparsers()) - usage
@@ -244,8 +247,8 @@ def test_bash_blocks_run_and_show_what_they_say(tmp_path, monkeypatch):
     for block in run_blocks():
         for argv in commands(block):
             argv = smoke(argv)
-            if argv[0] == "reproduce" and not FULL:
-                parser.parse_args(argv)  # 133 runs even with --quick: parsed only
+            if _command_name(argv) in PARSED_ONLY and not FULL:
+                parser.parse_args(argv)
                 continue
             run_monopod(argv, tmp_path)
             check_outputs(argv, tmp_path)
