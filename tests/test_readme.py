@@ -137,6 +137,10 @@ def check_outputs(argv: list[str], cwd: Path) -> None:
         assert ("--no-plot" in argv) != (folder / "plot.png").is_file()
     elif name == "sweep":
         assert (cwd / (out or "runs/sweep") / "runs.parquet").is_file()
+    elif name == "reproduce":
+        folder = cwd / (out or ("runs/reproduce-quick" if "--quick" in argv else "runs/reproduce"))
+        assert (folder / "study.json").is_file() and (folder / "table1.json").is_file()
+        assert ("--no-report" in argv) != (folder / "report" / "report.html").is_file()
     elif name == "report":
         study = cwd / argv[1]
         assert ((cwd / out) if out else study / "report").joinpath("report.html").is_file()
