@@ -21,7 +21,7 @@ vector env):
   hopping replay; Hopper-v5 through `make_vec(..., vectorization_mode="sync")`
   (Gymnasium's SyncVectorEnv; MuJoCo's environments have no batched entry point);
 - the random rows again at rtol 1e-9, the simulator's default (the environment's is 1e-6:
-  events are located exactly at any tolerance; see README, "What the tolerance buys"; an
+  events are located exactly at any tolerance; see docs/results.md, "What the tolerance buys"; an
   open-loop replay of the hopping actions at another tolerance parts from the recorded
   episode, as the gait is open-loop unstable).
 The rows take turns window after window (the machine is shared; its load is printed). The

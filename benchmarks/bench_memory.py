@@ -5,7 +5,7 @@
 Runs the Raibert hopper on flat ground for --long-s simulated seconds at a 10 Hz log rate and
 for --full-s seconds at the full 1 kHz, traces the allocations with tracemalloc and prints
 the peak beside the run's planned bound (`meta["memory_bound_bytes"]`), per simulated second
-too. The figures the README quotes come from this script.
+too. The figures docs/results.md quotes come from this script.
 """
 
 from __future__ import annotations

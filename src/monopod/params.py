@@ -1,4 +1,4 @@
-"""Robot parameters (SPEC section 3) and the normalized <-> SI unit system (SPEC section 2).
+"""Robot parameters (docs/model.md) and the normalized <-> SI unit system (docs/units.md).
 
 Everything inside the package is normalized: unit mass m0, unit length l0 (the leg's rest
 length in the reference robot), g = 1. `Units` converts to and from SI for people.
@@ -85,7 +85,7 @@ class Units:
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Normalized parameters of the planar SEA monopod (SPEC section 3).
+    """Normalized parameters of the planar SEA monopod (docs/model.md, "Parameter sets").
 
     Masses in m0, inertias in m0 l0^2, lengths in l0, k_alpha in m0 g l0/rad, k_l in m0 g/l0.
     Damping is given as ratios; `b_alpha` and `b_l` derive the coefficients.
@@ -105,7 +105,7 @@ class RobotParams:
     damping_ratio_leg: float = 0.2
     alpha0: float = 0.0
     l0: float = 1.0
-    # actuator limits of the real robot, SI (SPEC section 3)
+    # actuator limits of the real robot, SI (docs/model.md)
     tau_alpha_max_Nm: float = 7.0
     tau_l_max_N: float = 242.0
     units: Units = Units()
@@ -169,7 +169,7 @@ class RobotParams:
 
     @property
     def leg_inertia(self) -> float:
-        """Leg inertia about the hip at rest length (SPEC: J_leg)."""
+        """Leg inertia about the hip at rest length (docs/model.md: J_leg)."""
         return self.j2 + self.j3 + self.m2 * self.l2**2 + self.m3 * (self.l0 - self.l3) ** 2
 
     @property

@@ -1,4 +1,4 @@
-"""Terrain height profiles z(x): flat, slope, Gaussian rough, and sums of these (SPEC 3).
+"""Terrain height profiles z(x): flat, slope, Gaussian rough, and sums of these (docs/model.md).
 
 Every terrain compiles to one piecewise-linear representation the simulator reads:
 z(x) = tan(theta) * x + interp(xs, zs)(x), held constant beyond the breakpoints. Contact is

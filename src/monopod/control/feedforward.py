@@ -319,7 +319,7 @@ def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
     h_t = T^T (M c + h); so theta''(tau) = A tau + b with A the alpha and l columns of
     M_t^-1 and b = -M_t^-1 h_t. Eq. 8 instead fits the free rows' generalized forces in the
     QR frame: a pitch demand alone is then met by the leg's absolute angle, and the body
-    pitches the other way (README, "The stance fit"). Here the weights say, in the task's
+    pitches the other way (docs/results.md, "The stance fit"). Here the weights say, in the task's
     own accelerations, which error to give up; a model-consistent theta''_des is met
     exactly for any positive weights. Outputs tau (2) and the contact force lam (world)."""
     stance_terms(q, qd, p, ws.M, ws.h, ws.J, ws.jd)

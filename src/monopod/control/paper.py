@@ -237,7 +237,7 @@ class PaperConfig:
     there, as on the hardware. "force-ramp": the ideal loop with its reference running
     linearly from the last command to this one over the tick (one tick of delay), so the
     torque is continuous, as from an inner force loop faster than the control rate.
-    Measured three ways (README, "Actuation"): the ideal loop's motor zig-zags against the
+    Measured three ways (docs/results.md, "Actuation"): the ideal loop's motor zig-zags against the
     spring every tick and pays for it in motor work; the held velocity lets the damper
     pass a touch-down's impact straight into the leg force; the ramp pays less and, with
     no torque step at lift-off, lets the foot slide as it unloads.
@@ -308,7 +308,7 @@ def raibert_mu(gait, rho: float = 0.0) -> float:
 
 
 # dv/du of eq. 16's u on the steady speed: measured on flat ground with the clear4cm gaits at
-# 3.2, 14.5 and 25 cm/s, u held at -3..+3 cm/s (slopes 3.9, 3.9, 3.7; see the README)
+# 3.2, 14.5 and 25 cm/s, u held at -3..+3 cm/s (slopes 3.9, 3.9, 3.7; docs/controller.md)
 PLANT_GAIN = 3.9
 
 

@@ -77,8 +77,8 @@ class HopperConfig:
     energy_cost_weight [1/J], healthy_reward [1/s]; rtol: the integrator's relative
     tolerance (atol = rtol / 10; default 1e-6, where `simulate`'s is 1e-9: events are
     located exactly at any tolerance, and at the 1 kHz tick 1e-6 follows the 1e-12
-    trajectory to 2e-10 over 3 s, README "What the tolerance buys"; 1.2-1.9 times the steps
-    per second).
+    trajectory to 2e-10 over 3 s, docs/results.md "What the tolerance buys"; 1.2-1.9 times
+    the steps per second).
     """
 
     sigma_cm: float = 0.0

@@ -1,4 +1,4 @@
-"""Open-loop, motor-level replay of a gait in the simulator (SPEC 4, validation).
+"""Open-loop, motor-level replay of a gait in the simulator (docs/gaits.md, "Validation").
 
 The simulator's motor-level controller sets the motor positions to u(t_k) at every control
 tick and holds the motor velocity over the tick. Holding u'(t_k) would bias the SEA damper
