@@ -17,7 +17,7 @@ from numba import njit
 from .errors import ParameterError, check_range
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _locate(xs, x):
     """Index i with xs[i] <= x < xs[i+1] (-1 left of xs[0], n-1 right of xs[-1])."""
     lo = 0
@@ -31,7 +31,7 @@ def _locate(xs, x):
     return lo - 1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def height(x, xs, zs, tan_slope):
     n = xs.shape[0]
     if n == 1:  # flat or a plane: no search

@@ -15,18 +15,21 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TextIO
 
+from .. import _compiling
 from ._args import stderr_is_tty
 
 NOTICE_AFTER_S = 2.0  # a warm start loads the cached kernels well within this
+PROGRESS_EVERY_S = _compiling.PROGRESS_EVERY_S  # off a terminal, an elapsed-time line as often
 COMPILE_MESSAGE = ("compiling the simulator's numba kernels (first run after installing or "
-                   "updating monopod; a few minutes on 2 cores, cached on disk afterwards)")
+                   "updating monopod; cached on disk afterwards)")
 
 
 @contextmanager
 def slow_notice(message: str, *, after_s: float | None = None, stream: TextIO | None = None,
                 prog: str = "monopod") -> Iterator[None]:
     """Print `message` if the block takes longer than `after_s` (default NOTICE_AFTER_S),
-    then how long it took."""
+    the elapsed time while it runs, then how long it took and how much of it numba spent
+    compiling (`monopod._compiling`, whose own notice this one replaces inside the block)."""
     after_s = NOTICE_AFTER_S if after_s is None else after_s
     out = stream if stream is not None else sys.stderr
     tty = stream is None and stderr_is_tty()
@@ -39,19 +42,26 @@ def slow_notice(message: str, *, after_s: float | None = None, stream: TextIO | 
             return
         shown.set()
         print(f"{prog}: {message} ...", file=out, flush=True)
-        while tty and not done.wait(1.0):
-            print(f"\r  {time.perf_counter() - t0:4.0f} s", end="", file=out, flush=True)
+        while not done.wait(1.0 if tty else PROGRESS_EVERY_S):
+            el = time.perf_counter() - t0
+            if tty:
+                print(f"\r  {el:4.0f} s", end="", file=out, flush=True)
+            else:
+                print(f"{prog}: ... {el:.0f} s so far", file=out, flush=True)
 
     th = threading.Thread(target=watch, name="slow-notice", daemon=True)
     th.start()
     try:
-        yield
+        with _compiling.phase(message, announce=False) as compiled:
+            yield
     finally:
         done.set()
         th.join()
         if shown.is_set():
             lead = "\r" if tty else ""
-            print(f"{lead}{prog}: done in {time.perf_counter() - t0:.0f} s", file=out,
+            spent = (f" ({compiled.compile_s:.0f} s of it compiling)" if compiled.compile_s
+                     >= 0.5 else "")
+            print(f"{lead}{prog}: done in {time.perf_counter() - t0:.0f} s{spent}", file=out,
                   flush=True)
 
 

@@ -81,7 +81,9 @@ def _print_summary(s: dict, file=None) -> None:
         ("limit violations", f"hip {s['limit_violations']['hip']}, leg "
                              f"{s['limit_violations']['leg']} control ticks"),
         ("max friction ratio", f"{s['max_friction_ratio']:.3f}"),
-        ("wall time", f"{s['wall_s']:.2f} s"),
+        ("wall time", f"{s['wall_s']:.2f} s"
+         + (f" (after {s['compile_s']:.1f} s compiling the kernels)" if s.get("compile_s")
+            else "")),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:

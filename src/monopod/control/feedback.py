@@ -48,7 +48,7 @@ FB_KPS, FB_KDS, FB_KPF, FB_KDF = FB.kp_stance, FB.kd_stance, FB.kp_flight, FB.kd
 SETTLE_2PCT = 5.83  # 2 % settling time of a critically damped 2nd-order system, x 1/omega
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def stance_pd(fb, q, qd, q_des, qd_des, thdd_fb):
     """theta''_fb = Kp (theta_des - theta) + Kd (theta'_des - theta') on (phi, alpha, l)."""
     for i in range(3):
@@ -56,7 +56,7 @@ def stance_pd(fb, q, qd, q_des, qd_des, thdd_fb):
         thdd_fb[i] = fb[FB_KPS + i] * (q_des[c] - q[c]) + fb[FB_KDS + i] * (qd_des[c] - qd[c])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def flight_pd(fb, q, qd, q_des, qd_des, tau_fb):
     """tau_fb = Kp (q_des - q)_joints + Kd (q'_des - q')_joints, 2x2 gains."""
     e0 = q_des[3] - q[3]

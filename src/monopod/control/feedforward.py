@@ -68,7 +68,7 @@ def workspace() -> FFWorkspace:
                        np.empty(5), np.empty(5), np.empty(5), np.empty(5))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def workspace_in(a, off):
     """An FFWorkspace of views into the flat array a from offset off (WS_SIZE entries)."""
     M = a[off:off + 25].reshape((5, 5))
@@ -83,7 +83,7 @@ def workspace_in(a, off):
     return FFWorkspace(M, h, J, jd, f, v1, v2, qt)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _householder(x, v, start):
     """Householder vector v (unit, zero before `start`) with (I - 2 v v^T) x = -s |x| e_start
     on the entries from `start`; returns the new entry at `start`."""
@@ -104,7 +104,7 @@ def _householder(x, v, start):
     return -s * nrm
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _reflect(v, x):
     """x <- (I - 2 v v^T) x in place."""
     d = 0.0
@@ -114,14 +114,14 @@ def _reflect(v, x):
         x[i] -= 2.0 * d * v[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _qt_apply(v1, v2, x):
     """x <- Q^T x with Q = H1 H2 (Q^T = H2 H1)."""
     _reflect(v1, x)
     _reflect(v2, x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def qr_contact(J, v1, v2, col, R):
     """Householder QR of Jc^T (5x2) = Q [R; 0] (eq. 5): the reflectors v1, v2 (Q = H1 H2)
     and R (2x2, upper triangular) into R = (r00, r01, r11)."""
@@ -138,7 +138,7 @@ def qr_contact(J, v1, v2, col, R):
     R[2] = r11
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def projected_torque(v1, v2, f, col, tau, lam):
     """tau = (S_u Q^T S^T)^+ S_u Q^T f (eq. 8) and the constrained residual
     S_c Q^T (f - S^T tau) into lam[0:2] (R lambda: not yet divided by R)."""
@@ -175,7 +175,7 @@ def projected_torque(v1, v2, f, col, tau, lam):
     lam[1] = col[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _dynamics_force(ws, qdd, out):
     """out = M q'' + h (the generalized force the motion q'' asks for)."""
     for i in range(5):
@@ -185,7 +185,7 @@ def _dynamics_force(ws, qdd, out):
         out[i] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def feedforward_stance(p, q, qd, qdd_des, ws, tau, lam):
     """Stance projected inverse dynamics (eqs. 5-8, 10).
 
@@ -205,7 +205,7 @@ def feedforward_stance(p, q, qd, qdd_des, ws, tau, lam):
     lam[0] = (lam[0] - r01 * lam[1]) / r00
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def feedforward_flight(p, q, qd, qdd_des, ws, tau):
     """Flight inverse dynamics, no constraint: tau = S (M q''_des + h).
 
@@ -219,7 +219,7 @@ def feedforward_flight(p, q, qd, qdd_des, ws, tau):
         tau[c] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def stance_acceleration(q, qd, thdd, qdd):
     """Full q'' of the pinned robot from theta'' = (phi'', alpha'', l'') (3) at the measured
     (q, q'): hip = foot - l e(gamma), gamma = phi + alpha, e = (sin gamma, -cos gamma), so
@@ -297,7 +297,7 @@ def pinned_acceleration(q, qd, thdd) -> np.ndarray:
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _pinned_column(q, j, i):
     """T[i, j] of q'' = T theta'' + c (`stance_acceleration` is affine in theta'')."""
     g = q[2] + q[3]
@@ -308,7 +308,7 @@ def _pinned_column(q, j, i):
     return 1.0 if i - 2 == j else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
     """Stance inverse dynamics as a weighted least-squares fit in the accelerations of
     theta = (phi, alpha, l): tau = argmin sum_i w_i (theta''(tau) - theta''_des)_i^2.

@@ -105,7 +105,7 @@ EXTRAPOLATE = ("deviation", "state")
 CONTINUATIONS = ("next-phase", "hold")
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def soft_weights(s, tau1, tau2):
     """(a, b) of eq. 14 at time s since the transition."""
     x1 = s / tau1
@@ -113,7 +113,7 @@ def soft_weights(s, tau1, tau2):
     return math.exp(-x1 * x1), 1.0 - math.exp(-x2 * x2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def modifier_clock(mod, ms, t, phase):
     """Detect a phase transition; return (tau, s, new phase this tick)."""
     new = ms[MS_PHASE] != phase
@@ -144,7 +144,7 @@ def modifier_clock(mod, ms, t, phase):
     return mod[M_TAU_START] + t, s, new
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def overrun(mod, phase, tau):
     """(stride time to read, hold at rest) for a flight past its nominal end."""
     if phase == 0 and mod[M_HOLD] > 0.0 and mod[M_RESTART] > 0.0 and tau >= mod[M_TF]:
@@ -152,7 +152,7 @@ def overrun(mod, phase, tau):
     return tau, False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def anchor_transition(mod, ms, s, q, qd, q_ref, qd_ref):
     """Remember the state at a new phase (s after its nominal start, 0 for a detected
     transition) so that q~(s) = q and q~'(s) = q' now: the state itself ("state") or its
@@ -165,7 +165,7 @@ def anchor_transition(mod, ms, s, q, qd, q_ref, qd_ref):
         ms[MS_Q0 + i] = q0 - v0 * s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des):
     """Eqs. 11, 13: the desired trajectory blended from the transition state to the gait."""
     o1 = M_T1F if phase == 0 else M_T1S
@@ -199,7 +199,7 @@ def soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qd
             qdd_des[c] = a * at + b * qdd_opt[c]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def command_continuity(mod, ms, phase, s, cmd):
     """In flight, add the last stance command faded by a(s) (bumpless transfer); remember
     the command for the next transition."""
@@ -211,7 +211,7 @@ def command_continuity(mod, ms, phase, s, cmd):
     ms[MS_CMDPREV + 1] = cmd[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def raibert_attack(mod, vx, u, phi, phid, q_opt, qd_opt, qdd_opt):
     """Eq. 16 in place on the hip entries of the gait sample (flight)."""
     if mod[M_PITCH_MEAS] > 0.0:

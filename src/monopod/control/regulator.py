@@ -72,7 +72,7 @@ RS = Layout("regulator_state", [
  RS_DU) = (RS.fields[f][0] for f in RS.fields)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def membership(x):
     """Triangular memberships on the integer levels -N..N: (index of the lower level in
     0..NT-2, weight w of the upper one); x is clipped to [-N, N]."""
@@ -86,7 +86,7 @@ def membership(x):
     return i, x + N_LEVELS - i
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def fuzzy_infer(table, off, E, CE):
     """sum_ij mu_i(E) mu_j(CE) table[i, j] (product inference, weighted-average
     defuzzification; the memberships of each input sum to one)."""
@@ -100,7 +100,7 @@ def fuzzy_infer(table, off, E, CE):
             + wi * ((1.0 - wj) * t10 + wj * t11))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def reward(rs, E, CE, p):
     """Correct the rules that fired with levels (E, CE) by their firing strength times p."""
     i, wi = membership(E)
@@ -112,7 +112,7 @@ def reward(rs, E, CE, p):
     rs[o + (i + 1) * NT + j + 1] += wi * wj * p
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def regulator_tick(reg, rs, v):
     """One stride of the SOC (module docstring); returns the new u."""
     e = reg[R_VDES] - v

@@ -113,14 +113,14 @@ class Knobs:
 
 
 # -- noise: a counter-based generator -------------------------------------------------------
-@njit(inline="always")
+@njit
 def _mix64(z):
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
     return z ^ (z >> np.uint64(31))
 
 
-@njit(inline="always")
+@njit
 def _uniform(seed, counter):
     """A uniform number in (0, 1), a pure function of (seed, counter) (splitmix64)."""
     z = _mix64(_mix64(seed) + counter * np.uint64(0x9E3779B97F4A7C15))

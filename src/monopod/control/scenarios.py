@@ -37,7 +37,6 @@ under it) and lasts `duration_s` (the paper: 150 s). The tracked gaits (library 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -251,11 +250,9 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     if robot is not None:
         p = robot
     state = initial_state(gait, ter)
-    t0 = time.perf_counter()
     res = simulate(p, ter, loop_ctl, duration=duration, initial_state=state,
                    control_rate_hz=control_rate_hz, friction=friction, rtol=rtol,
                    progress=progress, log_rate_hz=log_rate_hz)
-    wall = time.perf_counter() - t0
     s = res.summary()
     v_st, v_sd, n_st = steady_speed(res)
     s.update({
@@ -271,7 +268,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
         "terrain": describe_si(ter, p),
         "friction_mu": friction,
         "control_rate_hz": control_rate_hz,
-        "wall_s": wall,
+        "wall_s": res.wall_s,  # the run's stepping; the first run's compiling apart:
+        "compile_s": res.compile_s,
     })
     if s["energy_per_stride_J"] is not None and s["strides"]:
         st = res.strides()

@@ -44,7 +44,7 @@ TR_PERIOD, TR_TF, TR_DIST, TR_MF, TR_MS, TR_SPLINE = (TRJ.period, TRJ.t_flight, 
 TR_TABLE = TRJ.size
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _phase_table(trj, tl):
     """(start time, duration, samples m, offset of the q block) of the phase holding tl."""
     tf = trj[TR_TF]
@@ -54,7 +54,7 @@ def _phase_table(trj, tl):
     return tf, trj[TR_PERIOD] - tf, int(trj[TR_MS]), TR_TABLE + 15 * mf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def trajectory_sample(trj, tau, q_des, qd_des, qdd_des):
     """q, q', q'' of the gait at stride time tau (see the module docstring)."""
     period = trj[TR_PERIOD]

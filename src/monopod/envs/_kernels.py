@@ -153,7 +153,7 @@ def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, c
     WPREV[i] = w
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
     """Robot i's observation into OBS[i] (layout in `monopod.envs.hopper`) and its centre of
     mass's x into XCOM[i] (normalized)."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _compiling
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..simulator import core
@@ -244,7 +245,8 @@ class HopperBatch:
         self.opts = np.array([cfg.rtol, cfg.rtol * 0.1, mu, 0.0, act, lim[0], lim[1], self.dt,
                               1e-12 * self.dt])
         self.scale = np.ascontiguousarray(cfg.action_scale, dtype=float)
-        self.ctrl = controller_callback(_k.held_command)
+        with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
+            self.ctrl = controller_callback(_k.held_command)
         self.Z = np.zeros((n, core.NZ))
         self.IST = np.zeros((n, core.N_IST), dtype=np.int64)
         self.FST = np.zeros((n, core.N_FST))
@@ -346,10 +348,11 @@ class HopperBatch:
                 raise ParameterError("state", z.shape, f"must be {core.NZ} finite numbers")
         if self.terrains[i] is not ter:
             self._set_terrain(i, ter)
-        gap = _k.reset_one(i, z, self.dt, self.Z, self.z0, self.IST, self.FST, self.CMD,
-                           self.CPRM, self.OUT, self.p, self.XS, self.ZS, self.OFF, self.TAN,
-                           self.n_look, self.dx_look, self.OBS, self.XCOM, self._x_prev,
-                           self._w_prev)  # fmt: skip
+        with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
+            gap = _k.reset_one(i, z, self.dt, self.Z, self.z0, self.IST, self.FST, self.CMD,
+                               self.CPRM, self.OUT, self.p, self.XS, self.ZS, self.OFF,
+                               self.TAN, self.n_look, self.dx_look, self.OBS, self.XCOM,
+                               self._x_prev, self._w_prev)  # fmt: skip
         if not gap >= 0.0:
             raise ParameterError("state", z[:5].tolist(),
                                  f"puts the foot {-gap:.3g} l0 below the terrain")
@@ -373,7 +376,8 @@ class HopperBatch:
                 self.EVZ, self.EVI, self.n_look, self.dx_look, self.OBS, self.XCOM,
                 self._x_prev, self._w_prev, self.OUT, self.status, self.n_td)
         if self._entry is None:
-            _k.batch_step(*args)
+            with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
+                _k.batch_step(*args)
             # later calls skip the dispatcher's type resolution (~10 us per call; the
             # argument types never change)
             sigs = list(_k.batch_step.overloads.values())

@@ -266,13 +266,14 @@ def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[s
     """A run at the full control rate with its row and the arrays a figure needs
     ("fig3": t, q, q_des; "fig4": the steady window and per-stride energy; "animation":
     the result and summary files' content)."""
+    from .._compiling import compile_seconds
     from ..control.scenarios import run_scenario
     from .runner import peak_rss_mb, scenario_kwargs, summary_row, worker_name
 
-    t0 = time.perf_counter()
+    c0, t0 = compile_seconds(), time.perf_counter()
     run = run_scenario(point["scenario"], **scenario_kwargs(point))
     row = {"run_id": run_id(point), **point, **summary_row(run.summary)}
-    row.update(wall_s=time.perf_counter() - t0, worker=worker_name(),
+    row.update(wall_s=time.perf_counter() - t0 - (compile_seconds() - c0), worker=worker_name(),
                peak_rss_mb=peak_rss_mb(), duration_s=point["duration_s"])
     res, p = run.result, run.result.params
     u = p.units

@@ -188,7 +188,9 @@ def error_row(point: dict[str, Any], reason: str, detail: str = "", *,
 def run_point(point: dict[str, Any], log_dir: str | None = None,
               log_rate_hz: float | None = LOG_RATE_HZ) -> dict[str, Any]:
     """Run one validated point; the row (never raises)."""
-    t0 = time.perf_counter()
+    from .._compiling import compile_seconds
+
+    c0, t0 = compile_seconds(), time.perf_counter()
     rid = run_id(point)
     hook = os.environ.get(CRASH_HOOK_ENV)
     if hook:  # tests: a worker that dies in the middle of a run
@@ -217,7 +219,7 @@ def run_point(point: dict[str, Any], log_dir: str | None = None,
         tb = traceback.format_exc(limit=6)
         row = error_row(point, f"{type(exc).__name__}: {exc}", tb)
     row["duration_s"] = point["duration_s"]
-    row["wall_s"] = time.perf_counter() - t0
+    row["wall_s"] = time.perf_counter() - t0 - (compile_seconds() - c0)  # compiling apart
     row["worker"] = worker_name()
     row["peak_rss_mb"] = peak_rss_mb()
     return row

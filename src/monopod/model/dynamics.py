@@ -25,7 +25,7 @@ _jitcache.guard(__file__, _params.__file__, __file__.replace("dynamics.py", "_ge
 NQ = 5
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def factor_mass(M, F):
     """Factor the mass matrix by its structure M = [[m I2, C], [C^T, D]] (the hip carries
     the floating base, so the translational block is m_tot I2): a Schur complement onto the
@@ -67,7 +67,7 @@ def factor_mass(M, F):
     return M[0, 0] > 0.0 and s11 > 0.0 and d2 > 0.0 and d3 > 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def solve_mass(F, b, x):
     """Solve M x = b with F from factor_mass (x may alias b)."""
     im = F[0]
@@ -88,21 +88,21 @@ def solve_mass(F, b, x):
     x[1] = im * (b1 - F[4] * z0 - F[5] * z1 - F[6] * z2)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def sea_torque(q, qd, u, ud, p, out):
     """Joint torque/force of the series elastic actuators for motor state (u, u')."""
     out[0] = p[P_KA] * (p[P_ALPHA0] + u[0] - q[3]) + p[P_BA] * (ud[0] - qd[3])
     out[1] = p[P_KL] * (p[P_L0] + u[1] - q[4]) + p[P_BL] * (ud[1] - qd[4])
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def sea_motor_velocity_for_torque(q, qd, u, tau, p, out):
     """Ideal SEA force loop: the motor velocity that makes the actuator deliver tau (b > 0)."""
     out[0] = qd[3] + (tau[0] - p[P_KA] * (p[P_ALPHA0] + u[0] - q[3])) / p[P_BA]
     out[1] = qd[4] + (tau[1] - p[P_KL] * (p[P_L0] + u[1] - q[4])) / p[P_BL]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def spring_energies(q, u, p, out):
     out[0] = 0.5 * p[P_KA] * (p[P_ALPHA0] + u[0] - q[3]) ** 2
     out[1] = 0.5 * p[P_KL] * (p[P_L0] + u[1] - q[4]) ** 2
@@ -126,14 +126,14 @@ def workspace():
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _constraint_terms(q, p, L, J, B, A, col):
     """With L the factor_mass factor of M(q): J = Jc(q), B = M^-1 Jc^T, A = Jc M^-1 Jc^T."""
     contact_jacobian(q, p, J)
     _schur(L, J, B, A, col)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _schur(L, J, B, A, col):
     """B = M^-1 J^T and A = J M^-1 J^T from the factor L of M (factor_mass)."""
     for c in range(2):
@@ -150,14 +150,14 @@ def _schur(L, J, B, A, col):
             A[r, c] = s
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _solve2(A, r0, r1, out):
     det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     out[0] = (A[1, 1] * r0 - A[0, 1] * r1) / det
     out[1] = (-A[1, 0] * r0 + A[0, 0] * r1) / det
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
     """q'' at zero contact force (into qdd) and the foot's acceleration then,
     b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch."""
@@ -177,7 +177,7 @@ def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col):
     """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
 
@@ -207,7 +207,7 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd,
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
                                 col):
     """q'' and contact force of a foot sliding on a straight segment of unit normal n.
@@ -234,7 +234,7 @@ def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def free_foot_terms(q, qd, tau, p, b, ws):
     """The foot's acceleration at zero contact force, b = Jc M^-1 (S^T tau - h) + Jc' q'
     (world frame, into b), with W = Jc M^-1 Jc^T left in ws's A and M^-1 Jc^T in its B.
@@ -246,7 +246,7 @@ def free_foot_terms(q, qd, tau, p, b, ws):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
     M, L, J, B, A, h, jd, col, _, _ = ws
     return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
@@ -257,7 +257,7 @@ def forward_dynamics(q, qd, tau, p, stance, qdd, lam):
     return forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, workspace())
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def contact_projection_ws(q, qd, p, qd_out, impulse, ws):
     """Plastic impact map qd+ = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) qd and its impulse
     (world frame, on the foot). qd_out may alias qd."""
@@ -279,7 +279,7 @@ def contact_projection(q, qd, p, qd_out, impulse):
     contact_projection_ws(q, qd, p, qd_out, impulse, workspace())
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def project_to_contact_ws(q, qd, p, pc, ws):
     """Put the foot back on the contact point pc with zero velocity (Gauss-Newton in the
     mass metric), removing the integrator's drift off the stance constraint in place.
@@ -308,7 +308,7 @@ def project_to_contact_ws(q, qd, p, pc, ws):
         qd[i] -= B[i, 0] * imp[0] + B[i, 1] * imp[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def project_to_line_ws(q, qd, p, pc, nx, ny, ws):
     """Put the foot back on the line through pc of unit normal n with zero normal velocity
     (the sliding constraint; Gauss-Newton in the mass metric, as project_to_contact_ws)."""

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _compiling
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..model import _generated as gen
@@ -229,14 +231,21 @@ def simulate(
     ev_info = np.zeros((cap, core.N_EV_INFO))
     cmd = np.zeros(core.N_CMD)
 
-    if isinstance(controller, CompiledController):
-        ctrl = controller_callback(controller.step)
-        cparams, cstate = controller.params, controller.state.copy()
-        chunk = min(CHUNK_TICKS_MAX, max(1, int(round(chunk_s / units.time_s / dt))))
-    else:
-        ctrl = controller_callback(_external)
-        cparams, cstate = np.zeros(4), np.zeros(1)
-        chunk = 1
+    with _compiling.phase("the simulator's numba kernels") as compiled:
+        # the controller's C callback and the loop, loaded from numba's cache or compiled
+        # here (announced), so that the run's wall time below holds no compilation
+        if isinstance(controller, CompiledController):
+            ctrl = controller_callback(controller.step)
+            cparams, cstate = controller.params, controller.state.copy()
+            chunk = min(CHUNK_TICKS_MAX, max(1, int(round(chunk_s / units.time_s / dt))))
+        else:
+            ctrl = controller_callback(_external)
+            cparams, cstate = np.zeros(4), np.zeros(1)
+            chunk = 1
+        log_rows, log_k0 = log.target(0, 0)
+        core.run_chunk(ctrl, cparams, cstate, z, ist, fst, cmd, int(ist[core.S_TICK]), p, xs,
+                       zs, tan, opts, log_rows, log_k0, ev_t, ev_kind, ev_z, ev_info)  # no tick
+    t_run = time.perf_counter()
     bar = None
     if progress:
         from tqdm import tqdm
@@ -301,6 +310,7 @@ def simulate(
         if bar is not None:
             bar.close()
 
+    wall_s = time.perf_counter() - t_run
     n_ev = int(ist[core.S_NEV])
     failed = int(ist[core.S_FAIL])
     from .. import __version__  # here, not at import: the package imports this module
@@ -345,4 +355,6 @@ def simulate(
         params=params,
         terrain=terrain,
         meta=meta,
+        wall_s=wall_s,
+        compile_s=compiled.compile_s,
     )

@@ -101,7 +101,7 @@ N_G = 18
 
 
 # -- terrain segments ---------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def segment_of(x, xs):
     """Terrain segment under x: i covers [xs[i], xs[i+1]) (-1 left of xs[0], n-1 right of
     xs[-1]); a plane (one breakpoint) is the single segment 0."""
@@ -110,14 +110,14 @@ def segment_of(x, xs):
     return tr._locate(xs, x)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def segment_slope(i, xs, zs, tan_slope):
     if xs.shape[0] == 1:
         return tan_slope
     return tan_slope + tr._segment_slope(i, xs, zs)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def segment_normal(i, xs, zs, tan_slope, out):
     s = segment_slope(i, xs, zs, tan_slope)
     r = math.sqrt(1.0 + s * s)
@@ -140,7 +140,7 @@ def concave_vertex_at(x, xs, zs, tan_slope):
     return -1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def segment_range(i, xs):
     n = xs.shape[0]
     if n == 1:
@@ -150,20 +150,20 @@ def segment_range(i, xs):
     return lo, hi
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _unit(x, y, out, k):
     r = math.sqrt(x * x + y * y)
     out[k] = x / r
     out[k + 1] = y / r
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def jammed(erx, ery):
     """The stick cone of a jammed wedge (see vertex_geometry) is marked by zero edges."""
     return erx == 0.0 and ery == 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
@@ -181,8 +181,8 @@ def segment_geometry(i, mu, xs, zs, tan_slope, g):
     if math.isinf(mu):
         g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = tx, ty, -tx, -ty
     else:
-        _unit(nx + mu * tx, ny + mu * ty, g, G_ERX)
-        _unit(nx - mu * tx, ny - mu * ty, g, G_ELX)
+        _unit(nx + mu * tx, ny + mu * ty, g, np.int64(G_ERX))
+        _unit(nx - mu * tx, ny - mu * ty, g, np.int64(G_ELX))
     g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = nx, ny, nx, ny
     g[G_NX], g[G_NY] = nx, ny
 
@@ -200,11 +200,11 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
     lx, ly = g[G_NBX], g[G_NBY]
     rx, ry = g[G_NAX], g[G_NAY]
     g[G_SEGA], g[G_SA], g[G_SEGB], g[G_SB] = v, 1.0, v - 1, -1.0
-    _unit(lx + rx, ly + ry, g, G_NX)
+    _unit(lx + rx, ly + ry, g, np.int64(G_NX))
     wide = math.isinf(mu)
     if not wide:
-        _unit(lx + mu * ly, ly - mu * lx, g, G_ERX)  # t_L = (l_y, -l_x)
-        _unit(rx - mu * ry, ry + mu * rx, g, G_ELX)
+        _unit(lx + mu * ly, ly - mu * lx, g, np.int64(G_ERX))  # t_L = (l_y, -l_x)
+        _unit(rx - mu * ry, ry + mu * rx, g, np.int64(G_ELX))
         wide = _cross(g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY]) <= 0.0
     if wide:
         g[G_ERX], g[G_ERY], g[G_ELX], g[G_ELY] = 0.0, 0.0, 0.0, 0.0
@@ -212,7 +212,7 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
 
 
 # -- flows --------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def actuator(q, qd, u, cmd, act, p, tau, ud, s):
     """Joint torques and motor velocities of the SEAs under the command, at the time s into
     the control interval (the state's `T_INTERVAL`; only the force ramp depends on it)."""
@@ -230,7 +230,7 @@ def actuator(q, qd, u, cmd, act, p, tau, ud, s):
         sea_torque(q, qd, u, ud, p, tau)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
                      col):  # fmt: skip
     """q'' and the contact force lam (world frame) in the given contact mode."""

@@ -172,6 +172,9 @@ STATUS_OK, STATUS_GROW = 0, 1
 TD_TOL = 1e-10  # foot penetration [l0] at which a touch-down is taken
 EV_MARGIN = 64
 MAX_EVENTS_PER_TICK = 16
+# Arguments of calls between kernels: a constant (a layout index, True) would be typed as a
+# literal and compile the callee once per value; np.int64(...) and these are plain types.
+_TRUE, _FALSE = np.bool_(True), np.bool_(False)
 
 # Dormand-Prince 5(4) tableau
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -204,7 +207,7 @@ def workspace():
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _split(z, ws):
     """Copy q, q', u out of the state vector into the workspace; returns them."""
     q, qd, u = ws[15], ws[16], ws[17]
@@ -216,7 +219,7 @@ def _split(z, ws):
     return q, qd, u
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h,
              jd, col):  # fmt: skip
     """State derivative under the held command in the given contact mode (explicit scratch
@@ -260,7 +263,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
     return ok
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def rhs(z, cmd, act, contact, fst, p, dz, ws):
     """rhs_flat with the workspace tuple (the tick's first stage, tools, benchmarks)."""
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
@@ -316,7 +319,7 @@ def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=Fals
     return ok
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def error_norm(z0, z1, zerr, rtol, atol):
     m = 0.0
     for i in range(NERR):
@@ -327,14 +330,14 @@ def error_norm(z0, z1, zerr, rtol, atol):
     return m
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _to_terrain_frame(lam, nx, ny, out):
     """World-frame contact force -> (tangential, normal) of the terrain at the contact."""
     out[0] = lam[0] * ny - lam[1] * nx
     out[1] = lam[0] * nx + lam[1] * ny
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def contact_force(z, cmd, act, contact, fst, p, ws):
     """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
@@ -345,7 +348,7 @@ def contact_force(z, cmd, act, contact, fst, p, ws):
                      lam, M, L, J, B, A, h, jd, col)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_step=False):
     """Event function values at z. after_step: z was just produced by dopri_step, whose last
     stage left the contact force and Jc at z in the workspace (saves one dynamics solve)."""
@@ -412,11 +415,11 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
         s_done = s
         ist[S_NROOT] += 1
         ist[S_NFEV] += 6
-        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, True)
+        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, _TRUE)
         fs = g[ev] - offset
         if fs <= 0.0:
             b, fb = s, fs
@@ -429,7 +432,7 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
                 fb *= 0.5
             side = 1
     if s_done != b:
-        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
         ist[S_NFEV] += 6
     return b
 
@@ -451,7 +454,7 @@ def _record(kind, t, z, info0, info1, info2, info3, info4, info5, ist, ev_t, ev_
     ist[S_NEV] = n + 1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _mode_code(ist):
     """The contact mode for the event log: 0 flight, 1 stick, +-2 slide forward/backward."""
     c = ist[S_CONTACT]
@@ -468,7 +471,7 @@ def _record_mode(kind, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info):
 def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
     ist[S_FAIL] = code
     fst[F_TFAIL] = t
-    _record(K_FAIL, t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
+    _record(np.int64(K_FAIL), t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
             ev_info)  # fmt: skip
 
 
@@ -494,7 +497,7 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     segment_geometry(seg, mu, xs, zs, tan, gg)
     cone = ws[20]
     cone[:] = 0.0
-    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18])
+    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18], _FALSE)
     z[E_IMPACT] += loss
     ist[S_SEG] = seg
     ist[S_VERTEX] = -1
@@ -505,7 +508,7 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     fst[F_NX] = gg[G_NX]
     fst[F_NY] = gg[G_NY]
     if mode < 0:
-        _record(K_TOUCHDOWN, t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist, ev_t, ev_kind,
+        _record(np.int64(K_TOUCHDOWN), t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist, ev_t, ev_kind,
                 ev_z, ev_info)  # fmt: skip
         _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return -1
@@ -513,9 +516,9 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
         foot(z[IQ : IQ + 5], p, f)
         fst[F_PCX] = f[0]
         fst[F_PCY] = f[1]
-    _record_mode(K_TOUCHDOWN, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_TOUCHDOWN), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     if mode == FLIGHT:  # touch-and-go: the impact leaves no compressive force
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     return mode
 
 
@@ -535,7 +538,7 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
         return SLIDE
     if turn < 0.0:  # convex: the ground falls away under the foot
         ist[S_CONTACT] = FLIGHT
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return FLIGHT
     gg = ws[19]
     vertex_geometry(v, mu, xs, zs, tan, gg)
@@ -551,7 +554,7 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
     if sign != 0 and sign != s:  # the impulse would send it back: it is caught in the vertex
         for i in range(5):
             z[IQD + i] = qd_save[i]
-        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], True)
+        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], _TRUE)
     z[E_IMPACT] += loss
     if sign == 0:
         ist[S_VERTEX] = v
@@ -563,9 +566,9 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
     if mode < 0:
         _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return -1
-    _record_mode(K_IMPACT, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_IMPACT), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     if mode == FLIGHT:
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     return mode
 
 
@@ -588,7 +591,7 @@ def _switch(ev, z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_
     return mode
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _finite(z):
     for i in range(NZ):
         if not math.isfinite(z[i]):
@@ -596,7 +599,7 @@ def _finite(z):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _failing(g):
     """The first fall condition already met (0 if none)."""
     for i in range(EV_FIRST_FALL, NEV):
@@ -605,7 +608,7 @@ def _failing(g):
     return FAIL_NONE
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _mode_broken(contact, g):
     """The held command leaves the current contact mode's force inadmissible at once."""
     if contact == STICK:
@@ -635,33 +638,33 @@ def advance_interval(
     # step, and (its contact force and Jc left in the workspace) the events' values
     ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
     ist[S_NFEV] += 1
-    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
+    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
     n_switch = 0
     while _mode_broken(contact, g0):
         # the new command changes the contact force at once: the mode it admits from here
         prev = contact
-        contact = _switch(EV_CONE_R, z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
+        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
                           ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
         ist[S_NFEV] += 1
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
         if contact == prev:
             # a force on the mode's boundary that the rates keep in it (the friction demand
             # falls): the boundary's value is <= 0 by round-off only and rises from here
             break
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(FAIL_ZENO, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, True)
+    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, _TRUE)
     code = _failing(g0)
     if code != FAIL_NONE:
         _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
     if not ok0:
-        _fail(FAIL_SINGULAR, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(np.int64(FAIL_SINGULAR), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
     t = 0.0
     fsal = True  # K[0] holds the derivative at z (valid while the command and z stand)
@@ -672,7 +675,7 @@ def advance_interval(
             ist[S_NFEV] += 6 if fsal else 7
             fsal = True
             if not ok:
-                _fail(FAIL_SINGULAR, t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+                _fail(np.int64(FAIL_SINGULAR), t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
                 return
             err = error_norm(z, z1, zerr, rtol, atol)
             if err <= 1.0 and _finite(z1):
@@ -691,7 +694,7 @@ def advance_interval(
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
-        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, True)
+        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, _TRUE)
         # earliest state-changing event in this step; the apex is only marked
         ev = -1
         s_ev = h
@@ -712,7 +715,7 @@ def advance_interval(
                     ev = i
                     s_ev = s
         if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
-            _record(K_APEX, t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
+            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
                     ev_kind, ev_z, ev_info)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
@@ -725,7 +728,7 @@ def advance_interval(
             continue
         fsal = False
         if s_ev > 0.0:
-            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, True)
+            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, _TRUE)
             ist[S_NFEV] += 6
             for i in range(NZ):
                 z[i] = z1[i]
@@ -734,22 +737,22 @@ def advance_interval(
         if ev >= EV_FIRST_FALL:
             _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        contact = _switch(ev, z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
+        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
                           ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(FAIL_ZENO, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _FALSE)
         code = _failing(g0)
         if code != FAIL_NONE:
             _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
     """One log row at the tick start. lam_ready: event_values just computed the contact
     force (world frame) into ws[13]."""
@@ -785,7 +788,7 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
     row[C_SE + 1] = v[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def apply_command(z, cmd, opts, p, fst):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,

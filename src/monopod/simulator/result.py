@@ -132,6 +132,10 @@ class SimulationResult:
     params: RobotParams
     terrain: terrain_mod.Terrain
     meta: dict = field(default_factory=dict)
+    # timing of the run that made it (not saved; None for a loaded result): the stepping's
+    # wall seconds, compilation excluded, and the seconds numba spent compiling for it first
+    wall_s: float | None = field(default=None, compare=False, repr=False)
+    compile_s: float = field(default=0.0, compare=False, repr=False)
 
     # -- channels -----------------------------------------------------------------------------
     def _c(self, i, n=1):

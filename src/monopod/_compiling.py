@@ -1,0 +1,193 @@
+"""Say when numba compiles, and for how long; keep compilation out of timed runs.
+
+numba compiles a kernel the first time it is called with a new signature and nothing usable
+is in its on-disk cache (a fresh install, an edited kernel, a new NUMBA_CACHE_DIR). That is
+seconds to minutes during which a program would otherwise sit silent. This module listens
+to numba's own compile events (``numba:compile`` fires on a cache miss only: loading a
+cached kernel is not a compile), so every compile in the process is seen, whoever triggers
+it:
+
+- a line on stderr when a compile has run for `NOTICE_AFTER_S`, then the elapsed time while
+  it runs (updated in place on a terminal, a line every `PROGRESS_EVERY_S` elsewhere), then
+  ``compiled in N s``;
+- `phase(what)` groups the compiles of a block (a simulation's warm-up, an environment's
+  first reset) into one notice naming `what`, and returns their total;
+- `compile_seconds()` is the process's total, so a run's wall time can be reported without
+  its compilation.
+
+Set ``MONOPOD_COMPILE_NOTICE=0`` to silence the lines (the times are still kept).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+NOTICE_AFTER_S = 1.0  # a cache load never gets here; the smallest compile barely does
+PROGRESS_EVERY_S = 15.0  # off a terminal: one elapsed-time line this often
+DEFAULT_WHAT = "the numba kernels"
+HINT = "first run after installing or updating monopod; cached on disk afterwards"
+
+
+@dataclass
+class PhaseTimes:
+    """The compilation inside one `phase` block (seconds; 0.0 when everything was cached)."""
+
+    compile_s: float = 0.0
+    compiles: int = 0
+
+
+class _Tracker:
+    """The process-wide state behind the notices (numba compiles under one global lock, so
+    compile events never overlap; a lock still guards the printing thread)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.RLock()
+        self.total_s = 0.0
+        self.n = 0
+        self.depth = 0  # nesting of numba:compile events (a kernel compiles its callees)
+        self.t_top = 0.0  # start of the running top-level compile
+        self.phases: list[tuple[str, PhaseTimes]] = []
+        self.notice: _Notice | None = None
+        self.muted = 0  # a caller announces its block itself (`cli._feedback.slow_notice`)
+
+    # numba:compile listener -------------------------------------------------------------
+    def on_start(self) -> None:
+        with self.lock:
+            self.depth += 1
+            if self.depth > 1:
+                return
+            self.t_top = time.perf_counter()
+            if self.notice is None and not self.muted:
+                what = self.phases[-1][0] if self.phases else DEFAULT_WHAT
+                self.notice = _Notice(what, self.t_top)
+
+    def on_end(self) -> None:
+        closing = None
+        with self.lock:
+            self.depth -= 1
+            if self.depth > 0:
+                return
+            dt = time.perf_counter() - self.t_top
+            self.total_s += dt
+            self.n += 1
+            for _, times in self.phases:
+                times.compile_s += dt
+                times.compiles += 1
+            if self.notice is not None:
+                self.notice.compile_s += dt
+                if not self.phases:  # outside a phase a notice lasts one top-level compile
+                    closing, self.notice = self.notice, None
+        if closing is not None:
+            closing.close()
+
+
+class _Notice:
+    """One notice: shown once the compiling has lasted NOTICE_AFTER_S, closed with its
+    total."""
+
+    def __init__(self, what: str, t0: float) -> None:
+        self.what = what
+        self.t0 = t0
+        self.compile_s = 0.0
+        self.out = sys.stderr
+        self.quiet = os.environ.get("MONOPOD_COMPILE_NOTICE", "1").strip() in ("0", "no", "off")
+        try:
+            self.tty = self.out.isatty()
+        except (AttributeError, ValueError):
+            self.tty = False
+        self.shown = False
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._watch, name="monopod-compile-notice",
+                                       daemon=True)
+        self.thread.start()
+
+    def _print(self, text: str, end: str = "\n") -> None:
+        try:
+            print(text, end=end, file=self.out, flush=True)
+        except (OSError, ValueError):  # a closed stream: the notice is not worth a failure
+            pass
+
+    def _watch(self) -> None:
+        if self.done.wait(NOTICE_AFTER_S) or self.quiet:
+            return
+        with _TRACKER.lock:
+            if self.done.is_set():
+                return
+            self.shown = True
+            self._print(f"monopod: compiling {self.what} ({HINT}) ...")
+        every = 1.0 if self.tty else PROGRESS_EVERY_S
+        while not self.done.wait(every):
+            with _TRACKER.lock:
+                if self.done.is_set():
+                    return
+                el = time.perf_counter() - self.t0
+                if self.tty:
+                    self._print(f"\r  {el:4.0f} s", end="")
+                else:
+                    self._print(f"monopod: still compiling {self.what}, {el:.0f} s so far")
+
+    def close(self) -> None:
+        """Stop the watcher, then say how long it took (if the notice was shown). Called
+        without the tracker's lock held (the watcher takes it)."""
+        self.done.set()
+        self.thread.join()
+        if self.shown:
+            lead = "\r" if self.tty else ""
+            self._print(f"{lead}monopod: compiled {self.what} in {self.compile_s:.1f} s")
+
+
+_TRACKER = _Tracker()
+
+
+def _install() -> None:
+    from numba.core import event
+
+    class _Listener(event.Listener):
+        def on_start(self, event_):
+            _TRACKER.on_start()
+
+        def on_end(self, event_):
+            _TRACKER.on_end()
+
+    event.register("numba:compile", _Listener())
+
+
+_install()
+
+
+@contextmanager
+def phase(what: str = DEFAULT_WHAT, *, announce: bool = True) -> Iterator[PhaseTimes]:
+    """Group the compiles inside the block into one notice naming `what` (none with
+    announce=False: the caller says what the block does); the yielded PhaseTimes holds their
+    total when the block ends."""
+    times = PhaseTimes()
+    with _TRACKER.lock:
+        _TRACKER.phases.append((what, times))
+        _TRACKER.muted += not announce
+    try:
+        yield times
+    finally:
+        with _TRACKER.lock:
+            _TRACKER.phases.pop()
+            _TRACKER.muted -= not announce
+            notice = _TRACKER.notice if not _TRACKER.phases else None
+            if notice is not None:
+                _TRACKER.notice = None
+        if notice is not None:
+            notice.close()
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent compiling numba kernels (cache loads excluded)."""
+    return _TRACKER.total_s
+
+
+def compile_count() -> int:
+    """Top-level numba compiles in this process (each with the callees it compiled)."""
+    return _TRACKER.n

@@ -1,0 +1,78 @@
+"""Compilation is said and timed, and kept out of a run's wall time (issue 19)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from monopod import _compiling, simulate
+from monopod.simulator import CompiledController
+
+
+def _fresh_kernel():
+    """A kernel no cache holds (defined here, not cached): calling it compiles."""
+
+    @njit
+    def k(x):
+        s = 0.0
+        for i in range(x.size):
+            s += np.sin(x[i]) * np.cos(x[i])
+        return s
+
+    return k
+
+
+def test_a_compile_is_announced_with_its_duration_and_counted(capsys, monkeypatch):
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
+    k = _fresh_kernel()
+    total0, n0 = _compiling.compile_seconds(), _compiling.compile_count()
+    with _compiling.phase("the test's kernels") as ph:
+        k(np.ones(3))
+    err = capsys.readouterr().err
+    assert "monopod: compiling the test's kernels (first run" in err
+    assert "monopod: compiled the test's kernels in" in err
+    assert ph.compiles == 1 and ph.compile_s > 0.0
+    assert _compiling.compile_count() == n0 + 1
+    assert _compiling.compile_seconds() >= total0 + ph.compile_s - 1e-9
+    # compiled now: the same call says nothing and counts nothing
+    with _compiling.phase("the test's kernels") as ph:
+        k(np.ones(3))
+    assert ph.compiles == 0 and ph.compile_s == 0.0 and capsys.readouterr().err == ""
+
+
+def test_a_compile_outside_any_phase_is_announced_too(capsys, monkeypatch):
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
+    _fresh_kernel()(np.ones(2))
+    err = capsys.readouterr().err
+    assert "monopod: compiling the numba kernels" in err and "compiled the numba kernels in" in err
+
+
+def test_the_notice_can_be_silenced_and_still_counts(capsys, monkeypatch):
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
+    monkeypatch.setenv("MONOPOD_COMPILE_NOTICE", "0")
+    with _compiling.phase("quiet kernels") as ph:
+        _fresh_kernel()(np.ones(2))
+    assert ph.compiles == 1 and capsys.readouterr().err == ""
+
+
+def test_a_runs_wall_time_holds_no_compilation(monkeypatch):
+    """A new control law compiles inside simulate: the result reports that compilation
+    apart, and its wall time is the stepping alone."""
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 1e9)
+
+    @njit
+    def law(t, q, qd, u, phase, prm, st, cmd):
+        cmd[0] = prm[0] * np.tanh(q[3])
+        cmd[1] = prm[1] * (1.0 - q[4])
+
+    ctl = CompiledController(law, np.array([-0.5, 20.0]), np.zeros(1), "force", "test-law")
+    t0 = time.perf_counter()
+    r = simulate(controller=ctl, duration_s=0.05)
+    total = time.perf_counter() - t0
+    assert r.compile_s > 0.0 and r.wall_s > 0.0
+    assert r.wall_s + r.compile_s <= total
+    again = simulate(controller=ctl, duration_s=0.05)  # compiled in this process now
+    assert again.compile_s == 0.0 and again.wall_s > 0.0
+    np.testing.assert_array_equal(again.log, r.log)
