@@ -127,12 +127,12 @@ def qr_contact(J, v1, v2, col, R):
     and R (2x2, upper triangular) into R = (r00, r01, r11)."""
     for i in range(5):
         col[i] = J[0, i]
-    r00 = _householder(col, v1, 0)
+    r00 = _householder(col, v1, np.int64(0))  # np.int64: one specialization, not one per constant
     for i in range(5):
         col[i] = J[1, i]
     _reflect(v1, col)
     r01 = col[0]
-    r11 = _householder(col, v2, 1)
+    r11 = _householder(col, v2, np.int64(1))
     R[0] = r00
     R[1] = r01
     R[2] = r11
@@ -333,17 +333,17 @@ def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
     a = b = cc = d = e = f = 0.0  # m00 m01 m02 m11 m12 m22
     ht0 = ht1 = ht2 = 0.0
     for i in range(5):
-        t0 = _pinned_column(q, 0, i)
-        t1 = _pinned_column(q, 1, i)
-        t2 = _pinned_column(q, 2, i)
+        t0 = _pinned_column(q, np.int64(0), i)
+        t1 = _pinned_column(q, np.int64(1), i)
+        t2 = _pinned_column(q, np.int64(2), i)
         ht0 += t0 * Mc[i]
         ht1 += t1 * Mc[i]
         ht2 += t2 * Mc[i]
         for k in range(5):
             mik = ws.M[i, k]
-            u0 = _pinned_column(q, 0, k)
-            u1 = _pinned_column(q, 1, k)
-            u2 = _pinned_column(q, 2, k)
+            u0 = _pinned_column(q, np.int64(0), k)
+            u1 = _pinned_column(q, np.int64(1), k)
+            u2 = _pinned_column(q, np.int64(2), k)
             a += t0 * mik * u0
             b += t0 * mik * u1
             cc += t0 * mik * u2
@@ -379,8 +379,9 @@ def stance_weighted(p, q, qd, thdd_des, w, ws, tau, lam):
         th[i] = ri[0] * gen0 + ri[1] * gen1 + ri[2] * gen2
     qdd = ws.qt
     for i in range(5):
-        qdd[i] = c[i] + (_pinned_column(q, 0, i) * th[0] + _pinned_column(q, 1, i) * th[1]
-                         + _pinned_column(q, 2, i) * th[2])
+        qdd[i] = c[i] + (_pinned_column(q, np.int64(0), i) * th[0]
+                         + _pinned_column(q, np.int64(1), i) * th[1]
+                         + _pinned_column(q, np.int64(2), i) * th[2])
     _dynamics_force(ws, qdd, Mc)
     Mc[3] -= tau[0]
     Mc[4] -= tau[1]

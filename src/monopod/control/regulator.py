@@ -127,10 +127,10 @@ def regulator_tick(reg, rs, v):
     rs[RS_HE] = E
     rs[RS_HCE] = CE
     d = int(reg[R_DELAY])
-    p = fuzzy_infer(reg, R_PERF, E, CE)
+    p = fuzzy_infer(reg, np.int64(R_PERF), E, CE)  # np.int64: one specialization
     if reg[R_LEARN] > 0.0 and rs[RS_N] >= d and p != 0.0:
         reward(rs, rs[RS_HE + d], rs[RS_HCE + d], p)
-    du = reg[R_DUSC] * fuzzy_infer(rs, RS_RULES, E, CE)
+    du = reg[R_DUSC] * fuzzy_infer(rs, np.int64(RS_RULES), E, CE)
     u = rs[RS_U] + du
     if u < reg[R_UMIN]:
         u = reg[R_UMIN]

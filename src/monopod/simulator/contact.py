@@ -101,7 +101,7 @@ N_G = 18
 
 
 # -- terrain segments ---------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def segment_of(x, xs):
     """Terrain segment under x: i covers [xs[i], xs[i+1]) (-1 left of xs[0], n-1 right of
     xs[-1]); a plane (one breakpoint) is the single segment 0."""
@@ -110,14 +110,14 @@ def segment_of(x, xs):
     return tr._locate(xs, x)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def segment_slope(i, xs, zs, tan_slope):
     if xs.shape[0] == 1:
         return tan_slope
     return tan_slope + tr._segment_slope(i, xs, zs)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def segment_normal(i, xs, zs, tan_slope, out):
     s = segment_slope(i, xs, zs, tan_slope)
     r = math.sqrt(1.0 + s * s)
@@ -140,7 +140,7 @@ def concave_vertex_at(x, xs, zs, tan_slope):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def segment_range(i, xs):
     n = xs.shape[0]
     if n == 1:
@@ -150,20 +150,20 @@ def segment_range(i, xs):
     return lo, hi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _unit(x, y, out, k):
     r = math.sqrt(x * x + y * y)
     out[k] = x / r
     out[k + 1] = y / r
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def jammed(erx, ery):
     """The stick cone of a jammed wedge (see vertex_geometry) is marked by zero edges."""
     return erx == 0.0 and ery == 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 

@@ -172,8 +172,12 @@ STATUS_OK, STATUS_GROW = 0, 1
 TD_TOL = 1e-10  # foot penetration [l0] at which a touch-down is taken
 EV_MARGIN = 64
 MAX_EVENTS_PER_TICK = 16
-# Arguments of calls between kernels: a constant (a layout index, True) would be typed as a
-# literal and compile the callee once per value; np.int64(...) and these are plain types.
+# Compile time (issue 19; `tools/compile_profile.py` measures it). numba's IR-level inlining
+# (inline="always") types the callee's body again at every call site, nested inlines again
+# inside each: it is kept only for small leaves and for kernels with one or two call sites
+# that inline nothing big themselves, where it saves a library that would link and optimize
+# its whole subtree once more. A constant argument (a layout index, True) is typed as a
+# literal and compiles the callee once per value: calls pass np.int64(...) or these.
 _TRUE, _FALSE = np.bool_(True), np.bool_(False)
 
 # Dormand-Prince 5(4) tableau
@@ -207,7 +211,7 @@ def workspace():
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _split(z, ws):
     """Copy q, q', u out of the state vector into the workspace; returns them."""
     q, qd, u = ws[15], ws[16], ws[17]
@@ -263,7 +267,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
     return ok
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rhs(z, cmd, act, contact, fst, p, dz, ws):
     """rhs_flat with the workspace tuple (the tick's first stage, tools, benchmarks)."""
     M, L, J, B, A, h, jd, col, _, _ = ws[0]
@@ -319,7 +323,7 @@ def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=Fals
     return ok
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def error_norm(z0, z1, zerr, rtol, atol):
     m = 0.0
     for i in range(NERR):
@@ -330,14 +334,14 @@ def error_norm(z0, z1, zerr, rtol, atol):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _to_terrain_frame(lam, nx, ny, out):
     """World-frame contact force -> (tangential, normal) of the terrain at the contact."""
     out[0] = lam[0] * ny - lam[1] * nx
     out[1] = lam[0] * nx + lam[1] * ny
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def contact_force(z, cmd, act, contact, fst, p, ws):
     """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
     tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
@@ -397,7 +401,7 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
     g[EV_LONG] = 1.5 - q[4]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, zs_out, ws,
             offset=0.0):  # fmt: skip
     """Illinois root of event `ev` (its value minus `offset`) along the step from z0:
@@ -454,7 +458,7 @@ def _record(kind, t, z, info0, info1, info2, info3, info4, info5, ist, ev_t, ev_
     ist[S_NEV] = n + 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _mode_code(ist):
     """The contact mode for the event log: 0 flight, 1 stick, +-2 slide forward/backward."""
     c = ist[S_CONTACT]
@@ -475,7 +479,7 @@ def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
             ev_info)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """Plastic impact with friction where the foot meets the terrain, then the mode the
     contact admits (a touch-and-go if it is flight). Returns the new mode or -1 (failed)."""
@@ -508,8 +512,8 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     fst[F_NX] = gg[G_NX]
     fst[F_NY] = gg[G_NY]
     if mode < 0:
-        _record(np.int64(K_TOUCHDOWN), t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist, ev_t, ev_kind,
-                ev_z, ev_info)  # fmt: skip
+        _record(np.int64(K_TOUCHDOWN), t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist,
+                ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
         _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return -1
     if mode == STICK:
@@ -522,7 +526,7 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     return mode
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """A sliding foot reaches its segment's end: it flies off a convex vertex, strikes the
     next segment at a concave one (plastic impact with friction; a foot the impulse stops
@@ -591,7 +595,7 @@ def _switch(ev, z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_
     return mode
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _finite(z):
     for i in range(NZ):
         if not math.isfinite(z[i]):
@@ -599,7 +603,7 @@ def _finite(z):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _failing(g):
     """The first fall condition already met (0 if none)."""
     for i in range(EV_FIRST_FALL, NEV):
@@ -608,7 +612,7 @@ def _failing(g):
     return FAIL_NONE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _mode_broken(contact, g):
     """The held command leaves the current contact mode's force inadmissible at once."""
     if contact == STICK:
@@ -643,8 +647,8 @@ def advance_interval(
     while _mode_broken(contact, g0):
         # the new command changes the contact force at once: the mode it admits from here
         prev = contact
-        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
-                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist,
+                          fst, ev_t, ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
@@ -675,7 +679,8 @@ def advance_interval(
             ist[S_NFEV] += 6 if fsal else 7
             fsal = True
             if not ok:
-                _fail(np.int64(FAIL_SINGULAR), t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+                _fail(np.int64(FAIL_SINGULAR), t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z,
+                      ev_info)  # fmt: skip
                 return
             err = error_norm(z, z1, zerr, rtol, atol)
             if err <= 1.0 and _finite(z1):
@@ -715,8 +720,8 @@ def advance_interval(
                     ev = i
                     s_ev = s
         if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
-            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
-                    ev_kind, ev_z, ev_info)  # fmt: skip
+            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
@@ -737,8 +742,8 @@ def advance_interval(
         if ev >= EV_FIRST_FALL:
             _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
-                          ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
+                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         n_switch += 1
@@ -752,7 +757,7 @@ def advance_interval(
             return
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
     """One log row at the tick start. lam_ready: event_values just computed the contact
     force (world frame) into ws[13]."""
@@ -788,7 +793,7 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
     row[C_SE + 1] = v[1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def apply_command(z, cmd, opts, p, fst):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,
