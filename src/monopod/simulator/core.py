@@ -172,6 +172,13 @@ STATUS_OK, STATUS_GROW = 0, 1
 TD_TOL = 1e-10  # foot penetration [l0] at which a touch-down is taken
 EV_MARGIN = 64
 MAX_EVENTS_PER_TICK = 16
+# Compile time (issue 19; `tools/compile_profile.py` measures it). numba's IR-level inlining
+# (inline="always") types the callee's body again at every call site, nested inlines again
+# inside each: it is kept only for small leaves and for kernels with one or two call sites
+# that inline nothing big themselves, where it saves a library that would link and optimize
+# its whole subtree once more. A constant argument (a layout index, True) is typed as a
+# literal and compiles the callee once per value: calls pass np.int64(...) or these.
+_TRUE, _FALSE = np.bool_(True), np.bool_(False)
 
 # Dormand-Prince 5(4) tableau
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -216,7 +223,7 @@ def _split(z, ws):
     return q, qd, u
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h,
              jd, col):  # fmt: skip
     """State derivative under the held command in the given contact mode (explicit scratch
@@ -345,7 +352,7 @@ def contact_force(z, cmd, act, contact, fst, p, ws):
                      lam, M, L, J, B, A, h, jd, col)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_step=False):
     """Event function values at z. after_step: z was just produced by dopri_step, whose last
     stage left the contact force and Jc at z in the workspace (saves one dynamics solve)."""
@@ -394,7 +401,7 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
     g[EV_LONG] = 1.5 - q[4]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, zs_out, ws,
             offset=0.0):  # fmt: skip
     """Illinois root of event `ev` (its value minus `offset`) along the step from z0:
@@ -412,11 +419,11 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
         s_done = s
         ist[S_NROOT] += 1
         ist[S_NFEV] += 6
-        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, True)
+        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, _TRUE)
         fs = g[ev] - offset
         if fs <= 0.0:
             b, fb = s, fs
@@ -429,7 +436,7 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
                 fb *= 0.5
             side = 1
     if s_done != b:
-        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, True)
+        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
         ist[S_NFEV] += 6
     return b
 
@@ -468,11 +475,11 @@ def _record_mode(kind, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info):
 def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
     ist[S_FAIL] = code
     fst[F_TFAIL] = t
-    _record(K_FAIL, t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
+    _record(np.int64(K_FAIL), t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
             ev_info)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """Plastic impact with friction where the foot meets the terrain, then the mode the
     contact admits (a touch-and-go if it is flight). Returns the new mode or -1 (failed)."""
@@ -494,7 +501,7 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     segment_geometry(seg, mu, xs, zs, tan, gg)
     cone = ws[20]
     cone[:] = 0.0
-    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18])
+    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18], _FALSE)
     z[E_IMPACT] += loss
     ist[S_SEG] = seg
     ist[S_VERTEX] = -1
@@ -505,21 +512,21 @@ def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z
     fst[F_NX] = gg[G_NX]
     fst[F_NY] = gg[G_NY]
     if mode < 0:
-        _record(K_TOUCHDOWN, t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist, ev_t, ev_kind,
-                ev_z, ev_info)  # fmt: skip
+        _record(np.int64(K_TOUCHDOWN), t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist,
+                ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
         _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return -1
     if mode == STICK:
         foot(z[IQ : IQ + 5], p, f)
         fst[F_PCX] = f[0]
         fst[F_PCY] = f[1]
-    _record_mode(K_TOUCHDOWN, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_TOUCHDOWN), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     if mode == FLIGHT:  # touch-and-go: the impact leaves no compressive force
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     return mode
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
     """A sliding foot reaches its segment's end: it flies off a convex vertex, strikes the
     next segment at a concave one (plastic impact with friction; a foot the impulse stops
@@ -535,7 +542,7 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
         return SLIDE
     if turn < 0.0:  # convex: the ground falls away under the foot
         ist[S_CONTACT] = FLIGHT
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return FLIGHT
     gg = ws[19]
     vertex_geometry(v, mu, xs, zs, tan, gg)
@@ -551,7 +558,7 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
     if sign != 0 and sign != s:  # the impulse would send it back: it is caught in the vertex
         for i in range(5):
             z[IQD + i] = qd_save[i]
-        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], True)
+        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], _TRUE)
     z[E_IMPACT] += loss
     if sign == 0:
         ist[S_VERTEX] = v
@@ -563,9 +570,9 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
     if mode < 0:
         _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return -1
-    _record_mode(K_IMPACT, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_IMPACT), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     if mode == FLIGHT:
-        _record_mode(K_LIFTOFF, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
     return mode
 
 
@@ -635,33 +642,33 @@ def advance_interval(
     # step, and (its contact force and Jc left in the workspace) the events' values
     ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
     ist[S_NFEV] += 1
-    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
+    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
     n_switch = 0
     while _mode_broken(contact, g0):
         # the new command changes the contact force at once: the mode it admits from here
         prev = contact
-        contact = _switch(EV_CONE_R, z, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
-                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist,
+                          fst, ev_t, ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
         ist[S_NFEV] += 1
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, True)
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
         if contact == prev:
             # a force on the mode's boundary that the rates keep in it (the friction demand
             # falls): the boundary's value is <= 0 by round-off only and rises from here
             break
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(FAIL_ZENO, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, True)
+    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, _TRUE)
     code = _failing(g0)
     if code != FAIL_NONE:
         _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
     if not ok0:
-        _fail(FAIL_SINGULAR, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(np.int64(FAIL_SINGULAR), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
         return
     t = 0.0
     fsal = True  # K[0] holds the derivative at z (valid while the command and z stand)
@@ -672,7 +679,8 @@ def advance_interval(
             ist[S_NFEV] += 6 if fsal else 7
             fsal = True
             if not ok:
-                _fail(FAIL_SINGULAR, t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+                _fail(np.int64(FAIL_SINGULAR), t_tick + t, z, ist, fst, ev_t, ev_kind, ev_z,
+                      ev_info)  # fmt: skip
                 return
             err = error_norm(z, z1, zerr, rtol, atol)
             if err <= 1.0 and _finite(z1):
@@ -691,7 +699,7 @@ def advance_interval(
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
-        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, True)
+        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, _TRUE)
         # earliest state-changing event in this step; the apex is only marked
         ev = -1
         s_ev = h
@@ -712,8 +720,8 @@ def advance_interval(
                     ev = i
                     s_ev = s
         if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
-            _record(K_APEX, t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, ist, ev_t,
-                    ev_kind, ev_z, ev_info)  # fmt: skip
+            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
@@ -725,7 +733,7 @@ def advance_interval(
             continue
         fsal = False
         if s_ev > 0.0:
-            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, True)
+            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, _TRUE)
             ist[S_NFEV] += 6
             for i in range(NZ):
                 z[i] = z1[i]
@@ -734,15 +742,15 @@ def advance_interval(
         if ev >= EV_FIRST_FALL:
             _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        contact = _switch(ev, z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
-                          ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
+                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
         if contact < 0:
             return
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(FAIL_ZENO, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
             return
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws)
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _FALSE)
         code = _failing(g0)
         if code != FAIL_NONE:
             _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
