@@ -102,7 +102,7 @@ def test_summary_json_identifies_its_run(tmp_path, capsys):
     run = json.loads((out / "summary.json").read_text())["run"]
     assert run["terrain"] == {"kind": "rough-slope", "slope_deg": 2.0,
                               "sigma_cm": pytest.approx(0.8), "spacing_cm": pytest.approx(2.9),
-                              "seed": 9, "flat_start_cm": pytest.approx(29.0),
+                              "seed": 9, "join": "linear", "flat_start_cm": pytest.approx(29.0),
                               "length_cm": pytest.approx(14500.0)}
     assert run["controller"]["name"] == "raibert"
     assert run["controller"]["target_speed_cm_s"] == pytest.approx(6.0)

@@ -11,6 +11,7 @@ from typing import Any
 
 from . import terrain as terrain_mod
 from .params import Units
+from .terrain_spec import TerrainSpec
 
 
 def _parts(d: dict) -> list[dict]:
@@ -18,26 +19,25 @@ def _parts(d: dict) -> list[dict]:
 
 
 def terrain_si(ter: terrain_mod.Terrain | dict, units: Units) -> dict[str, Any]:
-    """The terrain's identity in SI: kind ("flat", "slope", "rough", "rough-slope"),
-    slope_deg, and for rough ground sigma_cm, spacing_cm, seed, flat_start_cm, length_cm."""
+    """The terrain's identity in SI: kind ("flat", "slope", "rough", "rough-slope") and the
+    options of `terrain_spec.TerrainSpec` that apply to it (slope_deg; for rough ground
+    sigma_cm, spacing_cm, seed, join and, for steps, riser_mm), and for rough ground also
+    flat_start_cm, length_cm."""
     d = ter.to_dict() if isinstance(ter, terrain_mod.Terrain) else dict(ter)
     cm = units.factor("length_cm")
     parts = _parts(d)
-    slope = float(sum(float(p.get("deg", 0.0)) for p in parts if p.get("type") == "slope"))
     rough = [p for p in parts if p.get("type") == "rough"]
-    has_slope = any(p.get("type") == "slope" for p in parts)
-    kind = ("rough-slope" if has_slope else "rough") if rough else ("slope" if has_slope
-                                                                    else "flat")
-    out: dict[str, Any] = {"kind": kind, "slope_deg": slope}
-    if len(rough) == 1:
-        r = rough[0]
-        out.update(sigma_cm=r["sigma"] * cm, spacing_cm=r["spacing"] * cm, seed=int(r["seed"]),
-                   flat_start_cm=r.get("flat_until", 0.0) * cm, length_cm=r["length"] * cm)
-    elif rough:  # a sum of several rough profiles: list each
-        out["rough_parts"] = [
-            {"sigma_cm": r["sigma"] * cm, "spacing_cm": r["spacing"] * cm,
-             "seed": int(r["seed"])} for r in rough
-        ]
+    if len(rough) > 1:  # a sum of several rough profiles (Python API only): list each
+        slope = float(sum(float(p.get("deg", 0.0)) for p in parts if p.get("type") == "slope"))
+        kind = "rough-slope" if any(p.get("type") == "slope" for p in parts) else "rough"
+        return {"kind": kind, "slope_deg": slope, "rough_parts": [
+            TerrainSpec.of(r, units).to_dict() for r in rough]}
+    spec = TerrainSpec.of(d, units).to_dict()
+    out: dict[str, Any] = {"kind": spec.pop("kind"), "slope_deg": spec.pop("slope_deg", 0.0)}
+    out.update(spec)
+    if rough:
+        out.update(flat_start_cm=rough[0].get("flat_until", 0.0) * cm,
+                   length_cm=rough[0]["length"] * cm)
     return out
 
 
@@ -45,20 +45,14 @@ def _g(v: float) -> str:
     return f"{v:.3g}"
 
 
-def terrain_text(ter: terrain_mod.Terrain | dict, units: Units) -> str:
-    """One line for a person: 'flat ground', 'slope -5 deg', 'rough ground, sigma 1 cm every
-    2.9 cm, seed 4', 'slope 5 deg + rough ground, ...'."""
-    s = terrain_si(ter, units)
-    bits = []
-    if s["kind"] in ("slope", "rough-slope"):
-        bits.append(f"slope {_g(s['slope_deg'])} deg")
-    if "sigma_cm" in s:
-        bits.append(f"rough ground, sigma {_g(s['sigma_cm'])} cm every {_g(s['spacing_cm'])} "
-                    f"cm, seed {s['seed']}")
-    for r in s.get("rough_parts", []):
-        bits.append(f"rough sigma {_g(r['sigma_cm'])} cm every {_g(r['spacing_cm'])} cm, "
-                    f"seed {r['seed']}")
-    return " + ".join(bits) if bits else "flat ground"
+def terrain_text(ter: terrain_mod.Terrain | dict, units: Units, short: bool = False) -> str:
+    """One line for a person (`TerrainSpec.describe`): 'flat ground', 'slope -5 deg',
+    'rough ground, sigma 1 cm every 2.9 cm, seed 4', 'slope 5 deg + rough ground, ...'."""
+    d = ter.to_dict() if isinstance(ter, terrain_mod.Terrain) else dict(ter)
+    rough = [p for p in _parts(d) if p.get("type") == "rough"]
+    if len(rough) > 1:
+        return " + ".join(TerrainSpec.of(p, units).describe(short) for p in _parts(d))
+    return TerrainSpec.of(d, units).describe(short)
 
 
 # controller settings stored normalized by the controllers, and their SI name and unit kind

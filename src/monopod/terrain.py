@@ -1,9 +1,15 @@
-"""Terrain height profiles z(x): flat, slope, Gaussian rough, and sums of these (SPEC 3).
+"""Terrain height profiles z(x): flat, slope, Gaussian rough, and sums of these.
 
 Every terrain compiles to one piecewise-linear representation the simulator reads:
 z(x) = tan(theta) * x + interp(xs, zs)(x), held constant beyond the breakpoints. Contact is
 exact on the segments of that profile; at a vertex the normal is the bisector of the two
 segments' normals.
+
+Rough ground has a *join*, how its Gaussian samples are connected: ``linear`` (straight
+segments from sample to sample) or ``steps`` (each sample's height held as a level tread
+until the next sample, then a near-vertical riser of width `riser` up or down to it: two
+breakpoints per sample). These classes are in normalized units (l0); the SI specification
+that every command line, sweep and environment uses is `monopod.terrain_spec.TerrainSpec`.
 """
 
 from __future__ import annotations
@@ -163,12 +169,23 @@ class Slope(Terrain):
         return f"slope {self.deg:g} deg"
 
 
+JOINS = ("linear", "steps")  # how rough ground's samples are joined (Rough.join)
+RISER_DEFAULT = 1.0 / 290.0  # [l0] a steps riser's width: 1 mm on the reference robot
+RISER_MIN = 1e-6  # [l0] a riser narrower than this is a vertical wall to round-off
+
+
 @dataclass(frozen=True, eq=False)
 class Rough(Terrain):
-    """Gaussian rough ground: heights i.i.d. N(0, sigma^2) every `spacing`, linear between.
+    """Gaussian rough ground: heights i.i.d. N(0, sigma^2) every `spacing`, joined by `join`.
 
-    Flat (z = 0) for x <= flat_until (the start zone, at least 1 l0 by default) and beyond
-    `length`; reproducible from `seed` (numpy PCG64).
+    join "linear" (the default): straight segments from sample to sample. join "steps": each
+    sample's height held as a level tread until the next sample, reached by a riser of width
+    `riser` [l0] (default `RISER_DEFAULT`, at most half the spacing) that ends at the next
+    sample: breakpoints (x_i, z_i), (x_{i+1} - riser, z_i), (x_{i+1}, z_{i+1}). The samples
+    (and so the ground of a seed) are the same for both joins.
+
+    Flat (z = 0) for x <= flat_until (the start zone, at least 1 l0 by default); beyond
+    `length` the last sample's height is held. Reproducible from `seed` (numpy PCG64).
     """
 
     sigma: float = 0.14
@@ -176,6 +193,8 @@ class Rough(Terrain):
     seed: int = 0
     flat_until: float = 1.0
     length: float = 500.0
+    join: str = "linear"
+    riser: float | None = None  # steps only; None: RISER_DEFAULT
 
     def __post_init__(self) -> None:
         check_range("sigma", self.sigma, 0.0, 0.5, unit="l0")
@@ -184,27 +203,63 @@ class Rough(Terrain):
         check_range("length", self.length, self.flat_until + self.spacing, 1e5, unit="l0")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError("seed", self.seed, "must be an integer >= 0")
+        if self.join not in JOINS:
+            raise ParameterError("join", self.join, f"must be one of {list(JOINS)}")
+        if self.join == "linear" and self.riser is not None:
+            raise ParameterError("riser", self.riser, "applies to join='steps' only (a "
+                                 "linear join has no risers); leave it None")
+        if self.join == "steps":
+            w = RISER_DEFAULT if self.riser is None else self.riser
+            check_range("riser", w, RISER_MIN, 0.5 * self.spacing, unit="l0 (at most half "
+                        "the spacing)")
+            object.__setattr__(self, "riser", float(w))
         n = int(math.floor((self.length - self.flat_until) / self.spacing)) + 1
         xs = self.flat_until + self.spacing * np.arange(n)
         rng = np.random.default_rng(int(self.seed))
         zs = self.sigma * rng.standard_normal(n)
         zs[0] = 0.0  # continuous with the flat start zone
+        if self.join == "steps":
+            xs, zs = _steps(xs, zs, self.riser)
         object.__setattr__(self, "tan_slope", 0.0)
         object.__setattr__(self, "xs", xs)
         object.__setattr__(self, "zs", zs)
 
+    def samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The Gaussian samples (x_i, z_i) whatever the join."""
+        if self.join == "linear":
+            return self.xs, self.zs
+        return self.xs[0::2], self.zs[0::2]
+
     def to_dict(self) -> dict:
-        return {
+        d = {
             "type": "rough",
             "sigma": self.sigma,
             "spacing": self.spacing,
             "seed": int(self.seed),
             "flat_until": self.flat_until,
             "length": self.length,
+            "join": self.join,
         }
+        if self.join == "steps":
+            d["riser"] = self.riser
+        return d
 
     def describe(self) -> str:
-        return f"rough sigma={self.sigma:g} l0 seed={self.seed}"
+        j = "" if self.join == "linear" else f" steps riser={self.riser:g} l0"
+        return f"rough sigma={self.sigma:g} l0 seed={self.seed}{j}"
+
+
+def _steps(xs: np.ndarray, zs: np.ndarray, riser: float) -> tuple[np.ndarray, np.ndarray]:
+    """Breakpoints of the steps join of samples (xs, zs): a tread holding z_i from x_i to
+    x_{i+1} - riser, then the riser to (x_{i+1}, z_{i+1})."""
+    n = xs.shape[0]
+    bx = np.empty(2 * n - 1)
+    bz = np.empty(2 * n - 1)
+    bx[0::2] = xs
+    bz[0::2] = zs
+    bx[1::2] = xs[1:] - riser
+    bz[1::2] = zs[:-1]
+    return bx, bz
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable, Iterable
 
 from .. import terrain as terrain_mod
+from .. import terrain_spec as _spec
 from ..errors import MonopodError
 from ..params import RobotParams
 
@@ -130,57 +131,65 @@ def params_from_args(a: argparse.Namespace) -> RobotParams:
 
 
 # -- terrain --------------------------------------------------------------------------------
-TERRAINS = ("flat", "slope", "rough", "rough-slope")
-SPACING_CM_DEFAULT = 2.9
-SEED_DEFAULT = 0
+# declared once in monopod.terrain_spec (kinds, options, units, ranges, defaults, which kinds
+# each applies to); every subcommand that takes a terrain adds these options from there
+TERRAINS = _spec.KINDS
+SPACING_CM_DEFAULT = _spec.OPTIONS["spacing_cm"].default
+SEED_DEFAULT = _spec.OPTIONS["seed"].default
+
+
+def _option_help(o: _spec.Option) -> str:
+    where = {_spec.SLOPED: "sloped ground", _spec.ROUGH: "rough ground"}.get(o.kinds, "")
+    need = "required" if o.default is None else f"default {o.default:g}" if not isinstance(
+        o.default, str) else f"default {o.default}"
+    if o.needs is not None:
+        need += f"; only with --{o.needs[0].replace('_', '-')} {o.needs[1]}"
+    elif where:
+        need += f"; only on {where}"
+    unit = f" [{o.unit}]" if o.unit != "-" else ""
+    text = o.help.split(": ", 1)[-1] if o.help.startswith(("rough ground: ", "steps join: ")) \
+        else o.help
+    return f"{text}{unit} ({need})"
 
 
 def add_terrain_args(sp: argparse.ArgumentParser) -> None:
+    """--terrain and its options, as `monopod.terrain_spec` declares them."""
     sp.add_argument("--terrain", default="flat", choices=TERRAINS,
                     help="flat (default); slope (needs --slope-deg); rough (needs --sigma-cm); "
                     "rough-slope (needs both)")
-    sp.add_argument("--slope-deg", type=range_type("--slope-deg", -60, 60, "deg"), default=None,
-                    metavar="DEG", help="slope angle, positive uphill in +x [deg] "
-                    "(the paper: -45 to 20)")
-    sp.add_argument("--sigma-cm", type=range_type("--sigma-cm", 0, 14.5, "cm"), default=None,
-                    metavar="CM", help="rough ground: height standard deviation [cm] "
-                    "(the paper's Fig. 1: 4.06)")
-    sp.add_argument("--spacing-cm", type=range_type("--spacing-cm", 0.1, 290, "cm", True),
-                    default=None, metavar="CM",
-                    help=f"rough ground: sample spacing [cm] (default {SPACING_CM_DEFAULT:g} "
-                    "= 0.1 l0)")
-    sp.add_argument("--seed", type=int_type("--seed", 0, 2**63 - 1), default=None,
-                    help=f"rough ground: random seed (default {SEED_DEFAULT})")
+    for o in _spec.OPTIONS.values():
+        kw: dict = {"default": None, "help": _option_help(o)}
+        if o.type == "choice":
+            kw["choices"] = list(o.choices)
+        elif o.type == "int":
+            kw["type"] = int_type(o.flag, int(o.lo), int(o.hi))
+        else:
+            kw["type"] = range_type(o.flag, o.lo, o.hi, o.unit, o.lo_open)
+            kw["metavar"] = o.unit.upper()
+        sp.add_argument(o.flag, **kw)
+
+
+def _flag(name: str) -> str:
+    return "--terrain" if name == "kind" else _spec.OPTIONS[name].flag
+
+
+def terrain_spec_from_args(a: argparse.Namespace) -> _spec.TerrainSpec:
+    """The terrain the options name: what each kind needs, and nothing it would ignore (one
+    line naming the option, as UsageError)."""
+    try:
+        return _spec.TerrainSpec(a.terrain, **{n: getattr(a, n, None) for n in _spec.OPTIONS},
+                                 _label=_flag, _kind_text=lambda k: f"--terrain {k}")
+    except _spec.TerrainOptionError as e:
+        raise UsageError(str(e)) from None
 
 
 def check_terrain_args(a: argparse.Namespace) -> None:
     """What each terrain needs, and nothing it would ignore."""
-    sloped = a.terrain in ("slope", "rough-slope")
-    rough = a.terrain in ("rough", "rough-slope")
-    if sloped:
-        require(a, "slope_deg", "--slope-deg", f"with --terrain {a.terrain}")
-    else:
-        reject_unused(a, [("slope_deg", "--slope-deg")], f"on --terrain {a.terrain}")
-    if rough:
-        require(a, "sigma_cm", "--sigma-cm", f"with --terrain {a.terrain} (the paper: 4.06)")
-    else:
-        reject_unused(a, [("sigma_cm", "--sigma-cm"), ("spacing_cm", "--spacing-cm"),
-                          ("seed", "--seed")], f"on --terrain {a.terrain}")
+    terrain_spec_from_args(a)
 
 
 def terrain_from_args(a: argparse.Namespace, p: RobotParams) -> terrain_mod.Terrain:
-    check_terrain_args(a)
-    cm = p.units.factor("length_cm")
-    if a.terrain == "flat":
-        return terrain_mod.Flat()
-    if a.terrain == "slope":
-        return terrain_mod.Slope(a.slope_deg)
-    spacing = SPACING_CM_DEFAULT if a.spacing_cm is None else a.spacing_cm
-    seed = SEED_DEFAULT if a.seed is None else a.seed
-    rough = terrain_mod.Rough(sigma=a.sigma_cm / cm, spacing=spacing / cm, seed=seed)
-    if a.terrain == "rough":
-        return rough
-    return terrain_mod.Slope(a.slope_deg) + rough
+    return terrain_spec_from_args(a).build(p)
 
 
 def stderr_is_tty() -> bool:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..io import check_output_dir
+from ._args import terrain_spec_from_args
 
 
 def _num(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False,
@@ -89,11 +90,12 @@ def _print_summary(s: dict, file=None) -> None:
 
 
 def cmd_scenario(a) -> int:
-    from ..control.scenarios import make_terrain, run_scenario, scenario, scenario_floquet
+    from ..control.scenarios import run_scenario, scenario, scenario_floquet
     from ..reporting.scenario_plot import plot_scenario
     from ..simulator.result import atomic_write
 
     sc = scenario(a.n)
+    terrain_spec = terrain_spec_from_args(a)  # checked before any work
     out = None if a.floquet else check_output_dir(
         "--out", a.out, ("result.npz", "summary.json") + (() if a.no_plot else ("plot.png",)))
     if a.floquet:
@@ -116,8 +118,7 @@ def cmd_scenario(a) -> int:
         return 0
     from ..params import RobotParams
 
-    ter = make_terrain(a.terrain, slope_deg=a.slope_deg, sigma_cm=a.sigma_cm, seed=a.seed,
-                       params=RobotParams.reference())
+    ter = terrain_spec.build(RobotParams.reference())
     progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
     run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
                        gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
@@ -148,7 +149,7 @@ def _actuation(a) -> dict:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register `monopod scenario`."""
-    from ..control.scenarios import TERRAINS
+    from ._args import add_terrain_args
 
     sp = subparsers.add_parser(
         "scenario", help="run one of the paper's Table I scenarios (1-5)",
@@ -156,13 +157,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "3 + feedback, 4 + trajectory modifier, 5 + speed regulator) from the tracked gait's "
         "apex; writes OUT/result.npz, OUT/summary.json and OUT/plot.png. All in SI units.")
     sp.add_argument("n", type=_int("N", 1, 5), metavar="N", help="scenario number 1..5")
-    sp.add_argument("--terrain", default="flat", choices=list(TERRAINS))
-    sp.add_argument("--slope-deg", type=_num("--slope-deg", -60, 60, "deg"), default=0.0,
-                    help="slope angle, positive uphill in +x [deg]")
-    sp.add_argument("--sigma-cm", type=_num("--sigma-cm", 0, 14.5, "cm"), default=4.06,
-                    help="rough ground: standard deviation of the heights [cm] (paper 4.06)")
-    sp.add_argument("--seed", type=_int("--seed", 0, 2**63 - 1), default=0,
-                    help="rough ground seed")
+    add_terrain_args(sp)
     sp.add_argument("--speed", type=_num("--speed", 0, 100, "cm/s"), default=None,
                     metavar="CM_S", help="scenario 5: desired speed [cm/s] (default the "
                     "gait's); 1-4: the speed of the tracked library gait")

@@ -45,10 +45,11 @@ import numpy as np
 
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
+from ..terrain_spec import KINDS, TerrainSpec
 from .paper import PaperConfig, paper_controller, replay_decisions
 
 SCENARIOS = (1, 2, 3, 4, 5)
-TERRAINS = ("flat", "slope", "rough", "rough-slope")
+TERRAINS = KINDS  # the terrain kinds (monopod.terrain_spec)
 
 
 @dataclass(frozen=True)
@@ -104,34 +105,20 @@ def scenario(n: int) -> Scenario:
     return PRESETS[n]
 
 
-def make_terrain(kind: str = "flat", *, slope_deg: float = 0.0, sigma_cm: float = 4.06,
-                 seed: int = 0, spacing_cm: float = 2.9, params=None) -> terrain_mod.Terrain:
-    """A terrain in SI terms (slope in deg, rough heights' sigma and spacing in cm)."""
-    from ..params import RobotParams
-
-    if kind not in TERRAINS:
-        raise ParameterError("terrain", kind, f"must be one of {list(TERRAINS)}")
-    cm = (params or RobotParams.reference()).units.factor("length_cm")
-    if kind == "flat":
-        return terrain_mod.Flat()
-    if kind == "slope":
-        return terrain_mod.Slope(slope_deg)
-    rough = terrain_mod.Rough(sigma=sigma_cm / cm, spacing=spacing_cm / cm, seed=seed)
-    return rough if kind == "rough" else terrain_mod.Slope(slope_deg) + rough
+def make_terrain(kind: str = "flat", *, params=None, **options) -> terrain_mod.Terrain:
+    """A terrain in SI terms: `terrain_spec.TerrainSpec(kind, **options).build(params)`
+    (slope_deg, sigma_cm, spacing_cm, seed, join, riser_mm; an option the kind does not
+    take is refused)."""
+    return TerrainSpec(kind, **options).build(params)
 
 
 def describe_si(ter: terrain_mod.Terrain, params=None) -> str:
-    """The terrain in SI words: "flat", "slope -10 deg", "rough sigma 4.06 cm, seed 0"."""
+    """The terrain in short SI words (a table cell): "flat", "slope -10 deg", "rough sigma
+    4.06 cm, seed 0" (`TerrainSpec.describe(short=True)`)."""
+    from ..describe import terrain_text
     from ..params import RobotParams
 
-    cm = (params or RobotParams.reference()).units.factor("length_cm")
-    if isinstance(ter, terrain_mod.Composite):
-        return " + ".join(describe_si(t, params) for t in ter.parts)
-    if isinstance(ter, terrain_mod.Slope):
-        return f"slope {ter.deg:g} deg"
-    if isinstance(ter, terrain_mod.Rough):
-        return f"rough sigma {ter.sigma * cm:.3g} cm, seed {ter.seed}"
-    return ter.describe()
+    return terrain_text(ter, (params or RobotParams.reference()).units, short=True)
 
 
 @dataclass

@@ -19,6 +19,7 @@ from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..simulator import core
 from ..simulator.controller import controller_callback
+from ..terrain_spec import TerrainSpec, kind_of
 from . import _kernels as _k
 
 ACTION_MODES = ("force", "motor")
@@ -67,6 +68,8 @@ class HopperConfig:
     sigma_cm: rough ground's standard deviation [cm] (0: no roughness); spacing_cm: its
     sample spacing [cm]; slope_deg: the ground's slope [deg] (> 0 uphill); seed: the rough
     ground's seed (None: a new ground drawn from the environment's generator at each reset);
+    join: how rough ground's samples are joined, "linear" or "steps"; riser_mm: the steps'
+    riser width [mm] (None: 1 mm); the terrain's ranges and rules are monopod.terrain_spec's;
     friction: the foot's Coulomb coefficient (inf: the pinned foot); speed_cm_s: the desired
     forward speed [cm/s], also choosing the start (the apex of the `clear4cm` library gait
     nearest to it, scenario 5's gait); frame_skip: 1 kHz control ticks per step;
@@ -85,6 +88,8 @@ class HopperConfig:
     spacing_cm: float = 2.9
     slope_deg: float = 0.0
     seed: int | None = None
+    join: str = "linear"
+    riser_mm: float | None = None
     friction: float = 1.0
     speed_cm_s: float = 14.5
     frame_skip: int = 10
@@ -105,14 +110,7 @@ class HopperConfig:
         from ..gaits.library import load_library_gait
         from ..simulator import check_friction, well_posed_friction
 
-        check_range("sigma_cm", self.sigma_cm, 0.0, 14.5, unit="cm")
-        check_range("spacing_cm", self.spacing_cm, 0.1, 290.0, unit="cm")
-        check_range("slope_deg", self.slope_deg, -60.0, 60.0, unit="deg")
-        if self.seed is not None:
-            if self.sigma_cm == 0.0:
-                raise ParameterError("seed", self.seed, "applies to rough ground only "
-                                     "(sigma_cm > 0); leave it None on smooth ground")
-            _int("seed", self.seed, 0, 2**63 - 1)
+        self.terrain_spec(0)  # the terrain's one validation (monopod.terrain_spec)
         mu = check_friction(self.friction)
         check_range("speed_cm_s", self.speed_cm_s, 0.0, 25.0, unit="cm/s")
         _int("frame_skip", self.frame_skip, 1, 1000)
@@ -174,25 +172,35 @@ class HopperConfig:
             return float(s[0] * u.torque_Nm), float(s[1] * u.force_N)
         return float(s[0]), float(s[1] * u.factor("length_cm"))
 
+    def terrain_spec(self, seed: int | None) -> TerrainSpec:
+        """The ground of an episode in SI (seed: the rough ground's when it is drawn per
+        reset): the kind from sigma_cm and slope_deg (0: none); the rough options, which are
+        refused on smooth ground (a seed, a spacing or a join other than the defaults), and
+        riser_mm, refused unless join is "steps"."""
+        rough = self.sigma_cm != 0.0
+        kw = {"slope_deg": self.slope_deg or None, "sigma_cm": self.sigma_cm or None,
+              "spacing_cm": self.spacing_cm if rough or self.spacing_cm != 2.9 else None,
+              "join": self.join if rough or self.join != "linear" else None,
+              "riser_mm": self.riser_mm,
+              "seed": (self.seed if self.seed is not None else seed) if rough else self.seed}
+        return TerrainSpec(kind_of(self.slope_deg, self.sigma_cm), **kw,
+                           _kind_text=lambda k: f"{k} ground (sigma_cm {self.sigma_cm}, "
+                           f"slope_deg {self.slope_deg})")
+
     def terrain(self, seed: int | None) -> terrain_mod.Terrain:
         """The ground of an episode (seed: the rough ground's, when it is drawn per reset)."""
-        from ..control.scenarios import make_terrain
-
         rough = self.sigma_cm > 0.0
-        kind = ("rough-slope" if self.slope_deg else "rough") if rough else (
-            "slope" if self.slope_deg else "flat")
-        s = self.seed if self.seed is not None else seed
         fixed = self.seed is not None or not rough  # one ground for every episode: kept
         if fixed and "terrain" in self.derived:
             return self.derived["terrain"]
-        if kind == "rough-slope":  # as make_terrain's, summed faster
-            rough = make_terrain("rough", sigma_cm=self.sigma_cm, seed=int(s or 0),
-                                 spacing_cm=self.spacing_cm, params=self.params)
-            ter = _Sum((terrain_mod.Slope(self.slope_deg), rough))
+        spec = self.terrain_spec(int(seed or 0))
+        if spec.kind == "rough-slope":  # as TerrainSpec.build's, summed faster
+            ter = TerrainSpec("rough", **{n: v for n, v in spec.to_dict().items()
+                                          if n not in ("kind", "slope_deg")}
+                              ).build(self.params)
+            ter = _Sum((terrain_mod.Slope(self.slope_deg), ter))
         else:
-            ter = make_terrain(kind, slope_deg=self.slope_deg, sigma_cm=self.sigma_cm,
-                               seed=int(s or 0), spacing_cm=self.spacing_cm,
-                               params=self.params)
+            ter = spec.build(self.params)
         if fixed:
             self.derived["terrain"] = ter
         return ter

@@ -66,13 +66,11 @@ def knobs_of(point: dict[str, Any], params) -> Any:
 
 
 def terrain_of(point: dict[str, Any]):
-    from ..control.scenarios import make_terrain
+    """The point's terrain: `TerrainSpec.implied` (the kind from slope_deg and sigma_cm, the
+    rough options where the ground is rough)."""
+    from ..terrain_spec import TerrainSpec
 
-    slope, sigma = point["slope_deg"], point["sigma_cm"]
-    kind = ("rough-slope" if slope else "rough") if sigma > 0 else (
-        "slope" if slope else "flat")
-    return make_terrain(kind, slope_deg=slope, sigma_cm=sigma, seed=point["seed"],
-                        spacing_cm=point["spacing_cm"])
+    return TerrainSpec.implied(point).build()
 
 
 def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:

@@ -27,6 +27,8 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ..errors import ParameterError
+from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
+from ..terrain_spec import Option, TerrainSpec
 
 CFG_PREFIX = "cfg."
 ROBOT_PREFIX = "robot."
@@ -96,16 +98,23 @@ class Field:
         return v
 
 
+def _terrain_field(o: Option) -> Field:
+    """A sweep field from the terrain's declaration (monopod.terrain_spec): the same name,
+    unit, range and meaning; slope_deg and sigma_cm default to 0, which here means none (the
+    terrain kind follows from them: `TerrainSpec.implied`)."""
+    default = 0.0 if o.default is None else o.default
+    meaning = {"slope_deg": "; 0: level", "sigma_cm": "; 0: smooth"}.get(o.name, "")
+    kind = {"choice": "choice", "int": "int"}.get(o.type, "float")
+    return Field(o.name, kind, default, o.lo, o.hi, "" if o.unit == "-" else o.unit,
+                 o.help + meaning, choices=o.choices, lo_open=o.lo_open)
+
+
 _F = Field
 FIELDS: dict[str, Field] = {f.name: f for f in (
     _F("scenario", "int", 5, 1, 5, "", "Table I scenario (1 open loop ... 5 + regulator)"),
     _F("speed_cm_s", "float_or_none", None, 0.0, 100.0, "cm/s",
        "scenario 5: desired speed; 1-4: speed of the tracked library gait (off: the preset)"),
-    _F("slope_deg", "float", 0.0, -60.0, 60.0, "deg", "slope, positive uphill"),
-    _F("sigma_cm", "float", 0.0, 0.0, 14.5, "cm", "rough ground: height std (0: smooth)"),
-    _F("seed", "int", 0, 0, 2**53 - 1, "", "rough ground: random seed"),
-    _F("spacing_cm", "float", 2.9, 0.1, 290.0, "cm", "rough ground: sample spacing",
-       lo_open=True),
+    *(_terrain_field(o) for o in TERRAIN_OPTIONS.values()),
     _F("friction_mu", "float", 1.0, 0.0, 100.0, "", "Coulomb friction of the foot (inf: pinned)",
        lo_open=True, allow_inf=True),
     _F("duration_s", "float", 150.0, 0.0, 1e5, "s", "simulated time", lo_open=True),
@@ -230,7 +239,39 @@ def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
     if sc == 1 and cfg:
         raise ParameterError(cfg[0], out[cfg[0]], "scenario 1 (open loop) has no controller "
                              "configuration")
+    return _terrain_canonical(out)
+
+
+def _terrain_canonical(out: dict[str, Any]) -> dict[str, Any]:
+    """The point with the terrain options that do not apply to its ground (the rough options
+    on smooth ground, riser_mm on a linear join) at their defaults: one run, one id, for
+    one ground. `expand` refuses an option that applies to no point of its grid."""
+    spec = TerrainSpec.implied(out)
+    for n in TERRAIN_OPTIONS:
+        if getattr(spec, n) is None:
+            out[n] = FIELDS[n].default
+        else:
+            out[n] = getattr(spec, n)
     return out
+
+
+def _check_terrain_options_apply(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any],
+                                 points: list[dict[str, Any]]) -> None:
+    """A terrain option that the grid names (swept, or fixed at a value other than its
+    default) must apply to at least one of its points: a seed, spacing or join where every
+    point is smooth (sigma_cm 0), a riser width where no point has join steps."""
+    named = {**{k: list(v) for k, v in grid.items()}, **{k: [v] for k, v in fixed.items()
+                                                          if v != FIELDS[k].default}}
+    for name, values in named.items():
+        if name not in TERRAIN_OPTIONS or name in ("slope_deg", "sigma_cm"):
+            continue
+        o = TERRAIN_OPTIONS[name]
+        if not any(o.applies(TerrainSpec.implied(p).kind, p) for p in points):
+            where = ("no point has join steps" if o.needs is not None and any(
+                p["sigma_cm"] > 0 for p in points) else "every point is smooth ground "
+                "(sigma_cm 0)")
+            raise ParameterError(name, values[0] if len(values) == 1 else values,
+                                 f"has no effect: {where}; leave it out")
 
 
 def run_id(point: Mapping[str, Any]) -> str:
@@ -331,4 +372,5 @@ def expand(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any] | None = None
         if rid not in seen:
             seen.add(rid)
             out.append(p)
+    _check_terrain_options_apply(grid, fixed, out)
     return out

@@ -103,7 +103,7 @@ def make_study(path: str | Path, *, seconds: float = 8.0, fig5_seconds: float = 
     for mu in MUS:
         for sl in slopes_deg:
             for v in speeds_cm_s:
-                ter = make_terrain("slope" if sl else "flat", slope_deg=sl)
+                ter = make_terrain("slope", slope_deg=sl) if sl else make_terrain("flat")
                 run = run_scenario(5, terrain=ter, duration_s=fig5_seconds, speed_cm_s=v,
                                    friction=mu)
                 s = run.summary

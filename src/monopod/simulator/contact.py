@@ -211,6 +211,28 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
     g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = lx, ly, rx, ry
 
 
+@njit(cache=True, error_model="numpy")
+def friction_need(lx, ly, n1x, n1y, n2x, n2y, lt, ln):
+    """The least friction coefficient whose cone, the one that applies, holds the contact
+    force (lx, ly) (world frame). On one face (n1 == n2; lt, ln: the force in its frame):
+    |lambda_t| / lambda_n. Wedged in a concave vertex (n1 the left face's normal, n2 the
+    right one's): the least mu for which the sum of both faces' cones holds the force, i.e.
+    the tangent of the angle by which the force leans outside the fan between the two
+    normals (0 inside it), capped at the mu for which the two cones together span 180 deg
+    (the wedge then jams and holds any force). inf where no friction holds it."""
+    if n1x == n2x and n1y == n2y:
+        if ln > 0.0:
+            return abs(lt) / ln
+        return INF if lt != 0.0 else 0.0
+    # the force's angle past the left normal, clockwise (t_L = (n1y, -n1x)), and past the
+    # right normal, counter-clockwise: the side on which each face's friction must hold it
+    a_l = math.atan2(n1y * lx - n1x * ly, n1x * lx + n1y * ly)
+    a_r = math.atan2(n2x * ly - n2y * lx, n2x * lx + n2y * ly)
+    need = max(0.0, a_l, a_r)
+    jam = 0.5 * (math.pi - math.atan2(_cross(n1x, n1y, n2x, n2y), n1x * n2x + n1y * n2y))
+    return math.tan(jam) if need >= jam else math.tan(need)
+
+
 # -- flows --------------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def actuator(q, qd, u, cmd, act, p, tau, ud, s):
@@ -498,6 +520,7 @@ def sliding_well_posed_mu(params, max_angle_deg: float = 75.0, samples: int = 20
 __all__ = [
     "FAIL_NONE",
     "choose_mode",
+    "friction_need",
     "plastic_impact",
     "segment_geometry",
     "settle",

@@ -62,6 +62,7 @@ from .contact import (
 from .layout import *  # noqa: F403 - the layouts are part of this module's interface
 from .layout import (
     C_CONTACT,
+    C_FRIC,
     C_KE,
     C_LAM,
     C_P,
@@ -757,12 +758,17 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
     if contact != FLIGHT:
         if not lam_ready:
             contact_force(z, cmd, act, contact, fst, p, ws)
-        _to_terrain_frame(ws[13], fst[F_NX], fst[F_NY], v)
+        lam = ws[13]
+        _to_terrain_frame(lam, fst[F_NX], fst[F_NY], v)
         row[C_LAM] = v[0]
         row[C_LAM + 1] = v[1]
+        # against the cone that applies: the face's, or both faces' at a wedged vertex
+        row[C_FRIC] = _contact.friction_need(lam[0], lam[1], fst[F_N1X], fst[F_N1Y],
+                                             fst[F_N2X], fst[F_N2Y], v[0], v[1])
     else:
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
+        row[C_FRIC] = 0.0
     q, qd, u = _split(z, ws)
     actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
     row[C_T] = t

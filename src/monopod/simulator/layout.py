@@ -81,7 +81,7 @@ COLUMNS = (
     + [f"qd{i}" for i in range(5)]
     + ["u0", "u1", "ud0", "ud1"]
     + ["tau0", "tau1", "lam_t", "lam_n", "phase", "ke", "pe", "se0", "se1", "P0", "P1"]
-    + ["Wpos0", "Wpos1", "contact"]
+    + ["Wpos0", "Wpos1", "contact", "friction_ratio"]
 )
 C_T = 0
 C_Q = 1
@@ -96,5 +96,7 @@ C_SE = 22  # spring energies hip, leg
 C_P = 24  # motor power hip, leg
 C_WPOS = 26  # cumulative positive motor work hip, leg
 C_CONTACT = 28  # contact mode 0 flight, 1 stick, 2 slide
+C_FRIC = 29  # the friction coefficient the contact needs (contact.friction_need)
 NCOL = len(COLUMNS)
 assert COLUMNS[C_CONTACT] == "contact" and COLUMNS[C_WPOS] == "Wpos0"
+assert COLUMNS[C_FRIC] == "friction_ratio"

@@ -171,7 +171,10 @@ def _dividing_rates(rate: float, near: float) -> list[float]:
 
 
 def friction_ratio(lam: np.ndarray, phase: np.ndarray) -> np.ndarray:
-    """|lambda_t| / lambda_n per row: the friction coefficient a no-slip foot needs.
+    """|lambda_t| / lambda_n per row of (lambda_t, lambda_n) in the logged frame: the friction
+    coefficient a no-slip foot needs on one face (the log's `friction_ratio` column, which
+    the compiled loop writes, also measures a wedged vertex against its two faces' cones;
+    this rebuilds that column for result files written before it existed).
 
     0 in flight (no contact force, no friction needed), so that max/mean/percentiles work
     without NaN handling; inf in stance where lambda_n <= 0 with a tangential force."""
@@ -223,7 +226,7 @@ class TickLog:
         tau = np.abs(chunk[:, core.C_TAU : core.C_TAU + 2])
         np.maximum(self.tau_abs_max, tau.max(axis=0), out=self.tau_abs_max)
         self.violations += (tau > self.lim).sum(axis=0)
-        fr = friction_ratio(chunk[:, core.C_LAM : core.C_LAM + 2], chunk[:, core.C_PHASE])
+        fr = chunk[:, core.C_FRIC]
         fr = fr[np.isfinite(fr)]
         if fr.size:
             self.friction_max = max(self.friction_max, float(fr.max()))

@@ -37,8 +37,11 @@ from . import core
 from .recorder import friction_ratio as _friction_ratio
 
 FORMAT = "monopod-result"
-VERSION = 3
-READABLE_VERSIONS = (2, 3)  # 2: the state without its last entry, the interval clock
+VERSION = 4
+# 2: the state without its last entry, the interval clock; 2, 3: the log without its last
+# column, friction_ratio (rebuilt on reading as |lambda_t| / lambda_n in the logged frame:
+# the same on a face, against the bisector at a wedged vertex as those versions reported it)
+READABLE_VERSIONS = (2, 3, 4)
 COLUMNS = core.COLUMNS
 STATE_LAYOUT = core.STATE
 FAILURES = {
@@ -166,12 +169,15 @@ class SimulationResult:
 
     @property
     def friction_ratio(self) -> np.ndarray:
-        """|lambda_t| / lambda_n per stored tick: the friction coefficient a no-slip foot needs.
+        """The friction coefficient a no-slip foot needs, per stored tick, against the cone
+        that applies: |lambda_t| / lambda_n on a face; at a concave vertex the foot is
+        wedged in, the least mu for which the sum of both faces' cones holds the force
+        (`contact.friction_need`). At most mu in stick, mu in slide.
 
         0 in flight (no contact force needs no friction), so `.max()`, `.mean()` and
         percentiles work directly; `stance_friction_ratio` gives the stance ticks alone, and
         `max_friction_ratio` the largest value over every tick of the run."""
-        return _friction_ratio(self.lam, self.phase)
+        return self.log[:, core.C_FRIC]
 
     @property
     def stance_friction_ratio(self) -> np.ndarray:
@@ -180,7 +186,7 @@ class SimulationResult:
 
     @property
     def max_friction_ratio(self) -> float:
-        """Largest finite |lambda_t| / lambda_n over every control tick (0 without stance)."""
+        """Largest finite `friction_ratio` over every control tick (0 without stance)."""
         red = self.meta.get("tick_reductions")
         if red is not None:
             return float(red["friction_ratio_max"])
@@ -494,7 +500,13 @@ class SimulationResult:
                 a = arrays.get(key)
                 if a is not None and a.ndim in (1, 2) and a.shape[-1] == core.NZ - 1:
                     arrays[key] = np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)
-            meta = {**meta, "version": VERSION, "state_layout": list(STATE_LAYOUT)}
+            meta = {**meta, "version": 3, "state_layout": list(STATE_LAYOUT)}
+        if meta["version"] == 3:
+            log = arrays.get("log")
+            if log is not None and log.ndim == 2 and log.shape[1] == core.NCOL - 1:
+                fr = _friction_ratio(log[:, core.C_LAM : core.C_LAM + 2], log[:, core.C_PHASE])
+                arrays["log"] = np.concatenate([log, fr[:, None]], axis=1)
+            meta = {**meta, "version": VERSION, "columns": list(COLUMNS)}
         for key in ("params", "terrain", "end_time", "failure_code"):
             if key not in meta:
                 raise ParameterError(f"meta.{key}", None, "must be present")
