@@ -145,14 +145,18 @@ def test_the_sweep_takes_its_terrain_fields_from_the_spec():
     assert FIELDS["join"].default == "linear" and FIELDS["riser_mm"].default == 1.0
 
 
-def test_a_sweep_point_on_smooth_ground_is_one_run_and_its_terrain_is_the_spec():
+def test_a_join_on_smooth_ground_is_one_run_and_a_points_terrain_is_the_spec():
     from monopod.experiments.runner import terrain_of
-    from monopod.experiments.space import expand, validate_point
+    from monopod.experiments.space import expand, run_id, validate_point
 
     pts = expand({"sigma_cm": [0.0, 1.0], "seed": [0, 1, 2], "join": ["linear", "steps"]})
-    assert len(pts) == 1 + 3 * 2  # the smooth ground once, whatever its seed and join
+    assert len(pts) == 3 + 3 * 2  # smooth ground once per seed (as always), not per join
     flat = [p for p in pts if p["sigma_cm"] == 0.0]
-    assert flat[0]["seed"] == 0 and flat[0]["join"] == "linear"
+    assert {p["join"] for p in flat} == {"linear"} and [p["seed"] for p in flat] == [0, 1, 2]
+    # a point that does not use the new fields keeps the id it had before they existed
+    p = validate_point({"sigma_cm": 1.5, "seed": 2})
+    assert run_id(p) == run_id({k: v for k, v in p.items() if k not in ("join", "riser_mm")})
+    assert run_id({**p, "join": "steps"}) != run_id(p)
     p = validate_point({"sigma_cm": 2.0, "join": "steps", "riser_mm": 0.5, "seed": 4})
     t = terrain_of(p)
     assert t.join == "steps" and t.riser == pytest.approx(0.05 / CM) and t.seed == 4

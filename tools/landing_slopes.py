@@ -59,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
             for e in r.events("touchdown"):
                 nx, ny = e["info"][2], e["info"][3]
                 slopes.append(math.degrees(math.atan2(abs(nx), ny)))
-            falls.append(r.failure if r.failed else None)
+            falls.append(round(r.failure_time * r.params.units.time_s, 1) if r.failed
+                         else None)
         s = np.array(slopes)
         out[join] = {
             "ground_median_slope_deg": float(np.median(ground)),
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{s.size} touch-downs, median landing face "
               f"{out[join]['landing_median_slope_deg']:.1f} deg, "
               f"{100 * out[join]['landing_share_steeper_than_45_deg']:.0f} % steeper than "
-              f"45 deg; falls {falls}")
+              f"45 deg; fall times [s] {falls}")
     print(json.dumps({"scenario": a.scenario, "sigma_cm": a.sigma_cm, "seeds": a.seeds,
                       "duration_s": a.duration, **out}))
     return 0

@@ -149,7 +149,8 @@ def _option_help(o: _spec.Option) -> str:
     unit = f" [{o.unit}]" if o.unit != "-" else ""
     text = o.help.split(": ", 1)[-1] if o.help.startswith(("rough ground: ", "steps join: ")) \
         else o.help
-    return f"{text}{unit} ({need})"
+    head, paren, tail = text.partition(" (")
+    return f"{head}{unit}{paren}{tail} ({need})"
 
 
 def add_terrain_args(sp: argparse.ArgumentParser) -> None:

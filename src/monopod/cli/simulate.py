@@ -271,7 +271,8 @@ def print_summary(s: dict, file=None) -> None:
         ("limit violations",
          f"hip {s['limit_violations']['hip']}, leg {s['limit_violations']['leg']} control ticks"),
         ("friction", f"mu = {s['friction']}"),
-        ("max friction ratio", f"{s['max_friction_ratio']:.3f} (|lambda_t| / lambda_n)"),
+        ("max friction ratio", f"{s['max_friction_ratio']:.3f} (against the cone that "
+                               "applies; at most mu)"),
         ("foot slip", f"{s['slip_distance_cm']:.2f} cm in {s['time_sliding_s']:.3f} s sliding, "
                       f"{s['friction_dissipation_J']:.3f} J dissipated"),
     ]

@@ -8,7 +8,8 @@ compiled loop by `frame_skip` control ticks of 1 ms with the action held.
 
 Keyword arguments (`gymnasium.make("monopod/Hopper-v0", **kw)`; see `HopperConfig`):
 sigma_cm (rough ground's sigma [cm], 0 = smooth), spacing_cm (2.9), slope_deg, seed (the
-rough ground's seed; None: a new ground per reset, drawn from the reset's seed), friction
+rough ground's seed; None: a new ground per reset, drawn from the reset's seed), join
+("linear" or "steps"), riser_mm (the steps' riser width, default 1 mm), friction
 (mu, default 1; inf pins the foot), speed_cm_s (desired speed, 0..25 cm/s, default 14.5),
 frame_skip (default 10: 100 steps per simulated second), action_mode ("force" or "motor"),
 terrain_lookahead (number of terrain heights in the observation, default 0),

@@ -138,6 +138,7 @@ FIELDS: dict[str, Field] = {f.name: f for f in (
        "inertias in the controller's model times this"),
 )}
 LIBRARY_NOTE = "for scenarios 1-4 the speed names a library gait"
+NEW_TERRAIN_FIELDS = ("join", "riser_mm")  # added with the steps join (see run_id)
 
 
 def _cfg_fields() -> dict[str, Any]:
@@ -243,15 +244,14 @@ def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _terrain_canonical(out: dict[str, Any]) -> dict[str, Any]:
-    """The point with the terrain options that do not apply to its ground (the rough options
-    on smooth ground, riser_mm on a linear join) at their defaults: one run, one id, for
-    one ground. `expand` refuses an option that applies to no point of its grid."""
+    """The point with `join` and `riser_mm` at their defaults where they do not apply to its
+    ground (a join on smooth ground, a riser width on a linear join): one run, one id, for
+    one ground. (A seed or spacing on smooth ground stays as given, as it always has: such
+    points are distinct runs of the same ground.) The combination is checked by the terrain
+    specification; `expand` refuses an option that applies to no point of its grid."""
     spec = TerrainSpec.implied(out)
-    for n in TERRAIN_OPTIONS:
-        if getattr(spec, n) is None:
-            out[n] = FIELDS[n].default
-        else:
-            out[n] = getattr(spec, n)
+    for n in NEW_TERRAIN_FIELDS:
+        out[n] = FIELDS[n].default if getattr(spec, n) is None else getattr(spec, n)
     return out
 
 
@@ -275,9 +275,12 @@ def _check_terrain_options_apply(grid: Mapping[str, list[Any]], fixed: Mapping[s
 
 
 def run_id(point: Mapping[str, Any]) -> str:
-    """Stable hash of a validated point (16 hex digits)."""
-    canon = json.dumps({k: point[k] for k in sorted(point)}, sort_keys=True,
-                       default=_json_default, allow_nan=True)
+    """Stable hash of a validated point (16 hex digits). The fields added after the first
+    sweeps (`NEW_TERRAIN_FIELDS`) count only where they differ from their defaults, so that
+    a point that does not use them keeps the id it always had (an older study resumes)."""
+    keep = {k: point[k] for k in sorted(point)
+            if not (k in NEW_TERRAIN_FIELDS and point[k] == FIELDS[k].default)}
+    canon = json.dumps(keep, sort_keys=True, default=_json_default, allow_nan=True)
     return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
 

@@ -53,7 +53,7 @@ RUN_METRICS = (  # (column, what it is, unit) of runs.parquet summarized in the 
     ("energy_per_stride_J", "energy per stride", "J"),
     ("steady_energy_per_stride_J", "energy per stride, second half", "J"),
     ("cot", "cost of transport", "-"),
-    ("max_friction_ratio", "largest friction ratio |lambda_t|/lambda_n", "-"),
+    ("max_friction_ratio", "largest friction ratio (against the cone that applies)", "-"),
     ("wall_s", "wall time of the run", "s"),
 )
 RUN_FIXED = ("run_id", "status", "failure_reason", "error", "duration_s", "worker") + tuple(
