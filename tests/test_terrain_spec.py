@@ -173,12 +173,17 @@ def test_a_join_on_smooth_ground_is_one_run_and_a_points_terrain_is_the_spec():
     ({"sigma_cm": [1.0], "join": ["steps"], "riser_mm": [20.0]}, "riser_mm"),
     ({"sigma_cm": [1.0], "join": ["stairs"]}, "join"),
 ])
-def test_a_sweep_option_that_applies_to_no_point_is_refused(grid, field):
-    from monopod.experiments.space import expand
+def test_a_sweep_option_that_applies_to_no_point_is_refused(grid, field, tmp_path):
+    from monopod.experiments.space import check_terrain_options_apply, expand
+    from monopod.experiments.sweep import run_sweep
 
     with pytest.raises(ParameterError) as e:
-        expand(grid)
+        check_terrain_options_apply(grid, {}, expand(grid))
     assert e.value.field == field
+    with pytest.raises(ParameterError) as e:
+        run_sweep(grid, tmp_path / "sw", fixed={"duration_s": 0.1}, workers=1)
+    assert e.value.field == field
+    assert not (tmp_path / "sw").exists()
 
 
 def test_the_sweep_command_refuses_them_before_the_cluster_starts(tmp_path, capsys):

@@ -57,11 +57,13 @@ def cmd_sweep(a) -> int:
             raise ParameterError("--duration", a.duration, "duration_s is also in the grid")
         fixed["duration_s"] = a.duration
     from ..experiments.runner import preflight
-    from ..experiments.space import expand
+    from ..experiments.space import check_terrain_options_apply, expand
     from ..experiments.sweep import check_sweep_dir, run_sweep
 
+    points = expand(grid, fixed)
+    check_terrain_options_apply(grid, fixed, points)
     check_sweep_dir(a.out)
-    preflight(expand(grid, fixed))
+    preflight(points)
     command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod sweep"
     study = run_sweep(grid, a.out, fixed=fixed, workers=a.workers, scheduler=a.scheduler,
                       keep_logs=a.keep_logs, progress=a.progress, command=command,

@@ -248,14 +248,15 @@ def _terrain_canonical(out: dict[str, Any]) -> dict[str, Any]:
     ground (a join on smooth ground, a riser width on a linear join): one run, one id, for
     one ground. (A seed or spacing on smooth ground stays as given, as it always has: such
     points are distinct runs of the same ground.) The combination is checked by the terrain
-    specification; `expand` refuses an option that applies to no point of its grid."""
+    specification; a sweep refuses an option that applies to no point of its grid
+    (`check_terrain_options_apply`)."""
     spec = TerrainSpec.implied(out)
     for n in NEW_TERRAIN_FIELDS:
         out[n] = FIELDS[n].default if getattr(spec, n) is None else getattr(spec, n)
     return out
 
 
-def _check_terrain_options_apply(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any],
+def check_terrain_options_apply(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any],
                                  points: list[dict[str, Any]]) -> None:
     """A terrain option that the grid names (swept, or fixed at a value other than its
     default) must apply to at least one of its points: a seed, spacing or join where every
@@ -375,5 +376,4 @@ def expand(grid: Mapping[str, list[Any]], fixed: Mapping[str, Any] | None = None
         if rid not in seen:
             seen.add(rid)
             out.append(p)
-    _check_terrain_options_apply(grid, fixed, out)
     return out

@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import ParameterError
 from .runner import LOG_RATE_HZ, error_row, run_point
-from .space import expand, run_id
+from .space import check_terrain_options_apply, expand, run_id
 from .store import LOGS, RUNS, STUDY, Store, ids_hash, jsonable, utc_now, write_json
 
 DEFAULT_RETRIES = 1  # a worker that dies during a run: the run is tried once more elsewhere
@@ -194,6 +194,7 @@ def run_sweep(grid: Mapping[str, list[Any]], out: str | os.PathLike, *,
     points = expand(grid, fixed)  # every value and combination checked before any work
     if not points:
         raise ParameterError("grid", dict(grid), "holds no point")
+    check_terrain_options_apply(grid, fixed or {}, points)
     out = check_sweep_dir(out)
     ids = [run_id(p) for p in points]
     store = Store(out)
