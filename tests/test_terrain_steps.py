@@ -226,3 +226,22 @@ def _check_need_against_the_cone_sum(lam_logged, bis, n_l, n_r, fr, mu):
             e_l = n_r - m * np.array([n_r[1], -n_r[0]])
             a, b = np.linalg.solve(np.column_stack([e_r, e_l]), f)
             assert (a >= -1e-12 and b >= -1e-12) == want, (lt, ln, need, m, a, b)
+
+
+def test_the_wedged_ticks_of_scenario_4_on_rough_ground_stay_within_mu():
+    """`monopod scenario 4 --terrain rough --sigma-cm 1` printed max friction ratio 2.078 at
+    mu = 1 before the ratio was measured against the cone that applies: one stick tick
+    wedged at a concave vertex 63.8 s in, whose |lambda_t| / lambda_n in the bisector's
+    frame is 2.078. Against both faces' cones it is within mu, as every tick is."""
+    from monopod.control.scenarios import make_terrain, run_scenario
+
+    run = run_scenario(4, terrain=make_terrain("rough", sigma_cm=1.0, seed=0),
+                       duration_s=64.0, friction=1.0)
+    r = run.result
+    assert run.summary["max_friction_ratio"] <= 1.0 + 1e-12
+    lt, ln = r.lam.T
+    stance = (r.phase == 1) & (ln > 0)
+    single = np.abs(lt[stance]) / ln[stance]
+    k = int(np.argmax(single))
+    assert single[k] == pytest.approx(2.078, abs=1e-3)  # the tick the issue saw
+    assert r.contact[stance][k] == core.STICK and r.friction_ratio[stance][k] <= 1.0

@@ -3,8 +3,8 @@
 For each join: the ground's own statistics (the median slope of its segments, weighted by
 their horizontal length: what a foot dropped at a uniformly random x meets) and, from runs
 of a Table I scenario on that ground, the slope of the face at every touch-down (from the
-contact normal the simulator records) and the share of touch-downs on faces steeper than
-the mu = 1 cone (45 deg).
+contact normal the simulator records; touch-downs on the flat start zone left out) and the
+share of touch-downs on faces steeper than the mu = 1 cone (45 deg).
 
     python tools/landing_slopes.py --scenario 4 --sigma-cm 4.06 --seeds 0..4 --duration 20
 """
@@ -57,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
                                friction=a.friction)
             r = run.result
             for e in r.events("touchdown"):
+                if e["info"][0] <= ter.flat_until:  # the flat start zone is not rough ground
+                    continue
                 nx, ny = e["info"][2], e["info"][3]
                 slopes.append(math.degrees(math.atan2(abs(nx), ny)))
             falls.append(round(r.failure_time * r.params.units.time_s, 1) if r.failed
