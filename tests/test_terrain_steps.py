@@ -245,3 +245,47 @@ def test_the_wedged_ticks_of_scenario_4_on_rough_ground_stay_within_mu():
     k = int(np.argmax(single))
     assert single[k] == pytest.approx(2.078, abs=1e-3)  # the tick the issue saw
     assert r.contact[stance][k] == core.STICK and r.friction_ratio[stance][k] <= 1.0
+
+
+def test_the_friction_need_at_a_wedge_is_the_least_mu_of_the_summed_cones():
+    """contact.friction_need against an independent bisection on mu of the cone-sum test
+    (a force is in cone_L(mu) + cone_R(mu) iff it is a non-negative combination of the sum
+    cone's edges n_L + mu t_L and n_R - mu t_R), for forces leaning past either face, inside
+    the fan of the normals, and where the wedge jams; on one face |lambda_t| / lambda_n."""
+    from monopod.simulator.contact import friction_need
+
+    rng = np.random.default_rng(5)
+    ter = steps()
+    k = riser(ter, 0.08)
+    n_l, n_r = face_normal(ter, k - 1), face_normal(ter, k)  # tread, rising riser
+    delta = math.atan2(n_l[0] * n_r[1] - n_l[1] * n_r[0], n_l @ n_r)
+    mu_jam = math.tan(0.5 * (math.pi - delta))
+
+    def inside(f, m):
+        if m >= mu_jam:
+            return True
+        e_r = n_l + m * np.array([n_l[1], -n_l[0]])
+        e_l = n_r - m * np.array([n_r[1], -n_r[0]])
+        a, b = np.linalg.solve(np.column_stack([e_r, e_l]), f)
+        return a >= 0 and b >= 0
+
+    sides = set()
+    for ang in rng.uniform(-math.pi, math.pi, 400):
+        f = np.array([math.cos(ang), math.sin(ang)]) * rng.uniform(0.1, 10)
+        need = friction_need(f[0], f[1], n_l[0], n_l[1], n_r[0], n_r[1], 0.0, 0.0)
+        lo, hi = 0.0, mu_jam
+        if inside(f, 0.0):
+            hi = 0.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if inside(f, mid) else (mid, hi)
+        assert need == pytest.approx(hi, rel=1e-9, abs=1e-12), (f, need, hi)
+        t_l = np.array([n_l[1], -n_l[0]])
+        t_r = np.array([n_r[1], -n_r[0]])
+        sides.add("left" if f @ t_l > 0 and need > 0 and need < mu_jam else
+                  "right" if -(f @ t_r) > 0 and 0 < need < mu_jam else
+                  "fan" if need == 0 else "jam")
+    assert sides == {"left", "right", "fan", "jam"}
+    # one face: the plain ratio, inf without a normal force
+    assert friction_need(0.3, 1.0, 0.0, 1.0, 0.0, 1.0, -0.3, 1.0) == pytest.approx(0.3)
+    assert friction_need(0.3, -1.0, 0.0, 1.0, 0.0, 1.0, 0.3, -1.0) == math.inf
