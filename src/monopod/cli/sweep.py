@@ -76,7 +76,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp = subparsers.add_parser(
         "sweep", help="run a grid of scenario runs in parallel into one Parquet table",
         description="Run every point of a grid of parameters (scenario, speed, slope, "
-        "roughness, seed, friction, controller and robot overrides, sensor noise, delay, "
+        "roughness, seed, join, friction, controller and robot overrides, sensor noise, delay, "
         "model mismatch, saturation) in parallel with dask.distributed; one row of summaries "
         "per run in OUT/runs.parquet, OUT/study.json. An interrupted sweep resumes when "
         "run again with the same grid and --out. All in SI units.")
@@ -96,7 +96,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "local cluster")
     sp.add_argument("--keep-logs", action="store_true",
                     help="also write every run's full log to OUT/logs/<run_id>/ "
-                    "(result.npz at the control rate: ~0.23 MB per simulated second)")
+                    "(result.npz at the control rate: ~0.24 MB per simulated second)")
     sp.add_argument("--title", default=None, help="title of the study (study.json)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
