@@ -57,11 +57,13 @@ def cmd_sweep(a) -> int:
             raise ParameterError("--duration", a.duration, "duration_s is also in the grid")
         fixed["duration_s"] = a.duration
     from ..experiments.runner import preflight
-    from ..experiments.space import expand
+    from ..experiments.space import check_terrain_options_apply, expand
     from ..experiments.sweep import check_sweep_dir, run_sweep
 
+    points = expand(grid, fixed)
+    check_terrain_options_apply(grid, fixed, points)
     check_sweep_dir(a.out)
-    preflight(expand(grid, fixed))
+    preflight(points)
     command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod sweep"
     study = run_sweep(grid, a.out, fixed=fixed, workers=a.workers, scheduler=a.scheduler,
                       keep_logs=a.keep_logs, progress=a.progress, command=command,
@@ -74,7 +76,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp = subparsers.add_parser(
         "sweep", help="run a grid of scenario runs in parallel into one Parquet table",
         description="Run every point of a grid of parameters (scenario, speed, slope, "
-        "roughness, seed, friction, controller and robot overrides, sensor noise, delay, "
+        "roughness, seed, join, friction, controller and robot overrides, sensor noise, delay, "
         "model mismatch, saturation) in parallel with dask.distributed; one row of summaries "
         "per run in OUT/runs.parquet, OUT/study.json. An interrupted sweep resumes when "
         "run again with the same grid and --out. All in SI units.")
@@ -94,7 +96,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "local cluster")
     sp.add_argument("--keep-logs", action="store_true",
                     help="also write every run's full log to OUT/logs/<run_id>/ "
-                    "(result.npz at the control rate: ~0.23 MB per simulated second)")
+                    "(result.npz at the control rate: ~0.24 MB per simulated second)")
     sp.add_argument("--title", default=None, help="title of the study (study.json)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
