@@ -38,6 +38,8 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".sweep",
     ".reproduce",
     ".report",
+    ".falls",
+    ".tune",
 )
 
 

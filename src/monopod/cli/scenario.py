@@ -116,24 +116,40 @@ def cmd_scenario(a) -> int:
         return 0
     from ..params import RobotParams
 
+    tuned = _tuned(a)
     ter = make_terrain(a.terrain, slope_deg=a.slope_deg, sigma_cm=a.sigma_cm, seed=a.seed,
                        params=RobotParams.reference())
     progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
     run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
                        gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
                        friction=a.friction, control_rate_hz=a.control_rate, progress=progress,
-                       **_actuation(a))
+                       controller=a.controller, tuned=tuned, **_actuation(a))
     run.result.save(out / "result.npz")
     text = json.dumps(run.summary, indent=2, default=float) + "\n"
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
     if not a.no_plot:
         plot_scenario(run, out / "plot.png")
     print(f"monopod scenario {a.n} ({sc.feature}) on {run.summary['terrain']}, "
-          f"friction mu = {a.friction:g}")
+          f"friction mu = {a.friction:g}, controller {a.controller}"
+          + (f" (levers: {', '.join(tuned.levers_on()) or 'none'})" if tuned else ""))
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
           + ("" if a.no_plot else f", {out / 'plot.png'}"))
     return 0
+
+
+def _tuned(a):
+    """The tuned controller's levers (--tuned-file or the preset), checked before any run."""
+    from ..control.scenarios import check_controller
+
+    check_controller(a.controller, a.n)
+    if a.controller != "tuned":
+        if a.tuned_file is not None:
+            raise ParameterError("--tuned-file", a.tuned_file, "applies to --controller tuned")
+        return None
+    from ..control.tuned import tuned_preset
+
+    return tuned_preset(a.tuned_file)
 
 
 def _actuation(a) -> dict:
@@ -184,6 +200,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "loop, its torque ramped linearly from the last command to this one "
                     "over each tick) or motor (the motor velocity held over each tick; the "
                     "spring and damper carry the force)")
+    sp.add_argument("--controller", choices=["paper", "tuned"], default="paper",
+                    help="paper: Table I's law as published (the default); tuned: the same "
+                    "law inside the tuned levers (scenarios 4, 5; docs/rough-ground.md)")
+    sp.add_argument("--tuned-file", default=None, metavar="PATH",
+                    help="--controller tuned: the levers from this `monopod tune` file "
+                    "(default: the packaged tuning result, or $MONOPOD_TUNED_FILE)")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers (scenarios 4, 5; flat)")
     sp.add_argument("--out", default="runs/scenario", help="output folder")

@@ -147,6 +147,10 @@ class ScenarioRun:
     def decisions(self) -> dict[str, np.ndarray]:
         """The controller's per-tick decisions (q_des, ...; `paper.replay_decisions`); for
         the open-loop replay, the gait's state on the replay clock."""
+        if "tuned" in self.controller.info:
+            from .tuned import replay_tuned
+
+            return replay_tuned(self.controller, self.result)
         if self.scenario.open_loop:
             q, qd = self.gait.state(float(self.gait.info["t_apex"]) + self.result.t)
             return {"q_des": q, "qd_des": qd}
@@ -167,9 +171,40 @@ def load_scenario_gait(sc: Scenario, *, family: str | None = None,
                              family=family or sc.gait_family)
 
 
+def check_controller(controller: str, n: int, tuned=None):
+    """The controller choice of a run, checked before any work: "paper" (Table I's, the
+    default) or "tuned" (`tuned.TunedConfig` levers around it; scenarios 4 and 5)."""
+    from .tuned import CONTROLLERS, TunedConfig
+
+    if controller not in CONTROLLERS:
+        raise ParameterError("controller", controller, f"must be one of {list(CONTROLLERS)}")
+    if controller == "tuned" and n not in (4, 5):
+        raise ParameterError("controller", controller, "the tuned controller wraps the "
+                             "trajectory modifier and Raibert's law: scenarios 4 and 5")
+    if tuned is not None and controller != "tuned":
+        raise ParameterError("tuned", tuned, "levers apply to --controller tuned")
+    if tuned is not None and not isinstance(tuned, TunedConfig):
+        raise ParameterError("tuned", tuned, "must be a TunedConfig")
+    return controller
+
+
 def build_controller(sc: Scenario, gait, *, duration: float, desired_speed: float | None = None,
-                     control_rate_hz: float = 1000.0, **overrides):
-    """The controller of scenario `sc` tracking `gait` (normalized duration and speed)."""
+                     control_rate_hz: float = 1000.0, controller: str = "paper", tuned=None,
+                     **overrides):
+    """The controller of scenario `sc` tracking `gait` (normalized duration and speed);
+    controller "tuned": the paper's law inside the levers `tuned` (default: the preset)."""
+    check_controller(controller, sc.number, tuned)
+    if controller == "tuned":
+        from .tuned import tuned_controller, tuned_preset
+
+        cfg = sc.config
+        if desired_speed is not None:
+            cfg = cfg.replace(v_des=desired_speed)
+        if overrides:
+            cfg = cfg.replace(**overrides)
+        return tuned_controller(gait, cfg, tuned if tuned is not None else tuned_preset(),
+                                control_rate_hz=control_rate_hz,
+                                name=f"scenario {sc.number} (tuned)")
     if sc.open_loop:
         from ..gaits.replay import replay_controller
 
@@ -216,7 +251,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
                  gait_family: str | None = None, gait_speed_cm_s: float | None = None,
                  friction: float | None = 1.0, control_rate_hz: float = 1000.0,
                  rtol: float = 1e-9, progress: bool = False, log_rate_hz: float | None = None,
-                 robot=None, knobs=None, **overrides) -> ScenarioRun:
+                 robot=None, knobs=None, controller: str = "paper", tuned=None,
+                 **overrides) -> ScenarioRun:
     """Run Table I's scenario n on `terrain` (default flat) for `duration_s` seconds.
 
     speed_cm_s: scenario 5's desired speed (default the gait's); for 1-4 the library speed
@@ -227,10 +263,19 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     gait's, which stays the controller's model). knobs: `robust.Knobs` (sensor noise,
     delay, saturation, model mismatch) applied to the controller the loop runs; the
     returned run's `controller` is the bare law (its `decisions` replay it on the true
-    state)."""
+    state). controller: "paper" (Table I's law, the default) or "tuned" (the same law inside
+    the levers of `tuned`, a `tuned.TunedConfig`; default the tuned preset; the tracked
+    gait's family is the levers' when they name one)."""
     from ..simulator import simulate
 
     sc = scenario(n)
+    check_controller(controller, n, tuned)
+    if controller == "tuned":
+        from .tuned import tuned_preset
+
+        tuned = tuned if tuned is not None else tuned_preset()
+        if gait_family is None and tuned.gait_family is not None:
+            gait_family = tuned.gait_family
     check_range("duration_s", duration_s, 0.0, 1e5, lo_open=True, unit="s")
     ter = terrain if terrain is not None else terrain_mod.Flat()
     if speed_cm_s is not None:
@@ -246,7 +291,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     duration = duration_s / p.units.time_s
     ctl = build_controller(sc, gait, duration=duration + 1.0,
                            desired_speed=v_des if n == 5 else None,
-                           control_rate_hz=control_rate_hz, **overrides)
+                           control_rate_hz=control_rate_hz, controller=controller,
+                           tuned=tuned, **overrides)
     loop_ctl = ctl if knobs is None else knobs.apply(ctl, p, robot)
     if robot is not None:
         p = robot
@@ -271,6 +317,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
         "terrain": describe_si(ter, p),
         "friction_mu": friction,
         "control_rate_hz": control_rate_hz,
+        "controller_kind": controller,
         "wall_s": wall,
     })
     if s["energy_per_stride_J"] is not None and s["strides"]:
@@ -284,6 +331,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
         s["controller"] = {k: ctl.info[k] for k in ("mu", "psi", "gamma0", "v_des", "tau_start")}
         s["controller"]["actuation"] = ctl.info["config"]["actuation"]
         s["controller"]["gain_design"] = ctl.info["gain_design"]
+        if "tuned" in ctl.info:
+            s["controller"]["tuned_levers"] = ctl.info["tuned"]["levers"]
     return ScenarioRun(sc, gait, ctl, res, s)
 
 

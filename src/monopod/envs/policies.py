@@ -19,6 +19,8 @@ control rate exactly as in `simulate`; at frame_skip N they are the same law at 
   nearest its speed_cm_s) at its desired speed. Besides the observation, it reads what the
   observation leaves out on purpose: the body's x (the regulator measures each stride's
   distance) and the episode's time (the modifier's clock), from `env.unwrapped`.
+  `paper_policy(env, controller="tuned")` (or `tuned_policy(env)`) wraps the same law
+  in the tuned controller's levers (`monopod.control.tuned`);
 - `raibert_policy(env)`: Raibert's thrust, foot placement and attitude servo
   (`monopod.control.raibert`) from the observation alone.
 
@@ -82,15 +84,22 @@ class _CompiledPolicy:
 class PaperPolicy(_CompiledPolicy):
     """Scenario 5 through the environment (module docstring)."""
 
-    def __init__(self, env, **overrides) -> None:
-        from ..control.scenarios import build_controller, scenario
+    def __init__(self, env, controller: str = "paper", tuned=None, **overrides) -> None:
+        from ..control.scenarios import build_controller, check_controller, scenario
 
         u = _base(env)
+        check_controller(controller, 5, tuned)
         cfg = u.config
         gait = cfg.gait
         v_des = cfg.speed_cm_s / cfg.derived["speed_cm"]
         duration = cfg.derived["n_max"] * cfg.derived["dt"] + 1.0
+        if controller == "tuned" and tuned is None:
+            from ..control.tuned import tuned_preset
+
+            tuned = tuned_preset()
+        rate = 1.0 / (cfg.derived["dt"] * cfg.params.units.time_s) / cfg.frame_skip
         ctl = build_controller(scenario(5), gait, duration=duration, desired_speed=v_des,
+                               controller=controller, tuned=tuned, control_rate_hz=rate,
                                **overrides)
         super().__init__(env, ctl)
 
@@ -118,9 +127,17 @@ class RaibertPolicy(_CompiledPolicy):
         return self.env.t, q, o[4:9].copy(), o[9:11].copy(), int(o[11] > 0.5)
 
 
-def paper_policy(env, **overrides) -> PaperPolicy:
-    """Table I's scenario 5 as a policy of `env` (overrides: `PaperConfig` fields)."""
-    return PaperPolicy(env, **overrides)
+def paper_policy(env, controller: str = "paper", tuned=None, **overrides) -> PaperPolicy:
+    """Table I's scenario 5 as a policy of `env` (overrides: `PaperConfig` fields);
+    controller="tuned": the same law inside the tuned levers (`tuned`: a
+    `control.tuned.TunedConfig`, default the tuned preset; its gait family, if it names one,
+    is not applied: the environment's gait is tracked)."""
+    return PaperPolicy(env, controller=controller, tuned=tuned, **overrides)
+
+
+def tuned_policy(env, tuned=None, **overrides) -> PaperPolicy:
+    """`paper_policy(env, controller="tuned")`: scenario 5 with the tuned levers."""
+    return PaperPolicy(env, controller="tuned", tuned=tuned, **overrides)
 
 
 def raibert_policy(env, speed_cm_s: float | None = None, **gains) -> RaibertPolicy:

@@ -22,7 +22,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from .space import CFG_PREFIX, ROBOT_PREFIX, run_id
+from .space import CFG_PREFIX, CONTROLLER, ROBOT_PREFIX, TUNED_PREFIX, run_id
 
 LOG_RATE_HZ = 10.0  # stored log rate of a sweep run (a 150 s run: 1500 rows, 350 kB)
 CRASH_HOOK_ENV = "MONOPOD_SWEEP_TEST_CRASH"  # tests only: "name=value" -> os._exit(3)
@@ -87,6 +87,9 @@ def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
         speed_cm_s=point["speed_cm_s"], gait_family=point["gait_family"],
         gait_speed_cm_s=point["gait_speed_cm_s"],
         friction=point["friction_mu"], control_rate_hz=point["control_rate_hz"], **overrides)
+    if point.get(CONTROLLER, "paper") != "paper":
+        kw["controller"] = point[CONTROLLER]
+        kw["tuned"] = tuned_of(point)
     if robot:
         sc = scenario(point["scenario"])
         gait = load_scenario_gait(sc, family=point["gait_family"],
@@ -97,6 +100,17 @@ def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
             raise ParameterError(ROBOT_PREFIX + exc.field if exc.field in robot else exc.field,
                                  exc.value, exc.allowed) from None
     return kw
+
+
+def tuned_of(point: dict[str, Any]):
+    """The tuned controller's levers of a point: the preset (`control.tuned.tuned_preset`)
+    with the point's tuned.* levers; None for the paper's controller."""
+    if point.get(CONTROLLER, "paper") != "tuned":
+        return None
+    from ..control.tuned import tuned_preset
+
+    lev = {k[len(TUNED_PREFIX):]: v for k, v in point.items() if k.startswith(TUNED_PREFIX)}
+    return tuned_preset().replace(**lev)
 
 
 def preflight(points: list[dict[str, Any]]) -> None:
@@ -110,8 +124,9 @@ def preflight(points: list[dict[str, Any]]) -> None:
     seen: set[str] = set()
     for p in points:
         key = json.dumps({k: v for k, v in p.items() if k.startswith((CFG_PREFIX,
-                          ROBOT_PREFIX)) or k in ("scenario", "gait_family", "gait_speed_cm_s",
-                          "speed_cm_s")}, sort_keys=True, default=str)
+                          ROBOT_PREFIX, TUNED_PREFIX)) or k in (
+                          "scenario", "gait_family", "gait_speed_cm_s", "speed_cm_s",
+                          CONTROLLER)}, sort_keys=True, default=str)
         if key in seen:
             continue
         seen.add(key)
@@ -129,7 +144,8 @@ def preflight(points: list[dict[str, Any]]) -> None:
                 kw["speed_cm_s"])
         gait = load_scenario_gait(sc, family=kw["gait_family"], speed_cm_s=g)
         try:
-            build_controller(sc, gait, duration=1.0, **overrides)
+            build_controller(sc, gait, duration=1.0, controller=p.get(CONTROLLER, "paper"),
+                             tuned=tuned_of(p), **overrides)
         except ParameterError as exc:
             raise ParameterError(CFG_PREFIX + exc.field if f"{CFG_PREFIX}{exc.field}" in p
                                  else exc.field, exc.value, exc.allowed) from None

@@ -30,6 +30,8 @@ from ..errors import ParameterError
 
 CFG_PREFIX = "cfg."
 ROBOT_PREFIX = "robot."
+TUNED_PREFIX = "tuned."  # a lever of the tuned controller (`control.tuned.TunedConfig`, SI)
+CONTROLLER = "controller"  # "paper" (default, left out of the point) or "tuned"
 
 
 @dataclass(frozen=True)
@@ -190,15 +192,56 @@ def _check_open(name: str, value: Any) -> Any:
     return v
 
 
+def _check_tuned(name: str, value: Any) -> Any:
+    """A tuned.* lever value, by the type of the lever's default, checked by the lever."""
+    from dataclasses import fields as _fields
+
+    from ..control.tuned import TunedConfig
+
+    key = name[len(TUNED_PREFIX):]
+    table = {f.name: f.default for f in _fields(TunedConfig)}
+    if key not in table:
+        raise ParameterError(name, value, f"is not a tuned-controller lever; levers: "
+                             f"{sorted(table)}")
+    d = table[key]
+    if isinstance(d, bool):
+        if isinstance(value, str) and value.lower() in ("true", "false", "1", "0"):
+            v: Any = value.lower() in ("true", "1")
+        elif isinstance(value, bool):
+            v = value
+        else:
+            raise ParameterError(name, value, "must be true or false")
+    elif key == "gait_family":
+        v = None if value is None or str(value).lower() in ("none", "off") else str(value)
+    else:
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(name, value, "must be a finite number") from None
+    try:
+        TunedConfig(**{key: v})
+    except ParameterError as exc:
+        raise ParameterError(name, value, exc.allowed) from None
+    return v
+
+
 def check_value(name: str, value: Any) -> Any:
     """One parameter value, converted, or ParameterError naming it."""
     if name in FIELDS:
         return FIELDS[name].check(value)
+    if name == CONTROLLER:
+        from ..control.tuned import CONTROLLERS
+
+        if str(value) not in CONTROLLERS:
+            raise ParameterError(name, value, f"must be one of {list(CONTROLLERS)}")
+        return str(value)
+    if name.startswith(TUNED_PREFIX):
+        return _check_tuned(name, value)
     if name.startswith((CFG_PREFIX, ROBOT_PREFIX)):
         return _check_open(name, value)
     raise ParameterError(name, value, f"is not a sweep parameter; parameters: "
-                         f"{', '.join(FIELDS)}, cfg.<PaperConfig field>, robot.<RobotParams "
-                         "field>")
+                         f"{', '.join(FIELDS)}, controller, cfg.<PaperConfig field>, "
+                         "robot.<RobotParams field>, tuned.<TunedConfig lever>")
 
 
 def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
@@ -230,6 +273,15 @@ def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
     if sc == 1 and cfg:
         raise ParameterError(cfg[0], out[cfg[0]], "scenario 1 (open loop) has no controller "
                              "configuration")
+    if out.get(CONTROLLER) == "paper":
+        del out[CONTROLLER]  # the default: the point (and its run id) as before the choice
+    tuned = [k for k in extra if k.startswith(TUNED_PREFIX)]
+    if tuned and out.get(CONTROLLER) != "tuned":
+        raise ParameterError(tuned[0], out[tuned[0]], "is a lever of the tuned controller: "
+                             "needs controller=tuned")
+    if out.get(CONTROLLER) == "tuned" and sc not in (4, 5):
+        raise ParameterError(CONTROLLER, "tuned", f"scenario {sc}: the tuned controller "
+                             "applies to scenarios 4 and 5")
     return out
 
 

@@ -1,0 +1,54 @@
+"""Benchmark: the tuned controller's 150 s episode beside the paper's (issue 17 target: at
+most 10 % more wall time).
+
+    PYTHONPATH=src python benchmarks/bench_tuned.py [--repeat 3] [--tuned-file PATH]
+
+Scenario 5 at 14.5 cm/s, 150 s, mu = 1, on rough ground of sigma 0.5 cm (seed 0, the
+README's main job) and on flat ground; after a warm-up that compiles both, the two
+controllers are run interleaved (paper, tuned, paper, tuned, ...) and the best of --repeat
+of each is printed side by side with the ratio. Both are the compiled law inside the
+compiled simulation loop; the tuned one is the same law inside its levers' wrapper.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from monopod.control.scenarios import make_terrain, run_scenario
+from monopod.control.tuned import tuned_preset
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=150.0)
+    ap.add_argument("--tuned-file", default=None)
+    a = ap.parse_args()
+    lev = tuned_preset(a.tuned_file)
+    jobs = {"rough sigma 0.5 cm, seed 0": make_terrain("rough", sigma_cm=0.5, seed=0),
+            "flat": make_terrain("flat")}
+    for ter in jobs.values():  # warm-up: compile both
+        run_scenario(5, terrain=ter, duration_s=0.5)
+        run_scenario(5, terrain=ter, duration_s=0.5, controller="tuned", tuned=lev)
+    print(f"levers: {', '.join(lev.levers_on()) or 'none'}; best of {a.repeat}, interleaved")
+    print(f"{'job':<28} {'paper [s]':>10} {'tuned [s]':>10} {'ratio':>7}  outcome (paper / tuned)")
+    for name, ter in jobs.items():
+        best = {"paper": float("inf"), "tuned": float("inf")}
+        out = {}
+        for _ in range(a.repeat):
+            for ctl in ("paper", "tuned"):
+                t0 = time.perf_counter()
+                run = run_scenario(5, terrain=ter, duration_s=a.duration, controller=ctl,
+                                   tuned=lev if ctl == "tuned" else None)
+                best[ctl] = min(best[ctl], time.perf_counter() - t0)
+                s = run.summary
+                out[ctl] = (f"fell {s['failure_time_s']:.1f} s" if s["fell"] else
+                            f"{s['steady_speed_cm_s']:.2f} cm/s")
+        print(f"{name:<28} {best['paper']:>10.3f} {best['tuned']:>10.3f} "
+              f"{best['tuned'] / best['paper']:>7.3f}  {out['paper']} / {out['tuned']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

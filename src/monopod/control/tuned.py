@@ -1,0 +1,400 @@
+"""The tuned controller: the paper's law (`paper.paper_step`, untouched) inside named levers.
+
+The paper-faithful controller stays exactly what it is (`--controller paper`, the default).
+`--controller tuned` wraps the same compiled law in a compiled wrapper of the simulator's
+controller interface, and every departure from the paper is one named, switchable lever of
+`TunedConfig` (each off = the paper's behaviour, bit-identical when all are off):
+
+* ``stance_settle``, ``flight_settle``: the feedback bandwidth (the fraction of the nominal
+  phase within which an error settles to 2 %; the paper's design 0.5); the paper reports that
+  gains ten times smaller still work;
+* ``estimator``: an alpha-beta observer on the measured coordinates; the rates the law reads
+  are the observer's, derived from the positions alone (``est_alpha``, ``est_beta``: the
+  position and rate gains per control tick; the sensed rates are not read);
+* ``thrust_n_per_cm``: Raibert's thrust control, per stride: the apex height of the centre
+  of mass above the last foothold (both from the robot's own kinematics) against the tracked
+  gait's, and in the next stance's push-off (the leg extending) the leg force raised by the
+  gain times that error (clipped at ``thrust_max_n``), so a landing lower or higher than
+  nominal does not accumulate;
+* ``retract_deg_s``: swing-leg retraction (Seyfarth et al. 2003) / a touch-down angle from
+  the flight time (Ernst, Geyer and Blickhan 2009): after the apex the hip reference moves
+  the foot backwards at this rate, through zero at the gait's nominal touch-down time, so
+  a late landing (lower ground) comes steeper and an early one flatter; applied as the
+  flight PD's answer to that reference offset, faded in over the first half of the fall;
+* ``raibert_scale``: the attack-angle coefficient of eq. 16 times this;
+* ``tau_fraction``: the soft transitions' width (eqs. 11-14; paper 1/3);
+* ``gait_family``: the tracked gait (more clearance or a higher apex where the ground asks
+  for it; None: the scenario's).
+
+The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
+`load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
+line naming the field); the ``tuned`` preset loads the packaged one
+(``monopod/data/tuned/tuned.json``) or the file named by ``MONOPOD_TUNED_FILE``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from .. import _jitcache
+from .. import params as _params
+from ..errors import ParameterError, check_range
+from ..model import _generated as _gen
+from ..model._generated import com, com_velocity, foot
+from ..params import N_P, RobotParams
+from ..simulator.controller import FORCE_MODES, CompiledController
+from . import paper as _paper
+from .layout import Layout
+from .paper import PaperConfig, paper_controller, paper_step
+
+_jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__)
+
+CONTROLLERS = ("paper", "tuned")
+TUNED_FORMAT = "monopod-tuned"
+TUNED_VERSION = 1
+TUNED_ENV = "MONOPOD_TUNED_FILE"
+
+TP = Layout("tuned_params", [
+    ("n_inner", 1), ("robot", N_P), ("est", 1), ("est_a", 1), ("est_b", 1), ("dt", 1),
+    ("thrust_k", 1), ("thrust_max", 1), ("h_nom", 1), ("retract", 1), ("t_fall", 1),
+    ("kp_f", 4), ("kd_f", 4),
+])
+(P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
+ P_KPF, P_KDF) = (TP.fields[f][0] for f in TP.fields)
+TS = Layout("tuned_state", [
+    ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
+    ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
+    ("h_err", 1), ("prev_phase", 1), ("extra", 2),
+])
+(S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
+ S_YFOOT, S_HERR, S_PREV, S_EXTRA) = (TS.fields[f][0] for f in TS.fields)
+
+
+@njit(cache=True)
+def tuned_step(t, q, qd, u, phase, prm, st, cmd):
+    """One tick of the tuned controller: observer, stride memory, the paper's law, levers."""
+    nip = int(prm[P_NIN])
+    ip = prm[TP.size:TP.size + nip]
+    ist = st[TS.size:]
+    p = prm[P_ROBOT:P_ROBOT + N_P]
+    qf = st[S_QF:S_QF + 5]
+    qdf = st[S_QDF:S_QDF + 5]
+    v2 = st[S_V2:S_V2 + 2]
+    xy = st[S_XY:S_XY + 2]
+    # 1. the state the law reads: sensed, or the alpha-beta observer's (rates derived)
+    if prm[P_EST] > 0.0 and st[S_INIT] > 0.0:
+        dt = prm[P_DT]
+        a = prm[P_ESTA]
+        b = prm[P_ESTB]
+        for i in range(5):
+            pred = qf[i] + dt * qdf[i]
+            r = q[i] - pred
+            qf[i] = pred + a * r
+            qdf[i] = qdf[i] + (b / dt) * r
+    else:  # the observer starts at the first tick's state (the known start: the gait apex)
+        for i in range(5):
+            qf[i] = q[i]
+            qdf[i] = qd[i]
+    st[S_INIT] = 1.0
+    # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
+    if phase == 0:
+        com_velocity(qf, qdf, p, v2)
+        if v2[1] > 0.0:
+            st[S_RISING] = 1.0
+        elif st[S_RISING] > 0.0:
+            st[S_RISING] = 0.0
+            com(qf, p, xy)
+            st[S_TAPEX] = t
+            st[S_YAPEX] = xy[1]
+            st[S_APEXSEEN] = 1.0
+            st[S_AFTER] = 1.0
+    elif st[S_PREV] == 0.0:  # a touch-down
+        if st[S_APEXSEEN] > 0.0 and st[S_YFOOT] == st[S_YFOOT]:
+            st[S_HERR] = prm[P_HNOM] - (st[S_YAPEX] - st[S_YFOOT])
+        st[S_APEXSEEN] = 0.0
+        st[S_AFTER] = 0.0
+        foot(qf, p, xy)
+        st[S_YFOOT] = xy[1]
+    st[S_PREV] = float(phase)
+    # 3. the paper's law, unchanged
+    paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
+    st[S_EXTRA] = 0.0
+    st[S_EXTRA + 1] = 0.0
+    # 4. thrust: the push-off's leg force raised by the last flight's apex-height error
+    if phase == 1 and prm[P_THRK] != 0.0 and qdf[4] > 0.0:
+        d = prm[P_THRK] * st[S_HERR]
+        lim = prm[P_THRMAX]
+        d = min(max(d, -lim), lim)
+        cmd[1] += d
+        st[S_EXTRA + 1] = d
+    # 5. retraction: the hip reference after the apex, through zero at the nominal touch-down
+    if phase == 0 and prm[P_RETR] != 0.0 and st[S_AFTER] > 0.0:
+        w = prm[P_RETR]
+        tf = prm[P_TFALL]
+        s = t - st[S_TAPEX]
+        tr = 0.5 * tf
+        r = s / tr if s < tr else 1.0
+        dr = 1.0 / tr if s < tr else 0.0
+        da = w * (s - tf) * r
+        dad = w * r + w * (s - tf) * dr
+        e0 = prm[P_KPF] * da + prm[P_KDF] * dad
+        e1 = prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad
+        cmd[0] += e0
+        cmd[1] += e1
+        st[S_EXTRA] = e0
+        st[S_EXTRA + 1] += e1
+
+
+# -- configuration ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TunedConfig:
+    """The levers of the tuned controller (SI where physical). Every default is the paper's
+    behaviour: `TunedConfig()` runs the paper's law bit-identically (module docstring)."""
+
+    stance_settle: float = 0.5
+    flight_settle: float = 0.5
+    estimator: bool = False
+    est_alpha: float = 0.5
+    est_beta: float = 0.1
+    thrust_n_per_cm: float = 0.0
+    thrust_max_n: float = 20.0
+    retract_deg_s: float = 0.0
+    raibert_scale: float = 1.0
+    tau_fraction: float = 1.0 / 3.0
+    gait_family: str | None = None
+
+    def __post_init__(self) -> None:
+        check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
+        check_range("flight_settle", self.flight_settle, 0.0, 1.0, lo_open=True)
+        if not isinstance(self.estimator, bool):
+            raise ParameterError("estimator", self.estimator, "must be true or false")
+        check_range("est_alpha", self.est_alpha, 0.0, 1.0, lo_open=True)
+        check_range("est_beta", self.est_beta, 0.0, 2.0, lo_open=True)
+        check_range("thrust_n_per_cm", self.thrust_n_per_cm, -100.0, 100.0, unit="N/cm")
+        check_range("thrust_max_n", self.thrust_max_n, 0.0, 242.0, unit="N")
+        check_range("retract_deg_s", self.retract_deg_s, -500.0, 500.0, unit="deg/s")
+        check_range("raibert_scale", self.raibert_scale, 0.1, 5.0)
+        check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
+        if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
+            raise ParameterError("gait_family", self.gait_family,
+                                 "must be one of ['standard', 'clear4cm', 'clear8cm'] or None")
+
+    def replace(self, **kw) -> TunedConfig:
+        d = asdict(self)
+        unknown = sorted(set(kw) - set(d))
+        if unknown:
+            raise ParameterError(unknown[0], kw[unknown[0]],
+                                 f"is not a tuned-controller lever; levers: {sorted(d)}")
+        d.update(kw)
+        return TunedConfig(**d)
+
+    def levers_on(self) -> list[str]:
+        """The levers that depart from the paper (names of the fields off their default)."""
+        base = TunedConfig()
+        on = [f.name for f in fields(self) if getattr(self, f.name) != getattr(base, f.name)
+              and f.name not in ("est_alpha", "est_beta", "thrust_max_n")]
+        return on
+
+
+LEVERS = {
+    "bandwidth": ("stance_settle", "flight_settle"),
+    "estimator": ("estimator", "est_alpha", "est_beta"),
+    "thrust": ("thrust_n_per_cm", "thrust_max_n"),
+    "retraction": ("retract_deg_s",),
+    "raibert": ("raibert_scale",),
+    "transitions": ("tau_fraction",),
+    "gait": ("gait_family",),
+}
+
+
+def lever_alone(tuned: TunedConfig, lever: str) -> TunedConfig:
+    """The paper's behaviour with one named lever (`LEVERS`) at `tuned`'s setting."""
+    if lever not in LEVERS:
+        raise ParameterError("lever", lever, f"must be one of {sorted(LEVERS)}")
+    return TunedConfig().replace(**{k: getattr(tuned, k) for k in LEVERS[lever]})
+
+
+def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
+                     control_rate_hz: float = 1000.0, name: str = "tuned") -> CompiledController:
+    """The paper's controller of `config` tracking `gait`, inside the levers of `levers`."""
+    from ..gaits.floquet import gait_apex
+
+    if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s):
+        raise ParameterError("actuation", config.actuation, "the thrust and retraction levers "
+                             f"add torques: need a force-level actuation {list(FORCE_MODES)}")
+    mu = None
+    if levers.raibert_scale != 1.0:
+        mu = _paper.raibert_mu(gait) * levers.raibert_scale if config.mu is None else (
+            config.mu * levers.raibert_scale)
+    cfg = config.replace(stance_settle=levers.stance_settle,
+                         flight_settle=levers.flight_settle,
+                         tau_fraction=levers.tau_fraction,
+                         **({} if mu is None else {"mu": mu}))
+    inner = paper_controller(gait, cfg, name=name)
+    p: RobotParams = gait.robot_params
+    u = p.units
+    cm = u.factor("length_cm")
+    f_unit = u.factor("force")
+    deg = u.factor("angle_deg")
+    rate = deg / u.time_s
+    za = gait_apex(gait)
+    c = np.zeros(2)
+    com(np.asarray(za[:5], float), p.array(), c)
+    h_nom = float(c[1])  # the gait's apex height of the centre of mass above flat ground
+    t_fall = gait.durations["flight"] - float(gait.info["t_apex"])
+    head = TP.zeros()
+    head[P_NIN] = inner.params.size
+    head[P_ROBOT:P_ROBOT + N_P] = p.array()
+    head[P_EST] = float(levers.estimator)
+    head[P_ESTA] = levers.est_alpha
+    head[P_ESTB] = levers.est_beta
+    head[P_DT] = 1.0 / (control_rate_hz * u.time_s)
+    # N/cm -> (force unit)/(length unit)
+    head[P_THRK] = levers.thrust_n_per_cm / f_unit * cm
+    head[P_THRMAX] = levers.thrust_max_n / f_unit
+    head[P_HNOM] = h_nom
+    # the foot moves backwards for a forward gait: x_foot = x + l sin(phi + alpha)
+    direction = -1.0 if gait.speed >= 0.0 else 1.0
+    head[P_RETR] = direction * levers.retract_deg_s / rate
+    head[P_TFALL] = t_fall
+    gains = inner.info["gains"]
+    head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
+    head[P_KDF:P_KDF + 4] = np.asarray(gains["kd_flight"], float).ravel()
+    params = np.concatenate([head, inner.params])
+    state = TS.zeros()
+    state[S_YFOOT] = math.nan  # no foothold yet
+    state = np.concatenate([state, inner.state])
+    info = dict(inner.info)
+    info["tuned"] = {"levers": asdict(levers), "levers_on": levers.levers_on(),
+                     "h_nom": h_nom, "t_fall": t_fall}
+    return CompiledController(tuned_step, params, state, inner.mode, name, info)
+
+
+# -- the law's decisions, recovered from a result --------------------------------------------
+@njit(cache=True)
+def _replay_tuned(prm, st, t, q, qd, u, phase, out):
+    cmd = np.empty(4)
+    base = TS.size
+    for k in range(t.shape[0]):
+        tuned_step(t[k], q[k], qd[k], u[k], phase[k], prm, st, cmd)
+        for i in range(5):
+            out[k, i] = st[base + _paper.S_QDES + i]
+            out[k, 5 + i] = st[base + _paper.S_QDDES + i]
+            out[k, 10 + i] = st[base + _paper.S_QDDDES + i]
+        out[k, 15] = st[base + _paper.S_TFF]
+        out[k, 16] = st[base + _paper.S_TFF + 1]
+        out[k, 17] = st[base + _paper.S_TFB]
+        out[k, 18] = st[base + _paper.S_TFB + 1]
+        out[k, 19] = st[base + _paper.S_LAM]
+        out[k, 20] = st[base + _paper.S_LAM + 1]
+        out[k, 21] = st[base + _paper.S_TAU]
+        out[k, 22] = st[base + _paper.S_UREG]
+        out[k, 23] = st[base + _paper.S_VSTR]
+        out[k, 24] = cmd[0]
+        out[k, 25] = cmd[1]
+        out[k, 26] = st[S_EXTRA]
+        out[k, 27] = st[S_EXTRA + 1]
+        out[k, 28] = st[S_HERR]
+
+
+def replay_tuned(controller: CompiledController, result) -> dict[str, np.ndarray]:
+    """`paper.replay_decisions` for the tuned controller, plus the levers' added torque and
+    force (``lever_cmd``, (N, 2)) and the apex-height error it acts on (``h_err``)."""
+    n = result.t.shape[0]
+    out = np.zeros((n, 29))
+    st = controller.state.copy()
+    _replay_tuned(controller.params, st, np.ascontiguousarray(result.t),
+                  np.ascontiguousarray(result.q), np.ascontiguousarray(result.qd),
+                  np.ascontiguousarray(result.u), _paper.phase_seen(result), out)
+    return {
+        "q_des": out[:, 0:5], "qd_des": out[:, 5:10], "qdd_des": out[:, 10:15],
+        "tau_ff": out[:, 15:17], "tau_fb": out[:, 17:19], "lam": out[:, 19:21],
+        "stride_time": out[:, 21], "u": out[:, 22], "v_stride": out[:, 23],
+        "cmd": out[:, 24:26], "lever_cmd": out[:, 26:28], "h_err": out[:, 28], "state": st,
+    }
+
+
+# -- the tuned file ---------------------------------------------------------------------------
+def packaged_tuned_path() -> Path:
+    return Path(__file__).resolve().parent.parent / "data" / "tuned" / "tuned.json"
+
+
+def save_tuned(path: str | os.PathLike, levers: TunedConfig, *, robot: RobotParams | None = None,
+               provenance: dict[str, Any] | None = None) -> Path:
+    """Write `levers` as a tuned file (JSON, atomic) for `robot` (default the reference)."""
+    from ..io import atomic_write
+
+    prm = robot or RobotParams.reference()
+    doc = {"format": TUNED_FORMAT, "version": TUNED_VERSION,
+           "robot_physics_hash": prm.physics_hash(), "robot": prm.name,
+           "levers": asdict(levers), "provenance": provenance or {}}
+    text = json.dumps(doc, indent=1, sort_keys=True, default=float) + "\n"
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(out, lambda tmp: Path(tmp).write_text(text))
+    return out
+
+
+def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
+               option: str = "tuned file") -> tuple[TunedConfig, dict[str, Any]]:
+    """(levers, the file's document) from a tuned file, validated field by field: a file
+    that is not one, is damaged, or was made for other robot parameters is one
+    ParameterError naming the field."""
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError(option, str(p), "must be a tuned-controller file "
+                             "(`monopod tune` writes one)")
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ParameterError(option, str(p), f"is not valid JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != TUNED_FORMAT:
+        raise ParameterError("format", doc.get("format") if isinstance(doc, dict) else doc,
+                             f"must be {TUNED_FORMAT!r} ({p})")
+    if doc.get("version") != TUNED_VERSION:
+        raise ParameterError("version", doc.get("version"), f"must be {TUNED_VERSION} ({p})")
+    want = (robot or RobotParams.reference()).physics_hash()
+    if doc.get("robot_physics_hash") != want:
+        raise ParameterError("robot_physics_hash", doc.get("robot_physics_hash"),
+                             f"must be {want}: {p} was tuned for other robot parameters")
+    lev = doc.get("levers")
+    if not isinstance(lev, dict):
+        raise ParameterError("levers", lev, f"must be a table of levers ({p})")
+    known = {f.name: f for f in fields(TunedConfig)}
+    for k in lev:
+        if k not in known:
+            raise ParameterError(f"levers.{k}", lev[k], f"is not a lever; levers: "
+                                 f"{sorted(known)} ({p})")
+    kw = {}
+    for k, v in lev.items():
+        default = getattr(TunedConfig(), k)
+        if isinstance(default, bool):
+            if not isinstance(v, bool):
+                raise ParameterError(f"levers.{k}", v, f"must be true or false ({p})")
+        elif k == "gait_family":
+            if v is not None and not isinstance(v, str):
+                raise ParameterError(f"levers.{k}", v, f"must be a family name or null ({p})")
+        elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(f"levers.{k}", v, f"must be a number ({p})")
+        kw[k] = v
+    try:
+        levers = TunedConfig(**kw)
+    except ParameterError as exc:
+        raise ParameterError(f"levers.{exc.field}", exc.value, f"{exc.allowed} ({p})") from None
+    return levers, doc
+
+
+def tuned_preset(path: str | os.PathLike | None = None) -> TunedConfig:
+    """The tuned preset's levers: from `path`, else the file named by $MONOPOD_TUNED_FILE,
+    else the packaged tuning result."""
+    if path is None:
+        path = os.environ.get(TUNED_ENV) or packaged_tuned_path()
+    return load_tuned(path, option="--tuned-file" if path else "tuned file")[0]

@@ -1,0 +1,416 @@
+"""Tuning the tuned controller's levers with CMA-ES, and the ablation of its levers.
+
+`tune` searches the continuous levers of `control.tuned.TunedConfig` (`SPACE`: each with its
+range, searched in [0, 1] coordinates) with CMA-ES (the `cma` package). Each candidate is
+scored by the existing Dask sweep machinery (`sweep.Farm`, `runner.run_point`) on training
+seeds only (`TRAIN_SEEDS`, 0-199): scenarios 4 and 5 on rough ground at friction mu = 1 on
+each join asked for, scored by the mean fraction of the duration survived (a run that
+hops the whole duration counts 1), and, as a second term, the energy per stride of scenario 5
+on flat ground at 14.5 cm/s over the tracked gait's optimum:
+
+    cost = -(mean survived fraction) + energy_weight * max(0, E / E_gait - 1)
+
+Every finished run is a row on disk (OUT/runs, the sweep's store) and every generation's
+candidates are written before they are evaluated (OUT/tune_state.json; the CMA state as
+OUT/cma.pkl), so a killed tuning resumes where it stopped, re-running nothing recorded. The
+best candidate so far is written as a tuned file (`tuned.save_tuned`) after every
+generation: OUT/tuned.json, which `--controller tuned --tuned-file` (or
+$MONOPOD_TUNED_FILE) loads.
+
+`ablation` runs, on evaluation seeds (5000 and up: never seen by the tuning), the paper's
+controller, each lever of a tuned file alone and all together: survival on rough ground per
+join at mu = 1 and the energy per stride on flat ground.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+
+TRAIN_SEEDS = range(0, 200)
+EVAL_SEED_MIN = 5000
+FLAT_SPEED_CM_S = 14.5
+
+
+@dataclass(frozen=True)
+class Dim:
+    name: str  # a TunedConfig field
+    lo: float
+    hi: float
+
+
+SPACE = (
+    Dim("stance_settle", 0.2, 1.0),
+    Dim("flight_settle", 0.2, 1.0),
+    Dim("thrust_n_per_cm", -5.0, 5.0),
+    Dim("retract_deg_s", -100.0, 300.0),
+    Dim("raibert_scale", 0.5, 2.0),
+    Dim("tau_fraction", 0.15, 0.6),
+)
+
+
+def levers_from_x(x: Sequence[float], base) -> Any:
+    """The levers of a point x in [0, 1]^d (clipped) on top of `base`."""
+    kw = {}
+    for d, v in zip(SPACE, x, strict=True):
+        v = min(max(float(v), 0.0), 1.0)
+        kw[d.name] = d.lo + v * (d.hi - d.lo)
+    return base.replace(**kw)
+
+
+def x_from_levers(levers) -> list[float]:
+    return [min(max((getattr(levers, d.name) - d.lo) / (d.hi - d.lo), 0.0), 1.0)
+            for d in SPACE]
+
+
+def lever_point(levers) -> dict[str, Any]:
+    """The sweep-point keys of a lever set (every lever explicit: no preset dependency)."""
+    pt: dict[str, Any] = {"controller": "tuned"}
+    for k, v in asdict(levers).items():
+        pt["tuned." + k] = v
+    return pt
+
+
+def check_seeds(seeds: Sequence[int], *, train: bool, option: str = "--seeds") -> list[int]:
+    seeds = list(seeds)
+    if not seeds:
+        raise ParameterError(option, seeds, "needs at least one seed")
+    if train and any(not (TRAIN_SEEDS.start <= s < TRAIN_SEEDS.stop) for s in seeds):
+        raise ParameterError(option, f"{min(seeds)}..{max(seeds)}",
+                             f"training seeds must lie in {TRAIN_SEEDS.start}.."
+                             f"{TRAIN_SEEDS.stop - 1}")
+    if not train and any(s < EVAL_SEED_MIN for s in seeds):
+        raise ParameterError(option, f"{min(seeds)}..{max(seeds)}",
+                             f"evaluation seeds must be >= {EVAL_SEED_MIN} (never tuned on)")
+    return seeds
+
+
+def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[str],
+                 sigma: dict[tuple[int, str], float], duration_s: float,
+                 mu: float | None = 1.0) -> list[dict[str, Any]]:
+    pts = []
+    for sc in (4, 5):
+        for j in joins:
+            for s in seeds:
+                p = dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s,
+                         duration_s=duration_s, friction_mu=math.inf if mu is None else mu)
+                if j != "linear":
+                    p["join"] = j
+                pts.append(p)
+    return pts
+
+
+def flat_point(base: dict[str, Any], duration_s: float) -> dict[str, Any]:
+    return dict(base, scenario=5, duration_s=duration_s, friction_mu=1.0)
+
+
+class Evaluator:
+    """Runs sweep points through one `sweep.Farm` (one cluster for the whole study), each
+    row recorded durably in OUT and answered from disk when asked again."""
+
+    def __init__(self, out: Path, *, workers: int = 1, progress: bool | None = None,
+                 desc: str = "runs") -> None:
+        from .sweep import Farm
+
+        self.out = Path(out)
+        self.farm = Farm(self.out, workers=workers)
+        self.progress = progress if progress is not None else sys.stderr.isatty()
+        self.bar = None
+        self.desc = desc
+
+    def set_total(self, total: int, initial: int = 0) -> None:
+        if not self.progress:
+            return
+        from tqdm import tqdm
+
+        if self.bar is None:
+            self.bar = tqdm(total=total, initial=initial, desc=self.desc, unit="run",
+                            file=sys.stderr, dynamic_ncols=True)
+        else:
+            self.bar.total = total
+            self.bar.refresh()
+
+    def run(self, points: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        from .space import run_id, validate_point
+
+        pts = [validate_point(p) for p in points]
+        ids = [run_id(p) for p in pts]
+        store = self.farm.store
+        done = store.done_ids()
+        rows: dict[str, dict[str, Any]] = {r: store.read_row(r) for r in set(ids) & done}
+        if self.bar is not None:
+            self.bar.update(len(set(ids) & done))
+        todo = {r: p for r, p in zip(ids, pts, strict=True) if r not in rows}
+        for p in todo.values():
+            self.farm.submit(p)
+        while self.farm.pending:
+            _, row, _, _ = self.farm.next_done()
+            rows[row["run_id"]] = row
+            if self.bar is not None:
+                self.bar.update(1)
+        return [rows[r] for r in ids]
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        self.farm.close()
+
+
+def survived_fraction(row: dict[str, Any]) -> float:
+    if row["status"] == "ok":
+        return 1.0
+    if row["status"] == "error" or row.get("end_time_s") is None:
+        return 0.0
+    return float(row["end_time_s"]) / float(row["duration_s"])
+
+
+def energy_excess(row: dict[str, Any]) -> float:
+    e, g = row.get("steady_energy_per_stride_J"), row.get("gait_energy_per_stride_J")
+    if row["status"] != "ok" or e is None or g is None:
+        return math.nan
+    return float(e) / float(g) - 1.0
+
+
+@dataclass(frozen=True)
+class TuneSettings:
+    generations: int = 10
+    popsize: int = 8
+    seeds: tuple[int, ...] = tuple(range(0, 20))
+    duration_s: float = 30.0
+    flat_duration_s: float = 30.0
+    joins: tuple[str, ...] = ("linear",)
+    sigma: tuple[tuple[int, str, float], ...] = ((4, "linear", 1.5), (5, "linear", 1.0))
+    energy_weight: float = 1.0
+    sigma0: float = 0.25
+    cma_seed: int = 1
+    workers: int = 1
+
+    def sigma_map(self) -> dict[tuple[int, str], float]:
+        return {(sc, j): s for sc, j, s in self.sigma}
+
+    def check(self) -> None:
+        from ..errors import check_range
+
+        if int(self.generations) != self.generations or not 1 <= self.generations <= 1000:
+            raise ParameterError("generations", self.generations, "must be an integer in "
+                                 "[1, 1000]")
+        if int(self.popsize) != self.popsize or not 2 <= self.popsize <= 200:
+            raise ParameterError("popsize", self.popsize, "must be an integer in [2, 200]")
+        check_seeds(self.seeds, train=True)
+        check_range("duration_s", self.duration_s, 0.0, 1e4, lo_open=True, unit="s")
+        check_range("flat_duration_s", self.flat_duration_s, 0.0, 1e4, lo_open=True, unit="s")
+        check_range("energy_weight", self.energy_weight, 0.0, 100.0)
+        check_range("sigma0", self.sigma0, 0.0, 1.0, lo_open=True)
+        sm = self.sigma_map()
+        for sc in (4, 5):
+            for j in self.joins:
+                if (sc, j) not in sm:
+                    raise ParameterError("sigma", j, f"needs a sigma for scenario {sc} on the "
+                                         f"{j} join")
+        from .falls import rough_terrain
+
+        for j in self.joins:
+            rough_terrain(1.0, 0, j)
+
+
+def _write_json(path: Path, data: Any) -> None:
+    from ..io import atomic_write
+
+    text = json.dumps(data, indent=1, default=float, allow_nan=True) + "\n"
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool | None = None,
+         echo=None) -> dict[str, Any]:
+    """Run (or resume) the CMA-ES tuning into OUT; returns the state (best candidate, its
+    score, every generation's scores) and writes OUT/tuned.json after every generation."""
+    import cma
+
+    from ..control.tuned import TunedConfig, save_tuned
+
+    say = echo or (lambda s: print(s, file=sys.stderr))
+    settings.check()
+    base = base or TunedConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    state_path, cma_path = out / "tune_state.json", out / "cma.pkl"
+    settings_doc = json.loads(json.dumps(asdict(settings)))
+    base_doc = asdict(base)
+    state: dict[str, Any]
+    if state_path.is_file():
+        try:
+            state = json.loads(state_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ParameterError("--out", str(out), f"holds a damaged tune_state.json ({exc}); "
+                                 "remove the folder or choose another") from None
+        if state.get("settings") != settings_doc or state.get("base") != base_doc:
+            raise ParameterError("--out", str(out), "holds a tuning of other settings "
+                                 f"({state.get('settings')}); repeat its command to resume "
+                                 "it, or choose another folder")
+        with cma_path.open("rb") as f:
+            es = pickle.load(f)
+        say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
+            f"{settings.generations} in {out}")
+    else:
+        x0 = x_from_levers(base)
+        es = cma.CMAEvolutionStrategy(x0, settings.sigma0, {
+            "bounds": [0.0, 1.0], "popsize": settings.popsize, "seed": settings.cma_seed,
+            "verbose": -9})
+        state = {"format": "monopod-tune-state", "version": 1, "settings": settings_doc,
+                 "base": base_doc, "space": [asdict(d) for d in SPACE], "generations": [],
+                 "pending": None, "best": None, "wall_s": 0.0}
+        with cma_path.open("wb") as f:
+            pickle.dump(es, f)
+        _write_json(state_path, state)
+    sm = settings.sigma_map()
+    n_rough = 2 * len(settings.joins) * len(settings.seeds)
+    per_cand = n_rough + 1
+    ev = Evaluator(out / "runs", workers=settings.workers, progress=progress, desc="tune")
+    t0 = time.perf_counter()
+    try:
+        ev.set_total(settings.generations * settings.popsize * per_cand,
+                     len(state["generations"]) * settings.popsize * per_cand)
+        while len(state["generations"]) < settings.generations:
+            g = len(state["generations"])
+            if state["pending"] is None:
+                xs = [list(map(float, x)) for x in es.ask()]
+                state["pending"] = xs
+                _write_json(state_path, state)
+            xs = state["pending"]
+            cands = [levers_from_x(x, base) for x in xs]
+            points = []
+            for lev in cands:
+                lp = lever_point(lev)
+                points += rough_points(lp, seeds=settings.seeds, joins=settings.joins,
+                                       sigma=sm, duration_s=settings.duration_s)
+                points.append(flat_point(lp, settings.flat_duration_s))
+            rows = ev.run(points)
+            scores, details = [], []
+            for k in range(len(cands)):
+                rr = rows[k * per_cand:(k + 1) * per_cand]
+                surv = float(np.mean([survived_fraction(r) for r in rr[:-1]]))
+                n_ok = sum(r["status"] == "ok" for r in rr[:-1])
+                ex = energy_excess(rr[-1])
+                pen = settings.energy_weight * (max(0.0, ex) if math.isfinite(ex) else 1.0)
+                cost = -surv + pen
+                scores.append(cost)
+                details.append({"x": xs[k], "levers": asdict(cands[k]), "cost": cost,
+                                "survived_fraction": surv, "survived_runs": n_ok,
+                                "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
+            es.tell([np.asarray(x) for x in xs], scores)
+            best_k = int(np.argmin(scores))
+            if state["best"] is None or scores[best_k] < state["best"]["cost"]:
+                state["best"] = dict(details[best_k], generation=g + 1)
+            state["generations"].append({"generation": g + 1, "candidates": details,
+                                         "best_cost": scores[best_k]})
+            state["pending"] = None
+            state["wall_s"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            with cma_path.open("wb") as f:
+                pickle.dump(es, f)
+            _write_json(state_path, state)
+            b = state["best"]
+            save_tuned(out / "tuned.json", TunedConfig(**b["levers"]), provenance={
+                "command": "monopod tune", "optimizer": f"CMA-ES (cma {cma.__version__})",
+                "generations_done": g + 1, "settings": settings_doc,
+                "training_seeds": list(settings.seeds), "best_cost": b["cost"],
+                "best_survived_fraction": b["survived_fraction"],
+                "best_flat_energy_vs_gait": b["flat_energy_vs_gait"],
+                "best_generation": b["generation"], "wall_s": state["wall_s"]})
+            say(f"monopod tune: generation {g + 1}/{settings.generations}: best cost "
+                f"{scores[best_k]:+.3f} (survived {details[best_k]['survived_fraction']:.3f}"
+                f", flat energy {100 * details[best_k]['flat_energy_vs_gait']:+.1f} %); "
+                f"best so far {state['best']['cost']:+.3f}")
+    finally:
+        ev.close()
+    return state
+
+
+# -- the ablation ---------------------------------------------------------------------------
+def ablation_sets(tuned) -> list[tuple[str, Any]]:
+    """(name, levers) of the ablation: the paper's law, each lever of `tuned` that departs
+    from it alone, and all together."""
+    from ..control.tuned import LEVERS, TunedConfig, lever_alone
+
+    out: list[tuple[str, Any]] = [("paper (no lever)", None)]
+    for name in LEVERS:
+        alone = lever_alone(tuned, name)
+        if alone != TunedConfig():
+            out.append((f"{name} alone", alone))
+    out.append(("tuned (all levers)", tuned))
+    return out
+
+
+def ablation(out: str | Path, tuned, *, seeds: Sequence[int], joins: Sequence[str],
+             sigma: dict[tuple[int, str], float], duration_s: float = 150.0,
+             flat_duration_s: float = 150.0, workers: int = 1,
+             progress: bool | None = None) -> list[dict[str, Any]]:
+    """One row per lever set: survivals per (scenario, join) and the flat-ground energy."""
+    seeds = check_seeds(seeds, train=False)
+    sets = ablation_sets(tuned)
+    ev = Evaluator(Path(out) / "runs", workers=workers, progress=progress, desc="ablation")
+    res = []
+    try:
+        plan = []
+        for name, lev in sets:
+            base = {} if lev is None else lever_point(lev)
+            pts = rough_points(base, seeds=seeds, joins=joins, sigma=sigma,
+                               duration_s=duration_s)
+            pts += [flat_point(base, flat_duration_s), dict(flat_point(base, flat_duration_s),
+                                                            scenario=4)]
+            plan.append((name, lev, pts))
+        ev.set_total(sum(len(p) for _, _, p in plan))
+        for name, lev, pts in plan:
+            rows = ev.run(pts)
+            cells = {}
+            k = 0
+            for sc in (4, 5):
+                for j in joins:
+                    rr = rows[k:k + len(seeds)]
+                    k += len(seeds)
+                    cells[f"{sc}/{j}"] = sum(r["status"] == "ok" for r in rr)
+            f5, f4 = rows[-2], rows[-1]
+            res.append({"name": name, "levers": None if lev is None else asdict(lev),
+                        "rough_ok": cells, "n_seeds": len(seeds),
+                        "flat5_energy_J": f5.get("steady_energy_per_stride_J"),
+                        "flat5_vs_gait": energy_excess(f5), "flat5_status": f5["status"],
+                        "flat5_speed_cm_s": f5.get("steady_speed_cm_s"),
+                        "flat4_energy_J": f4.get("steady_energy_per_stride_J"),
+                        "flat4_vs_gait": energy_excess(f4), "flat4_status": f4["status"],
+                        "flat5_wall_s": f5.get("wall_s")})
+    finally:
+        ev.close()
+    return res
+
+
+def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
+                   sigma: dict[tuple[int, str], float]) -> str:
+    cols = [(sc, j) for sc in (4, 5) for j in joins]
+    head = "| levers | " + " | ".join(
+        f"scen. {sc}, {j}, sigma {sigma[(sc, j)]:g} cm" for sc, j in cols) + (
+        " | scen. 5 flat, 14.5 cm/s | scen. 4 flat, 3.2 cm/s |")
+    lines = [head, "|---" * (len(cols) + 3) + "|"]
+
+    def en(e, x, st):
+        if st != "ok" or e is None:
+            return f"fell ({st})" if st != "ok" else "-"
+        return f"{e:.3f} J ({100 * x:+.0f} %)"
+
+    for r in res:
+        n = r["n_seeds"]
+        lines.append(f"| {r['name']} | " + " | ".join(
+            f"{r['rough_ok'][f'{sc}/{j}']} of {n}" for sc, j in cols) + " | "
+            + en(r["flat5_energy_J"], r["flat5_vs_gait"], r["flat5_status"]) + " | "
+            + en(r["flat4_energy_J"], r["flat4_vs_gait"], r["flat4_status"]) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,93 @@
+"""Why it falls (issue 17, item 2) and the CMA-ES tuning (item 3): the per-fall record reads
+the run it came from, and a tuning of 2 generations writes a tuned file that loads."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from monopod.control.scenarios import run_scenario
+from monopod.errors import ParameterError
+from monopod.experiments.falls import analyse_run, fall_study, fall_tables, rough_terrain
+
+
+@pytest.fixture(scope="module")
+def fallen():
+    ter = rough_terrain(2.32, 0, "linear")
+    run = run_scenario(5, terrain=ter, duration_s=20.0, friction=1.0)
+    assert run.result.failed, "scenario 5 on sigma 2.32 cm, seed 0, mu = 1 falls (README)"
+    return run, ter
+
+
+def test_a_fall_record_reads_its_run(fallen):
+    run, ter = fallen
+    rec = analyse_run(run, 1.0)
+    res = run.result
+    assert rec["fell"] and rec["t_end_s"] == pytest.approx(res.end_time * res.params.units.time_s)
+    assert rec["cause"] in ("body low", "pitch", "leg short", "leg long",
+                            "inconsistent contact")
+    assert rec["cone_deg"] == pytest.approx(45.0)
+    # the landing slope is the terrain's own at the contact point
+    td = [e for e in res.events("touchdown")]
+    last = [e for e in td if e["t"] <= res.end_time][-1]
+    x = last["info"][0]
+    if not np.any(np.isclose(ter.xs, x, atol=1e-12)):  # not at a vertex: one face
+        assert rec["last_slope_deg"] == pytest.approx(math.degrees(math.atan(ter.slope(x))),
+                                                      abs=1e-9)
+    assert rec["last_outside_cone"] == (abs(rec["last_slope_deg"]) > 45.0)
+    assert len(rec["td_err_last_ms"]) == 3 and all(math.isfinite(v)
+                                                    for v in rec["td_err_last_ms"])
+    assert 0 <= rec["landings_outside_cone_pct"] <= 100
+    assert all(v >= 0 for v in rec["dl_last_cm"] + rec["dphi_last_deg"])
+
+
+def test_on_flat_ground_the_touchdown_error_is_small():
+    from monopod.terrain import Flat
+
+    run = run_scenario(5, terrain=Flat(), duration_s=4.0)
+    rec = analyse_run(run, 1.0)
+    assert not rec["fell"]
+    assert rec["landings_outside_cone_pct"] == 0.0
+    assert rec["td_err_rms_ms"] < 10.0  # the closed loop keeps the gait's timing on flat
+
+
+def test_the_fall_study_resumes_and_tabulates(tmp_path):
+    recs = fall_study(tmp_path, scenarios=(5,), seeds=[0], duration_s=4.0, progress=False)
+    lines = (tmp_path / "falls.jsonl").read_text().splitlines()
+    again = fall_study(tmp_path, scenarios=(5,), seeds=[0], duration_s=4.0, progress=False)
+    assert (tmp_path / "falls.jsonl").read_text().splitlines() == lines  # nothing re-run
+    assert again == recs
+    text = fall_tables(recs)
+    assert "| 5 | linear | 2.32 cm | 1 | paper | 1 |" in text
+    with pytest.raises(ParameterError, match="join"):
+        fall_study(tmp_path, joins=("bumpy",))
+
+
+def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
+    pytest.importorskip("cma")
+    from monopod.control.tuned import load_tuned
+    from monopod.experiments.tune import TuneSettings, tune
+
+    s = TuneSettings(generations=2, popsize=2, seeds=(0, 1, 2, 3), duration_s=5.0,
+                     flat_duration_s=5.0)
+    state = tune(tmp_path, s, progress=False)
+    assert len(state["generations"]) == 2
+    levers, doc = load_tuned(tmp_path / "tuned.json")
+    assert doc["provenance"]["generations_done"] == 2
+    assert doc["provenance"]["training_seeds"] == [0, 1, 2, 3]
+    assert levers == type(levers)(**state["best"]["levers"])
+    # resuming a finished tuning re-runs nothing and changes nothing
+    n_rows = len(list((tmp_path / "runs").rglob("*.parquet")))
+    again = tune(tmp_path, s, progress=False)
+    assert again["best"] == state["best"]
+    assert len(list((tmp_path / "runs").rglob("*.parquet"))) == n_rows
+    with pytest.raises(ParameterError, match="--out"):
+        tune(tmp_path, TuneSettings(generations=3, popsize=2, seeds=(0, 1, 2, 3),
+                                    duration_s=5.0, flat_duration_s=5.0), progress=False)
+    with pytest.raises(ParameterError, match="training seeds"):
+        TuneSettings(seeds=(5000,)).check()
+    state_file = json.loads((tmp_path / "tune_state.json").read_text())
+    assert state_file["settings"]["seeds"] == [0, 1, 2, 3]

@@ -1,0 +1,150 @@
+"""The tuned controller (issue 17, item 3): the paper's law stays bit-identical inside it,
+each lever does what its name says, and the tuned file is validated field by field."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from monopod.control.scenarios import run_scenario
+from monopod.control.tuned import (
+    TunedConfig,
+    lever_alone,
+    load_tuned,
+    packaged_tuned_path,
+    save_tuned,
+    tuned_preset,
+)
+from monopod.errors import ParameterError
+from monopod.params import RobotParams
+from monopod.terrain import Terrain
+
+
+def test_all_levers_off_is_the_paper_law_bit_for_bit():
+    a = run_scenario(5, duration_s=1.5)
+    b = run_scenario(5, duration_s=1.5, controller="tuned", tuned=TunedConfig())
+    assert np.array_equal(a.result.log, b.result.log)
+    assert np.array_equal(a.result.ev_t, b.result.ev_t)
+
+
+def test_the_paper_default_is_unchanged_by_the_choice():
+    a = run_scenario(4, duration_s=1.0)
+    b = run_scenario(4, duration_s=1.0, controller="paper")
+    assert np.array_equal(a.result.log, b.result.log)
+
+
+def test_bad_controller_choices_are_one_line_before_any_run():
+    with pytest.raises(ParameterError, match="controller"):
+        run_scenario(5, duration_s=1.0, controller="learnt")
+    with pytest.raises(ParameterError, match="scenarios 4 and 5"):
+        run_scenario(3, duration_s=1.0, controller="tuned")
+    with pytest.raises(ParameterError, match="tuned"):
+        run_scenario(5, duration_s=1.0, tuned=TunedConfig())
+    with pytest.raises(ParameterError, match="retract_deg_s"):
+        TunedConfig(retract_deg_s=1e4)
+    with pytest.raises(ParameterError, match="not a tuned-controller lever"):
+        TunedConfig().replace(gain=1.0)
+
+
+def test_thrust_acts_only_in_the_push_off_and_on_the_apex_error():
+    lev = TunedConfig(thrust_n_per_cm=3.0, thrust_max_n=10.0)
+    run = run_scenario(5, duration_s=3.0, controller="tuned", tuned=lev)
+    assert not run.result.failed
+    d = run.decisions()
+    extra = d["lever_cmd"][:, 1]
+    res = run.result
+    on = np.abs(extra) > 0
+    assert np.any(on)
+    # only in stance while the leg extends, never past the clip
+    assert np.all(res.phase[on] == 1)
+    assert np.all(res.qd[on, 4] > 0)
+    f = res.params.units.factor("force")
+    cm = res.params.units.factor("length_cm")
+    assert np.max(np.abs(extra)) * f <= 10.0 + 1e-9
+    # the force is the gain times the apex-height error it was computed from
+    k = np.flatnonzero(on & (np.abs(extra) * f < 9.99))
+    assert k.size
+    np.testing.assert_allclose(extra[k] * f, 3.0 * d["h_err"][k] * cm, rtol=1e-9)
+
+
+def test_retraction_steepens_a_late_landing():
+    """Ground 2 cm lower than the gait expects: the foot lands late, and with retraction the
+    leg is more upright (smaller |gamma|) at that touch-down than without."""
+
+    def first_td(lev):
+        run = run_scenario(5, duration_s=0.6, controller="tuned", tuned=lev,
+                           terrain=_DropAhead(-2.0))
+        z = run.result.events("touchdown")[0]["z"]
+        return abs(z[2] + z[3]), run.result.events("touchdown")[0]["t_s"]
+
+    g0, t0 = first_td(TunedConfig())
+    g1, t1 = first_td(TunedConfig(retract_deg_s=200.0))
+    _, t_flat = (lambda r: (None, r.result.events("touchdown")[0]["t_s"]))(
+        run_scenario(5, duration_s=0.6))
+    assert t0 > t_flat + 0.01  # the lower ground is met late
+    assert g1 < g0 - math.radians(1.0)
+
+
+class _DropAhead(Terrain):
+    """Flat at 0 under the start, `cm` lower from 1 cm ahead of it on (a test profile)."""
+
+    def __init__(self, cm: float) -> None:
+        h = cm / RobotParams.reference().units.factor("length_cm")
+        self.xs = np.array([0.03, 0.04])
+        self.zs = np.array([0.0, h])
+        self.tan_slope = 0.0
+
+    def to_dict(self) -> dict:
+        return {"kind": "test-drop", "xs": self.xs.tolist(), "zs": self.zs.tolist()}
+
+    def describe(self) -> str:
+        return "test drop"
+
+
+def test_the_tuned_file_round_trips_and_is_validated(tmp_path):
+    lev = TunedConfig(stance_settle=0.8, retract_deg_s=50.0, estimator=True)
+    p = save_tuned(tmp_path / "t.json", lev, provenance={"test": True})
+    got, doc = load_tuned(p)
+    assert got == lev and doc["provenance"] == {"test": True}
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ParameterError, match="not valid JSON"):
+        load_tuned(bad)
+    d = json.loads(p.read_text())
+    d["robot_physics_hash"] = "0" * 16
+    bad.write_text(json.dumps(d))
+    with pytest.raises(ParameterError, match="robot_physics_hash.*other robot parameters"):
+        load_tuned(bad)
+    other = RobotParams.reference().replace(k_l=RobotParams.reference().k_l * 1.1)
+    with pytest.raises(ParameterError, match="robot_physics_hash"):
+        load_tuned(p, robot=other)
+    d = json.loads(p.read_text())
+    d["levers"]["stance_settle"] = 7.0
+    bad.write_text(json.dumps(d))
+    with pytest.raises(ParameterError, match=r"levers\.stance_settle"):
+        load_tuned(bad)
+    d["levers"] = {"stance_settle": "fast"}
+    bad.write_text(json.dumps(d))
+    with pytest.raises(ParameterError, match=r"levers\.stance_settle.*number"):
+        load_tuned(bad)
+    d["levers"] = {"gain": 1}
+    bad.write_text(json.dumps(d))
+    with pytest.raises(ParameterError, match=r"levers\.gain"):
+        load_tuned(bad)
+    d = json.loads(p.read_text())
+    d["format"] = "monopod-gait"
+    bad.write_text(json.dumps(d))
+    with pytest.raises(ParameterError, match="format"):
+        load_tuned(bad)
+
+
+def test_the_packaged_preset_loads_and_names_its_levers():
+    lev = tuned_preset()
+    assert packaged_tuned_path().is_file()
+    assert isinstance(lev, TunedConfig)
+    for name in ("bandwidth", "thrust", "retraction", "estimator"):
+        alone = lever_alone(lev, name)
+        assert set(alone.levers_on()) <= set(lev.levers_on())
