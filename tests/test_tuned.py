@@ -59,7 +59,9 @@ def test_thrust_acts_only_in_the_push_off_and_on_the_apex_error():
     on = np.abs(extra) > 0
     assert np.any(on)
     # only in stance while the leg extends, never past the clip
-    assert np.all(res.phase[on] == 1)
+    from monopod.control.paper import phase_seen
+
+    assert np.all(phase_seen(res)[on] == 1)
     assert np.all(res.qd[on, 4] > 0)
     f = res.params.units.factor("force")
     cm = res.params.units.factor("length_cm")
@@ -93,7 +95,7 @@ class _DropAhead(Terrain):
 
     def __init__(self, cm: float) -> None:
         h = cm / RobotParams.reference().units.factor("length_cm")
-        self.xs = np.array([0.03, 0.04])
+        self.xs = np.array([0.045, 0.055])
         self.zs = np.array([0.0, h])
         self.tan_slope = 0.0
 

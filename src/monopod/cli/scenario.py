@@ -97,6 +97,9 @@ def cmd_scenario(a) -> int:
     out = None if a.floquet else check_output_dir(
         "--out", a.out, ("result.npz", "summary.json") + (() if a.no_plot else ("plot.png",)))
     if a.floquet:
+        if a.controller != "paper":
+            raise ParameterError("--controller", a.controller, "--floquet analyses the "
+                                 "paper's controller")
         if a.terrain != "flat":
             raise ParameterError("--terrain", a.terrain, "must be flat for --floquet")
         fr, info = scenario_floquet(a.n, speed_cm_s=a.speed, gait_family=a.gait_family,

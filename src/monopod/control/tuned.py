@@ -69,6 +69,7 @@ TP = Layout("tuned_params", [
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF) = (TP.fields[f][0] for f in TP.fields)
+TP_SIZE = TP.size
 TS = Layout("tuned_state", [
     ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
@@ -76,14 +77,15 @@ TS = Layout("tuned_state", [
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA) = (TS.fields[f][0] for f in TS.fields)
+TS_SIZE = TS.size
 
 
 @njit(cache=True)
 def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     """One tick of the tuned controller: observer, stride memory, the paper's law, levers."""
     nip = int(prm[P_NIN])
-    ip = prm[TP.size:TP.size + nip]
-    ist = st[TS.size:]
+    ip = prm[TP_SIZE:TP_SIZE + nip]
+    ist = st[TS_SIZE:]
     p = prm[P_ROBOT:P_ROBOT + N_P]
     qf = st[S_QF:S_QF + 5]
     qdf = st[S_QDF:S_QDF + 5]
@@ -282,7 +284,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
 @njit(cache=True)
 def _replay_tuned(prm, st, t, q, qd, u, phase, out):
     cmd = np.empty(4)
-    base = TS.size
+    base = TS_SIZE
     for k in range(t.shape[0]):
         tuned_step(t[k], q[k], qd[k], u[k], phase[k], prm, st, cmd)
         for i in range(5):
