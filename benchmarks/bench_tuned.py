@@ -25,7 +25,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=150.0)
     ap.add_argument("--tuned-file", default=None)
     a = ap.parse_args()
-    lev = tuned_preset(a.tuned_file)
+    lev = tuned_preset(a.tuned_file, scenario=5)
     jobs = {"rough sigma 0.5 cm, seed 0": make_terrain("rough", sigma_cm=0.5, seed=0),
             "flat": make_terrain("flat")}
     for ter in jobs.values():  # warm-up: compile both

@@ -78,7 +78,9 @@ def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
     levers, doc = load_tuned(tmp_path / "tuned.json")
     assert doc["provenance"]["generations_done"] == 2
     assert doc["provenance"]["training_seeds"] == [0, 1, 2, 3]
-    assert levers == type(levers)(**state["best"]["levers"])
+    from monopod.control.tuned import TunedConfig
+
+    assert levers == {int(sc): TunedConfig(**b["levers"]) for sc, b in state["best"].items()}
     # resuming a finished tuning re-runs nothing and changes nothing
     n_rows = len(list((tmp_path / "runs").rglob("*.parquet")))
     again = tune(tmp_path, s, progress=False)

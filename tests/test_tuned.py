@@ -107,44 +107,48 @@ class _DropAhead(Terrain):
 
 
 def test_the_tuned_file_round_trips_and_is_validated(tmp_path):
-    lev = TunedConfig(stance_settle=0.8, retract_deg_s=50.0, estimator=True)
+    lev = {4: TunedConfig(retract_deg_s=50.0), 5: TunedConfig(stance_settle=0.8,
+                                                              estimator=True)}
     p = save_tuned(tmp_path / "t.json", lev, provenance={"test": True})
     got, doc = load_tuned(p)
     assert got == lev and doc["provenance"] == {"test": True}
+    assert tuned_preset(p, scenario=4) == lev[4]
     bad = tmp_path / "bad.json"
+
+    def damaged(edit):
+        d = json.loads(p.read_text())
+        edit(d)
+        bad.write_text(json.dumps(d))
+        return bad
+
     bad.write_text("{not json")
     with pytest.raises(ParameterError, match="not valid JSON"):
         load_tuned(bad)
-    d = json.loads(p.read_text())
-    d["robot_physics_hash"] = "0" * 16
-    bad.write_text(json.dumps(d))
     with pytest.raises(ParameterError, match="robot_physics_hash.*other robot parameters"):
-        load_tuned(bad)
+        load_tuned(damaged(lambda d: d.update(robot_physics_hash="0" * 16)))
     other = RobotParams.reference().replace(k_l=RobotParams.reference().k_l * 1.1)
     with pytest.raises(ParameterError, match="robot_physics_hash"):
         load_tuned(p, robot=other)
-    d = json.loads(p.read_text())
-    d["levers"]["stance_settle"] = 7.0
-    bad.write_text(json.dumps(d))
-    with pytest.raises(ParameterError, match=r"levers\.stance_settle"):
-        load_tuned(bad)
-    d["levers"] = {"stance_settle": "fast"}
-    bad.write_text(json.dumps(d))
-    with pytest.raises(ParameterError, match=r"levers\.stance_settle.*number"):
-        load_tuned(bad)
-    d["levers"] = {"gain": 1}
-    bad.write_text(json.dumps(d))
-    with pytest.raises(ParameterError, match=r"levers\.gain"):
-        load_tuned(bad)
-    d = json.loads(p.read_text())
-    d["format"] = "monopod-gait"
-    bad.write_text(json.dumps(d))
-    with pytest.raises(ParameterError, match="format"):
-        load_tuned(bad)
+    with pytest.raises(ParameterError, match=r"scenarios\.5\.stance_settle"):
+        load_tuned(damaged(lambda d: d["scenarios"]["5"].update(stance_settle=7.0)))
+    with pytest.raises(ParameterError, match=r"scenarios\.4\.stance_settle.*number"):
+        load_tuned(damaged(lambda d: d["scenarios"]["4"].update(stance_settle="fast")))
+    with pytest.raises(ParameterError, match=r"scenarios\.4\.gain"):
+        load_tuned(damaged(lambda d: d["scenarios"]["4"].update(gain=1)))
+    with pytest.raises(ParameterError, match=r"scenarios\.5\.estimator.*true or false"):
+        load_tuned(damaged(lambda d: d["scenarios"]["5"].update(estimator=1)))
+    with pytest.raises(ParameterError, match="^scenarios"):
+        load_tuned(damaged(lambda d: d["scenarios"].pop("4")))
+    with pytest.raises(ParameterError, match="^format"):
+        load_tuned(damaged(lambda d: d.update(format="monopod-gait")))
+    with pytest.raises(ParameterError, match="^version"):
+        load_tuned(damaged(lambda d: d.update(version=99)))
+    with pytest.raises(ParameterError, match="--tuned-file"):
+        tuned_preset(tmp_path / "absent.json")
 
 
 def test_the_packaged_preset_loads_and_names_its_levers():
-    lev = tuned_preset()
+    lev = tuned_preset(scenario=5)
     assert packaged_tuned_path().is_file()
     assert isinstance(lev, TunedConfig)
     for name in ("bandwidth", "thrust", "retraction", "estimator"):

@@ -152,7 +152,7 @@ def _tuned(a):
         return None
     from ..control.tuned import tuned_preset
 
-    return tuned_preset(a.tuned_file)
+    return tuned_preset(a.tuned_file, scenario=a.n)
 
 
 def _actuation(a) -> dict:

@@ -83,15 +83,17 @@ def cmd_tune(a) -> int:
                      sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers)
     t0 = time.perf_counter()
     state = tune(a.out, s, progress=a.progress)
-    b = state["best"]
-    print(f"monopod tune: best cost {b['cost']:+.3f} at generation {b['generation']} "
-          f"(survived fraction {b['survived_fraction']:.3f}, {b['survived_runs']} of "
-          f"{b['rough_runs']} rough runs whole, flat energy "
-          f"{100 * b['flat_energy_vs_gait']:+.1f} % vs the gait; training seeds "
-          f"{s.seeds[0]}..{s.seeds[-1]}); wall {time.perf_counter() - t0:.0f} s this session, "
+    print(f"monopod tune: {len(state['generations'])} generations, training seeds "
+          f"{s.seeds[0]}..{s.seeds[-1]}; wall {time.perf_counter() - t0:.0f} s this session, "
           f"{state['wall_s']:.0f} s in all")
-    print("  levers: " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                                   for k, v in b["levers"].items()))
+    for sc, b in state["best"].items():
+        print(f"  scenario {sc}: best cost {b['cost']:+.3f} at generation {b['generation']} "
+              f"(survived fraction {b['survived_fraction']:.3f}, {b['survived_runs']} of "
+              f"{b['rough_runs']} rough runs whole, flat energy "
+              f"{100 * b['flat_energy_vs_gait']:+.1f} % vs the gait)")
+        print("    levers: " + ", ".join(
+            f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+            for k, v in b["levers"].items()))
     print(f"wrote {Path(a.out) / 'tuned.json'}")
     return 0
 

@@ -202,7 +202,8 @@ def build_controller(sc: Scenario, gait, *, duration: float, desired_speed: floa
             cfg = cfg.replace(v_des=desired_speed)
         if overrides:
             cfg = cfg.replace(**overrides)
-        return tuned_controller(gait, cfg, tuned if tuned is not None else tuned_preset(),
+        return tuned_controller(gait, cfg, tuned if tuned is not None else tuned_preset(
+                                    scenario=sc.number),
                                 control_rate_hz=control_rate_hz,
                                 name=f"scenario {sc.number} (tuned)")
     if sc.open_loop:
@@ -273,7 +274,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     if controller == "tuned":
         from .tuned import tuned_preset
 
-        tuned = tuned if tuned is not None else tuned_preset()
+        tuned = tuned if tuned is not None else tuned_preset(scenario=n)
         if gait_family is None and tuned.gait_family is not None:
             gait_family = tuned.gait_family
     check_range("duration_s", duration_s, 0.0, 1e5, lo_open=True, unit="s")

@@ -16,6 +16,8 @@ controller interface, and every departure from the paper is one named, switchabl
   gait's, and in the next stance's push-off (the leg extending) the leg force raised by the
   gain times that error (clipped at ``thrust_max_n``), so a landing lower or higher than
   nominal does not accumulate;
+* ``retract_late_deg_s``: retraction only past the nominal touch-down time (a late
+  landing comes steeper; an early or on-time one is left as the paper's);
 * ``retract_deg_s``: swing-leg retraction (Seyfarth et al. 2003) / a touch-down angle from
   the flight time (Ernst, Geyer and Blickhan 2009): after the apex the hip reference moves
   the foot backwards at this rate, through zero at the gait's nominal touch-down time, so
@@ -65,10 +67,10 @@ TUNED_ENV = "MONOPOD_TUNED_FILE"
 TP = Layout("tuned_params", [
     ("n_inner", 1), ("robot", N_P), ("est", 1), ("est_a", 1), ("est_b", 1), ("dt", 1),
     ("thrust_k", 1), ("thrust_max", 1), ("h_nom", 1), ("retract", 1), ("t_fall", 1),
-    ("kp_f", 4), ("kd_f", 4),
+    ("kp_f", 4), ("kd_f", 4), ("retract_late", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
- P_KPF, P_KDF) = (TP.fields[f][0] for f in TP.fields)
+ P_KPF, P_KDF, P_RETRL) = (TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
     ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
@@ -138,7 +140,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += d
         st[S_EXTRA + 1] = d
     # 5. retraction: the hip reference after the apex, through zero at the nominal touch-down
-    if phase == 0 and prm[P_RETR] != 0.0 and st[S_AFTER] > 0.0:
+    if phase == 0 and (prm[P_RETR] != 0.0 or prm[P_RETRL] != 0.0) and st[S_AFTER] > 0.0:
         w = prm[P_RETR]
         tf = prm[P_TFALL]
         s = t - st[S_TAPEX]
@@ -147,6 +149,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         dr = 1.0 / tr if s < tr else 0.0
         da = w * (s - tf) * r
         dad = w * r + w * (s - tf) * dr
+        if s > tf:  # the late-landing retraction: only past the nominal touch-down
+            da += prm[P_RETRL] * (s - tf)
+            dad += prm[P_RETRL]
         e0 = prm[P_KPF] * da + prm[P_KDF] * dad
         e1 = prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad
         cmd[0] += e0
@@ -169,6 +174,7 @@ class TunedConfig:
     thrust_n_per_cm: float = 0.0
     thrust_max_n: float = 20.0
     retract_deg_s: float = 0.0
+    retract_late_deg_s: float = 0.0
     raibert_scale: float = 1.0
     tau_fraction: float = 1.0 / 3.0
     gait_family: str | None = None
@@ -183,6 +189,8 @@ class TunedConfig:
         check_range("thrust_n_per_cm", self.thrust_n_per_cm, -100.0, 100.0, unit="N/cm")
         check_range("thrust_max_n", self.thrust_max_n, 0.0, 242.0, unit="N")
         check_range("retract_deg_s", self.retract_deg_s, -500.0, 500.0, unit="deg/s")
+        check_range("retract_late_deg_s", self.retract_late_deg_s, -500.0, 500.0,
+                    unit="deg/s")
         check_range("raibert_scale", self.raibert_scale, 0.1, 5.0)
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
@@ -210,7 +218,7 @@ LEVERS = {
     "bandwidth": ("stance_settle", "flight_settle"),
     "estimator": ("estimator", "est_alpha", "est_beta"),
     "thrust": ("thrust_n_per_cm", "thrust_max_n"),
-    "retraction": ("retract_deg_s",),
+    "retraction": ("retract_deg_s", "retract_late_deg_s"),
     "raibert": ("raibert_scale",),
     "transitions": ("tau_fraction",),
     "gait": ("gait_family",),
@@ -229,7 +237,8 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     """The paper's controller of `config` tracking `gait`, inside the levers of `levers`."""
     from ..gaits.floquet import gait_apex
 
-    if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s):
+    if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s
+                                                 or levers.retract_late_deg_s):
         raise ParameterError("actuation", config.actuation, "the thrust and retraction levers "
                              f"add torques: need a force-level actuation {list(FORCE_MODES)}")
     mu = None
@@ -266,6 +275,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     # the foot moves backwards for a forward gait: x_foot = x + l sin(phi + alpha)
     direction = -1.0 if gait.speed >= 0.0 else 1.0
     head[P_RETR] = direction * levers.retract_deg_s / rate
+    head[P_RETRL] = direction * levers.retract_late_deg_s / rate
     head[P_TFALL] = t_fall
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
@@ -325,19 +335,28 @@ def replay_tuned(controller: CompiledController, result) -> dict[str, np.ndarray
 
 
 # -- the tuned file ---------------------------------------------------------------------------
+TUNED_SCENARIOS = (4, 5)
+
+
 def packaged_tuned_path() -> Path:
     return Path(__file__).resolve().parent.parent / "data" / "tuned" / "tuned.json"
 
 
-def save_tuned(path: str | os.PathLike, levers: TunedConfig, *, robot: RobotParams | None = None,
+def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
+               robot: RobotParams | None = None,
                provenance: dict[str, Any] | None = None) -> Path:
-    """Write `levers` as a tuned file (JSON, atomic) for `robot` (default the reference)."""
+    """Write the levers of scenarios 4 and 5 (`levers`: scenario -> TunedConfig) as a tuned
+    file (JSON, written atomically) for `robot` (default the reference robot)."""
     from ..io import atomic_write
 
+    if sorted(levers) != list(TUNED_SCENARIOS):
+        raise ParameterError("levers", sorted(levers), f"must hold scenarios "
+                             f"{list(TUNED_SCENARIOS)}")
     prm = robot or RobotParams.reference()
     doc = {"format": TUNED_FORMAT, "version": TUNED_VERSION,
            "robot_physics_hash": prm.physics_hash(), "robot": prm.name,
-           "levers": asdict(levers), "provenance": provenance or {}}
+           "scenarios": {str(k): asdict(v) for k, v in sorted(levers.items())},
+           "provenance": provenance or {}}
     text = json.dumps(doc, indent=1, sort_keys=True, default=float) + "\n"
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -345,11 +364,37 @@ def save_tuned(path: str | os.PathLike, levers: TunedConfig, *, robot: RobotPara
     return out
 
 
+def _levers_of(lev: Any, where: str, p: Path) -> TunedConfig:
+    if not isinstance(lev, dict):
+        raise ParameterError(where, lev, f"must be a table of levers ({p})")
+    known = {f.name for f in fields(TunedConfig)}
+    base = TunedConfig()
+    kw = {}
+    for k, v in lev.items():
+        if k not in known:
+            raise ParameterError(f"{where}.{k}", v, f"is not a lever; levers: "
+                                 f"{sorted(known)} ({p})")
+        default = getattr(base, k)
+        if isinstance(default, bool):
+            if not isinstance(v, bool):
+                raise ParameterError(f"{where}.{k}", v, f"must be true or false ({p})")
+        elif k == "gait_family":
+            if v is not None and not isinstance(v, str):
+                raise ParameterError(f"{where}.{k}", v, f"must be a family name or null ({p})")
+        elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(f"{where}.{k}", v, f"must be a number ({p})")
+        kw[k] = v
+    try:
+        return TunedConfig(**kw)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}.{exc.field}", exc.value, f"{exc.allowed} ({p})") from None
+
+
 def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
-               option: str = "tuned file") -> tuple[TunedConfig, dict[str, Any]]:
-    """(levers, the file's document) from a tuned file, validated field by field: a file
-    that is not one, is damaged, or was made for other robot parameters is one
-    ParameterError naming the field."""
+               option: str = "tuned file") -> tuple[dict[int, TunedConfig], dict[str, Any]]:
+    """({scenario: levers}, the file's document) from a tuned file, validated field by
+    field: a file that is not one, is damaged, or was made for other robot parameters is
+    one ParameterError naming the field."""
     p = Path(path)
     if not p.is_file():
         raise ParameterError(option, str(p), "must be a tuned-controller file "
@@ -367,36 +412,23 @@ def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
     if doc.get("robot_physics_hash") != want:
         raise ParameterError("robot_physics_hash", doc.get("robot_physics_hash"),
                              f"must be {want}: {p} was tuned for other robot parameters")
-    lev = doc.get("levers")
-    if not isinstance(lev, dict):
-        raise ParameterError("levers", lev, f"must be a table of levers ({p})")
-    known = {f.name: f for f in fields(TunedConfig)}
-    for k in lev:
-        if k not in known:
-            raise ParameterError(f"levers.{k}", lev[k], f"is not a lever; levers: "
-                                 f"{sorted(known)} ({p})")
-    kw = {}
-    for k, v in lev.items():
-        default = getattr(TunedConfig(), k)
-        if isinstance(default, bool):
-            if not isinstance(v, bool):
-                raise ParameterError(f"levers.{k}", v, f"must be true or false ({p})")
-        elif k == "gait_family":
-            if v is not None and not isinstance(v, str):
-                raise ParameterError(f"levers.{k}", v, f"must be a family name or null ({p})")
-        elif isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ParameterError(f"levers.{k}", v, f"must be a number ({p})")
-        kw[k] = v
-    try:
-        levers = TunedConfig(**kw)
-    except ParameterError as exc:
-        raise ParameterError(f"levers.{exc.field}", exc.value, f"{exc.allowed} ({p})") from None
-    return levers, doc
+    scs = doc.get("scenarios")
+    if not isinstance(scs, dict) or sorted(scs) != [str(k) for k in TUNED_SCENARIOS]:
+        raise ParameterError("scenarios", sorted(scs) if isinstance(scs, dict) else scs,
+                             f"must be a table of the levers of scenarios "
+                             f"{list(TUNED_SCENARIOS)} ({p})")
+    out = {int(k): _levers_of(v, f"scenarios.{k}", p) for k, v in scs.items()}
+    return out, doc
 
 
-def tuned_preset(path: str | os.PathLike | None = None) -> TunedConfig:
-    """The tuned preset's levers: from `path`, else the file named by $MONOPOD_TUNED_FILE,
-    else the packaged tuning result."""
+def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> TunedConfig:
+    """The tuned preset's levers for `scenario` (4 or 5): from `path`, else the file named
+    by $MONOPOD_TUNED_FILE, else the packaged tuning result."""
+    if scenario not in TUNED_SCENARIOS:
+        raise ParameterError("scenario", scenario, f"must be one of {list(TUNED_SCENARIOS)} "
+                             "for the tuned controller")
+    option = "--tuned-file" if path is not None else (
+        TUNED_ENV if os.environ.get(TUNED_ENV) else "tuned file")
     if path is None:
         path = os.environ.get(TUNED_ENV) or packaged_tuned_path()
-    return load_tuned(path, option="--tuned-file" if path else "tuned file")[0]
+    return load_tuned(path, option=option)[0][scenario]

@@ -96,7 +96,7 @@ class PaperPolicy(_CompiledPolicy):
         if controller == "tuned" and tuned is None:
             from ..control.tuned import tuned_preset
 
-            tuned = tuned_preset()
+            tuned = tuned_preset(scenario=5)
         rate = 1.0 / (cfg.derived["dt"] * cfg.params.units.time_s) / cfg.frame_skip
         ctl = build_controller(scenario(5), gait, duration=duration, desired_speed=v_des,
                                controller=controller, tuned=tuned, control_rate_hz=rate,

@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import ParameterError
 
 SLIDE_WINDOW_S = 0.3  # a slide this close before a fall is reported with it
+ONSET_DEG = 10.0  # the fall's onset: the first stride whose pitch error exceeds this
 LAST_STRIDES = 3  # strides before the fall whose errors are reported
 JOINS = ("linear", "steps")
 PAPER_SIGMA_CM = {4: 4.06, 5: 2.32}
@@ -129,6 +130,30 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
         else math.nan,
     }
     if fell:
+        # the onset: the first stride whose pitch error exceeds ONSET_DEG (the body's
+        # recovery failing), its landing and what happened in it
+        big = np.flatnonzero(per_phi > ONSET_DEG)
+        if big.size:
+            j = int(big[0])
+            k_td = starts[j] if j < starts.size else None
+            a_t = bounds[j]
+            b_t = bounds[j + 1]
+            if k_td is not None:
+                s_on = _slope_deg(res.ev_info[k_td, 2], res.ev_info[k_td, 3])
+            else:
+                s_on = math.nan
+            sl = (kind == core.K_SLIDE) & (t_ev >= a_t) & (t_ev < b_t)
+            rec.update(onset_before_s=float((res.end_time - a_t) * ts),
+                       onset_slope_deg=s_on,
+                       onset_outside_cone=bool(abs(s_on) > cone_deg) if math.isfinite(s_on)
+                       else False,
+                       onset_td_err_ms=float(td_err[j]) if j < td_err.size else math.nan,
+                       onset_slid=bool(np.any(sl)),
+                       onset_dl_cm=float(per_l[j - 1]) if j >= 1 else math.nan)
+        else:
+            rec.update(onset_before_s=math.nan, onset_slope_deg=math.nan,
+                       onset_outside_cone=False, onset_td_err_ms=math.nan, onset_slid=False,
+                       onset_dl_cm=math.nan)
         t_f = res.end_time
         before = td[t_ev[td] <= t_f]
         last = before[-1] if before.size else None
@@ -233,11 +258,12 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
     for r in records:
         cells.setdefault((r["scenario"], r["join"], r["sigma_cm"], r["mu"], r["controller"]),
                          []).append(r)
-    lines = ["| scenario | join | sigma | mu | controller | seeds | falls | causes | last "
-             "landing outside the cone | slid within 0.3 s | landings outside the cone (all) "
-             "| touch-down error rms | leg error, last 3 strides / before | pitch error, "
-             "last 3 strides / before |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| scenario | join | sigma | mu | controller | seeds | falls | causes | onset "
+             "landing outside the cone | foot slid in the onset stride | onset touch-down "
+             "error, median abs | last landing outside the cone | slid within 0.3 s | "
+             "landings outside the cone (all) | touch-down error rms | leg error, last 3 "
+             "strides / before | pitch error, last 3 strides / before |",
+             "|---" * 17 + "|"]
     for (sc, j, sg, mu, ctl), rs in cells.items():
         falls = [r for r in rs if r["fell"]]
         causes: dict[str, int] = {}
@@ -246,6 +272,9 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
         ctext = ", ".join(f"{k} {v}" for k, v in sorted(causes.items(), key=lambda kv: -kv[1]))
         nf = len(falls)
         out_c = sum(1 for r in falls if r.get("last_outside_cone"))
+        on_c = sum(1 for r in falls if r.get("onset_outside_cone"))
+        on_s = sum(1 for r in falls if r.get("onset_slid"))
+        on_e = _nanmed([abs(r.get("onset_td_err_ms", math.nan)) for r in falls])
         slid = sum(1 for r in falls if r.get("slid"))
         allpct = np.nanmean([r["landings_outside_cone_pct"] for r in rs])
         tde = np.nanmedian([r["td_err_rms_ms"] for r in rs])
@@ -255,20 +284,25 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
         dp_bef = [r["dphi_before_median_deg"] for r in falls]
         lines.append(
             f"| {sc} | {j} | {sg:g} cm | {'pinned' if mu is None else f'{mu:g}'} | {ctl} | "
-            f"{len(rs)} | {nf} | {ctext or '-'} | {out_c} of {nf} | {slid} of {nf} | "
+            f"{len(rs)} | {nf} | {ctext or '-'} | {on_c} of {nf} | {on_s} of {nf} | "
+            f"{_f(on_e, '%.0f')} ms | {out_c} of {nf} | {slid} of {nf} | "
             f"{_f(float(allpct))} % | {_f(float(tde))} ms (median of runs) | "
             f"{_f(_nanmed(dl_last), '%.2f')} / {_f(_nanmed(dl_bef), '%.2f')} cm | "
             f"{_f(_nanmed(dp_last))} / {_f(_nanmed(dp_bef))} deg |")
-    rows = ["| scenario | join | seed | fell at | cause | slid (s before) | last landing "
-            "slope (cone) | touch-down error, last 3 strides | leg error, last 3 strides "
-            "(before) | pitch error, last 3 strides (before) |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| scenario | join | seed | fell at | cause | onset: s before the fall, landing "
+            "slope, touch-down error, slid | slid (s before) | last landing slope (cone) | "
+            "touch-down error, last 3 strides | leg error, last 3 strides (before) | pitch "
+            "error, last 3 strides (before) |",
+            "|---" * 11 + "|"]
     for r in records:
         if not r["fell"]:
             continue
         rows.append(
             f"| {r['scenario']} | {r['join']} | {r['seed']} | {r['t_end_s']:.2f} s | "
-            f"{r['cause']} | {'yes' if r.get('slid') else 'no'} "
+            f"{r['cause']} | {_f(r.get('onset_before_s'), '%.2f')} s, "
+            f"{_f(r.get('onset_slope_deg'))} deg, {_f(r.get('onset_td_err_ms'), '%+.0f')} ms, "
+            f"{'slid' if r.get('onset_slid') else 'no slide'} | "
+            f"{'yes' if r.get('slid') else 'no'} "
             f"({_f(r.get('slide_before_s'), '%.2f')}) | "
             f"{_f(r.get('last_slope_deg'))} deg ({r['cone_deg']:.0f}) | "
             f"{_lst(r.get('td_err_last_ms'), '%+.0f')} ms | "

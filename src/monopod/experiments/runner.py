@@ -110,7 +110,7 @@ def tuned_of(point: dict[str, Any]):
     from ..control.tuned import tuned_preset
 
     lev = {k[len(TUNED_PREFIX):]: v for k, v in point.items() if k.startswith(TUNED_PREFIX)}
-    return tuned_preset().replace(**lev)
+    return tuned_preset(scenario=point["scenario"]).replace(**lev)
 
 
 def preflight(points: list[dict[str, Any]]) -> None:

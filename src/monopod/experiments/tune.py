@@ -55,6 +55,7 @@ SPACE = (
     Dim("flight_settle", 0.2, 1.0),
     Dim("thrust_n_per_cm", -5.0, 5.0),
     Dim("retract_deg_s", -100.0, 300.0),
+    Dim("retract_late_deg_s", -100.0, 300.0),
     Dim("raibert_scale", 0.5, 2.0),
     Dim("tau_fraction", 0.15, 0.6),
 )
@@ -98,9 +99,10 @@ def check_seeds(seeds: Sequence[int], *, train: bool, option: str = "--seeds") -
 
 def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[str],
                  sigma: dict[tuple[int, str], float], duration_s: float,
-                 mu: float | None = 1.0) -> list[dict[str, Any]]:
+                 mu: float | None = 1.0, scenarios: Sequence[int] = (4, 5)
+                 ) -> list[dict[str, Any]]:
     pts = []
-    for sc in (4, 5):
+    for sc in scenarios:
         for j in joins:
             for s in seeds:
                 p = dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s,
@@ -111,8 +113,9 @@ def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[
     return pts
 
 
-def flat_point(base: dict[str, Any], duration_s: float) -> dict[str, Any]:
-    return dict(base, scenario=5, duration_s=duration_s, friction_mu=1.0)
+def flat_point(base: dict[str, Any], duration_s: float, scenario: int = 5) -> dict[str, Any]:
+    """Flat ground at the scenario's speed (5: 14.5 cm/s, 4: 3.2 cm/s), mu = 1."""
+    return dict(base, scenario=scenario, duration_s=duration_s, friction_mu=1.0)
 
 
 class Evaluator:
@@ -233,11 +236,13 @@ def _write_json(path: Path, data: Any) -> None:
 
 def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool | None = None,
          echo=None) -> dict[str, Any]:
-    """Run (or resume) the CMA-ES tuning into OUT; returns the state (best candidate, its
-    score, every generation's scores) and writes OUT/tuned.json after every generation."""
+    """Run (or resume) the CMA-ES tuning into OUT: one search per scenario (4 and 5: their
+    gaits differ threefold in speed, so each has its own levers), both evaluated in the
+    same batches. Returns the state (each scenario's best candidate, its score, every
+    generation's scores) and writes OUT/tuned.json after every generation."""
     import cma
 
-    from ..control.tuned import TunedConfig, save_tuned
+    from ..control.tuned import TUNED_SCENARIOS, TunedConfig, save_tuned
 
     say = echo or (lambda s: print(s, file=sys.stderr))
     settings.check()
@@ -247,114 +252,126 @@ def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool |
     state_path, cma_path = out / "tune_state.json", out / "cma.pkl"
     settings_doc = json.loads(json.dumps(asdict(settings)))
     base_doc = asdict(base)
+    scs = [str(sc) for sc in TUNED_SCENARIOS]
     state: dict[str, Any]
     if state_path.is_file():
         try:
             state = json.loads(state_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ParameterError("--out", str(out), f"holds a damaged tune_state.json ({exc}); "
+            with cma_path.open("rb") as f:
+                es = pickle.load(f)
+        except (json.JSONDecodeError, OSError, pickle.UnpicklingError, EOFError) as exc:
+            raise ParameterError("--out", str(out), f"holds a damaged tuning state ({exc}); "
                                  "remove the folder or choose another") from None
         if state.get("settings") != settings_doc or state.get("base") != base_doc:
             raise ParameterError("--out", str(out), "holds a tuning of other settings "
                                  f"({state.get('settings')}); repeat its command to resume "
                                  "it, or choose another folder")
-        with cma_path.open("rb") as f:
-            es = pickle.load(f)
-        say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
-            f"{settings.generations} in {out}")
+        if len(state["generations"]) < settings.generations:
+            say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
+                f"{settings.generations} in {out}")
     else:
         x0 = x_from_levers(base)
-        es = cma.CMAEvolutionStrategy(x0, settings.sigma0, {
-            "bounds": [0.0, 1.0], "popsize": settings.popsize, "seed": settings.cma_seed,
-            "verbose": -9})
+        es = {sc: cma.CMAEvolutionStrategy(x0, settings.sigma0, {
+            "bounds": [0.0, 1.0], "popsize": settings.popsize,
+            "seed": settings.cma_seed + int(sc), "verbose": -9}) for sc in scs}
         state = {"format": "monopod-tune-state", "version": 1, "settings": settings_doc,
                  "base": base_doc, "space": [asdict(d) for d in SPACE], "generations": [],
-                 "pending": None, "best": None, "wall_s": 0.0}
+                 "pending": None, "best": {sc: None for sc in scs}, "wall_s": 0.0}
         with cma_path.open("wb") as f:
             pickle.dump(es, f)
         _write_json(state_path, state)
     sm = settings.sigma_map()
-    n_rough = 2 * len(settings.joins) * len(settings.seeds)
+    n_rough = len(settings.joins) * len(settings.seeds)
     per_cand = n_rough + 1
     ev = Evaluator(out / "runs", workers=settings.workers, progress=progress, desc="tune")
     t0 = time.perf_counter()
     try:
-        ev.set_total(settings.generations * settings.popsize * per_cand,
-                     len(state["generations"]) * settings.popsize * per_cand)
+        total = settings.generations * settings.popsize * per_cand * len(scs)
+        ev.set_total(total, len(state["generations"]) * settings.popsize * per_cand * len(scs))
         while len(state["generations"]) < settings.generations:
             g = len(state["generations"])
             if state["pending"] is None:
-                xs = [list(map(float, x)) for x in es.ask()]
-                state["pending"] = xs
+                state["pending"] = {sc: [list(map(float, x)) for x in es[sc].ask()]
+                                    for sc in scs}
                 _write_json(state_path, state)
-            xs = state["pending"]
-            cands = [levers_from_x(x, base) for x in xs]
+            pend = state["pending"]
             points = []
-            for lev in cands:
-                lp = lever_point(lev)
-                points += rough_points(lp, seeds=settings.seeds, joins=settings.joins,
-                                       sigma=sm, duration_s=settings.duration_s)
-                points.append(flat_point(lp, settings.flat_duration_s))
+            for sc in scs:
+                for x in pend[sc]:
+                    lp = lever_point(levers_from_x(x, base))
+                    points += rough_points(lp, seeds=settings.seeds, joins=settings.joins,
+                                           sigma=sm, duration_s=settings.duration_s,
+                                           scenarios=(int(sc),))
+                    points.append(flat_point(lp, settings.flat_duration_s, int(sc)))
             rows = ev.run(points)
-            scores, details = [], []
-            for k in range(len(cands)):
-                rr = rows[k * per_cand:(k + 1) * per_cand]
-                surv = float(np.mean([survived_fraction(r) for r in rr[:-1]]))
-                n_ok = sum(r["status"] == "ok" for r in rr[:-1])
-                ex = energy_excess(rr[-1])
-                pen = settings.energy_weight * (max(0.0, ex) if math.isfinite(ex) else 1.0)
-                cost = -surv + pen
-                scores.append(cost)
-                details.append({"x": xs[k], "levers": asdict(cands[k]), "cost": cost,
-                                "survived_fraction": surv, "survived_runs": n_ok,
-                                "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
-            es.tell([np.asarray(x) for x in xs], scores)
-            best_k = int(np.argmin(scores))
-            if state["best"] is None or scores[best_k] < state["best"]["cost"]:
-                state["best"] = dict(details[best_k], generation=g + 1)
-            state["generations"].append({"generation": g + 1, "candidates": details,
-                                         "best_cost": scores[best_k]})
+            gen: dict[str, Any] = {"generation": g + 1}
+            k0 = 0
+            for sc in scs:
+                xs = pend[sc]
+                scores, details = [], []
+                for x in xs:
+                    rr = rows[k0:k0 + per_cand]
+                    k0 += per_cand
+                    surv = float(np.mean([survived_fraction(r) for r in rr[:-1]]))
+                    ex = energy_excess(rr[-1])
+                    pen = settings.energy_weight * (max(0.0, ex) if math.isfinite(ex) else 1.0)
+                    scores.append(-surv + pen)
+                    details.append({"x": x, "levers": asdict(levers_from_x(x, base)),
+                                    "cost": -surv + pen, "survived_fraction": surv,
+                                    "survived_runs": sum(r["status"] == "ok" for r in rr[:-1]),
+                                    "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
+                es[sc].tell([np.asarray(x) for x in xs], scores)
+                kb = int(np.argmin(scores))
+                if state["best"][sc] is None or scores[kb] < state["best"][sc]["cost"]:
+                    state["best"][sc] = dict(details[kb], generation=g + 1)
+                gen[sc] = {"candidates": details, "best_cost": scores[kb]}
+            state["generations"].append(gen)
             state["pending"] = None
             state["wall_s"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             with cma_path.open("wb") as f:
                 pickle.dump(es, f)
             _write_json(state_path, state)
-            b = state["best"]
-            save_tuned(out / "tuned.json", TunedConfig(**b["levers"]), provenance={
-                "command": "monopod tune", "optimizer": f"CMA-ES (cma {cma.__version__})",
-                "generations_done": g + 1, "settings": settings_doc,
-                "training_seeds": list(settings.seeds), "best_cost": b["cost"],
-                "best_survived_fraction": b["survived_fraction"],
-                "best_flat_energy_vs_gait": b["flat_energy_vs_gait"],
-                "best_generation": b["generation"], "wall_s": state["wall_s"]})
-            say(f"monopod tune: generation {g + 1}/{settings.generations}: best cost "
-                f"{scores[best_k]:+.3f} (survived {details[best_k]['survived_fraction']:.3f}"
-                f", flat energy {100 * details[best_k]['flat_energy_vs_gait']:+.1f} %); "
-                f"best so far {state['best']['cost']:+.3f}")
+            _save_best(out / "tuned.json", state, settings, settings_doc, cma.__version__,
+                       save_tuned, TunedConfig)
+            say(f"monopod tune: generation {g + 1}/{settings.generations}: " + "; ".join(
+                f"scenario {sc} best {state['best'][sc]['cost']:+.3f} (survived "
+                f"{state['best'][sc]['survived_fraction']:.3f}, flat energy "
+                f"{100 * state['best'][sc]['flat_energy_vs_gait']:+.1f} %)" for sc in scs))
     finally:
         ev.close()
     return state
 
 
+def _save_best(path: Path, state, settings, settings_doc, cma_version, save_tuned, cfg_cls):
+    best = state["best"]
+    save_tuned(path, {int(sc): cfg_cls(**b["levers"]) for sc, b in best.items()}, provenance={
+        "command": "monopod tune", "optimizer": f"CMA-ES (cma {cma_version}), one search per "
+        "scenario", "generations_done": len(state["generations"]), "settings": settings_doc,
+        "training_seeds": list(settings.seeds), "wall_s": state["wall_s"],
+        "best": {sc: {k: b[k] for k in ("cost", "survived_fraction", "survived_runs",
+                                          "rough_runs", "flat_energy_vs_gait", "generation")}
+                 for sc, b in best.items()}})
+
+
 # -- the ablation ---------------------------------------------------------------------------
-def ablation_sets(tuned) -> list[tuple[str, Any]]:
-    """(name, levers) of the ablation: the paper's law, each lever of `tuned` that departs
-    from it alone, and all together."""
+def ablation_sets(tuned: dict[int, Any]) -> list[tuple[str, dict[int, Any] | None]]:
+    """(name, {scenario: levers}) of the ablation: the paper's law, each lever that departs
+    from it in either scenario alone, and all together."""
     from ..control.tuned import LEVERS, TunedConfig, lever_alone
 
-    out: list[tuple[str, Any]] = [("paper (no lever)", None)]
+    out: list[tuple[str, dict[int, Any] | None]] = [("paper (no lever)", None)]
     for name in LEVERS:
-        alone = lever_alone(tuned, name)
-        if alone != TunedConfig():
+        alone = {sc: lever_alone(lev, name) for sc, lev in tuned.items()}
+        if any(v != TunedConfig() for v in alone.values()):
             out.append((f"{name} alone", alone))
-    out.append(("tuned (all levers)", tuned))
+    out.append(("tuned (all levers)", dict(tuned)))
     return out
 
 
-def ablation(out: str | Path, tuned, *, seeds: Sequence[int], joins: Sequence[str],
-             sigma: dict[tuple[int, str], float], duration_s: float = 150.0,
-             flat_duration_s: float = 150.0, workers: int = 1,
+def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
+             joins: Sequence[str], sigma: dict[tuple[int, str], float],
+             duration_s: float = 150.0, flat_duration_s: float = 150.0, workers: int = 1,
              progress: bool | None = None) -> list[dict[str, Any]]:
     """One row per lever set: survivals per (scenario, join) and the flat-ground energy."""
     seeds = check_seeds(seeds, train=False)
@@ -363,15 +380,18 @@ def ablation(out: str | Path, tuned, *, seeds: Sequence[int], joins: Sequence[st
     res = []
     try:
         plan = []
-        for name, lev in sets:
-            base = {} if lev is None else lever_point(lev)
-            pts = rough_points(base, seeds=seeds, joins=joins, sigma=sigma,
-                               duration_s=duration_s)
-            pts += [flat_point(base, flat_duration_s), dict(flat_point(base, flat_duration_s),
-                                                            scenario=4)]
-            plan.append((name, lev, pts))
+        for name, levs in sets:
+            pts = []
+            for sc in (4, 5):
+                base = {} if levs is None else lever_point(levs[sc])
+                pts += rough_points(base, seeds=seeds, joins=joins, sigma=sigma,
+                                    duration_s=duration_s, scenarios=(sc,))
+            for sc in (5, 4):
+                base = {} if levs is None else lever_point(levs[sc])
+                pts.append(flat_point(base, flat_duration_s, sc))
+            plan.append((name, levs, pts))
         ev.set_total(sum(len(p) for _, _, p in plan))
-        for name, lev, pts in plan:
+        for name, levs, pts in plan:
             rows = ev.run(pts)
             cells = {}
             k = 0
@@ -381,7 +401,9 @@ def ablation(out: str | Path, tuned, *, seeds: Sequence[int], joins: Sequence[st
                     k += len(seeds)
                     cells[f"{sc}/{j}"] = sum(r["status"] == "ok" for r in rr)
             f5, f4 = rows[-2], rows[-1]
-            res.append({"name": name, "levers": None if lev is None else asdict(lev),
+            res.append({"name": name,
+                        "levers": None if levs is None else {
+                            str(sc): asdict(v) for sc, v in levs.items()},
                         "rough_ok": cells, "n_seeds": len(seeds),
                         "flat5_energy_J": f5.get("steady_energy_per_stride_J"),
                         "flat5_vs_gait": energy_excess(f5), "flat5_status": f5["status"],
