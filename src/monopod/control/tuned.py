@@ -8,9 +8,12 @@ controller interface, and every departure from the paper is one named, switchabl
 * ``stance_settle``, ``flight_settle``: the feedback bandwidth (the fraction of the nominal
   phase within which an error settles to 2 %; the paper's design 0.5); the paper reports that
   gains ten times smaller still work;
-* ``estimator``: an alpha-beta observer on the measured coordinates; the rates the law reads
-  are the observer's, derived from the positions alone (``est_alpha``, ``est_beta``: the
-  position and rate gains per control tick; the sensed rates are not read);
+* ``estimator``: an observer on the measured coordinates; the rates the law reads are the
+  observer's, derived from the positions alone (the sensed rates are not read): each tick
+  the robot's own model predicts the state (the forward dynamics under the last command in
+  the contact phase seen, the plastic impact map at a touch-down, also at one the foot
+  switch misses, where the falling foot reaches the last foothold's height) and the measured
+  positions correct it (``est_alpha``, ``est_beta``: the position and rate gains per tick);
 * ``thrust_n_per_cm``: Raibert's thrust control, per stride: the apex height of the centre
   of mass above the last foothold (both from the robot's own kinematics) against the tracked
   gait's, and in the next stance's push-off (the leg extending) the leg force raised by the
@@ -50,14 +53,16 @@ from .. import _jitcache
 from .. import params as _params
 from ..errors import ParameterError, check_range
 from ..model import _generated as _gen
+from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity, foot
+from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
 from ..simulator.controller import FORCE_MODES, CompiledController
 from . import paper as _paper
 from .layout import Layout
 from .paper import PaperConfig, paper_controller, paper_step
 
-_jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__)
+_jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__)
 
 CONTROLLERS = ("paper", "tuned")
 TUNED_FORMAT = "monopod-tuned"
@@ -67,18 +72,20 @@ TUNED_ENV = "MONOPOD_TUNED_FILE"
 TP = Layout("tuned_params", [
     ("n_inner", 1), ("robot", N_P), ("est", 1), ("est_a", 1), ("est_b", 1), ("dt", 1),
     ("thrust_k", 1), ("thrust_max", 1), ("h_nom", 1), ("retract", 1), ("t_fall", 1),
-    ("kp_f", 4), ("kd_f", 4), ("retract_late", 1),
+    ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
- P_KPF, P_KDF, P_RETRL) = (TP.fields[f][0] for f in TP.fields)
+ P_KPF, P_KDF, P_RETRL, P_YAPEX0) = (TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
     ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
-    ("h_err", 1), ("prev_phase", 1), ("extra", 2),
+    ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
+    ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
- S_YFOOT, S_HERR, S_PREV, S_EXTRA) = (TS.fields[f][0] for f in TS.fields)
+ S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND) = (
+    TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
 
@@ -93,20 +100,41 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     qdf = st[S_QDF:S_QDF + 5]
     v2 = st[S_V2:S_V2 + 2]
     xy = st[S_XY:S_XY + 2]
-    # 1. the state the law reads: sensed, or the alpha-beta observer's (rates derived)
+    # 1. the state the law reads: sensed, or the observer's (rates derived): the model
+    #    predicts the tick (the forward dynamics under the last command, in the contact
+    #    phase seen last tick; a plastic impact at a touch-down), the measured positions
+    #    correct it with the gains alpha (positions) and beta / dt (rates)
     if prm[P_EST] > 0.0 and st[S_INIT] > 0.0:
         dt = prm[P_DT]
         a = prm[P_ESTA]
         b = prm[P_ESTB]
+        acc = st[S_ACC:S_ACC + 5]
+        stance_prev = int(st[S_PREV])
+        forward_dynamics(qf, qdf, st[S_TAUP:S_TAUP + 2], p, stance_prev, acc,
+                         st[S_LAM:S_LAM + 2])
         for i in range(5):
-            pred = qf[i] + dt * qdf[i]
-            r = q[i] - pred
-            qf[i] = pred + a * r
+            qf[i] = qf[i] + dt * qdf[i] + 0.5 * dt * dt * acc[i]
+            qdf[i] = qdf[i] + dt * acc[i]
+        if phase == 1 and stance_prev == 0:
+            contact_projection(qf, qdf, p, qdf, st[S_IMP:S_IMP + 2])
+        elif phase == 0 and st[S_HIT] == 0.0 and st[S_AFTER] > 0.0:
+            # a touch-down the foot switch cannot see (the foot lands and bounces off within
+            # one tick): predicted where the falling foot reaches the last foothold's height
+            xy = st[S_XY:S_XY + 2]
+            foot(qf, p, xy)
+            if xy[1] <= st[S_YGND]:
+                contact_projection(qf, qdf, p, qdf, st[S_IMP:S_IMP + 2])
+                st[S_HIT] = 1.0
+        for i in range(5):
+            r = q[i] - qf[i]
+            qf[i] = qf[i] + a * r
             qdf[i] = qdf[i] + (b / dt) * r
     else:  # the observer starts at the first tick's state (the known start: the gait apex)
         for i in range(5):
             qf[i] = q[i]
             qdf[i] = qd[i]
+        if st[S_INIT] == 0.0:  # the ground under the start taken as the gait's (level)
+            st[S_YGND] = q[1] - prm[P_YAPEX0]
     st[S_INIT] = 1.0
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
@@ -121,12 +149,14 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_APEXSEEN] = 1.0
             st[S_AFTER] = 1.0
     elif st[S_PREV] == 0.0:  # a touch-down
-        if st[S_APEXSEEN] > 0.0 and st[S_YFOOT] == st[S_YFOOT]:
+        if st[S_APEXSEEN] > 0.0 and st[S_YFOOT] == st[S_YFOOT]:  # (NaN: no foothold yet)
             st[S_HERR] = prm[P_HNOM] - (st[S_YAPEX] - st[S_YFOOT])
         st[S_APEXSEEN] = 0.0
         st[S_AFTER] = 0.0
+        st[S_HIT] = 0.0
         foot(qf, p, xy)
         st[S_YFOOT] = xy[1]
+        st[S_YGND] = xy[1]
     st[S_PREV] = float(phase)
     # 3. the paper's law, unchanged
     paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
@@ -158,6 +188,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] = e0
         st[S_EXTRA + 1] += e1
+    st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
+    st[S_TAUP + 1] = cmd[1]
 
 
 # -- configuration ---------------------------------------------------------------------------
@@ -277,6 +309,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_RETR] = direction * levers.retract_deg_s / rate
     head[P_RETRL] = direction * levers.retract_late_deg_s / rate
     head[P_TFALL] = t_fall
+    head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
     head[P_KDF:P_KDF + 4] = np.asarray(gains["kd_flight"], float).ravel()
