@@ -18,7 +18,6 @@ tables of docs/rough-ground.md: one row per fall, and one summary row per cell.
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import sys
@@ -62,11 +61,7 @@ def rough_terrain(sigma_cm: float, seed: int, join: str = "linear"):
 
     if join not in JOINS:
         raise ParameterError("join", join, f"must be one of {list(JOINS)}")
-    if "join" in inspect.signature(make_terrain).parameters:
-        return make_terrain("rough", sigma_cm=sigma_cm, seed=seed, join=join)
-    if join != "linear":
-        raise ParameterError("join", join, "this build's terrain offers the linear join only")
-    return make_terrain("rough", sigma_cm=sigma_cm, seed=seed)
+    return make_terrain("rough", sigma_cm=sigma_cm, seed=seed, join=join)
 
 
 def _slope_deg(nx: float, ny: float) -> float:
@@ -225,7 +220,8 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
         for sc, j, sg, s in todo:
             t0 = time.perf_counter()
             run = run_scenario(sc, terrain=rough_terrain(sg, s, j), duration_s=duration_s,
-                               friction=mu, controller=controller)
+                               friction=math.inf if mu is None else mu,
+                               controller=controller)
             rec = analyse_run(run, mu)
             rec.update(key=_key(sc, j, sg, s, mu, controller), scenario=sc, join=j,
                        sigma_cm=sg, seed=s, mu=mu if mu is None or math.isfinite(mu) else None,

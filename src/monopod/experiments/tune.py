@@ -105,11 +105,9 @@ def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[
     for sc in scenarios:
         for j in joins:
             for s in seeds:
-                p = dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s,
-                         duration_s=duration_s, friction_mu=math.inf if mu is None else mu)
-                if j != "linear":
-                    p["join"] = j
-                pts.append(p)
+                pts.append(dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s, join=j,
+                                duration_s=duration_s,
+                                friction_mu=math.inf if mu is None else mu))
     return pts
 
 
