@@ -93,3 +93,27 @@ def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
         TuneSettings(seeds=(5000,)).check()
     state_file = json.loads((tmp_path / "tune_state.json").read_text())
     assert state_file["settings"]["seeds"] == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["scenario", "3", "--controller", "tuned", "--duration", "1"], "scenarios 4 and 5"),
+    (["scenario", "5", "--tuned-file", "x.json", "--duration", "1"], "--controller tuned"),
+    (["scenario", "5", "--controller", "tuned", "--tuned-file", "absent.json"],
+     "--tuned-file"),
+    (["falls", "--join", "bumpy"], "--join"),
+    (["tune", "--seeds", "5000..5003"], "training seeds"),
+    (["tune", "--ablation", "absent.json"], "--ablation"),
+    (["tune", "--ablation", "PKG", "--seeds", "0..3"], "evaluation seeds"),
+])
+def test_bad_input_is_one_line_naming_the_field_before_any_work(argv, needle, capsys,
+                                                                 tmp_path, monkeypatch):
+    from monopod.cli import main
+    from monopod.control.tuned import packaged_tuned_path
+
+    monkeypatch.chdir(tmp_path)
+    argv = [str(packaged_tuned_path()) if a == "PKG" else a for a in argv]
+    assert main(argv + (["--out", str(tmp_path / "o")] if argv[0] != "scenario" else
+                        ["--out", str(tmp_path / "o"), "--no-plot"])) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "o" / "runs").exists()

@@ -61,13 +61,18 @@ def cmd_tune(a) -> int:
         levers, _ = load_tuned(a.ablation, option="--ablation")
         sm = {(sc, j): v for sc, j, v in sigma}
         t0 = time.perf_counter()
+        mu = None if a.friction == float("inf") else a.friction
         res = ablation(a.out, levers, seeds=seeds, joins=a.join, sigma=sm,
                        duration_s=a.duration, flat_duration_s=a.flat_duration,
-                       workers=a.workers, progress=a.progress)
+                       workers=a.workers, progress=a.progress, mu=mu,
+                       noise_seeds=a.noise_seeds or (), ends_only=a.ends_only)
         wall = time.perf_counter() - t0
         text = (f"Measured {datetime.now(UTC).strftime('%Y-%m-%d')} by `{cmd}` (evaluation "
                 f"seeds {seeds[0]}..{seeds[-1]}, {a.duration:g} s rough, "
-                f"{a.flat_duration:g} s flat, mu = 1; wall {wall:.0f} s on {a.workers} "
+                f"{a.flat_duration:g} s flat, rough at mu = "
+                f"{'inf (pinned foot)' if mu is None else f'{mu:g}'}"
+                + (f", sensor-noise seeds {a.noise_seeds[0]}..{a.noise_seeds[-1]}"
+                   if a.noise_seeds else "") + f"; wall {wall:.0f} s on {a.workers} "
                 "worker(s)). Cells: seeds of "
                 f"{len(seeds)} hopping the whole run; flat: energy per stride over the "
                 "second half against the tracked gait's optimum.\n\n"
@@ -81,8 +86,13 @@ def cmd_tune(a) -> int:
                      seeds=tuple(a.seeds or range(0, 20)), duration_s=a.duration,
                      flat_duration_s=a.flat_duration, joins=tuple(a.join),
                      sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers)
+    start = None
+    if a.start is not None:
+        from ..control.tuned import load_tuned
+
+        start, _ = load_tuned(a.start, option="--start")
     t0 = time.perf_counter()
-    state = tune(a.out, s, progress=a.progress)
+    state = tune(a.out, s, start=start, progress=a.progress)
     print(f"monopod tune: {len(state['generations'])} generations, training seeds "
           f"{s.seeds[0]}..{s.seeds[-1]}; wall {time.perf_counter() - t0:.0f} s this session, "
           f"{state['wall_s']:.0f} s in all")
@@ -126,8 +136,23 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=1.0, help="weight of the flat-ground energy excess in the cost")
     sp.add_argument("--workers", type=int_type("--workers", 1, 256), default=1,
                     help="dask worker processes (default 1)")
+    sp.add_argument("--start", default=None, metavar="TUNED_FILE",
+                    help="start each search at this tuned file's levers (default: the "
+                    "paper's behaviour)")
     sp.add_argument("--ablation", default=None, metavar="TUNED_FILE",
                     help="measure the ablation of this tuned file instead of tuning")
+    sp.add_argument("--friction", type=range_type("--friction", 0.0, float("inf"),
+                                                  lo_open=True), default=1.0, metavar="MU",
+                    help="--ablation: the rough runs' Coulomb friction (default 1; inf: the "
+                    "pinned foot)")
+    sp.add_argument("--noise-seeds", type=_list(int_type("--noise-seeds", 0, 2**53 - 1),
+                                                "--noise-seeds"), default=None,
+                    help="--ablation: also scenario 5 on flat ground under sensor noise "
+                    "(0.1 cm on x, y, l; 0.5 deg on phi, alpha) with these noise seeds "
+                    "(evaluation: >= 5000)")
+    sp.add_argument("--ends-only", action="store_true",
+                    help="--ablation: only the paper's law, the tuned one and the tuned one "
+                    "with its estimator")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     sp.set_defaults(func=cmd_tune)
     return sp

@@ -58,11 +58,17 @@ from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
 from ..simulator.controller import FORCE_MODES, CompiledController
+from . import feedback as _fb
+from . import feedforward as _ff
+from . import modifier as _mod
 from . import paper as _paper
+from . import regulator as _reg
+from . import trajectory as _trj
 from .layout import Layout
 from .paper import PaperConfig, paper_controller, paper_step
 
-_jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__)
+_jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__,
+                *(m.__file__ for m in (_fb, _ff, _mod, _reg, _trj)))
 
 CONTROLLERS = ("paper", "tuned")
 TUNED_FORMAT = "monopod-tuned"

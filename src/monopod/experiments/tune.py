@@ -232,24 +232,27 @@ def _write_json(path: Path, data: Any) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
-def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool | None = None,
-         echo=None) -> dict[str, Any]:
+def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | None = None,
+         progress: bool | None = None, echo=None) -> dict[str, Any]:
     """Run (or resume) the CMA-ES tuning into OUT: one search per scenario (4 and 5: their
     gaits differ threefold in speed, so each has its own levers), both evaluated in the
     same batches. Returns the state (each scenario's best candidate, its score, every
-    generation's scores) and writes OUT/tuned.json after every generation."""
+    generation's scores) and writes OUT/tuned.json after every generation.
+
+    start: {scenario: TunedConfig} where each search starts (e.g. an earlier tuning's file;
+    its levers outside `SPACE` are kept); default the paper's behaviour."""
     import cma
 
     from ..control.tuned import TUNED_SCENARIOS, TunedConfig, save_tuned
 
     say = echo or (lambda s: print(s, file=sys.stderr))
     settings.check()
-    base = base or TunedConfig()
+    bases = {str(sc): (start or {}).get(sc, TunedConfig()) for sc in TUNED_SCENARIOS}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     state_path, cma_path = out / "tune_state.json", out / "cma.pkl"
     settings_doc = json.loads(json.dumps(asdict(settings)))
-    base_doc = asdict(base)
+    base_doc = {sc: asdict(b) for sc, b in bases.items()}
     scs = [str(sc) for sc in TUNED_SCENARIOS]
     state: dict[str, Any]
     if state_path.is_file():
@@ -268,8 +271,7 @@ def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool |
             say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
                 f"{settings.generations} in {out}")
     else:
-        x0 = x_from_levers(base)
-        es = {sc: cma.CMAEvolutionStrategy(x0, settings.sigma0, {
+        es = {sc: cma.CMAEvolutionStrategy(x_from_levers(bases[sc]), settings.sigma0, {
             "bounds": [0.0, 1.0], "popsize": settings.popsize,
             "seed": settings.cma_seed + int(sc), "verbose": -9}) for sc in scs}
         state = {"format": "monopod-tune-state", "version": 1, "settings": settings_doc,
@@ -296,7 +298,7 @@ def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool |
             points = []
             for sc in scs:
                 for x in pend[sc]:
-                    lp = lever_point(levers_from_x(x, base))
+                    lp = lever_point(levers_from_x(x, bases[sc]))
                     points += rough_points(lp, seeds=settings.seeds, joins=settings.joins,
                                            sigma=sm, duration_s=settings.duration_s,
                                            scenarios=(int(sc),))
@@ -314,7 +316,7 @@ def tune(out: str | Path, settings: TuneSettings, *, base=None, progress: bool |
                     ex = energy_excess(rr[-1])
                     pen = settings.energy_weight * (max(0.0, ex) if math.isfinite(ex) else 1.0)
                     scores.append(-surv + pen)
-                    details.append({"x": x, "levers": asdict(levers_from_x(x, base)),
+                    details.append({"x": x, "levers": asdict(levers_from_x(x, bases[sc])),
                                     "cost": -surv + pen, "survived_fraction": surv,
                                     "survived_runs": sum(r["status"] == "ok" for r in rr[:-1]),
                                     "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
@@ -364,16 +366,36 @@ def ablation_sets(tuned: dict[int, Any]) -> list[tuple[str, dict[int, Any] | Non
         if any(v != TunedConfig() for v in alone.values()):
             out.append((f"{name} alone", alone))
     out.append(("tuned (all levers)", dict(tuned)))
+    if not any(v.estimator for v in tuned.values()):  # the observer, for noisy sensors
+        out.insert(-1, ("estimator alone", {sc: TunedConfig(
+            estimator=True, est_alpha=v.est_alpha, est_beta=v.est_beta)
+            for sc, v in tuned.items()}))
+        out.append(("tuned + estimator", {sc: v.replace(estimator=True)
+                                          for sc, v in tuned.items()}))
     return out
+
+
+NOISE_POS_CM, NOISE_ANGLE_DEG = 0.1, 0.5  # issue 17's sensor-noise target
 
 
 def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
              joins: Sequence[str], sigma: dict[tuple[int, str], float],
              duration_s: float = 150.0, flat_duration_s: float = 150.0, workers: int = 1,
-             progress: bool | None = None) -> list[dict[str, Any]]:
-    """One row per lever set: survivals per (scenario, join) and the flat-ground energy."""
+             progress: bool | None = None, mu: float | None = 1.0,
+             noise_seeds: Sequence[int] = (), ends_only: bool = False
+             ) -> list[dict[str, Any]]:
+    """One row per lever set: survivals per (scenario, join) at friction `mu` (None: the
+    pinned foot), the flat-ground energy and, with `noise_seeds`, the share of flat-ground
+    runs of scenario 5 that survive the sensor noise of the issue's target (0.1 cm on x, y,
+    l and 0.5 deg on phi, alpha; the rates are the estimator's where it is on, else exact).
+    ends_only: the paper's law, the tuned one and the tuned one with the estimator only."""
     seeds = check_seeds(seeds, train=False)
+    if noise_seeds:
+        noise_seeds = check_seeds(noise_seeds, train=False, option="noise_seeds")
     sets = ablation_sets(tuned)
+    if ends_only:
+        sets = [x for x in sets if x[0] in ("paper (no lever)", "tuned (all levers)",
+                                            "tuned + estimator")]
     ev = Evaluator(Path(out) / "runs", workers=workers, progress=progress, desc="ablation")
     res = []
     try:
@@ -383,7 +405,11 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
             for sc in (4, 5):
                 base = {} if levs is None else lever_point(levs[sc])
                 pts += rough_points(base, seeds=seeds, joins=joins, sigma=sigma,
-                                    duration_s=duration_s, scenarios=(sc,))
+                                    duration_s=duration_s, scenarios=(sc,), mu=mu)
+            base5 = {} if levs is None else lever_point(levs[5])
+            for ns in noise_seeds:
+                pts.append(dict(flat_point(base5, flat_duration_s, 5), noise_seed=ns,
+                                noise_pos_cm=NOISE_POS_CM, noise_angle_deg=NOISE_ANGLE_DEG))
             for sc in (5, 4):
                 base = {} if levs is None else lever_point(levs[sc])
                 pts.append(flat_point(base, flat_duration_s, sc))
@@ -399,7 +425,10 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
                     k += len(seeds)
                     cells[f"{sc}/{j}"] = sum(r["status"] == "ok" for r in rr)
             f5, f4 = rows[-2], rows[-1]
-            res.append({"name": name,
+            noisy = rows[k:k + len(noise_seeds)]
+            res.append({"name": name, "noise_ok": sum(r["status"] == "ok" for r in noisy),
+                        "n_noise": len(noise_seeds),
+                        "rough_wall_s": [r.get("wall_s") for r in rows[:k]],
                         "levers": None if levs is None else {
                             str(sc): asdict(v) for sc, v in levs.items()},
                         "rough_ok": cells, "n_seeds": len(seeds),
@@ -417,10 +446,12 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
 def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
                    sigma: dict[tuple[int, str], float]) -> str:
     cols = [(sc, j) for sc in (4, 5) for j in joins]
+    noise = bool(res and res[0].get("n_noise"))
     head = "| levers | " + " | ".join(
         f"scen. {sc}, {j}, sigma {sigma[(sc, j)]:g} cm" for sc, j in cols) + (
-        " | scen. 5 flat, 14.5 cm/s | scen. 4 flat, 3.2 cm/s |")
-    lines = [head, "|---" * (len(cols) + 3) + "|"]
+        " | scen. 5 flat, 14.5 cm/s | scen. 4 flat, 3.2 cm/s |") + (
+        " scen. 5 flat, sensor noise 0.1 cm / 0.5 deg |" if noise else "")
+    lines = [head, "|---" * (len(cols) + 3 + noise) + "|"]
 
     def en(e, x, st):
         if st != "ok" or e is None:
@@ -432,5 +463,6 @@ def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
         lines.append(f"| {r['name']} | " + " | ".join(
             f"{r['rough_ok'][f'{sc}/{j}']} of {n}" for sc, j in cols) + " | "
             + en(r["flat5_energy_J"], r["flat5_vs_gait"], r["flat5_status"]) + " | "
-            + en(r["flat4_energy_J"], r["flat4_vs_gait"], r["flat4_status"]) + " |")
+            + en(r["flat4_energy_J"], r["flat4_vs_gait"], r["flat4_status"]) + " |"
+            + (f" {r['noise_ok']} of {r['n_noise']} |" if noise else ""))
     return "\n".join(lines) + "\n"
