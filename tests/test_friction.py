@@ -119,3 +119,21 @@ def test_above_the_demand_the_foot_holds(pinned):
         assert np.array_equal(held.log, pin.log[early])
         # the demand comes within 2/3 of mu: half of mu would not hold
         assert np.nanmax(held.friction_ratio) > 0.5 * mu
+
+
+@pytest.mark.parametrize("deg", [30.0, 50.0])
+def test_landings_outside_the_cone_are_the_faces_steeper_than_atan_mu(deg):
+    """The summary's share of touch-downs outside the friction cone: a foot dropped onto a
+    plane of `deg` lands outside the cone of mu = 1 (45 deg) exactly when the plane is
+    steeper, never for mu = 1.5 (56 deg), and never for the pinned foot."""
+    s0 = State(q=(0.0, 1.15, 0.0, 0.0, 1.0), qd=(0.0, 0, 0, 0, 0))
+    shares = {}
+    for mu in (1.0, 1.5, math.inf):
+        r = simulate(P, terrain.Slope(deg), None, duration=0.8, initial_state=s0,
+                     friction=mu)
+        slopes = r.landing_slopes_deg()
+        assert slopes.size >= 1
+        np.testing.assert_allclose(slopes, deg, atol=1e-9)  # the plane's own face
+        shares[mu] = r.summary()["landings_outside_cone_pct"]
+    assert shares[1.0] == (100.0 if deg > 45.0 else 0.0)
+    assert shares[1.5] == 0.0 and shares[math.inf] == 0.0

@@ -18,7 +18,9 @@ from monopod.experiments.reproduce import PAPER, Settings, reproduce
 SMALL = Settings(quick=True, duration_s=3.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=2.0,
                  slope_tol_deg=15.0, noise_tol=0.5, mismatch_tol=0.25, saturation_tol=0.25,
                  delay_max_ticks=16, mus=(1.0,), track_speeds=(14.5,), fig5_slopes=(0.0, 5.0),
-                 fig5_speeds=(14.5,), fig5_mus=(1.0,), scenarios=(1, 5))
+                 fig5_speeds=(14.5,), fig5_mus=(1.0,), scenarios=(1, 5),
+                 grid_scenarios=(5,), grid_mus=(1.0, math.inf), grid_seeds=2,
+                 grid_min_fraction=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -157,3 +159,29 @@ def test_a_second_call_resumes_without_running_again(study):
     assert s2["runs_this_session"] == 0
     assert sorted(r["run_id"] for r in after) == sorted(r["run_id"] for r in before)
     assert json.loads((out / "table1.json").read_text())["rows"][0]["cells"]
+
+
+def test_rough_grid_cells_are_the_runs(study):
+    """rough_grid.json: one cell per controller, join and friction, each sigma the
+    bisection's over evaluation seeds (5000 and up) with that controller and join, and the
+    share of landings outside the cone the mean of those runs'."""
+    out, _ = study
+    grid = json.loads((out / "rough_grid.json").read_text())
+    keys = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]) for c in grid}
+    assert keys == {(5, ctl, j, mu) for ctl in ("paper", "tuned") for j in ("linear", "steps")
+                    for mu in (1.0, "inf")}
+    rows = pq.read_table(out / "runs.parquet").to_pylist()
+    for c in grid:
+        mu = math.inf if c["friction_mu"] == "inf" else c["friction_mu"]
+        assert c["seeds"] == [5000, 5001]
+        if not c["sigma_cm"]:
+            continue
+        at = [r for r in rows if r["scenario"] == 5 and r["sigma_cm"] == c["sigma_cm"]
+              and r["seed"] >= 5000
+              and r["friction_mu"] == mu and (r.get("join") or "linear") == c["join"]
+              and (r.get("controller") or "paper") == c["controller"]]
+        assert sorted(r["seed"] for r in at) == [5000, 5001]
+        assert c["at"]["runs"] == 2
+        assert c["at"]["survived"] == sum(r["status"] == "ok" for r in at)
+        pct = [r["landings_outside_cone_pct"] for r in at]
+        assert c["at"]["landings_outside_cone_pct"] == pytest.approx(float(np.mean(pct)))

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -50,6 +51,11 @@ from .store import RUNS, Store, jsonable, write_json
 
 SCENARIOS = (1, 2, 3, 4, 5)
 MUS = (1.0, 3.0)
+GRID_SCENARIOS = (4, 5)  # the rough-ground grid (Table I's rough rows, issue 17)
+GRID_CONTROLLERS = ("paper", "tuned")
+GRID_JOINS = ("linear", "steps")
+GRID_MUS = (0.6, 1.0, 3.0, math.inf)  # inf: the pinned foot, the paper's contact
+GRID_SEED0 = 5000  # evaluation seeds: the tuning draws from 0-199 (control.tuned)
 SIGMA_MAX_CM = 8.0
 NOISE_MAX = 2.0  # sensor noise scale s: cm and deg on positions, 10 s per s on rates
 SLOPE_MAX_DEG = 60.0
@@ -92,6 +98,17 @@ SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
 }
 
 
+def _short_failure(row: dict[str, Any]) -> str:
+    """A run's end in a table cell's words: the fall's cause, "error", or "too slow" for a
+    run that hopped the whole time below the survival speed."""
+    if row["status"] == "error":
+        return "error"
+    if row["status"] == "ok":
+        return "too slow"
+    why = row["failure_reason"]
+    return next((v for k, v in SHORT_FAILURES.items() if why.startswith(k)), why)
+
+
 @dataclass(frozen=True)
 class Settings:
     """What a reproduction runs (full by default; `quick()` for the smoke version)."""
@@ -114,10 +131,22 @@ class Settings:
     fig5_mus: tuple[float, ...] = MUS
     scenarios: tuple[int, ...] = SCENARIOS
     robustness: bool = True
+    # Table I's rough rows in full: each controller on each join at each friction, on
+    # evaluation seeds the tuning never saw, at least grid_min_fraction of them surviving
+    table1: bool = True  # Table I, Figs. 3-5 and the robustness thresholds
+    rough_grid: bool = True
+    grid_scenarios: tuple[int, ...] = GRID_SCENARIOS
+    grid_controllers: tuple[str, ...] = GRID_CONTROLLERS
+    grid_joins: tuple[str, ...] = GRID_JOINS
+    grid_mus: tuple[float, ...] = GRID_MUS
+    grid_seeds: int = 20
+    grid_seed0: int = GRID_SEED0
+    grid_min_fraction: float = 0.9
 
     @classmethod
     def quick_settings(cls) -> Settings:
         return cls(quick=True, duration_s=15.0, n_seeds=2, min_fraction=0.5, sigma_tol_cm=0.5,
+                   grid_mus=(1.0,), grid_seeds=2, grid_min_fraction=0.5,
                    slope_tol_deg=4.0, noise_tol=0.1, mismatch_tol=0.05, saturation_tol=0.05,
                    delay_max_ticks=40, track_speeds=(9.0, 20.0), fig5_slopes=(-5.0, 0.0, 5.0),
                    fig5_speeds=(9.0, 14.5, 20.0), fig5_mus=(1.0,))
@@ -127,8 +156,9 @@ class Settings:
         return (f"the run hops {self.duration_s:g} s without a fall, on average at "
                 f"{100 * self.min_progress:g} % of its desired speed or faster")
 
-    def rule(self, seeds: int) -> Rule:
-        return Rule(self.min_fraction if seeds > 1 else 1.0, seeds, self.survive)
+    def rule(self, seeds: int, fraction: float | None = None) -> Rule:
+        f = self.min_fraction if fraction is None else fraction
+        return Rule(f if seeds > 1 else 1.0, seeds, self.survive)
 
 
 # -- what a search evaluates ----------------------------------------------------------------
@@ -143,6 +173,7 @@ class Search:
     n_seeds: int
     waiting: dict[float, dict[str, bool | None]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    rows: dict[float, list[dict[str, Any]]] = field(default_factory=dict)  # per value tried
 
     def values(self) -> list[float]:
         return self.bisection.pending()
@@ -241,6 +272,7 @@ class Driver:
         def answer(x: float, i: int, n: int, row: dict[str, Any]) -> None:
             w = s.waiting[x]
             w[i] = survived(row, self.min_progress)
+            s.rows.setdefault(x, []).append(row)
             if row["status"] == "error":
                 s.notes.append(f"{s.name} at {x:g}: run {row['run_id']} raised "
                                f"({row['error'].splitlines()[0]}); counted as a fall")
@@ -336,10 +368,17 @@ class Reproduction:
         self.rough: dict[tuple[int, float], Search] = {}
         self.slope: dict[tuple[int, float, str], Search] = {}
         self.robust: dict[str, Search] = {}
+        self.grid: dict[tuple[int, str, str, float], Search] = {}
         self.fig5: list[dict[str, Any]] = []
 
     # -- planning ---------------------------------------------------------------------------
     def plan(self) -> None:
+        if self.s.table1:
+            self._plan_table1()
+        if self.s.rough_grid:
+            self._plan_rough_grid()
+
+    def _plan_table1(self) -> None:
         s = self.s
         n = s.n_seeds
         for mu in s.mus:
@@ -377,6 +416,29 @@ class Reproduction:
                                      "friction_mu": mu, "row": r}))
         if s.robustness:
             self._plan_robustness()
+
+    def _plan_rough_grid(self) -> None:
+        s = self.s
+        n = s.grid_seeds
+        for sc in s.grid_scenarios:
+            for ctl in s.grid_controllers:
+                for join in s.grid_joins:
+                    for mu in s.grid_mus:
+                        extra = {} if ctl == "paper" else {"controller": ctl}
+
+                        def pts(x, sc=sc, mu=mu, join=join, extra=extra):
+                            if x == 0.0:
+                                return [_base(sc, mu, s, **extra)]
+                            return [_base(sc, mu, s, sigma_cm=x, join=join,
+                                          seed=s.grid_seed0 + k, **extra) for k in range(n)]
+
+                        name = (f"sigma_cm (scenario {sc}, {ctl}, {join} join, "
+                                f"mu {mu:g})")
+                        b = Bisection(0.0, SIGMA_MAX_CM, s.sigma_tol_cm,
+                                      s.rule(n, s.grid_min_fraction), strict=False,
+                                      open_ends=True, safe_first=True, name=name)
+                        self.grid[(sc, ctl, join, mu)] = Search(name, b, pts, n)
+                        self.d.search(self.grid[(sc, ctl, join, mu)], lambda _s: None)
 
     def _plan_robustness(self) -> None:
         s = self.s
@@ -448,9 +510,7 @@ class Reproduction:
     def _fell_text(self, row: dict[str, Any]) -> str:
         if row["status"] == "error":
             return f"error: {row['error'].splitlines()[0]}"
-        why = row["failure_reason"]
-        short = next((v for k, v in SHORT_FAILURES.items() if why.startswith(k)), why)
-        return f"falls at {row['end_time_s']:.2f} s ({short})"
+        return f"falls at {row['end_time_s']:.2f} s ({_short_failure(row)})"
 
     def table1(self) -> dict[str, Any]:
         s = self.s
@@ -527,6 +587,32 @@ class Reproduction:
             parts.append(f"{v:g} -> {r['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %)")
         return {"value": good, "text": ("yes: " if good else "no: ") + ", ".join(parts)
                 + " cm/s"}
+
+    def rough_grid(self) -> list[dict[str, Any]]:
+        """One cell per (scenario, controller, join, mu): the largest sigma survived and the
+        ground's statistics there and where the bisection's bracket failed (the share of
+        landings on faces steeper than the friction cone, the falls by cause)."""
+        out = []
+        for (sc, ctl, join, mu), srch in self.grid.items():
+            r = srch.bisection.result()
+
+            def stats(x, srch=srch):
+                rows = srch.rows.get(x, []) if x is not None else []
+                pct = [v for v in (rw.get("landings_outside_cone_pct") for rw in rows)
+                       if v is not None and math.isfinite(v)]
+                falls = Counter(_short_failure(rw) for rw in rows if rw["status"] != "ok")
+                return {"runs": len(rows),
+                        "survived": sum(survived(rw, self.s.min_progress) for rw in rows),
+                        "landings_outside_cone_pct": float(np.mean(pct)) if pct else None,
+                        "falls": dict(falls)}
+
+            out.append({"scenario": sc, "controller": ctl, "join": join, "friction_mu": mu,
+                        "sigma_cm": r.value, "failing_sigma_cm": r.failing,
+                        "censored": r.censored, "at": stats(r.value),
+                        "at_failing": stats(r.failing), "quick": self.s.quick,
+                        "seeds": [self.s.grid_seed0, self.s.grid_seed0 + self.s.grid_seeds
+                                  - 1]})
+        return out
 
     def robustness(self) -> list[dict[str, Any]]:
         out = []
@@ -653,6 +739,49 @@ def format_table(t1: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def format_rough_grid(grid: list[dict[str, Any]]) -> str:
+    """Table I's rough rows as Markdown: per scenario, controller and join, the largest
+    sigma survived at each friction and the share of landings outside the friction cone
+    there (and where the bracket failed)."""
+    mus = sorted({c["friction_mu"] for c in grid})
+    head = " | ".join("pinned" if not math.isfinite(m) else f"mu = {m:g}" for m in mus)
+    lines = [f"| scenario | controller | join | {head} |",
+             "|---|---|---|" + "---|" * len(mus)]
+    by = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]): c for c in grid}
+    for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
+                                       for c in grid):
+        cells = []
+        for m in mus:
+            c = by.get((sc, ctl, join, m))
+            if c is None:
+                cells.append("-")
+                continue
+            cells.append(grid_cell_text(c))
+        lines.append(f"| {sc} | {ctl} | {join} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def grid_cell_text(c: dict[str, Any]) -> str:
+    """One cell of the rough grid in words (the terminal's table and the report's)."""
+    if c["censored"] == "safe end fails":
+        return "none: falls on smooth ground"
+    if c["censored"] == "unsafe end survives":
+        text = f">= {c['sigma_cm']:g} cm (the whole range)"
+    else:
+        text = f"{c['sigma_cm']:.2f} cm"
+    pct = c["at"]["landings_outside_cone_pct"]
+    if pct is not None and c["sigma_cm"]:
+        text += f" ({pct:.0f} % of landings outside the cone)"
+    f = c["at_failing"]
+    if c["failing_sigma_cm"] is not None and f["runs"]:
+        falls = ", ".join(f"{k} {v}" for k, v in sorted(f["falls"].items()))
+        out = ("" if f["landings_outside_cone_pct"] is None
+               else f"{f['landings_outside_cone_pct']:.0f} % outside, ")
+        text += (f"; at {c['failing_sigma_cm']:.2f} cm {out}{f['survived']}/{f['runs']} "
+                 f"survive" + (f" ({falls})" if falls else ""))
+    return text
+
+
 def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = None,
               scheduler: str | None = None, settings: Settings | None = None,
               command: str = "", progress: bool | None = None,
@@ -673,13 +802,18 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
     drv = Driver(farm, say)
     drv.min_progress = s.min_progress
     try:
-        say(f"monopod reproduce{' --quick' if s.quick else ''}: runs of {s.duration_s:g} s, "
-            f"{s.n_seeds} seeds, friction mu = {', '.join(f'{m:g}' for m in s.mus)}"
+        parts = [p for p, on in (("Table I", s.table1), ("the rough grid", s.rough_grid))
+                 if on]
+        say(f"monopod reproduce{' --quick' if s.quick else ''}: {' and '.join(parts)}, runs "
+            f"of {s.duration_s:g} s, {s.n_seeds} seeds (rough grid: {s.grid_seeds} "
+            f"evaluation seeds from {s.grid_seed0}), friction mu = "
+            f"{', '.join(f'{m:g}' for m in sorted(set(s.mus) | set(s.grid_mus)))}"
             + (f"; {len(drv.done_ids)} runs already recorded in {out}" if drv.done_ids
                else ""))
         drv.bar = _bar(0, 0, progress)
         rep = Reproduction(s, drv)
-        rep.plan_figures(out)
+        if s.table1:
+            rep.plan_figures(out)
         rep.plan()
         drv.run()
     except KeyboardInterrupt:
@@ -690,32 +824,39 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
         if drv.bar is not None:
             drv.bar.close()
         farm.close()
-    write_figures(out, drv.payloads)
-    t1 = rep.table1()
-    write_json(out / "table1.json", t1)
-    write_json(out / "robustness.json", rep.robustness())
-    import pyarrow.parquet as pq
+    t1 = None
+    if s.table1:
+        import pyarrow.parquet as pq
 
-    from ..io import atomic_write
+        from ..io import atomic_write
 
-    f5 = rep.fig5_table()
-    atomic_write(out / "fig5.parquet", lambda tmp: pq.write_table(f5, tmp))
+        write_figures(out, drv.payloads)
+        t1 = rep.table1()
+        write_json(out / "table1.json", t1)
+        write_json(out / "robustness.json", rep.robustness())
+        f5 = rep.fig5_table()
+        atomic_write(out / "fig5.parquet", lambda tmp: pq.write_table(f5, tmp))
+    grid = rep.rough_grid()
+    if s.rough_grid:
+        write_json(out / "rough_grid.json", grid)
     wall = time.perf_counter() - t0
     store.close_session(manifest, wall, len(store.done_ids()))
     store.merge(order=drv.order, only=True)  # the runs of this study
-    notes = drv.notes + [n for srch in list(rep.rough.values()) + list(rep.slope.values())
-             for n in srch.notes] + [v for srch in list(rep.rough.values()) + list(
-                 rep.slope.values()) + list(rep.robust.values())
-                 for v in srch.bisection.violations]
+    searches = (list(rep.rough.values()) + list(rep.slope.values())
+                + list(rep.robust.values()) + list(rep.grid.values()))
+    notes = drv.notes + [n for srch in searches for n in srch.notes] + [
+        v for srch in searches for v in srch.bisection.violations]
     study = write_study(
         out, kind="reproduce", title="Reproduction of Table I and Figs. 3-5"
         + (" (QUICK smoke version)" if s.quick else ""), command=command, grid={},
         fixed={}, manifest=manifest, quick=s.quick, rules=rep.rules(),
         extra={"settings": asdict(s), "runs_this_session": drv.n_runs, "notes": notes,
                "searches": {srch.name: srch.bisection.result().to_dict()
-                            for srch in list(rep.rough.values()) + list(rep.slope.values())
-                            + list(rep.robust.values())}})
-    say(format_table(t1))
+                            for srch in searches}})
+    if t1 is not None:
+        say(format_table(t1))
+    if grid:
+        say(format_rough_grid(grid))
     say(f"monopod reproduce: {study['n_runs']} runs ({drv.n_runs} this session) in "
         f"{out / RUNS}; wall {study['wall_s']:.1f} s")
     if report:

@@ -33,8 +33,9 @@ SUMMARY_COLUMNS = (
     "status", "failure_reason", "error", "end_time_s", "duration_s", "strides",
     "steady_speed_cm_s", "speed_std_cm_s", "desired_speed_cm_s", "average_speed_cm_s",
     "distance_cm", "energy_per_stride_J", "steady_energy_per_stride_J",
-    "gait_energy_per_stride_J", "cot", "max_friction_ratio", "peak_tau_hip_Nm",
-    "peak_force_leg_N", "slip_distance_cm", "terrain", "wall_s", "worker", "peak_rss_mb",
+    "gait_energy_per_stride_J", "cot", "max_friction_ratio", "landings_outside_cone_pct",
+    "peak_tau_hip_Nm", "peak_force_leg_N", "slip_distance_cm", "terrain", "wall_s", "worker",
+    "peak_rss_mb",
 )
 
 
@@ -181,6 +182,7 @@ def summary_row(s: dict[str, Any]) -> dict[str, Any]:
         "gait_energy_per_stride_J": _finite(s.get("gait_energy_per_stride_J")),
         "cot": _finite(s.get("cot")),
         "max_friction_ratio": _finite(s.get("max_friction_ratio")),
+        "landings_outside_cone_pct": _finite(s.get("landings_outside_cone_pct")),
         "peak_tau_hip_Nm": _finite(s.get("peak_tau_hip_Nm")),
         "peak_force_leg_N": _finite(s.get("peak_force_leg_N")),
         "slip_distance_cm": _finite(s.get("slip_distance_cm")),

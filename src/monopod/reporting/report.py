@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import check_range
+from ..experiments.runner import SUMMARY_COLUMNS
 from ..io import atomic_write, check_output_dir
 from .study import TABLE1_KEYS, Study, load_study
 
@@ -54,10 +55,11 @@ RUN_METRICS = (  # (column, what it is, unit) of runs.parquet summarized in the 
     ("steady_energy_per_stride_J", "energy per stride, second half", "J"),
     ("cot", "cost of transport", "-"),
     ("max_friction_ratio", "largest friction ratio (against the cone that applies)", "-"),
+    ("landings_outside_cone_pct", "touch-downs on faces steeper than the friction cone", "%"),
     ("wall_s", "wall time of the run", "s"),
 )
-RUN_FIXED = ("run_id", "status", "failure_reason", "error", "duration_s", "worker") + tuple(
-    m[0] for m in RUN_METRICS)
+# every result column of a run (not a swept parameter): never grouped by
+RUN_FIXED = ("run_id",) + SUMMARY_COLUMNS + tuple(m[0] for m in RUN_METRICS)
 
 e = html.escape
 
@@ -336,6 +338,30 @@ def _robustness(study: Study) -> str:
                   id_="robustness")
 
 
+def _rough_grid(study: Study) -> str:
+    from ..experiments.reproduce import grid_cell_text
+
+    mus = sorted({c["friction_mu"] for c in study.rough_grid})
+    by = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]): c
+          for c in study.rough_grid}
+    rows = []
+    for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
+                                       for c in study.rough_grid):
+        rows.append([str(sc), ctl, join] + [
+            grid_cell_text(by[(sc, ctl, join, m)]) if (sc, ctl, join, m) in by else "-"
+            for m in mus])
+    head = ["scenario", "controller", "join"] + [
+        "pinned foot" if not math.isfinite(m) else f"mu = {_fmt(m)}" for m in mus]
+    c0 = study.rough_grid[0]
+    seeds = c0.get("seeds") or []
+    note = ("<p>The largest sigma (heights N(0, sigma&sup2;) every 2.9 cm) that the rule's "
+            "share of the evaluation seeds " + (f"{seeds[0]}-{seeds[-1]} " if seeds else "")
+            + "survive (never used by the tuning), with the share of landings on faces "
+            "steeper than the friction cone there, and where the bisection's bracket failed "
+            "the survivors and the falls by cause.</p>")
+    return note + _table(head, rows, cls="compact", id_="rough-grid")
+
+
 # -- the browser animation ------------------------------------------------------------------
 def animation_frames(result, *, seconds: float = 30.0, fps: float = ANIM_FPS) -> dict:
     """Frame data of the browser animation (cm, s): per frame the hopper's drawing from
@@ -548,6 +574,8 @@ def render_html(study: Study, figs: dict[str, Path], anim: dict | None, *,
         if name in figs:
             sec += [f"<h2>{e(caps[name].split(':')[0])}</h2>",
                     _figure(name, figs[name], caps[name])]
+    if study.rough_grid:
+        sec += ["<h2>Rough ground: both controllers, both joins</h2>", _rough_grid(study)]
     if study.robustness is not None:
         sec += ["<h2>Robustness</h2>", _robustness(study)]
     if anim is not None:

@@ -78,6 +78,7 @@ class Study:
     fig4: dict[str, Any] | None = None
     fig5: dict[str, np.ndarray] | None = None
     robustness: list[dict[str, Any]] | None = None
+    rough_grid: list[dict[str, Any]] | None = None
     animation: Any | None = None  # SimulationResult
     animation_summary: dict[str, Any] | None = None
     missing: list[str] = field(default_factory=list)
@@ -309,6 +310,29 @@ def _check_robustness(r) -> list[dict[str, Any]]:
     return r
 
 
+GRID_FIELDS = ("scenario", "controller", "join", "friction_mu", "sigma_cm", "censored", "at",
+               "at_failing")
+
+
+def _check_rough_grid(r) -> list[dict[str, Any]]:
+    if not isinstance(r, list):
+        raise _err("rough_grid.json", type(r).__name__, "must be a list of cells")
+    for i, c in enumerate(r):
+        w = f"rough_grid.json[{i}]"
+        if not isinstance(c, dict):
+            raise _err(w, c, "must be an object")
+        for k in GRID_FIELDS:
+            if k not in c:
+                raise _err(f"{w}.{k}", None, "is missing")
+        mu = c["friction_mu"]
+        if not (_is_num(mu) or mu == "inf"):
+            raise _err(f"{w}.friction_mu", mu, 'must be a number or "inf"')
+        c["friction_mu"] = math.inf if mu == "inf" else float(mu)
+        if c["sigma_cm"] is not None and not _is_num(c["sigma_cm"]):
+            raise _err(f"{w}.sigma_cm", c["sigma_cm"], "must be a number (or null)")
+    return r
+
+
 def load_study(study_dir: str | Path) -> Study:
     """Read and check a study directory; absent optional files are None (and listed in
     `Study.missing`). Raises ParameterError naming the file and field that is wrong."""
@@ -316,7 +340,7 @@ def load_study(study_dir: str | Path) -> Study:
     st = Study(path=d, info=read_study_info(d))
     names = {"runs": "runs.parquet", "table1": "table1.json", "fig3": "fig3.npz",
              "fig4": "fig4.npz", "fig5": "fig5.parquet", "robustness": "robustness.json",
-             "animation": "animation/result.npz"}
+             "rough_grid": "rough_grid.json", "animation": "animation/result.npz"}
     for attr, name in names.items():
         p = d / name
         if not p.exists():
@@ -338,6 +362,8 @@ def load_study(study_dir: str | Path) -> Study:
             st.fig5 = _check_fig5(_read_parquet(p, name))
         elif attr == "robustness":
             st.robustness = _check_robustness(_read_json(p, name))
+        elif attr == "rough_grid":
+            st.rough_grid = _check_rough_grid(_read_json(p, name))
         elif attr == "animation":
             from ..simulator.result import SimulationResult
 

@@ -376,8 +376,29 @@ class SimulationResult:
                 "leg": int(red["limit_violations"][1]),
             },
             "max_friction_ratio": float(red["friction_ratio_max"]),
+            "landings_outside_cone_pct": self.landings_outside_cone_pct(),
             "run": self.run_info(),
         }
+
+    def landing_slopes_deg(self) -> np.ndarray:
+        """The slope of the ground face under every touch-down [deg], from the contact normal
+        the event recorded (positive rising in +x; at a vertex, the bisector's)."""
+        td = self.ev_kind == core.K_TOUCHDOWN
+        nx, ny = self.ev_info[td, 2], self.ev_info[td, 3]
+        return np.degrees(np.arctan2(-nx, ny))
+
+    def landings_outside_cone_pct(self) -> float | None:
+        """Share of touch-downs on a face steeper than the friction cone's half-angle atan(mu)
+        [%]: there a vertical load cannot be held without sliding. 0 for the pinned foot
+        (mu = inf); None without touch-downs."""
+        slopes = self.landing_slopes_deg()
+        if slopes.size == 0:
+            return None
+        mu = self.meta.get("friction")  # a number, "inf" or None: the pinned foot
+        mu = np.inf if mu is None else float(mu)
+        if not np.isfinite(mu):
+            return 0.0
+        return float(100.0 * np.mean(np.abs(slopes) > np.degrees(np.arctan(mu))))
 
     def run_info(self) -> dict:
         """What identifies the run, in SI: package version, robot (name, physics hash, mass,
