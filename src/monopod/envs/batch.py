@@ -19,6 +19,7 @@ from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..simulator import core
 from ..simulator.controller import controller_callback
+from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec, kind_of
 from . import _kernels as _k
 
@@ -85,10 +86,10 @@ class HopperConfig:
     """
 
     sigma_cm: float = 0.0
-    spacing_cm: float = 2.9
+    spacing_cm: float = TERRAIN_OPTIONS["spacing_cm"].default
     slope_deg: float = 0.0
     seed: int | None = None
-    join: str = "linear"
+    join: str = TERRAIN_OPTIONS["join"].default
     riser_mm: float | None = None
     friction: float = 1.0
     speed_cm_s: float = 14.5
@@ -178,9 +179,11 @@ class HopperConfig:
         refused on smooth ground (a seed, a spacing or a join other than the defaults), and
         riser_mm, refused unless join is "steps"."""
         rough = self.sigma_cm != 0.0
+        default = {n: o.default for n, o in TERRAIN_OPTIONS.items()}
         kw = {"slope_deg": self.slope_deg or None, "sigma_cm": self.sigma_cm or None,
-              "spacing_cm": self.spacing_cm if rough or self.spacing_cm != 2.9 else None,
-              "join": self.join if rough or self.join != "linear" else None,
+              "spacing_cm": self.spacing_cm if rough or self.spacing_cm != default[
+                  "spacing_cm"] else None,
+              "join": self.join if rough or self.join != default["join"] else None,
               "riser_mm": self.riser_mm,
               "seed": (self.seed if self.seed is not None else seed) if rough else self.seed}
         return TerrainSpec(kind_of(self.slope_deg, self.sigma_cm), **kw,
