@@ -49,6 +49,20 @@ def test_a_compile_outside_any_phase_is_announced_too(capsys, monkeypatch):
     assert "monopod: compiling the numba kernels" in err and "compiled the numba kernels in" in err
 
 
+def test_a_phase_counts_the_compiles_of_its_own_thread_only(monkeypatch):
+    import threading
+
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 1e9)
+    k = _fresh_kernel()
+    with _compiling.phase("this thread's kernels") as ph:
+        th = threading.Thread(target=k, args=(np.ones(2),))
+        th.start()
+        th.join()
+        assert ph.compiles == 0  # another thread's compile
+        _fresh_kernel()(np.ones(2))
+    assert ph.compiles == 1 and ph.compile_s > 0.0
+
+
 def test_the_notice_can_be_silenced_and_still_counts(capsys, monkeypatch):
     monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
     monkeypatch.setenv("MONOPOD_COMPILE_NOTICE", "0")

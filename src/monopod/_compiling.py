@@ -52,9 +52,19 @@ class _Tracker:
         self.n = 0
         self.depth = 0  # nesting of numba:compile events (a kernel compiles its callees)
         self.t_top = 0.0  # start of the running top-level compile
-        self.phases: list[tuple[str, PhaseTimes]] = []
+        # per thread: its open phases and whether a caller announces them itself (`muted`,
+        # `cli._feedback.slow_notice`); a compile runs in the thread that called the kernel
+        self.local = threading.local()
         self.notice: _Notice | None = None
-        self.muted = 0  # a caller announces its block itself (`cli._feedback.slow_notice`)
+
+    @property
+    def phases(self) -> list[tuple[str, PhaseTimes]]:
+        """The calling thread's open phases, innermost last."""
+        try:
+            return self.local.phases
+        except AttributeError:
+            self.local.phases = []
+            return self.local.phases
 
     # numba:compile listener -------------------------------------------------------------
     def on_start(self) -> None:
@@ -63,7 +73,7 @@ class _Tracker:
             if self.depth > 1:
                 return
             self.t_top = time.perf_counter()
-            if self.notice is None and not self.muted:
+            if self.notice is None and not getattr(self.local, "muted", 0):
                 what = self.phases[-1][0] if self.phases else DEFAULT_WHAT
                 self.notice = _Notice(what, self.t_top)
 
@@ -169,13 +179,13 @@ def phase(what: str = DEFAULT_WHAT, *, announce: bool = True) -> Iterator[PhaseT
     times = PhaseTimes()
     with _TRACKER.lock:
         _TRACKER.phases.append((what, times))
-        _TRACKER.muted += not announce
+        _TRACKER.local.muted = getattr(_TRACKER.local, "muted", 0) + (not announce)
     try:
         yield times
     finally:
         with _TRACKER.lock:
             _TRACKER.phases.pop()
-            _TRACKER.muted -= not announce
+            _TRACKER.local.muted -= not announce
             notice = _TRACKER.notice if not _TRACKER.phases else None
             if notice is not None:
                 _TRACKER.notice = None
