@@ -82,8 +82,10 @@ def _print_summary(s: dict, file=None) -> None:
                              f"{s['limit_violations']['leg']} control ticks"),
         ("max friction ratio", f"{s['max_friction_ratio']:.3f}"),
         ("wall time", f"{s['wall_s']:.2f} s"
-         + (f" (after {s['compile_s']:.1f} s compiling the kernels)" if s.get("compile_s")
-            else "")),
+         # compiling apart (summary.json's compile_s; the C callback of the law takes ~0.1 s
+         # in every process, the first run's loop about a minute)
+         + (f" (after {s['compile_s']:.1f} s compiling the kernels)"
+            if s.get("compile_s", 0.0) >= 0.5 else "")),
     ]
     w = max(len(k) for k, _ in rows)
     for k, v in rows:
