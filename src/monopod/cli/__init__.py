@@ -38,6 +38,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".sweep",
     ".reproduce",
     ".report",
+    ".train",
 )
 
 

@@ -89,6 +89,10 @@ def _print_summary(s: dict, file=None) -> None:
 
 
 def cmd_scenario(a) -> int:
+    if getattr(a, "controller", None) == "learned":
+        return _cmd_learned(a)
+    if getattr(a, "policy", None) is not None:
+        raise ParameterError("--policy", a.policy, "applies to --controller learned only")
     from ..control.scenarios import make_terrain, run_scenario, scenario, scenario_floquet
     from ..reporting.scenario_plot import plot_scenario
     from ..simulator.result import atomic_write
@@ -190,5 +194,64 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on for runs over 20 s in a terminal)")
+    _add_learned(sp)
     sp.set_defaults(func=cmd_scenario)
     return sp
+
+
+# -- --controller learned (monopod.learning; docs/learning.md) -------------------------------
+def _add_learned(sp) -> None:
+    """Add `learned` to --controller (creating the option if no other choice made it)."""
+    for act in sp._actions:
+        if "--controller" in act.option_strings:
+            act.choices = [*act.choices, "learned"]
+            break
+    else:
+        sp.add_argument("--controller", choices=["paper", "learned"], default="paper",
+                        help="paper: the paper's controller (default); learned: the shipped "
+                        "learned policy (scenario 5 only; docs/learning.md)")
+    sp.add_argument("--policy", default=None, metavar="FILE",
+                    help="--controller learned: a policy file (default the shipped one)")
+
+
+def _cmd_learned(a) -> int:
+    """`monopod scenario 5 --controller learned`: the policy in the 1 kHz loop."""
+    from ..control.scenarios import make_terrain
+    from ..learning.evaluate import run_learned
+    from ..learning.policy import load_policy
+    from ..params import RobotParams
+    from ..reporting.scenario_plot import plot_scenario
+    from ..simulator.result import atomic_write
+
+    if a.n != 5:
+        raise ParameterError("N", a.n, "must be 5 with --controller learned (the policy "
+                             "acts from scenario 5's start, on its law)")
+    for opt, v, ok in (("--floquet", a.floquet, False), ("--actuation", a.actuation, None),
+                       ("--gait-family", a.gait_family, None),
+                       ("--gait-speed", a.gait_speed, None)):
+        if v != ok:
+            raise ParameterError(opt, v, "does not apply to --controller learned")
+    if a.control_rate != 1000.0:
+        raise ParameterError("--control-rate", a.control_rate, "must be 1000 Hz with "
+                             "--controller learned (the rate it was trained at)")
+    pol = load_policy(a.policy)
+    out = check_output_dir("--out", a.out, ("result.npz", "summary.json")
+                           + (() if a.no_plot else ("plot.png",)))
+    ter = make_terrain(a.terrain, slope_deg=a.slope_deg, sigma_cm=a.sigma_cm, seed=a.seed,
+                       params=RobotParams.reference())
+    progress = a.progress if a.progress is not None else (a.duration > 20 and sys.stderr.isatty())
+    run = run_learned(pol, terrain=ter, duration_s=a.duration, friction=a.friction,
+                      speed_cm_s=a.speed, progress=progress)
+    run.result.save(out / "result.npz")
+    text = json.dumps(run.summary, indent=2, default=float) + "\n"
+    atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
+    if not a.no_plot:
+        plot_scenario(run, out / "plot.png")
+    m = pol.meta
+    print(f"monopod scenario 5 --controller learned ({pol.mode} {m['algorithm'].upper()}, "
+          f"seed {m['seed']}, {m['steps']} steps) on {run.summary['terrain']}, friction mu = "
+          f"{a.friction:g}")
+    _print_summary(run.summary)
+    print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
+          + ("" if a.no_plot else f", {out / 'plot.png'}"))
+    return 0

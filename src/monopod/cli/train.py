@@ -1,0 +1,95 @@
+"""`monopod train`: train a policy on `monopod/Hopper-v0` (PPO or SAC, stable-baselines3) with
+a terrain curriculum, plain or residual on the paper's controller (docs/learning.md).
+
+Writes OUT/checkpoint.zip, OUT/state.json, OUT/log.csv, OUT/policy.npz and OUT/curve.png
+as it goes; `--resume` continues a killed or finished training in OUT. Needs the extra
+``pip install 'monopod[train]'``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._args import int_type, range_type
+
+
+def cmd_train(a) -> int:
+    from ..learning.train import TrainConfig, require_training_extra, train
+
+    command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod train"
+    cfg = TrainConfig(algorithm=a.algorithm, mode=a.mode, seed=a.seed, steps=a.steps,
+                      minutes=a.minutes, num_envs=a.num_envs, residual_scale=a.residual_scale,
+                      speed_cm_s=a.speed, friction=a.friction, max_episode_s=a.episode_s,
+                      sigma_max_cm=a.sigma_max_cm, slope_max_deg=a.slope_max_deg,
+                      n_levels=0 if a.no_curriculum else a.levels,
+                      checkpoint_every=a.checkpoint_every, out=a.out, resume=a.resume,
+                      progress=a.progress if a.progress is not None else sys.stderr.isatty(),
+                      command=command)
+    require_training_extra()
+    from ..learning.train import _check_out
+
+    _check_out(cfg)
+    print(f"monopod train: {cfg.algorithm.upper()} {cfg.mode}, seed {cfg.seed}, "
+          f"{cfg.num_envs} robots, budget "
+          + " or ".join(x for x in (f"{cfg.steps} steps" if cfg.steps else "",
+                                    f"{cfg.minutes:g} min" if cfg.minutes else "") if x)
+          + f", into {cfg.out}" + (" (resumed)" if cfg.resume else ""), flush=True)
+    res = train(cfg)
+    print(f"  {res.steps} steps in {res.wall_s:.0f} s (stopped by the {res.stopped_by} "
+          f"budget); curriculum level {res.level}: sigma {res.sigma_cm:.2f} cm, slope "
+          f"+-{res.slope_deg:.1f} deg")
+    print(f"wrote {res.policy}, {res.out / 'log.csv'}, {res.out / 'curve.png'}, "
+          f"{res.out / 'checkpoint.zip'}")
+    return 0
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `monopod train`."""
+    sp = subparsers.add_parser(
+        "train", help="train a learned controller (PPO/SAC) with a terrain curriculum",
+        description="Train a policy on monopod/Hopper-v0 (force level, 10 ms steps) with "
+        "stable-baselines3, the robots in one compiled batch, rough ground's sigma and the "
+        "slope rising as the policy survives (curriculum). residual: the action corrects "
+        "the paper's scenario-5 law running at 1 kHz; plain: the action is the torque. "
+        "Checkpoints, a CSV log, the exported policy (runs without torch) and a "
+        "learning-curve plot go into OUT; --resume continues there. Needs "
+        "pip install 'monopod[train]'.")
+    sp.add_argument("--algorithm", default="ppo", choices=["ppo", "sac"],
+                    help="stable-baselines3 algorithm (default ppo)")
+    sp.add_argument("--mode", default="residual", choices=["residual", "plain"],
+                    help="residual: correct the paper's law; plain: the torque itself "
+                    "(default residual)")
+    sp.add_argument("--seed", type=int_type("--seed", 0, 2**31 - 1), default=0)
+    sp.add_argument("--steps", type=int_type("--steps", 1000, 10**9), default=None,
+                    help="budget in environment steps over all robots (1000 to 1e9)")
+    sp.add_argument("--minutes", type=range_type("--minutes", 0, 1e4, "min", lo_open=True),
+                    default=None, help="budget in minutes of wall time (with --steps: "
+                    "whichever ends first)")
+    sp.add_argument("--num-envs", type=int_type("--num-envs", 1, 4096), default=16,
+                    help="robots stepped together (default 16)")
+    sp.add_argument("--residual-scale", type=range_type("--residual-scale", 0, 1, "",
+                                                        lo_open=True), default=0.25,
+                    help="residual: action 1 = this fraction of the robot's limits "
+                    "(default 0.25)")
+    sp.add_argument("--speed", type=range_type("--speed", 0, 25, "cm/s"), default=14.5,
+                    metavar="CM_S", help="desired speed [cm/s] (default 14.5)")
+    sp.add_argument("--friction", type=range_type("--friction", 0, float("inf"), "",
+                                                  lo_open=True), default=1.0, metavar="MU")
+    sp.add_argument("--episode-s", type=range_type("--episode-s", 0.1, 1e4, "s"), default=10.0,
+                    help="training episodes' time limit [s] (default 10)")
+    sp.add_argument("--sigma-max-cm", type=range_type("--sigma-max-cm", 0, 14.5, "cm"),
+                    default=5.0, help="curriculum's top rough sigma [cm] (default 5)")
+    sp.add_argument("--slope-max-deg", type=range_type("--slope-max-deg", 0, 45, "deg"),
+                    default=10.0, help="curriculum's top slope [deg] (default 10)")
+    sp.add_argument("--levels", type=int_type("--levels", 1, 1000), default=20,
+                    help="curriculum levels (default 20)")
+    sp.add_argument("--no-curriculum", action="store_true", help="flat ground throughout")
+    sp.add_argument("--checkpoint-every", type=int_type("--checkpoint-every", 1, 10**9),
+                    default=100_000, help="steps between checkpoints (default 100000)")
+    sp.add_argument("--out", default="runs/train", help="training folder")
+    sp.add_argument("--resume", action="store_true", help="continue the training in OUT")
+    sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                    help="progress bar (default: on in a terminal)")
+    sp.set_defaults(func=cmd_train)
+    return sp

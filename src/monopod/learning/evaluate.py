@@ -1,0 +1,128 @@
+"""The learned controller run as Table I's scenarios are, and measured beside the paper's.
+
+- `run_learned(policy, terrain=..., duration_s=...)`: the policy inside the simulator's
+  1 kHz loop (`LearnedPolicy.controller`), from scenario 5's start (the apex of the
+  ``clear4cm`` gait at the policy's speed), at `simulate`'s rtol 1e-9, summarized with the
+  keys of `run_scenario` (so `monopod scenario 5 --controller learned` prints and plots it
+  like the others);
+- `survival_sweep(...)`: over terrain seeds and sigmas, how many runs of each controller
+  ("paper": scenario 5, or a policy file) hop `duration_s` without a fall.
+
+Evaluation seeds are below `curriculum.TRAIN_SEED_MIN` (training draws its grounds at or
+above it), so no evaluation ground was seen in training.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import terrain as terrain_mod
+from ..errors import ParameterError, check_range
+from .curriculum import TRAIN_SEED_MIN
+from .policy import LearnedPolicy, load_policy, policy_gait
+
+
+def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
+                duration_s: float = 150.0, friction: float = 1.0, rtol: float = 1e-9,
+                speed_cm_s: float | None = None, progress: bool = False,
+                log_rate_hz: float | None = None):
+    """Run the learned controller (module docstring); returns a `ScenarioRun` whose
+    `controller` is the paper's law under it (its decisions: the desired trajectory)."""
+    from ..control.scenarios import (
+        ScenarioRun,
+        build_controller,
+        describe_si,
+        initial_state,
+        scenario,
+        steady_speed,
+    )
+    from ..simulator import simulate
+
+    pol = policy if isinstance(policy, LearnedPolicy) else load_policy(policy)
+    check_range("duration_s", duration_s, 0.0, 1e5, lo_open=True, unit="s")
+    ter = terrain if terrain is not None else terrain_mod.Flat()
+    gait = policy_gait(pol)
+    p = gait.robot_params
+    sf = p.units.factor("speed_cm")
+    v_cm = pol.meta["speed_cm_s"] if speed_cm_s is None else check_range(
+        "speed_cm_s", speed_cm_s, 0.0, 25.0, unit="cm/s")
+    v_des = v_cm / sf
+    duration = duration_s / p.units.time_s
+    ctl = pol.controller(ter, duration=duration + 1.0, gait=gait, desired_speed=v_des)
+    base = ctl.info.get("base") or build_controller(scenario(5), gait, duration=duration + 1.0,
+                                                     desired_speed=v_des)
+    t0 = time.perf_counter()
+    res = simulate(p, ter, ctl, duration=duration, initial_state=initial_state(gait, ter),
+                   control_rate_hz=1000.0, friction=friction, rtol=rtol, progress=progress,
+                   log_rate_hz=log_rate_hz)
+    wall = time.perf_counter() - t0
+    s = res.summary()
+    v_st, v_sd, n_st = steady_speed(res)
+    s.update({
+        "scenario": 5, "scenario_feature": f"learned policy ({pol.mode})",
+        "gait": {"family": gait.info.get("family"), "speed_cm_s": gait.speed_cm_s,
+                 "period_s": gait.period * p.units.time_s,
+                 "why": "the gait the policy's environment starts from"},
+        "gait_energy_per_stride_J": gait.work_positive_J,
+        "desired_speed_cm_s": v_cm, "steady_speed_cm_s": v_st * sf,
+        "speed_std_cm_s": v_sd * sf, "steady_strides": n_st,
+        "terrain": describe_si(ter, p), "friction_mu": friction, "control_rate_hz": 1000.0,
+        "wall_s": wall,
+        "controller": {"actuation": "force", "policy": {k: pol.meta.get(k) for k in (
+            "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
+            "policy_file": pol.path},
+    })
+    if s["energy_per_stride_J"] is not None and s["strides"]:
+        st = res.strides()
+        sel = st["t_start"] >= 0.5 * res.end_time
+        if np.any(sel):
+            e = float(np.mean(st["positive_work"][sel]) * p.units.energy_J)
+            s["steady_energy_per_stride_J"] = e
+            s["steady_energy_vs_gait"] = e / gait.work_positive_J - 1.0
+    return ScenarioRun(scenario(5), gait, base, res, s)
+
+
+def _check_seeds(seeds) -> list[int]:
+    out = [int(s) for s in seeds]
+    if not out:
+        raise ParameterError("seeds", seeds, "must name at least one terrain seed")
+    bad = [s for s in out if not 0 <= s < TRAIN_SEED_MIN]
+    if bad:
+        raise ParameterError("seeds", bad[:3], f"evaluation seeds must lie in [0, "
+                             f"{TRAIN_SEED_MIN}) (training draws its grounds above)")
+    return out
+
+
+def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 30.0,
+                   friction: float = 1.0, rtol: float = 1e-9, on_run=None) -> list[dict]:
+    """For each controller (name -> "paper" or a policy / policy file), sigma [cm] and seed:
+    one run on rough ground (linear join); returns rows (controller, sigma_cm, seed, fell,
+    failure_time_s, failure, wall_s, energy_per_stride_J)."""
+    from ..control.scenarios import make_terrain, run_scenario
+
+    seeds = _check_seeds(seeds)
+    pols = {k: (v if v == "paper" or isinstance(v, LearnedPolicy) else load_policy(v))
+            for k, v in controllers.items()}
+    rows = []
+    for name, pol in pols.items():
+        for sig in sigmas_cm:
+            for seed in seeds:
+                ter = (make_terrain("rough", sigma_cm=float(sig), seed=seed) if sig > 0
+                       else terrain_mod.Flat())
+                if pol == "paper":
+                    run = run_scenario(5, terrain=ter, duration_s=duration_s,
+                                       friction=friction, rtol=rtol, log_rate_hz=10.0)
+                else:
+                    run = run_learned(pol, terrain=ter, duration_s=duration_s,
+                                      friction=friction, rtol=rtol, log_rate_hz=10.0)
+                s = run.summary
+                row = {"controller": name, "sigma_cm": float(sig), "seed": seed,
+                       "fell": bool(s["fell"]), "failure_time_s": s.get("failure_time_s"),
+                       "failure": s["failure"], "wall_s": s["wall_s"],
+                       "energy_per_stride_J": s["energy_per_stride_J"]}
+                rows.append(row)
+                if on_run is not None:
+                    on_run(row)
+    return rows

@@ -1,0 +1,458 @@
+"""Train a policy on the monopod with stable-baselines3 (PPO or SAC): `train(TrainConfig)`.
+
+The robots live in one `TrainingBatch` (one compiled call steps them all; the terrain
+curriculum, the residual law), seen by stable-baselines3 as a `VecEnv`. A training writes
+into its folder, as it goes:
+
+- ``checkpoint.zip`` (the algorithm's model) and ``state.json`` (the configuration, the
+  curriculum, the steps and the wall time so far, the observation's standardization), every
+  `checkpoint_every` steps and at the end, each written atomically: a killed training
+  resumes from the last checkpoint with `resume=True` (the steps since it are redone, on
+  new grounds: a resumed training is not bit-identical to an uninterrupted one);
+- ``log.csv``: one row per rollout (PPO) or per `log_every` steps (SAC): steps, wall time,
+  steps per second, episodes, mean return, mean episode length, survival rate (episodes
+  that reached the time limit), curriculum level and its sigma and slope, mean speed and
+  energy per stride of the episodes ended since the last row;
+- ``policy.npz``: the deterministic policy exported for `monopod.learning.policy` (runs
+  without torch), and ``curve.png``, the learning curve, at every checkpoint.
+
+The budget is in steps (environment steps summed over the robots), in minutes of wall
+time, or both (whichever ends first), counted over all sessions of a resumed training.
+Training needs the extra ``pip install 'monopod[train]'`` (stable-baselines3 and the CPU
+wheel of torch); a missing extra is one line naming it.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MonopodError, ParameterError, check_range
+from .curriculum import Curriculum
+from .policy import FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
+
+ALGORITHMS = ("ppo", "sac")
+INSTALL = "pip install 'monopod[train]'"
+LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "episode_s_mean",
+               "survival", "level", "sigma_cm", "slope_deg", "speed_cm_s", "energy_per_stride_J")
+# fields a resumed training must share with the stored one
+_SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "speed_cm_s",
+                   "friction", "max_episode_s", "frame_skip", "hidden", "sigma_max_cm",
+                   "slope_max_deg", "n_levels")
+
+
+def require_training_extra() -> None:
+    """Refuse, in one line, when stable-baselines3 or torch is missing."""
+    for mod in ("torch", "stable_baselines3"):
+        if importlib.util.find_spec(mod) is None:
+            raise MonopodError(f"training needs {mod}: {INSTALL}")
+
+
+def _int(name, v, lo, hi):
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise ParameterError(name, v, f"must be an integer in [{lo}, {hi}]")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What to train and how long (checked on construction: one ParameterError naming the
+    field). Budget: `steps` (1000 to 1e9 environment steps) and/or `minutes` (0 to 10000
+    of wall time); at least one."""
+
+    algorithm: str = "ppo"
+    mode: str = "residual"
+    seed: int = 0
+    steps: int | None = None
+    minutes: float | None = None
+    num_envs: int = 16
+    residual_scale: float = 0.25
+    speed_cm_s: float = 14.5
+    friction: float = 1.0
+    max_episode_s: float = 10.0
+    frame_skip: int = 10
+    hidden: tuple[int, ...] = (64, 64)
+    sigma_max_cm: float = 5.0
+    slope_max_deg: float = 10.0
+    n_levels: int = 20
+    curriculum_window: int = 32
+    learning_rate: float = 3e-4
+    n_steps: int = 256
+    batch_size: int = 1024
+    n_epochs: int = 5
+    gamma: float = 0.99
+    log_std_init: float = -1.0
+    checkpoint_every: int = 100_000
+    log_every: int = 10_000
+    out: str = "runs/train"
+    resume: bool = False
+    progress: bool = False
+    command: str = "monopod.learning.train"
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ParameterError("algorithm", self.algorithm, f"must be one of {ALGORITHMS}")
+        if self.mode not in MODES:
+            raise ParameterError("mode", self.mode, f"must be one of {MODES}")
+        _int("seed", self.seed, 0, 2**31 - 1)
+        if self.steps is None and self.minutes is None:
+            raise ParameterError("steps", None, "give a budget: steps and/or minutes")
+        if self.steps is not None:
+            _int("steps", self.steps, 1000, 10**9)
+        if self.minutes is not None:
+            check_range("minutes", self.minutes, 0.0, 1e4, lo_open=True, unit="min")
+        _int("num_envs", self.num_envs, 1, 4096)
+        check_range("residual_scale", self.residual_scale, 0.0, 1.0, lo_open=True)
+        check_range("speed_cm_s", self.speed_cm_s, 0.0, 25.0, unit="cm/s")
+        check_range("friction", self.friction, 0.0, math.inf, lo_open=True)
+        check_range("max_episode_s", self.max_episode_s, 0.1, 1e4, unit="s")
+        _int("frame_skip", self.frame_skip, 1, 1000)
+        h = tuple(self.hidden)
+        if not 1 <= len(h) <= 8:
+            raise ParameterError("hidden", self.hidden, "must be 1 to 8 layer widths")
+        for w in h:
+            _int("hidden", w, 1, 1024)
+        object.__setattr__(self, "hidden", tuple(int(w) for w in h))
+        Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
+                   n_levels=self.n_levels, window=self.curriculum_window)  # checks them
+        check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
+        _int("n_steps", self.n_steps, 2, 100000)
+        _int("batch_size", self.batch_size, 2, 10**7)
+        _int("n_epochs", self.n_epochs, 1, 1000)
+        check_range("gamma", self.gamma, 0.0, 1.0)
+        check_range("log_std_init", self.log_std_init, -10.0, 2.0)
+        _int("checkpoint_every", self.checkpoint_every, 1, 10**9)
+        _int("log_every", self.log_every, 1, 10**9)
+
+    def curriculum(self) -> Curriculum:
+        return Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
+                          n_levels=self.n_levels, window=self.curriculum_window)
+
+    def stored(self) -> dict:
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    policy: Path
+    steps: int
+    wall_s: float
+    level: int
+    sigma_cm: float
+    slope_deg: float
+    stopped_by: str
+
+
+def _vec_env(tb):
+    """`tb` (a TrainingBatch) as a stable-baselines3 VecEnv."""
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class _Vec(VecEnv):
+        def __init__(self):
+            super().__init__(tb.n, spaces.Box(-10.0, 10.0, (OBS_SIZE,), np.float64),
+                             spaces.Box(-1.0, 1.0, (2,), np.float64))
+            self._a = None
+
+        def reset(self):
+            return tb.reset().astype(np.float32)
+
+        def step_async(self, actions):
+            self._a = actions
+
+        def step_wait(self):
+            obs, rew, done, infos = tb.step(self._a)
+            for inf in infos:
+                if "terminal_observation" in inf:
+                    inf["terminal_observation"] = inf["terminal_observation"].astype(np.float32)
+            return obs.astype(np.float32), rew.astype(np.float32), done, infos
+
+        def close(self):
+            pass
+
+        def get_attr(self, attr_name, indices=None):
+            return [getattr(tb, attr_name)] * len(list(self._get_indices(indices)))
+
+        def set_attr(self, attr_name, value, indices=None):
+            setattr(tb, attr_name, value)
+
+        def env_method(self, method_name, *args, indices=None, **kwargs):
+            return [getattr(tb, method_name)(*args, **kwargs)
+                    for _ in self._get_indices(indices)]
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False] * len(list(self._get_indices(indices)))
+
+    return _Vec()
+
+
+def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) -> LearnedPolicy:
+    """The model's deterministic policy as a `LearnedPolicy` (no torch needed to run it)."""
+    import torch.nn as nn
+
+    pol = model.policy
+    if cfg.algorithm == "ppo":
+        mods = [m for m in pol.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
+        mods.append(pol.action_net)
+        squash = False
+    else:
+        mods = [m for m in pol.actor.latent_pi if isinstance(m, nn.Linear)]
+        mods.append(pol.actor.mu)
+        squash = True
+    layers = [(m.weight.detach().cpu().double().numpy(), m.bias.detach().cpu().double().numpy())
+              for m in mods]
+    net = net_array(layers, obs_mean, obs_std, squash=squash)
+    from ..envs.batch import HopperConfig
+
+    hc = HopperConfig(speed_cm_s=cfg.speed_cm_s, frame_skip=cfg.frame_skip)
+    meta = {"format": FORMAT, "mode": cfg.mode, "frame_skip": cfg.frame_skip,
+            "obs_size": OBS_SIZE, "speed_cm_s": cfg.speed_cm_s,
+            "residual_scale": cfg.residual_scale if cfg.mode == "residual" else 1.0,
+            "physics_hash": hc.params.physics_hash(), "algorithm": cfg.algorithm,
+            "seed": cfg.seed, "command": cfg.command, "hidden": list(cfg.hidden),
+            "friction": cfg.friction, "max_episode_s": cfg.max_episode_s, **meta_extra}
+    return LearnedPolicy(net, meta)
+
+
+def _check_out(cfg: TrainConfig) -> Path:
+    from ..io import check_output_dir
+
+    out = check_output_dir("out", cfg.out, ("checkpoint.zip", "state.json", "log.csv",
+                                            "policy.npz", "curve.png"))
+    st = out / "state.json"
+    if st.exists() and not cfg.resume:
+        raise ParameterError("out", str(out), "holds a training already: resume it "
+                             "(--resume) or choose another folder")
+    if cfg.resume:
+        if not st.exists() or not (out / "checkpoint.zip").exists():
+            raise ParameterError("resume", True, f"{out} holds no checkpoint to resume")
+        try:
+            old = json.loads(st.read_text())["config"]
+        except (OSError, ValueError, KeyError) as e:
+            raise ParameterError("out", str(st), f"is not a readable training state ({e})"
+                                 ) from None
+        mine = cfg.stored()
+        for k in _SAME_ON_RESUME:
+            if old.get(k) != mine[k]:
+                raise ParameterError(k, mine[k], f"must match the training being resumed "
+                                     f"({old.get(k)!r})")
+    return out
+
+
+def _write_json(path: Path, data: dict) -> None:
+    from ..io import atomic_write
+
+    text = json.dumps(data, indent=1, default=float) + "\n"
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def plot_curve(log_csv, path) -> Path:
+    """The learning curve (return, survival and the curriculum's sigma against steps)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_log(log_csv)
+    fig, ax = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    if rows:
+        s = np.array([r["steps"] for r in rows]) / 1e6
+        ax[0].plot(s, [r["return_mean"] for r in rows])
+        ax[1].plot(s, [r["survival"] for r in rows])
+        ax[2].plot(s, [r["sigma_cm"] for r in rows], label="sigma [cm]")
+        ax[2].plot(s, [r["slope_deg"] for r in rows], label="slope [deg]")
+        ax[2].legend(loc="upper left")
+    ax[0].set_ylabel("episode return")
+    ax[1].set_ylabel("survival (time limit reached)")
+    ax[1].set_ylim(-0.05, 1.05)
+    ax[2].set_ylabel("curriculum level")
+    ax[2].set_xlabel("environment steps [millions] (10 ms each)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    from ..io import atomic_write
+
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=90))
+    plt.close(fig)
+    return Path(path)
+
+
+def read_log(log_csv) -> list[dict]:
+    p = Path(log_csv)
+    if not p.exists():
+        return []
+    with open(p, newline="") as f:
+        return [{k: float(v) if v not in ("", "nan") else math.nan for k, v in r.items()}
+                for r in csv.DictReader(f)]
+
+
+def train(cfg: TrainConfig) -> TrainResult:
+    """Train (module docstring); returns where the policy and the log are."""
+    out = _check_out(cfg)
+    require_training_extra()
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from .batch import TrainingBatch, obs_stats
+
+    torch.set_num_threads(1)
+    state_path = out / "state.json"
+    ckpt = out / "checkpoint.zip"
+    log_path = out / "log.csv"
+    cur = cfg.curriculum()
+    prev = json.loads(state_path.read_text()) if cfg.resume else None
+    if prev:
+        for k in ("level", "history"):
+            setattr(cur, k, prev["curriculum"][k])
+        mean, std = np.array(prev["obs_mean"]), np.array(prev["obs_std"])
+        steps0, wall0, sessions = int(prev["steps"]), float(prev["wall_s"]), prev["sessions"]
+    else:
+        mean, std = obs_stats({"speed_cm_s": cfg.speed_cm_s, "friction": cfg.friction,
+                               "frame_skip": cfg.frame_skip}, seed=cfg.seed)
+        steps0, wall0, sessions = 0, 0.0, 0
+    # each session draws new grounds (a resumed session does not replay the first's)
+    tb = TrainingBatch(cfg.num_envs, mode=cfg.mode, residual_scale=cfg.residual_scale,
+                       curriculum=cur, seed=cfg.seed + 7919 * sessions, obs_mean=mean,
+                       obs_std=std, speed_cm_s=cfg.speed_cm_s, friction=cfg.friction,
+                       max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip)
+    venv = _vec_env(tb)
+    if prev:
+        model = (PPO if cfg.algorithm == "ppo" else SAC).load(str(ckpt), env=venv,
+                                                              device="cpu")
+        model.num_timesteps = steps0
+        rows = [r for r in read_log(log_path) if r["steps"] <= steps0]
+        _rewrite_log(log_path, rows)
+    else:
+        pk = {"net_arch": list(cfg.hidden), "activation_fn": torch.nn.Tanh,
+              "log_std_init": cfg.log_std_init}
+        if cfg.algorithm == "ppo":
+            pk["net_arch"] = {"pi": list(cfg.hidden), "vf": list(cfg.hidden)}
+            model = PPO("MlpPolicy", venv, learning_rate=cfg.learning_rate, n_steps=cfg.n_steps,
+                        batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
+                        gae_lambda=0.95, clip_range=0.2, ent_coef=0.0, seed=cfg.seed,
+                        policy_kwargs=pk, device="cpu", verbose=0)
+        else:
+            model = SAC("MlpPolicy", venv, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
+                        batch_size=256, learning_starts=min(5000, cfg.steps or 5000),
+                        buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
+                        verbose=0)
+        _rewrite_log(log_path, [])
+    t_start = time.perf_counter()
+    deadline = None if cfg.minutes is None else cfg.minutes * 60.0 - wall0
+    target = cfg.steps
+    bar = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        total = target if target is not None else int(cfg.minutes * 60)
+        bar = tqdm(total=total, initial=min(steps0, total) if target else int(wall0),
+                   unit="step" if target else "s", desc="training", leave=False)
+
+    def save_all(steps: int, stopped: str | None = None) -> LearnedPolicy:
+        wall = wall0 + time.perf_counter() - t_start
+        tmp = out / ".checkpoint.tmp.zip"
+        model.save(str(tmp))
+        os.replace(tmp, ckpt)
+        extra = {"steps": steps, "wall_s": round(wall, 1),
+                 "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
+                                "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
+        pol = export_policy(model, cfg, extra, mean, std)
+        pol.save(out / "policy.npz")
+        _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
+                                 "sessions": sessions + 1, "curriculum": cur.to_dict(),
+                                 "obs_mean": mean.tolist(), "obs_std": std.tolist(),
+                                 "stopped_by": stopped})
+        plot_curve(log_path, out / "curve.png")
+        return pol
+
+    recent: list[dict] = []
+    info = {"stopped_by": "steps", "last_ckpt": steps0, "last_log": steps0,
+            "log_t": time.perf_counter(), "log_steps": steps0}
+
+    def log_row(steps: int) -> None:
+        recent.extend(tb.pop_completed())
+        del recent[:-64]
+        now = time.perf_counter()
+        fps = (steps - info["log_steps"]) / max(now - info["log_t"], 1e-9)
+        info["log_t"], info["log_steps"] = now, steps
+
+        def m(k):
+            v = [r[k] for r in recent if r[k] is not None]
+            return float(np.mean(v)) if v else math.nan
+
+        row = {"steps": steps, "wall_s": round(wall0 + now - t_start, 2),
+               "steps_per_s": round(fps, 1), "episodes": tb.episodes, "return_mean": m("r"),
+               "episode_s_mean": m("duration_s"),
+               "survival": float(np.mean([r["survived"] for r in recent])) if recent
+               else math.nan,
+               "level": cur.level, "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg,
+               "speed_cm_s": m("speed_cm_s"), "energy_per_stride_J": m("energy_per_stride_J")}
+        with open(log_path, "a", newline="") as f:
+            csv.DictWriter(f, LOG_COLUMNS).writerow(row)
+
+    class _CB(BaseCallback):
+        def _on_step(self) -> bool:
+            steps = self.model.num_timesteps
+            el = time.perf_counter() - t_start
+            if bar is not None:
+                bar.n = min(steps, bar.total) if target else min(int(wall0 + el), bar.total)
+                bar.set_postfix(sigma=f"{cur.sigma_cm:.2f}cm", lvl=cur.level, refresh=False)
+                bar.refresh()
+            if cfg.algorithm == "sac" and steps - info["last_log"] >= cfg.log_every:
+                info["last_log"] = steps
+                log_row(steps)
+            if steps - info["last_ckpt"] >= cfg.checkpoint_every:
+                info["last_ckpt"] = steps
+                save_all(steps)
+            if deadline is not None and el >= deadline:
+                info["stopped_by"] = "minutes"
+                return False
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if cfg.algorithm == "ppo":
+                log_row(self.model.num_timesteps)
+
+    remaining = (target - steps0) if target is not None else 10**12
+    if remaining > 0 and (deadline is None or deadline > 0):
+        model.learn(total_timesteps=remaining, callback=_CB(), reset_num_timesteps=False,
+                    progress_bar=False)
+    elif deadline is not None and deadline <= 0:
+        info["stopped_by"] = "minutes"
+    steps = int(model.num_timesteps)
+    if bar is not None:
+        bar.close()
+    save_all(steps, info["stopped_by"])
+    return TrainResult(out, out / "policy.npz", steps, wall0 + time.perf_counter() - t_start,
+                       cur.level, cur.sigma_cm, cur.slope_deg, info["stopped_by"])
+
+
+def _rewrite_log(path: Path, rows: list[dict]) -> None:
+    from ..io import atomic_write
+
+    def write(tmp):
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, LOG_COLUMNS)
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: (int(r[k]) if k in ("steps", "episodes", "level") else r[k])
+                            for k in LOG_COLUMNS})
+
+    atomic_write(path, write)
+
+
+__all__ = ["ALGORITHMS", "TrainConfig", "TrainResult", "train", "export_policy", "plot_curve",
+           "read_log", "require_training_extra"]
