@@ -17,13 +17,14 @@ from ._args import int_type, range_type
 def cmd_train(a) -> int:
     from ..learning.train import TrainConfig, require_training_extra, train
 
-    command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod train"
+    command = _command(a)
     cfg = TrainConfig(algorithm=a.algorithm, mode=a.mode, seed=a.seed, steps=a.steps,
                       minutes=a.minutes, num_envs=a.num_envs, residual_scale=a.residual_scale,
                       speed_cm_s=a.speed, friction=a.friction, max_episode_s=a.episode_s,
                       sigma_max_cm=a.sigma_max_cm, slope_max_deg=a.slope_max_deg,
                       n_levels=0 if a.no_curriculum else a.levels,
-                      checkpoint_every=a.checkpoint_every, out=a.out, resume=a.resume,
+                      checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
+                      out=a.out, resume=a.resume,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
     require_training_extra()
@@ -42,6 +43,24 @@ def cmd_train(a) -> int:
     print(f"wrote {res.policy}, {res.out / 'log.csv'}, {res.out / 'curve.png'}, "
           f"{res.out / 'checkpoint.zip'}")
     return 0
+
+
+def _command(a) -> str:
+    """The training's options as one `monopod train` command (stored in the policy)."""
+    parts = ["monopod train", f"--algorithm {a.algorithm}", f"--mode {a.mode}",
+             f"--seed {a.seed}"]
+    for opt, v in (("--steps", a.steps), ("--minutes", a.minutes),
+                   ("--num-envs", a.num_envs), ("--residual-scale", a.residual_scale),
+                   ("--speed", a.speed), ("--friction", a.friction),
+                   ("--episode-s", a.episode_s), ("--sigma-max-cm", a.sigma_max_cm),
+                   ("--slope-max-deg", a.slope_max_deg), ("--levels", a.levels),
+                   ("--log-std-init", a.log_std_init)):
+        if v is not None:
+            parts.append(f"{opt} {v:g}")
+    if a.no_curriculum:
+        parts.append("--no-curriculum")
+    parts.append(f"--out {a.out}")
+    return " ".join(parts)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -84,6 +103,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=10.0, help="curriculum's top slope [deg] (default 10)")
     sp.add_argument("--levels", type=int_type("--levels", 1, 1000), default=20,
                     help="curriculum levels (default 20)")
+    sp.add_argument("--log-std-init", type=range_type("--log-std-init", -10, 2), default=None,
+                    help="initial log standard deviation of the action noise (default -3 "
+                    "residual, -1.6 plain)")
     sp.add_argument("--no-curriculum", action="store_true", help="flat ground throughout")
     sp.add_argument("--checkpoint-every", type=int_type("--checkpoint-every", 1, 10**9),
                     default=100_000, help="steps between checkpoints (default 100000)")

@@ -79,6 +79,7 @@ class TrainingBatch:
         self.episodes = 0
         self.completed: list[dict] = []  # finished episodes since the last `pop_completed`
         self._terrains: dict = {}
+        self.render_mode = None  # what stable-baselines3's VecEnv asks of its environments
 
     # -- episodes -----------------------------------------------------------------------------
     def _terrain(self, sigma_cm: float, slope_deg: float, seed: int) -> terrain_mod.Terrain:

@@ -51,7 +51,7 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     v_des = v_cm / sf
     duration = duration_s / p.units.time_s
     ctl = pol.controller(ter, duration=duration + 1.0, gait=gait, desired_speed=v_des)
-    base = ctl.info.get("base") or build_controller(scenario(5), gait, duration=duration + 1.0,
+    base = ctl.base or build_controller(scenario(5), gait, duration=duration + 1.0,
                                                      desired_speed=v_des)
     t0 = time.perf_counter()
     res = simulate(p, ter, ctl, duration=duration, initial_state=initial_state(gait, ter),

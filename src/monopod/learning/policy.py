@@ -201,10 +201,11 @@ class LearnedPolicy:
             head[L.L_NPAPER] = base.params.size
             parts.append(base.params)
             state = np.concatenate([state, base.state])
-            info["base"] = base
         prm = np.concatenate(parts)
-        return CompiledController(L.learned_step, prm, state, "force",
-                                  f"learned ({self.mode})", info)
+        ctl = CompiledController(L.learned_step, prm, state, "force", f"learned ({self.mode})",
+                                 info)
+        ctl.base = base if self.residual else None  # the paper's law under the residual
+        return ctl
 
 
 def policy_gait(policy: LearnedPolicy):

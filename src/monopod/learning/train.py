@@ -89,7 +89,7 @@ class TrainConfig:
     batch_size: int = 1024
     n_epochs: int = 5
     gamma: float = 0.99
-    log_std_init: float = -1.0
+    log_std_init: float | None = None  # None: -3 residual (action noise 5 %), -1.6 plain (20 %)
     checkpoint_every: int = 100_000
     log_every: int = 10_000
     out: str = "runs/train"
@@ -129,6 +129,8 @@ class TrainConfig:
         _int("batch_size", self.batch_size, 2, 10**7)
         _int("n_epochs", self.n_epochs, 1, 1000)
         check_range("gamma", self.gamma, 0.0, 1.0)
+        if self.log_std_init is None:
+            object.__setattr__(self, "log_std_init", -3.0 if self.mode == "residual" else -1.6)
         check_range("log_std_init", self.log_std_init, -10.0, 2.0)
         _int("checkpoint_every", self.checkpoint_every, 1, 10**9)
         _int("log_every", self.log_every, 1, 10**9)

@@ -1,0 +1,237 @@
+"""Learned controllers (issue 20), everything that runs without the training extra: the
+numba network against numpy, the residual law against the paper's controller tick for
+tick, the policy file and its refusals, the shipped policy in `monopod scenario` and as an
+environment policy, the curriculum, the training options' refusals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from monopod.cli import main
+from monopod.errors import MonopodError, ParameterError
+from monopod.learning.curriculum import TRAIN_SEED_MIN, Curriculum
+from monopod.learning.policy import (
+    FORMAT,
+    LearnedPolicy,
+    load_policy,
+    net_array,
+    shipped_policy_path,
+)
+
+
+def _layers(rng, sizes):
+    return [(rng.normal(size=(o, i)), rng.normal(size=o))
+            for i, o in zip(sizes, sizes[1:], strict=False)]
+
+
+def _numpy_forward(layers, mean, std, x, squash):
+    a = np.clip((x - mean) / std, -10, 10)
+    for k, (w, b) in enumerate(layers):
+        a = w @ a + b
+        if k < len(layers) - 1 or squash:
+            a = np.tanh(a)
+    return np.clip(a, -1, 1)
+
+
+def _meta(**kw):
+    m = {"format": FORMAT, "mode": "residual", "frame_skip": 10, "obs_size": 12,
+         "speed_cm_s": 14.5, "residual_scale": 0.25, "algorithm": "ppo", "seed": 0,
+         "steps": 0, "command": "test"}
+    m.update(kw)
+    return m
+
+
+@pytest.mark.parametrize("squash", [False, True])
+def test_numba_network_equals_numpy(squash):
+    rng = np.random.default_rng(1)
+    layers = _layers(rng, [12, 16, 9, 2])
+    mean, std = rng.normal(size=12), rng.uniform(0.1, 2.0, 12)
+    pol = LearnedPolicy(net_array(layers, mean, std, squash=squash), _meta())
+    for _ in range(20):
+        x = rng.normal(size=12) * 3
+        ref = _numpy_forward(layers, mean, std, x, squash)
+        np.testing.assert_allclose(pol.act(x), ref, rtol=0, atol=1e-12)
+
+
+def _zero_residual():
+    rng = np.random.default_rng(0)
+    layers = [(rng.normal(size=(8, 12)), rng.normal(size=8)), (np.zeros((2, 8)), np.zeros(2))]
+    return LearnedPolicy(net_array(layers, np.zeros(12), np.ones(12)), _meta())
+
+
+def test_zero_residual_is_the_paper_controller_tick_for_tick():
+    from monopod.control.scenarios import make_terrain, run_scenario
+    from monopod.learning.evaluate import run_learned
+
+    ter = make_terrain("rough", sigma_cm=1.0, seed=3)
+    a = run_learned(_zero_residual(), terrain=ter, duration_s=1.5)
+    b = run_scenario(5, terrain=ter, duration_s=1.5)
+    assert a.result.q.shape == b.result.q.shape
+    assert np.array_equal(a.result.q, b.result.q)
+    assert np.array_equal(a.result.tau, b.result.tau)
+
+
+def test_policy_file_roundtrip_and_refusals(tmp_path):
+    pol = _zero_residual()
+    p = pol.save(tmp_path / "p.npz")
+    back = load_policy(p)
+    assert np.array_equal(back.net, pol.net) and back.meta["net_sha256"] == pol.meta["net_sha256"]
+    cases = []
+    bad = tmp_path / "garbage.npz"
+    bad.write_bytes(b"not a zip at all")
+    cases.append((bad, "policy"))
+    cases.append((tmp_path / "missing.npz", "policy"))
+    # tampered network: the digest no longer matches
+    net = pol.net.copy()
+    net[-1] += 1e-3
+    t = tmp_path / "tampered.npz"
+    np.savez(t, net=net, meta=np.array(json.dumps(pol.meta)))
+    cases.append((t, "meta.net_sha256"))
+    for field, meta in (("meta.mode", _meta(mode="hybrid")),
+                        ("meta.frame_skip", _meta(frame_skip=0)),
+                        ("meta.format", _meta(format="other-1")),
+                        ("meta.residual_scale", _meta(residual_scale=3.0))):
+        f = tmp_path / f"{field}.npz"
+        np.savez(f, net=pol.net, meta=np.array(json.dumps(meta)))
+        cases.append((f, field))
+    rng = np.random.default_rng(0)
+    wrong_in = net_array(_layers(rng, [11, 4, 2]), np.zeros(11), np.ones(11))
+    f = tmp_path / "wrong_in.npz"
+    np.savez(f, net=wrong_in, meta=np.array(json.dumps(_meta())))
+    cases.append((f, "net"))
+    for path, field in cases:
+        with pytest.raises(ParameterError) as e:
+            load_policy(path)
+        assert e.value.field == field, (path, str(e.value))
+
+
+def test_policy_for_another_robot_is_refused():
+    from monopod.params import RobotParams
+
+    pol = LearnedPolicy(_zero_residual().net, _meta(physics_hash="0" * 64))
+    with pytest.raises(ParameterError, match="trained on robot"):
+        pol.check_robot(RobotParams.reference())
+
+
+def test_shipped_policies_load_and_are_small():
+    for mode in ("residual", "plain"):
+        path = shipped_policy_path(mode)
+        assert path.is_file(), path
+        assert path.stat().st_size < 2_000_000
+        pol = load_policy(path)
+        assert pol.mode == mode
+        for k in ("command", "seed", "steps", "wall_s", "algorithm", "physics_hash"):
+            assert k in pol.meta, k
+        assert pol.meta["steps"] > 0
+
+
+def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["scenario", "5", "--controller", "learned", "--duration", "1.0", "--no-plot",
+               "--out", str(out)])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scenario_feature"].startswith("learned policy (residual)")
+    assert not s["fell"] and s["duration_s"] == pytest.approx(1.0)
+    assert s["controller"]["policy"]["net_sha256"] == load_policy().meta["net_sha256"]
+    assert "controller learned" in capsys.readouterr().out
+
+
+def test_learned_controller_refusals(tmp_path, capsys):
+    for argv, name in ((["scenario", "4", "--controller", "learned"], "N"),
+                       (["scenario", "5", "--controller", "learned", "--floquet"], "--floquet"),
+                       (["scenario", "5", "--policy", "x.npz"], "--policy"),
+                       (["scenario", "5", "--controller", "learned", "--policy",
+                         str(tmp_path / "none.npz")], "policy")):
+        assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert f"error: {name} = " in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_learned_policy_through_the_environment():
+    gym = pytest.importorskip("gymnasium")
+    import monopod.envs  # noqa: F401
+    from monopod.learning.policy import learned_policy
+
+    env = gym.make("monopod/Hopper-v0", frame_skip=1, seed=7, sigma_cm=1.0)
+    policy = learned_policy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(400):
+        obs, r, term, trunc, info = env.step(policy(obs))
+        assert not term
+    assert info["t_s"] == pytest.approx(0.4)
+    with pytest.raises(ParameterError, match="frame_skip"):
+        learned_policy(gym.make("monopod/Hopper-v0", frame_skip=10))
+
+
+def test_training_batch_zero_residual_follows_the_paper_policy():
+    gym = pytest.importorskip("gymnasium")
+    import monopod.envs  # noqa: F401
+    from monopod.envs.policies import paper_policy
+    from monopod.learning.batch import TrainingBatch
+
+    tb = TrainingBatch(1, mode="residual", reset_noise_scale=0.0)
+    tb.reset()
+    env = gym.make("monopod/Hopper-v0", frame_skip=1, reset_noise_scale=0.0)
+    pol = paper_policy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        tb.step(np.zeros((1, 2)))
+        for _ in range(10):
+            obs, *_ = env.step(pol(obs))
+    np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
+
+
+def test_curriculum_rises_with_survival_and_falls_without():
+    c = Curriculum(sigma_max_cm=4.0, n_levels=4, window=4)
+    rng = np.random.default_rng(0)
+    assert c.draw(rng)[:2] == (0.0, 0.0)
+    for _ in range(4):
+        c.record(True, c.level)
+    assert c.level == 1 and c.sigma_cm == 1.0
+    s, sl, seed = c.draw(rng)
+    assert 0.5 <= s <= 1.0 and abs(sl) <= c.slope_deg and seed >= TRAIN_SEED_MIN
+    assert c.record(True, 0) == 0  # an episode started at another level does not count
+    for _ in range(4):
+        c.record(False, c.level)
+    assert c.level == 0
+
+
+def test_train_refusals_name_the_field_before_any_work(tmp_path, capsys):
+    from monopod.learning.train import TrainConfig
+
+    for kw, field in (({"algorithm": "a2c", "steps": 5000}, "algorithm"),
+                      ({"steps": 10}, "steps"), ({"minutes": 0.0}, "minutes"),
+                      ({"steps": 2e9}, "steps"), ({}, "steps"),
+                      ({"mode": "hybrid", "steps": 5000}, "mode"),
+                      ({"steps": 5000, "residual_scale": 2.0}, "residual_scale")):
+        with pytest.raises(ParameterError) as e:
+            TrainConfig(**kw)
+        assert e.value.field == field
+    out = tmp_path / "t"
+    for argv, name in ((["--steps", "10"], "--steps"), (["--algorithm", "dqn"], "--algorithm"),
+                       (["--minutes", "-1"], "--minutes")):
+        with pytest.raises(SystemExit) as e:
+            main(["train", *argv, "--out", str(out)])
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert name in err.splitlines()[0]
+    assert main(["train", "--out", str(out)]) == 2  # no budget
+    assert "steps" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_missing_training_extra_is_one_line(monkeypatch):
+    import importlib.util
+
+    from monopod.learning import train as T
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "torch" else real(name, *a))
+    with pytest.raises(MonopodError, match=r"pip install 'monopod\[train\]'"):
+        T.require_training_extra()

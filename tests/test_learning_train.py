@@ -1,0 +1,86 @@
+"""Smoke training (issue 20): a few thousand steps of PPO and SAC through `monopod train` and
+its API, the checkpoint, the resume, the log, the exported policy against the trained
+network. Needs the training extra (torch, stable-baselines3: pip install
+'monopod[train]'); without it these tests skip with that line, and fail where
+MONOPOD_REQUIRE_TRAIN=1 (the CI installs the extra and sets it, .ci/run)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from monopod.errors import ParameterError
+
+if os.environ.get("MONOPOD_REQUIRE_TRAIN") == "1":
+    import stable_baselines3  # noqa: F401 - fails loudly where the extra must be present
+    import torch  # noqa: F401
+else:
+    pytest.importorskip("torch", reason="needs the training extra: pip install "
+                        "'monopod[train]'")
+    pytest.importorskip("stable_baselines3", reason="needs the training extra: pip install "
+                        "'monopod[train]'")
+
+from monopod.cli import main  # noqa: E402
+from monopod.learning.policy import load_policy  # noqa: E402
+from monopod.learning.train import TrainConfig, read_log, train  # noqa: E402
+
+SMOKE = dict(num_envs=4, n_steps=128, batch_size=256, n_epochs=2, max_episode_s=2.0,
+             n_levels=4, curriculum_window=2, checkpoint_every=512)
+
+
+def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
+    out = tmp_path / "ppo"
+    res = train(TrainConfig(steps=1024, seed=3, out=str(out), **SMOKE))
+    assert res.steps >= 1024 and res.stopped_by == "steps"
+    for f in ("checkpoint.zip", "state.json", "log.csv", "policy.npz", "curve.png"):
+        assert (out / f).is_file(), f
+    rows = read_log(out / "log.csv")
+    assert [r["steps"] for r in rows] == [512.0, 1024.0]
+    pol = load_policy(out / "policy.npz")
+    assert pol.mode == "residual" and pol.meta["steps"] == res.steps and pol.meta["seed"] == 3
+
+    # the exported network is the trained policy's deterministic action
+    from stable_baselines3 import PPO
+
+    model = PPO.load(str(out / "checkpoint.zip"), device="cpu")
+    st = json.loads((out / "state.json").read_text())
+    mean, std = np.array(st["obs_mean"]), np.array(st["obs_std"])
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        obs = mean + std * rng.normal(size=12)
+        a_sb3, _ = model.predict(((obs - mean) / std).astype(np.float32), deterministic=True)
+        np.testing.assert_allclose(pol.act(obs), np.clip(a_sb3, -1, 1), atol=1e-5)
+
+    # refusals: a second training into the same folder, a resume that changes the mode
+    with pytest.raises(ParameterError) as e:
+        train(TrainConfig(steps=2048, seed=3, out=str(out), **SMOKE))
+    assert e.value.field == "out"
+    with pytest.raises(ParameterError) as e:
+        train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, mode="plain", **SMOKE))
+    assert e.value.field == "mode"
+
+    # resume (as after a kill): continues from the checkpoint to the larger budget
+    res2 = train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, **SMOKE))
+    assert res2.steps >= 2048
+    st2 = json.loads((out / "state.json").read_text())
+    assert st2["sessions"] == 2 and st2["steps"] == res2.steps
+    rows = read_log(out / "log.csv")
+    assert [r["steps"] for r in rows] == [512.0, 1024.0, 1536.0, 2048.0]
+    assert load_policy(out / "policy.npz").meta["steps"] == res2.steps
+
+
+def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
+    out = tmp_path / "sac"
+    rc = main(["train", "--algorithm", "sac", "--mode", "plain", "--steps", "1200",
+               "--num-envs", "4", "--episode-s", "1", "--no-curriculum", "--out", str(out),
+               "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "SAC plain, seed 0" in text and "wrote" in text
+    pol = load_policy(out / "policy.npz")
+    assert pol.mode == "plain" and pol.meta["algorithm"] == "sac"
+    assert pol.net[1] == 1.0  # the squashed (tanh) mean of SAC's actor
+    assert "monopod train --algorithm sac" in pol.meta["command"]
