@@ -1,0 +1,134 @@
+"""The learned controllers beside the paper's: survival against rough ground's sigma, energy
+per stride and speed on flat ground, wall time per simulated second (docs/learning.md).
+
+    python -m monopod.learning.compare --out runs/compare [--seeds 10 --duration 20]
+
+Every run is `run_scenario(5, ...)` (the paper's controller) or `run_learned` (a policy
+file in the 1 kHz loop), at `simulate`'s rtol 1e-9 and mu = 1, rough ground with the
+linear join, from scenario 5's start. Terrain seeds 0..n-1: below the training grounds'
+seeds (`curriculum.TRAIN_SEED_MIN`), never seen in training. Writes OUT/compare.json (every
+run) and OUT/compare.md (the tables), and prints the tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .policy import load_policy, shipped_policy_path
+
+
+def _flat(name, ctl, duration_s, friction):
+    from ..control.scenarios import run_scenario
+    from .evaluate import run_learned
+
+    def go(d):
+        return (run_scenario(5, duration_s=d, friction=friction) if ctl == "paper"
+                else run_learned(ctl, duration_s=d, friction=friction))
+
+    go(0.2)  # the law's C callback is compiled once per process: not in the wall time
+    run = go(duration_s)
+    s = run.summary
+    return {"controller": name, "fell": s["fell"], "duration_s": s["duration_s"],
+            "steady_speed_cm_s": s["steady_speed_cm_s"], "speed_std_cm_s": s["speed_std_cm_s"],
+            "steady_energy_per_stride_J": s.get("steady_energy_per_stride_J"),
+            "gait_energy_per_stride_J": s["gait_energy_per_stride_J"],
+            "strides": s["strides"], "wall_s": s["wall_s"],
+            "wall_per_sim_s": s["wall_s"] / max(s["duration_s"], 1e-9)}
+
+
+def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 10,
+            duration_s: float = 20.0, flat_s: float = 60.0, friction: float = 1.0,
+            log=print) -> dict:
+    """Run the comparison (module docstring); returns {"flat": [...], "rough": [...]}."""
+    from .evaluate import survival_sweep
+
+    pols = {k: (v if v == "paper" else load_policy(v)) for k, v in controllers.items()}
+    flat = []
+    for name, ctl in pols.items():
+        r = _flat(name, ctl, flat_s, friction)
+        flat.append(r)
+        log(f"flat {name}: {r}")
+    rough = survival_sweep(pols, sigmas, range(n_seeds), duration_s=duration_s,
+                           friction=friction, on_run=lambda row: log(f"rough {row}"))
+    return {"flat": flat, "rough": rough, "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
+            "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
+            "policies": {k: (v.meta if v != "paper" else "scenario 5")
+                         for k, v in pols.items()}}
+
+
+def tables(res: dict) -> str:
+    """The comparison as markdown tables."""
+    names = [r["controller"] for r in res["flat"]]
+    n = res["n_seeds"]
+    lines = [f"Survival of {res['duration_s']:g} s on rough ground (linear join), mu = "
+             f"{res['friction']:g}, terrain seeds 0-{n - 1} (runs without a fall / {n}; mean "
+             "time of the falls):", "",
+             "| sigma [cm] | " + " | ".join(names) + " |",
+             "|---|" + "---|" * len(names)]
+    for sig in res["sigmas_cm"]:
+        cells = []
+        for name in names:
+            rows = [r for r in res["rough"] if r["controller"] == name and r["sigma_cm"] == sig]
+            ok = sum(not r["fell"] for r in rows)
+            tf = [r["failure_time_s"] for r in rows if r["fell"]]
+            cells.append(f"{ok}/{len(rows)}" + (f" ({np.mean(tf):.1f} s)" if tf else ""))
+        lines.append(f"| {sig:g} | " + " | ".join(cells) + " |")
+    lines += ["", f"Flat ground, {res['flat_s']:g} s at 14.5 cm/s desired (second half):", "",
+              "| controller | fell | steady speed [cm/s] | energy per stride [J] | vs the "
+              "tracked gait's optimum | wall time per simulated s [s] |",
+              "|---|---|---|---|---|---|"]
+
+    def f(v, fmt):
+        return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else fmt % v
+
+    for r in res["flat"]:
+        e, g = r["steady_energy_per_stride_J"], r["gait_energy_per_stride_J"]
+        lines.append(f"| {r['controller']} | {'yes' if r['fell'] else 'no'} | "
+                     f"{f(r['steady_speed_cm_s'], '%.2f')} +- {f(r['speed_std_cm_s'], '%.2f')} | "
+                     f"{f(e, '%.3f')} | "
+                     f"{f(None if e is None else 100 * (e / g - 1), '%+.0f %%')} "
+                     f"(optimum {g:.3f} J) | {r['wall_per_sim_s']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m monopod.learning.compare",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="runs/compare")
+    ap.add_argument("--seeds", type=int, default=10, help="terrain seeds 0..N-1 (default 10)")
+    ap.add_argument("--duration", type=float, default=20.0, help="rough runs [s] (default 20)")
+    ap.add_argument("--flat", type=float, default=60.0, help="flat run [s] (default 60)")
+    ap.add_argument("--sigmas", type=float, nargs="+", default=[1.0, 2.0, 3.0, 4.06])
+    ap.add_argument("--policy", action="append", default=None, metavar="NAME=FILE",
+                    help="a policy to compare (default the shipped residual and plain ones)")
+    a = ap.parse_args(argv)
+    ctl = {"paper": "paper"}
+    if a.policy:
+        for item in a.policy:
+            k, _, v = item.partition("=")
+            ctl[k] = v
+    else:
+        ctl["learned residual"] = str(shipped_policy_path("residual"))
+        ctl["learned plain"] = str(shipped_policy_path("plain"))
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    res = compare(ctl, sigmas=a.sigmas, n_seeds=a.seeds, duration_s=a.duration,
+                  flat_s=a.flat, log=lambda s: print(s, file=sys.stderr, flush=True))
+    res["wall_s"] = time.perf_counter() - t0
+    (out / "compare.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+    md = tables(res)
+    (out / "compare.md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
