@@ -24,6 +24,7 @@ def cmd_train(a) -> int:
                       sigma_max_cm=a.sigma_max_cm, slope_max_deg=a.slope_max_deg,
                       n_levels=0 if a.no_curriculum else a.levels,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
+                      healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
                       out=a.out, resume=a.resume,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
@@ -54,7 +55,8 @@ def _command(a) -> str:
                    ("--speed", a.speed), ("--friction", a.friction),
                    ("--episode-s", a.episode_s), ("--sigma-max-cm", a.sigma_max_cm),
                    ("--slope-max-deg", a.slope_max_deg), ("--levels", a.levels),
-                   ("--log-std-init", a.log_std_init)):
+                   ("--healthy-reward", a.healthy_reward),
+                   ("--energy-cost", a.energy_cost_weight), ("--log-std-init", a.log_std_init)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
     if a.no_curriculum:
@@ -103,6 +105,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=10.0, help="curriculum's top slope [deg] (default 10)")
     sp.add_argument("--levels", type=int_type("--levels", 1, 1000), default=20,
                     help="curriculum levels (default 20)")
+    sp.add_argument("--healthy-reward", type=range_type("--healthy-reward", 0, 1e3, "1/s"),
+                    default=1.0, help="reward per second up (default 1, the environment's)")
+    sp.add_argument("--energy-cost", dest="energy_cost_weight",
+                    type=range_type("--energy-cost", 0, 1e3, "1/J"), default=0.2,
+                    help="cost per joule of positive motor work (default 0.2, the "
+                    "environment's)")
     sp.add_argument("--log-std-init", type=range_type("--log-std-init", -10, 2), default=None,
                     help="initial log standard deviation of the action noise (default -3 "
                     "residual, -1.6 plain)")

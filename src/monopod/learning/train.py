@@ -45,7 +45,8 @@ LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "epi
                "survival", "level", "sigma_cm", "slope_deg", "speed_cm_s", "energy_per_stride_J")
 # fields a resumed training must share with the stored one
 _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "speed_cm_s",
-                   "friction", "max_episode_s", "frame_skip", "hidden", "sigma_max_cm",
+                   "friction", "max_episode_s", "frame_skip", "healthy_reward",
+                   "energy_cost_weight", "hidden", "sigma_max_cm",
                    "slope_max_deg", "n_levels")
 
 
@@ -79,6 +80,8 @@ class TrainConfig:
     friction: float = 1.0
     max_episode_s: float = 10.0
     frame_skip: int = 10
+    healthy_reward: float = 1.0
+    energy_cost_weight: float = 0.2
     hidden: tuple[int, ...] = (64, 64)
     sigma_max_cm: float = 5.0
     slope_max_deg: float = 10.0
@@ -116,6 +119,8 @@ class TrainConfig:
         check_range("friction", self.friction, 0.0, math.inf, lo_open=True)
         check_range("max_episode_s", self.max_episode_s, 0.1, 1e4, unit="s")
         _int("frame_skip", self.frame_skip, 1, 1000)
+        check_range("healthy_reward", self.healthy_reward, 0.0, 1e3, unit="1/s")
+        check_range("energy_cost_weight", self.energy_cost_weight, 0.0, 1e3, unit="1/J")
         h = tuple(self.hidden)
         if not 1 <= len(h) <= 8:
             raise ParameterError("hidden", self.hidden, "must be 1 to 8 layer widths")
@@ -329,7 +334,9 @@ def train(cfg: TrainConfig) -> TrainResult:
     tb = TrainingBatch(cfg.num_envs, mode=cfg.mode, residual_scale=cfg.residual_scale,
                        curriculum=cur, seed=cfg.seed + 7919 * sessions, obs_mean=mean,
                        obs_std=std, speed_cm_s=cfg.speed_cm_s, friction=cfg.friction,
-                       max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip)
+                       max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip,
+                       healthy_reward=cfg.healthy_reward,
+                       energy_cost_weight=cfg.energy_cost_weight)
     venv = _vec_env(tb)
     if prev:
         model = (PPO if cfg.algorithm == "ppo" else SAC).load(str(ckpt), env=venv,
