@@ -235,3 +235,19 @@ def test_missing_training_extra_is_one_line(monkeypatch):
                         lambda name, *a: None if name == "torch" else real(name, *a))
     with pytest.raises(MonopodError, match=r"pip install 'monopod\[train\]'"):
         T.require_training_extra()
+
+
+def test_compare_tables_count_runs_on_unseen_seeds():
+    from monopod.learning.compare import compare, tables
+    from monopod.learning.evaluate import survival_sweep
+
+    res = compare({"paper": "paper", "zero": _zero_residual()}, sigmas=(1.0,), n_seeds=2,
+                  duration_s=0.5, flat_s=0.5, log=lambda s: None)
+    # a zero residual is the paper's controller: the same outcome on every cell
+    assert [r["fell"] for r in res["rough"][:2]] == [r["fell"] for r in res["rough"][2:]]
+    assert {r["seed"] for r in res["rough"]} == {0, 1}
+    md = tables(res)
+    assert "| 1 | 2/2 | 2/2 |" in md and "| paper | no |" in md
+    with pytest.raises(ParameterError) as e:
+        survival_sweep({"paper": "paper"}, [1.0], [TRAIN_SEED_MIN])
+    assert e.value.field == "seeds"

@@ -25,6 +25,7 @@ def cmd_train(a) -> int:
                       n_levels=0 if a.no_curriculum else a.levels,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
+                      gamma=a.gamma,
                       out=a.out, resume=a.resume,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
@@ -56,7 +57,8 @@ def _command(a) -> str:
                    ("--episode-s", a.episode_s), ("--sigma-max-cm", a.sigma_max_cm),
                    ("--slope-max-deg", a.slope_max_deg), ("--levels", a.levels),
                    ("--healthy-reward", a.healthy_reward),
-                   ("--energy-cost", a.energy_cost_weight), ("--log-std-init", a.log_std_init)):
+                   ("--energy-cost", a.energy_cost_weight), ("--gamma", a.gamma),
+                   ("--log-std-init", a.log_std_init)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
     if a.no_curriculum:
@@ -111,6 +113,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     type=range_type("--energy-cost", 0, 1e3, "1/J"), default=0.2,
                     help="cost per joule of positive motor work (default 0.2, the "
                     "environment's)")
+    sp.add_argument("--gamma", type=range_type("--gamma", 0, 1), default=0.99,
+                    help="discount per 10 ms step (default 0.99: a horizon of about 1 s)")
     sp.add_argument("--log-std-init", type=range_type("--log-std-init", -10, 2), default=None,
                     help="initial log standard deviation of the action noise (default -3 "
                     "residual, -1.6 plain)")

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .policy import load_policy, shipped_policy_path
+from .policy import LearnedPolicy, load_policy, shipped_policy_path
 
 
 def _flat(name, ctl, duration_s, friction):
@@ -29,7 +29,8 @@ def _flat(name, ctl, duration_s, friction):
     from .evaluate import run_learned
 
     def go(d):
-        return (run_scenario(5, duration_s=d, friction=friction) if ctl == "paper"
+        return (run_scenario(5, duration_s=d, friction=friction)
+                if not isinstance(ctl, LearnedPolicy)
                 else run_learned(ctl, duration_s=d, friction=friction))
 
     go(0.2)  # the law's C callback is compiled once per process: not in the wall time
@@ -49,7 +50,8 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
     """Run the comparison (module docstring); returns {"flat": [...], "rough": [...]}."""
     from .evaluate import survival_sweep
 
-    pols = {k: (v if v == "paper" else load_policy(v)) for k, v in controllers.items()}
+    pols = {k: (v if isinstance(v, LearnedPolicy) or v == "paper" else load_policy(v))
+            for k, v in controllers.items()}
     flat = []
     for name, ctl in pols.items():
         r = _flat(name, ctl, flat_s, friction)
@@ -59,7 +61,7 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
                            friction=friction, on_run=lambda row: log(f"rough {row}"))
     return {"flat": flat, "rough": rough, "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
             "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
-            "policies": {k: (v.meta if v != "paper" else "scenario 5")
+            "policies": {k: (v.meta if isinstance(v, LearnedPolicy) else "scenario 5")
                          for k, v in pols.items()}}
 
 

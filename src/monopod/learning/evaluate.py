@@ -103,7 +103,7 @@ def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 3
     from ..control.scenarios import make_terrain, run_scenario
 
     seeds = _check_seeds(seeds)
-    pols = {k: (v if v == "paper" or isinstance(v, LearnedPolicy) else load_policy(v))
+    pols = {k: (v if isinstance(v, LearnedPolicy) or v == "paper" else load_policy(v))
             for k, v in controllers.items()}
     rows = []
     for name, pol in pols.items():
@@ -111,7 +111,7 @@ def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 3
             for seed in seeds:
                 ter = (make_terrain("rough", sigma_cm=float(sig), seed=seed) if sig > 0
                        else terrain_mod.Flat())
-                if pol == "paper":
+                if not isinstance(pol, LearnedPolicy):
                     run = run_scenario(5, terrain=ter, duration_s=duration_s,
                                        friction=friction, rtol=rtol, log_rate_hz=10.0)
                 else:
