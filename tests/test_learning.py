@@ -251,3 +251,41 @@ def test_compare_tables_count_runs_on_unseen_seeds():
     with pytest.raises(ParameterError) as e:
         survival_sweep({"paper": "paper"}, [1.0], [TRAIN_SEED_MIN])
     assert e.value.field == "seeds"
+
+
+def test_learned_law_sees_what_training_saw_with_lookahead():
+    """The compiled law's observation (terrain lookahead included) is the training batch's:
+    the same actions, the same trajectory, at the same tolerance."""
+    from monopod.control.scenarios import make_terrain
+    from monopod.envs import _kernels as _k
+    from monopod.learning.batch import TrainingBatch, obs_stats
+    from monopod.learning.evaluate import run_learned
+
+    rng = np.random.default_rng(0)
+    n_look = 8
+    layers = [(rng.normal(size=(16, 12 + n_look)) * 0.3, rng.normal(size=16) * 0.1),
+              (rng.normal(size=(2, 16)) * 0.05, np.zeros(2))]
+    mean, std = obs_stats(lookahead=n_look, seconds=0.2, num_envs=2)
+    assert std[12:].tolist() == [0.1] * n_look
+    pol = LearnedPolicy(net_array(layers, mean, std),
+                        _meta(obs_size=12 + n_look, lookahead=n_look))
+    ter = make_terrain("rough", sigma_cm=1.0, seed=3)
+    tb = TrainingBatch(1, mode="residual", reset_noise_scale=0.0, rtol=1e-9,
+                       max_episode_s=3.0, lookahead=n_look)
+    tb.reset()
+    b = tb.b
+    b.reset(0, ter, tb.cfg.start_state(ter))
+    b.CPRM[0, _k.N_HELD:] = tb._paper.params
+    b.CST[0] = tb._paper.state
+    seen = []
+    for _ in range(100):
+        o = b.OBS[0].copy()
+        seen.append(o)
+        b.step(pol.act(o)[None, :])
+    assert np.ptp(np.array(seen)[:, 12:]) > 0.01  # the lookahead saw the rough ground
+    r = run_learned(pol, terrain=ter, duration_s=1.0).result
+    for k in range(100):
+        np.testing.assert_allclose(r.qd[10 * k], seen[k][4:9], rtol=0, atol=1e-9)
+    with pytest.raises(ParameterError) as e:
+        LearnedPolicy(pol.net, _meta(obs_size=12, lookahead=n_look))
+    assert e.value.field == "meta.obs_size"

@@ -25,7 +25,8 @@ def cmd_train(a) -> int:
                       n_levels=0 if a.no_curriculum else a.levels,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
-                      gamma=a.gamma,
+                      gamma=a.gamma, lookahead=a.lookahead,
+                      lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
@@ -58,6 +59,8 @@ def _command(a) -> str:
                    ("--slope-max-deg", a.slope_max_deg), ("--levels", a.levels),
                    ("--healthy-reward", a.healthy_reward),
                    ("--energy-cost", a.energy_cost_weight), ("--gamma", a.gamma),
+                   ("--lookahead", a.lookahead),
+                   ("--lookahead-spacing-cm", a.lookahead_spacing_cm),
                    ("--log-std-init", a.log_std_init)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
@@ -113,6 +116,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     type=range_type("--energy-cost", 0, 1e3, "1/J"), default=0.2,
                     help="cost per joule of positive motor work (default 0.2, the "
                     "environment's)")
+    sp.add_argument("--lookahead", type=int_type("--lookahead", 0, 64), default=0,
+                    help="terrain heights ahead of the foot in the observation (default 0)")
+    sp.add_argument("--lookahead-spacing-cm", type=range_type("--lookahead-spacing-cm", 0.1,
+                                                              290, "cm"), default=2.9,
+                    help="their spacing [cm] (default 2.9)")
     sp.add_argument("--gamma", type=range_type("--gamma", 0, 1), default=0.99,
                     help="discount per 10 ms step (default 0.99: a horizon of about 1 s)")
     sp.add_argument("--log-std-init", type=range_type("--log-std-init", -10, 2), default=None,

@@ -12,7 +12,8 @@ and the learned control law that runs inside the simulator's 1 kHz loop.
   at about a microsecond per evaluation for the shipped 12-64-64-2 network.
 - `learned_step`: the law `simulate` runs (`monopod scenario 5 --controller learned`):
   every `skip` ticks it builds the environment's observation (hip height over the terrain
-  it carries in its parameters, q without x, q', u, the contact phase), normalizes it, runs
+  it carries in its parameters, q without x, q', u, the contact phase, and the terrain
+  lookahead's heights ahead of the foot when the policy has one), normalizes it, runs
   the network and holds the action; in residual mode it adds the held correction to the
   paper's law at every tick, as in training.
 """
@@ -27,11 +28,12 @@ from numba import njit
 from .. import terrain as tr
 from ..control.paper import paper_step
 from ..envs._kernels import H_C0, H_C1, N_HELD
+from ..model._generated import foot
 
 # learned_step's parameter header (the array `prm`)
-(L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER
- ) = range(10)  # fmt: skip
-N_LHEAD = 10
+(L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER,
+ L_ROBOT, L_NLOOK, L_DXLOOK) = range(13)  # fmt: skip
+N_LHEAD = 13
 # learned_step's state: tick counter, held command (2), then the paper law's state
 LS_TICK, LS_CMD = 0, 1
 N_LSTATE = 3
@@ -107,8 +109,17 @@ def learned_step(t, q, qd, u, phase, prm, state, cmd):
         tan = prm[t0]
         xs = prm[t0 + 1:t0 + 1 + n]
         zs = prm[t0 + 1 + n:t0 + 1 + 2 * n]
-        obs = np.empty(12)
+        n_look = int(prm[L_NLOOK])
+        obs = np.empty(12 + n_look)
         observe(q, qd, u, phase, xs, zs, tan, obs)
+        if n_look > 0:  # as envs._kernels.observe_one
+            v = np.empty(2)
+            r0 = int(prm[L_ROBOT])
+            foot(q, prm[r0:], v)
+            h_hip = tr.height(q[0], xs, zs, tan)
+            dx = prm[L_DXLOOK]
+            for j in range(n_look):
+                obs[12 + j] = tr.height(v[0] + j * dx, xs, zs, tan) - h_hip
         act = np.empty(2)
         mlp_forward(net, obs, act)
         state[LS_CMD] = act[0] * prm[L_SCALE0]

@@ -42,17 +42,20 @@ class TrainingBatch:
 
     def __init__(self, num_envs: int, *, mode: str = "residual", residual_scale: float = 0.25,
                  curriculum: Curriculum | None = None, seed: int = 0,
-                 obs_mean=None, obs_std=None, **env_kw) -> None:
+                 obs_mean=None, obs_std=None, lookahead: int = 0,
+                 lookahead_spacing_cm: float = 2.9, **env_kw) -> None:
         if mode not in MODES:
             raise ParameterError("mode", mode, f"must be one of {MODES}")
         check_range("residual_scale", residual_scale, 0.0, 1.0, lo_open=True)
         env_kw.setdefault("frame_skip", 10)
         if env_kw.get("action_mode", "force") != "force":
             raise ParameterError("action_mode", env_kw["action_mode"], "must be 'force'")
-        for k in ("sigma_cm", "slope_deg", "seed", "terrain_lookahead"):
+        for k in ("sigma_cm", "slope_deg", "seed", "terrain_lookahead", "lookahead_spacing_cm"):
             if k in env_kw:
                 raise ParameterError(k, env_kw[k], "is set by the curriculum; leave it out")
-        self.cfg = cfg = HopperConfig(**env_kw)
+        self.cfg = cfg = HopperConfig(terrain_lookahead=lookahead,
+                                      lookahead_spacing_cm=lookahead_spacing_cm, **env_kw)
+        self.n_obs = cfg.obs_size
         self.mode = mode
         self.residual_scale = float(residual_scale)
         self.curriculum = curriculum or Curriculum(n_levels=0)
@@ -69,8 +72,11 @@ class TrainingBatch:
             b.CPRM = np.zeros((b.n, _k.N_HELD + law.params.size))
             b.CST = np.zeros((b.n, law.state.size))
             b.scale = np.ascontiguousarray(cfg.params.tau_limits * self.residual_scale)
-        self.obs_mean = np.zeros(OBS_SIZE) if obs_mean is None else np.asarray(obs_mean, float)
-        self.obs_std = np.ones(OBS_SIZE) if obs_std is None else np.asarray(obs_std, float)
+        n_obs = self.n_obs
+        self.obs_mean = np.zeros(n_obs) if obs_mean is None else np.asarray(obs_mean, float)
+        self.obs_std = np.ones(n_obs) if obs_std is None else np.asarray(obs_std, float)
+        if self.obs_mean.shape != (n_obs,) or self.obs_std.shape != (n_obs,):
+            raise ParameterError("obs_mean", self.obs_mean.shape, f"must be {n_obs} numbers")
         self.level = np.zeros(self.n, dtype=np.int64)  # the level each episode started at
         self.ground = np.zeros((self.n, 2))  # its sigma [cm] and slope [deg]
         self.ret = np.zeros(self.n)
@@ -117,7 +123,7 @@ class TrainingBatch:
         return self.normalize(self.b.OBS)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip((obs[:, :OBS_SIZE] - self.obs_mean) / self.obs_std, -10.0, 10.0)
+        return np.clip((obs - self.obs_mean) / self.obs_std, -10.0, 10.0)
 
     def step(self, actions):
         """Step every robot; returns (obs, reward, done, infos), the ended robots reset."""
@@ -154,11 +160,15 @@ class TrainingBatch:
         return out
 
 
+LOOKAHEAD_STD = 0.1  # l0 (2.9 cm): the lookahead heights' fixed scale (0 on flat ground)
+
+
 def obs_stats(mode_kw: dict | None = None, num_envs: int = 16, seconds: float = 4.0,
-              seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+              seed: int = 0, lookahead: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Mean and std of the observation while the paper's controller hops on flat ground
     (the residual batch with zero action; `num_envs` robots with the reset noise, for
-    `seconds`): the fixed standardization of the policy's input. Std floored at 1e-2."""
+    `seconds`): the fixed standardization of the policy's input. Std floored at 1e-2; the
+    lookahead's `lookahead` heights: mean 0, std `LOOKAHEAD_STD`."""
     kw = dict(mode_kw or {})
     kw.pop("mode", None)
     kw["max_episode_s"] = max(seconds, kw.get("max_episode_s", seconds))
@@ -171,4 +181,6 @@ def obs_stats(mode_kw: dict | None = None, num_envs: int = 16, seconds: float = 
         obs, _r, _d, _i = tb.step(zero)
         rows.append(tb.b.OBS[:, :OBS_SIZE].copy())
     x = np.concatenate(rows)
-    return x.mean(axis=0), np.maximum(x.std(axis=0), 1e-2)
+    mean, std = x.mean(axis=0), np.maximum(x.std(axis=0), 1e-2)
+    return (np.concatenate([mean, np.zeros(lookahead)]),
+            np.concatenate([std, np.full(lookahead, LOOKAHEAD_STD)]))

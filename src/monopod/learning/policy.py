@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import zipfile
 from dataclasses import dataclass, field
 from importlib import resources
@@ -32,7 +33,8 @@ from ..errors import ParameterError
 
 FORMAT = "monopod-policy-1"
 MODES = ("plain", "residual")
-OBS_SIZE = 12
+OBS_SIZE = 12  # the observation without terrain lookahead
+MAX_LOOKAHEAD = 64
 SHIPPED = "residual"  # the policy `monopod scenario 5 --controller learned` runs
 
 
@@ -99,9 +101,16 @@ class LearnedPolicy:
         fs = m.get("frame_skip")
         if isinstance(fs, bool) or not isinstance(fs, int) or not 1 <= fs <= 1000:
             raise ParameterError("meta.frame_skip", fs, "must be an integer in [1, 1000]")
-        if m.get("obs_size") != OBS_SIZE:
+        look = m.setdefault("lookahead", 0)
+        if isinstance(look, bool) or not isinstance(look, int) or not 0 <= look <= MAX_LOOKAHEAD:
+            raise ParameterError("meta.lookahead", look,
+                                 f"must be an integer in [0, {MAX_LOOKAHEAD}]")
+        sp_look = m.setdefault("lookahead_spacing_cm", 2.9)
+        if not isinstance(sp_look, (int, float)) or not 0.1 <= sp_look <= 290.0:
+            raise ParameterError("meta.lookahead_spacing_cm", sp_look, "must be in [0.1, 290] cm")
+        if m.get("obs_size") != OBS_SIZE + look:
             raise ParameterError("meta.obs_size", m.get("obs_size"),
-                                 f"must be {OBS_SIZE} (the observation without lookahead)")
+                                 f"must be {OBS_SIZE + look} (12 + the lookahead's {look})")
         rs = m.get("residual_scale", 1.0)
         if not isinstance(rs, (int, float)) or not 0.0 < rs <= 1.0:
             raise ParameterError("meta.residual_scale", rs, "must be in (0, 1]")
@@ -109,7 +118,7 @@ class LearnedPolicy:
         if not isinstance(sp, (int, float)) or not 0.0 <= sp <= 25.0:
             raise ParameterError("meta.speed_cm_s", sp, "must be in [0, 25] cm/s")
         self.net = np.ascontiguousarray(self.net, dtype=np.float64)
-        self.sizes = _check_net(self.net, OBS_SIZE)
+        self.sizes = _check_net(self.net, self.obs_size)
         digest = hashlib.sha256(self.net.tobytes()).hexdigest()
         if m.setdefault("net_sha256", digest) != digest:
             raise ParameterError("meta.net_sha256", m["net_sha256"][:12] + "...",
@@ -121,6 +130,14 @@ class LearnedPolicy:
         return self.meta["mode"]
 
     @property
+    def obs_size(self) -> int:
+        return int(self.meta["obs_size"])
+
+    @property
+    def lookahead(self) -> int:
+        return int(self.meta["lookahead"])
+
+    @property
     def frame_skip(self) -> int:
         return int(self.meta["frame_skip"])
 
@@ -129,12 +146,13 @@ class LearnedPolicy:
         return self.mode == "residual"
 
     def act(self, obs) -> np.ndarray:
-        """The network's action in [-1, 1] for one observation (12 numbers, env units)."""
+        """The network's action in [-1, 1] for one observation (`obs_size` numbers, the
+        environment's units)."""
         from ._laws import mlp_forward
 
         o = np.ascontiguousarray(obs, dtype=np.float64)
-        if o.shape != (OBS_SIZE,):
-            raise ParameterError("obs", o.shape, f"must be {OBS_SIZE} numbers")
+        if o.shape != (self.obs_size,):
+            raise ParameterError("obs", o.shape, f"must be {self.obs_size} numbers")
         out = np.empty(2)
         mlp_forward(self.net, o, out)
         return out
@@ -191,6 +209,10 @@ class LearnedPolicy:
         head[L.L_NNET] = self.net.size
         head[L.L_TER] = L.N_LHEAD + self.net.size
         head[L.L_NTER] = len(xs)
+        head[L.L_ROBOT] = sum(a.size for a in parts)
+        parts.append(p.array())
+        head[L.L_NLOOK] = self.lookahead
+        head[L.L_DXLOOK] = self.meta["lookahead_spacing_cm"] / p.units.factor("length_cm")
         state = np.zeros(L.N_LSTATE)
         info = {"policy": self.meta, "mode": self.mode}
         if self.residual:
@@ -270,9 +292,14 @@ class LearnedEnvPolicy:
             need = "1" if self.policy.residual else f"1 or {self.policy.frame_skip}"
             raise ParameterError("frame_skip", fs, f"must be {need} for this "
                                  f"{self.policy.mode} policy")
-        if cfg.terrain_lookahead:
+        if cfg.terrain_lookahead != self.policy.lookahead:
             raise ParameterError("terrain_lookahead", cfg.terrain_lookahead,
-                                 "must be 0 (the policy observes no lookahead)")
+                                 f"must be the policy's, {self.policy.lookahead}")
+        if self.policy.lookahead and not math.isclose(
+                cfg.lookahead_spacing_cm, self.policy.meta["lookahead_spacing_cm"]):
+            raise ParameterError("lookahead_spacing_cm", cfg.lookahead_spacing_cm,
+                                 f"must be the policy's, "
+                                 f"{self.policy.meta['lookahead_spacing_cm']} cm")
         self._every = self.policy.frame_skip // fs
         self._lim = cfg.params.tau_limits
         self._scale = self.policy.command_scale(cfg.params) / self._lim
@@ -286,7 +313,7 @@ class LearnedEnvPolicy:
             self._episode = self.env.episodes
             self._k = 0
         if self._k % self._every == 0:
-            self._held = self.policy.act(np.asarray(obs, float)[:OBS_SIZE]) * self._scale
+            self._held = self.policy.act(np.asarray(obs, float)) * self._scale
         self._k += 1
         if self._paper is None:
             return self._held.copy()

@@ -46,8 +46,8 @@ LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "epi
 # fields a resumed training must share with the stored one
 _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "speed_cm_s",
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
-                   "energy_cost_weight", "hidden", "sigma_max_cm",
-                   "slope_max_deg", "n_levels")
+                   "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
+                   "sigma_max_cm", "slope_max_deg", "n_levels")
 
 
 def require_training_extra() -> None:
@@ -82,6 +82,8 @@ class TrainConfig:
     frame_skip: int = 10
     healthy_reward: float = 1.0
     energy_cost_weight: float = 0.2
+    lookahead: int = 0
+    lookahead_spacing_cm: float = 2.9
     hidden: tuple[int, ...] = (64, 64)
     sigma_max_cm: float = 5.0
     slope_max_deg: float = 10.0
@@ -120,6 +122,8 @@ class TrainConfig:
         check_range("max_episode_s", self.max_episode_s, 0.1, 1e4, unit="s")
         _int("frame_skip", self.frame_skip, 1, 1000)
         check_range("healthy_reward", self.healthy_reward, 0.0, 1e3, unit="1/s")
+        _int("lookahead", self.lookahead, 0, 64)
+        check_range("lookahead_spacing_cm", self.lookahead_spacing_cm, 0.1, 290.0, unit="cm")
         check_range("energy_cost_weight", self.energy_cost_weight, 0.0, 1e3, unit="1/J")
         h = tuple(self.hidden)
         if not 1 <= len(h) <= 8:
@@ -169,7 +173,7 @@ def _vec_env(tb):
 
     class _Vec(VecEnv):
         def __init__(self):
-            super().__init__(tb.n, spaces.Box(-10.0, 10.0, (OBS_SIZE,), np.float64),
+            super().__init__(tb.n, spaces.Box(-10.0, 10.0, (tb.n_obs,), np.float64),
                              spaces.Box(-1.0, 1.0, (2,), np.float64))
             self._a = None
 
@@ -225,7 +229,8 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
 
     hc = HopperConfig(speed_cm_s=cfg.speed_cm_s, frame_skip=cfg.frame_skip)
     meta = {"format": FORMAT, "mode": cfg.mode, "frame_skip": cfg.frame_skip,
-            "obs_size": OBS_SIZE, "speed_cm_s": cfg.speed_cm_s,
+            "obs_size": OBS_SIZE + cfg.lookahead, "lookahead": cfg.lookahead,
+            "lookahead_spacing_cm": cfg.lookahead_spacing_cm, "speed_cm_s": cfg.speed_cm_s,
             "residual_scale": cfg.residual_scale if cfg.mode == "residual" else 1.0,
             "physics_hash": hc.params.physics_hash(), "algorithm": cfg.algorithm,
             "seed": cfg.seed, "command": cfg.command, "hidden": list(cfg.hidden),
@@ -328,7 +333,8 @@ def train(cfg: TrainConfig) -> TrainResult:
         steps0, wall0, sessions = int(prev["steps"]), float(prev["wall_s"]), prev["sessions"]
     else:
         mean, std = obs_stats({"speed_cm_s": cfg.speed_cm_s, "friction": cfg.friction,
-                               "frame_skip": cfg.frame_skip}, seed=cfg.seed)
+                               "frame_skip": cfg.frame_skip}, seed=cfg.seed,
+                              lookahead=cfg.lookahead)
         steps0, wall0, sessions = 0, 0.0, 0
     # each session draws new grounds (a resumed session does not replay the first's)
     tb = TrainingBatch(cfg.num_envs, mode=cfg.mode, residual_scale=cfg.residual_scale,
@@ -336,7 +342,8 @@ def train(cfg: TrainConfig) -> TrainResult:
                        obs_std=std, speed_cm_s=cfg.speed_cm_s, friction=cfg.friction,
                        max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip,
                        healthy_reward=cfg.healthy_reward,
-                       energy_cost_weight=cfg.energy_cost_weight)
+                       energy_cost_weight=cfg.energy_cost_weight, lookahead=cfg.lookahead,
+                       lookahead_spacing_cm=cfg.lookahead_spacing_cm)
     venv = _vec_env(tb)
     if prev:
         model = (PPO if cfg.algorithm == "ppo" else SAC).load(str(ckpt), env=venv,
