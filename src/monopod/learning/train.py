@@ -30,7 +30,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -256,8 +256,10 @@ def _check_out(cfg: TrainConfig) -> Path:
             raise ParameterError("out", str(st), f"is not a readable training state ({e})"
                                  ) from None
         mine = cfg.stored()
+        defaults = {f.name: f.default for f in fields(TrainConfig)}  # keys added since
+        defaults["hidden"] = list(defaults["hidden"])
         for k in _SAME_ON_RESUME:
-            if old.get(k) != mine[k]:
+            if old.get(k, defaults[k]) != mine[k]:
                 raise ParameterError(k, mine[k], f"must match the training being resumed "
                                      f"({old.get(k)!r})")
     return out
