@@ -134,7 +134,7 @@ def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):
                "--out", str(out)])
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())
-    assert s["scenario_feature"].startswith("learned policy (residual)")
+    assert s["scenario_feature"] == f"learned policy ({load_policy().mode})"
     assert not s["fell"] and s["duration_s"] == pytest.approx(1.0)
     assert s["controller"]["policy"]["net_sha256"] == load_policy().meta["net_sha256"]
     assert "controller learned" in capsys.readouterr().out
@@ -157,15 +157,24 @@ def test_learned_policy_through_the_environment():
     import monopod.envs  # noqa: F401
     from monopod.learning.policy import learned_policy
 
-    env = gym.make("monopod/Hopper-v0", frame_skip=1, seed=7, sigma_cm=1.0)
-    policy = learned_policy(env)
-    obs, _ = env.reset(seed=0)
-    for _ in range(400):
-        obs, r, term, trunc, info = env.step(policy(obs))
-        assert not term
-    assert info["t_s"] == pytest.approx(0.4)
+    for mode in ("residual", "plain"):
+        pol = load_policy(shipped_policy_path(mode))
+        env = gym.make("monopod/Hopper-v0", frame_skip=1, seed=7, sigma_cm=1.0,
+                       terrain_lookahead=pol.lookahead)
+        policy = learned_policy(env, pol)
+        obs, _ = env.reset(seed=0)
+        for _ in range(400):
+            obs, r, term, trunc, info = env.step(policy(obs))
+            assert not term
+        assert info["t_s"] == pytest.approx(0.4)
+    # the residual needs the paper's law at every tick: frame_skip 1
+    res = load_policy(shipped_policy_path("residual"))
     with pytest.raises(ParameterError, match="frame_skip"):
-        learned_policy(gym.make("monopod/Hopper-v0", frame_skip=10))
+        learned_policy(gym.make("monopod/Hopper-v0", frame_skip=10,
+                                terrain_lookahead=res.lookahead), res)
+    with pytest.raises(ParameterError, match="terrain_lookahead"):
+        learned_policy(gym.make("monopod/Hopper-v0", frame_skip=1,
+                                terrain_lookahead=res.lookahead + 1), res)
 
 
 def test_training_batch_zero_residual_follows_the_paper_policy():

@@ -35,7 +35,7 @@ FORMAT = "monopod-policy-1"
 MODES = ("plain", "residual")
 OBS_SIZE = 12  # the observation without terrain lookahead
 MAX_LOOKAHEAD = 64
-SHIPPED = "residual"  # the policy `monopod scenario 5 --controller learned` runs
+SHIPPED = "plain"  # the policy `monopod scenario 5 --controller learned` runs (docs/learning.md)
 
 
 def net_array(layers: list[tuple[np.ndarray, np.ndarray]], mean, std, *,
@@ -247,7 +247,7 @@ def shipped_policy_path(mode: str = SHIPPED):
 
 
 def load_policy(path=None) -> LearnedPolicy:
-    """A policy file (default the shipped residual policy), checked (module docstring)."""
+    """A policy file (default the shipped policy, `SHIPPED`), checked (module docstring)."""
     if path is None:
         path = shipped_policy_path()
     p = Path(str(path))
