@@ -40,6 +40,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".report",
     ".falls",
     ".tune",
+    ".train",
 )
 
 
