@@ -14,8 +14,6 @@ above it), so no evaluation ground was seen in training.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from .. import terrain as terrain_mod
@@ -53,11 +51,9 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     ctl = pol.controller(ter, duration=duration + 1.0, gait=gait, desired_speed=v_des)
     base = ctl.base or build_controller(scenario(5), gait, duration=duration + 1.0,
                                                      desired_speed=v_des)
-    t0 = time.perf_counter()
     res = simulate(p, ter, ctl, duration=duration, initial_state=initial_state(gait, ter),
                    control_rate_hz=1000.0, friction=friction, rtol=rtol, progress=progress,
                    log_rate_hz=log_rate_hz)
-    wall = time.perf_counter() - t0
     s = res.summary()
     v_st, v_sd, n_st = steady_speed(res)
     s.update({
@@ -69,7 +65,7 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
         "desired_speed_cm_s": v_cm, "steady_speed_cm_s": v_st * sf,
         "speed_std_cm_s": v_sd * sf, "steady_strides": n_st,
         "terrain": describe_si(ter, p), "friction_mu": friction, "control_rate_hz": 1000.0,
-        "wall_s": wall,
+        "wall_s": res.wall_s, "compile_s": res.compile_s,  # the stepping; compiling apart
         "controller": {"actuation": "force", "policy": {k: pol.meta.get(k) for k in (
             "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
             "policy_file": pol.path},
