@@ -17,7 +17,14 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..io import check_output_dir
-from ._args import terrain_spec_from_args
+from . import options
+from ._args import UsageError, terrain_spec_from_args
+
+OUT_DEFAULT = "runs/scenario"
+# options of a run that --floquet (an apex-map analysis, nothing written) has no use for
+RUN_ONLY = (("duration", "--duration"), ("friction", "--friction"), ("log_rate", "--log-rate"),
+            ("max_memory", "--max-memory"), ("gait_speed", "--gait-speed"),
+            ("out", "--out"), ("no_plot", "--no-plot"), ("progress", "--progress"))
 
 
 def _num(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False,
@@ -97,6 +104,7 @@ def cmd_scenario(a) -> int:
     from ..simulator.result import atomic_write
 
     sc = scenario(a.n)
+    _check_combinations(a)
     terrain_spec = terrain_spec_from_args(a)  # checked before any work
     out = None if a.floquet else check_output_dir(
         "--out", a.out, ("result.npz", "summary.json") + (() if a.no_plot else ("plot.png",)))
@@ -129,7 +137,8 @@ def cmd_scenario(a) -> int:
     run = run_scenario(a.n, terrain=ter, duration_s=a.duration, speed_cm_s=a.speed,
                        gait_family=a.gait_family, gait_speed_cm_s=a.gait_speed,
                        friction=a.friction, control_rate_hz=a.control_rate, progress=progress,
-                       controller=a.controller, tuned=tuned, **_actuation(a))
+                       controller=a.controller, tuned=tuned, log_rate_hz=a.log_rate,
+                       max_memory_mb=a.max_memory, **_actuation(a))
     run.result.save(out / "result.npz")
     text = json.dumps(run.summary, indent=2, default=float) + "\n"
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
@@ -142,6 +151,31 @@ def cmd_scenario(a) -> int:
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
           + ("" if a.no_plot else f", {out / 'plot.png'}"))
     return 0
+
+
+def _check_combinations(a) -> None:
+    """Options that the run would ignore, refused with one line naming them; then the
+    defaults filled in and the run's memory planned (before any work)."""
+    from ..simulator.recorder import plan_memory
+
+    if a.floquet:
+        used = [flag for dest, flag in RUN_ONLY if options.typed(a, dest)
+                or (dest == "progress" and a.progress is not None)]  # --no-progress too
+        if used:
+            raise UsageError(f"{', '.join(used)} {'has' if len(used) == 1 else 'have'} no "
+                             "effect with --floquet (it analyses the closed-loop apex map and "
+                             "writes nothing); leave " + ("it" if len(used) == 1 else "them")
+                             + " out")
+    if a.n != 5 and a.speed is not None and a.gait_speed is not None:
+        raise UsageError(f"--speed and --gait-speed both name the tracked gait of scenario "
+                         f"{a.n} (--speed is a desired speed in scenario 5 only); give one")
+    options.resolve(a)
+    if a.out is None:
+        a.out = OUT_DEFAULT
+    if not a.floquet:
+        plan_memory(a.duration, a.control_rate,
+                    a.control_rate if a.log_rate is None else a.log_rate,
+                    max_memory_mb=a.max_memory, names=options.MEMORY_NAMES)
 
 
 def _tuned(a):
@@ -180,20 +214,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("n", type=_int("N", 1, 5), metavar="N", help="scenario number 1..5")
     add_terrain_args(sp)
     sp.add_argument("--speed", type=_num("--speed", 0, 100, "cm/s"), default=None,
-                    metavar="CM_S", help="scenario 5: desired speed [cm/s] (default the "
-                    "gait's); 1-4: the speed of the tracked library gait")
+                    metavar="CM_S", help="scenario 5: desired speed [cm/s], in [0, 100] "
+                    "(default the tracked gait's); 1-4: the speed of the tracked library gait "
+                    "(default the preset's)")
     sp.add_argument("--gait-family", default=None,
                     choices=["standard", "clear4cm", "clear8cm"],
-                    help="library family of the tracked gait (default: the preset's)")
+                    help="library family of the tracked gait (default: the preset's, or the "
+                    "tuned levers')")
     sp.add_argument("--gait-speed", type=_num("--gait-speed", 0, 25, "cm/s"), default=None,
-                    metavar="CM_S", help="scenario 5: speed of the tracked library gait")
-    sp.add_argument("--duration", type=_num("--duration", 0, 1e5, "s", True), default=150.0,
-                    help="simulated time [s] (default 150, the paper's)")
-    sp.add_argument("--friction", type=_num("--friction", 0, 100, "", True, allow_inf=True),
-                    default=1.0, metavar="MU",
-                    help="Coulomb friction coefficient of the foot (default 1.0; inf: no slip)")
-    sp.add_argument("--control-rate", type=_num("--control-rate", 100, 1e5, "Hz"),
-                    default=1000.0, help="controller rate [Hz] (default 1000)")
+                    metavar="CM_S", help="speed of the tracked library gait [cm/s], in "
+                    "[0, 25] (default: 1-4 the preset's or --speed; 5 the library gait "
+                    "nearest --speed, else the preset's); with --speed, scenario 5 only")
+    options.add(sp, "duration", help="simulated time (the paper's: 150)", metavar="S")
+    options.add(sp, "friction", metavar="MU")
+    for dest in ("control_rate", "log_rate", "max_memory"):
+        options.add(sp, dest)
     sp.add_argument("--actuation", choices=["force", "force-ramp", "motor"], default=None,
                     help="how the torque reaches the joints: force (ideal SEA force loop, "
                     "the torque held over each tick; the default), force-ramp (the same "
@@ -207,9 +242,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="--controller tuned: the levers from this `monopod tune` file "
                     "(default: the packaged tuning result, or $MONOPOD_TUNED_FILE)")
     sp.add_argument("--floquet", action="store_true",
-                    help="print the closed-loop Floquet multipliers (scenarios 4, 5; flat)")
-    sp.add_argument("--out", default="runs/scenario", help="output folder")
-    sp.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
+                    help="print the closed-loop Floquet multipliers instead of a run "
+                    "(scenarios 4, 5; flat; no run options, nothing written) (default off)")
+    sp.add_argument("--out", default=None, metavar="DIR",
+                    help=f"output folder (default {OUT_DEFAULT})")
+    sp.add_argument("--no-plot", action="store_true", help="skip the PNG plot (default off)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on for runs over 20 s in a terminal)")
     sp.set_defaults(func=cmd_scenario)

@@ -18,7 +18,6 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..io import atomic_write, check_output_dir
 from ..params import RobotParams
-from ..simulator.recorder import DEFAULT_MAX_MEMORY_MB
 from ._args import (
     UsageError,
     add_params_args,
@@ -30,6 +29,7 @@ from ._args import (
     stderr_is_tty,
     terrain_from_args,
 )
+from . import options
 from ._feedback import COMPILE_MESSAGE, slow_notice
 
 RESULT, SUMMARY, PLOT = "result.npz", "summary.json", "plot.png"
@@ -54,8 +54,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     f"{DEFAULTS['gait_speed']:g}; see `monopod gait list`)")
     sp.add_argument("--gait", metavar="FILE.npz",
                     help="--controller gait: replay this gait file instead")
-    sp.add_argument("--duration", type=range_type("--duration", 0, 1e5, "s", True),
-                    default=10.0, metavar="S", help="simulated time [s] (default 10)")
+    options.add(sp, "duration", default=10.0, metavar="S")
     sp.add_argument("--speed", type=range_type("--speed", -200, 200, "cm/s"), default=None,
                     metavar="CM_S", help="initial forward speed [cm/s], and raibert's target "
                     f"(default {DEFAULTS['speed']:g})")
@@ -66,24 +65,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     default=None, metavar="DEG", help="initial body pitch phi [deg] (default 0)")
     sp.add_argument("--hip-deg", type=range_type("--hip-deg", -89, 89, "deg"), default=None,
                     metavar="DEG", help="initial hip angle alpha [deg] (default 0)")
-    sp.add_argument("--control-rate", type=range_type("--control-rate", 1, 1e6, "Hz"),
-                    default=1000.0, metavar="HZ", help="controller rate [Hz] (default 1000)")
-    sp.add_argument("--log-rate", type=range_type("--log-rate", 0, 1e6, "Hz", True),
-                    default=None, metavar="HZ",
-                    help="rate of the stored channels [Hz], dividing the control rate "
-                    "(default: every control tick); events, strides and summary are complete "
-                    "at any rate")
-    sp.add_argument("--max-memory", type=range_type("--max-memory", 1, 1e7, "MiB"),
-                    default=DEFAULT_MAX_MEMORY_MB, metavar="MIB",
-                    help="refuse a run whose log and events would need more memory [MiB] "
-                    f"(default {DEFAULT_MAX_MEMORY_MB:g})")
+    for dest in ("control_rate", "log_rate", "max_memory"):
+        options.add(sp, dest)
     sp.add_argument("--saturate", action="store_true",
-                    help="clip commanded torques at the actuator limits (force level)")
-    sp.add_argument("--friction", type=range_type("--friction", 0, math.inf, "", True),
-                    default=1.0, metavar="MU",
-                    help="Coulomb friction coefficient mu of the foot, in (0, inf]; the foot "
-                    "sticks, slides or flies as the contact admits; inf pins it (default 1.0, "
-                    "rubber)")
+                    help="clip commanded torques at the actuator limits (force level; raibert only: "
+                    "passive holds the motors, gait replays motor commands) (default off)")
+    options.add(sp, "friction", metavar="MU")
     sp.add_argument("--rtol", type=range_type("--rtol", 1e-14, 1e-3), default=1e-9,
                     help="integrator relative tolerance (default 1e-9)")
     sp.add_argument("--out", default="runs/simulate", metavar="DIR",
@@ -101,15 +88,18 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def check_combinations(a: argparse.Namespace) -> None:
     """Options the chosen controller would ignore, and plot windows outside the run."""
+    options.resolve(a)
+    if a.saturate and a.controller != "raibert":
+        raise UsageError(f"--saturate has no effect with --controller {a.controller} ("
+                         + ("motor level: it clips force-level commands" if a.controller ==
+                            "gait" else "the motors are held still: no torque is commanded")
+                         + "); leave it out")
     if a.controller == "gait":
         if a.gait is not None and given(a, "gait_speed"):
             raise UsageError("--gait and --gait-speed both name the gait to replay; give one")
         reject_unused(a, [("speed", "--speed"), ("height", "--height"),
                           ("pitch_deg", "--pitch-deg"), ("hip_deg", "--hip-deg")],
                       "with --controller gait (the replay starts from the gait's own apex)")
-        if a.saturate:
-            raise UsageError("--saturate has no effect with --controller gait (motor level: "
-                             "it clips force-level commands); leave it out")
     else:
         reject_unused(a, [("gait_speed", "--gait-speed"), ("gait", "--gait")],
                       f"with --controller {a.controller} (they choose the gait that "
@@ -146,8 +136,7 @@ def run(a: argparse.Namespace) -> int:
     log_rate = a.control_rate if a.log_rate is None else a.log_rate
     plan_memory(a.duration, a.control_rate, log_rate, max_memory_mb=a.max_memory,
                 other_bytes=table, other_label="the gait replay's command table" if table else None,
-                names={"duration": "--duration", "log_rate": "--log-rate",
-                       "max_memory": "--max-memory"})
+                names=options.MEMORY_NAMES)
 
     # 2. kernels (compiled on the first run), controller and initial state
     shown: set[str] = set()

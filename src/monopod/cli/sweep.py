@@ -10,10 +10,15 @@ OUT/runs.parquet (one row per run), OUT/study.json and, with --keep-logs, OUT/lo
 from __future__ import annotations
 
 import argparse
+import re
+import socket
 import sys
 
 from ..errors import ParameterError
-from ._args import int_type, range_type
+from . import options
+from ._args import int_type
+
+SCHEDULER_TIMEOUT_S = 3.0  # connect timeout of the --scheduler check [s]
 
 
 def _print_params(file=None) -> None:
@@ -29,6 +34,25 @@ def _print_params(file=None) -> None:
           "scenarios 2-5", file=file)
     print("  robot.FIELD        a RobotParams field of the simulated robot (normalized, "
           "as --set)", file=file)
+
+
+def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """--scheduler: a dask address ([tcp://]HOST:PORT) where something answers within
+    `timeout_s`, else one UsageError naming the option (checked before anything is written)."""
+    from ._args import UsageError
+
+    m = re.fullmatch(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})/?", address)
+    if not m or not 1 <= int(m.group(2)) <= 65535:
+        raise UsageError(f"--scheduler {address!r} is not a dask scheduler address: expected "
+                         "tcp://HOST:PORT with a port in [1, 65535], e.g. tcp://127.0.0.1:8786")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as e:
+        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+        raise UsageError(f"--scheduler {address}: no dask scheduler reachable there within "
+                         f"{timeout_s:g} s ({why}); start one (`dask scheduler`) or leave "
+                         "--scheduler out for a local cluster") from None
 
 
 def cmd_sweep(a) -> int:
@@ -51,8 +75,10 @@ def cmd_sweep(a) -> int:
 
         raise UsageError("--workers has no effect with --scheduler (the cluster has its own "
                          "workers); leave it out")
+    if a.scheduler:
+        check_scheduler(a.scheduler)
     fixed = {}
-    if a.duration is not None:
+    if options.typed(a, "duration"):
         if "duration_s" in grid:
             raise ParameterError("--duration", a.duration, "duration_s is also in the grid")
         fixed["duration_s"] = a.duration
@@ -86,18 +112,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--grid", metavar="FILE", help="a TOML or JSON grid file "
                     "{name: [values]} (TOML: top level or a [grid] table)")
     sp.add_argument("--out", default="runs/sweep", help="study folder (default runs/sweep)")
-    sp.add_argument("--duration", type=range_type("--duration", 0, 1e5, "s", True),
-                    default=None, metavar="S",
-                    help="simulated time of every run [s] (default 150, the paper's)")
+    options.add(sp, "duration", help="simulated time of every run (the paper's: 150)",
+                metavar="S")
     sp.add_argument("--workers", type=int_type("--workers", 1, 1024), default=None,
                     help="local worker processes (default: one per core)")
     sp.add_argument("--scheduler", metavar="ADDRESS", default=None,
                     help="an existing dask scheduler (e.g. tcp://host:8786) instead of a "
-                    "local cluster")
+                    "local cluster (default: a local cluster)")
     sp.add_argument("--keep-logs", action="store_true",
                     help="also write every run's full log to OUT/logs/<run_id>/ "
-                    "(result.npz at the control rate: ~0.24 MB per simulated second)")
-    sp.add_argument("--title", default=None, help="title of the study (study.json)")
+                    "(result.npz at the control rate: ~0.24 MB per simulated second) "
+                    "(default off)")
+    sp.add_argument("--title", default=None, help="title of the study (study.json) "
+                    "(default: parameter sweep)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.add_argument("--list-params", action="store_true",

@@ -45,6 +45,9 @@ from typing import Any
 
 import numpy as np
 
+# the paper's Table I cells and the row labels: one source, with the report
+from ..reporting.study import LABELS
+from ..reporting.study import PAPER_TABLE1 as PAPER
 from .bisection import Bisection, Rule
 from .space import run_id, validate_point
 from .store import RUNS, Store, jsonable, write_json
@@ -66,30 +69,6 @@ FIG5_SPEEDS_CM_S = (6.0, 9.0, 12.0, 14.5, 17.0, 20.0)
 ANIMATION_SIGMA_CM = 1.0
 ANIMATION_S = 10.0
 FIG4_WINDOW_S = 3.0
-
-try:  # the paper's cells and the row labels: one source with the report, when installed
-    from ..reporting.study import LABELS
-    from ..reporting.study import PAPER_TABLE1 as PAPER
-except ImportError:
-    PAPER = {  # Table I of the paper (no friction limit modelled)
-        "stability": {"1": "no", "2": "no", "3": "no", "4": "yes", "5": "yes"},
-        "rough_sigma_cm": {"1": "-", "2": "-", "3": "-", "4": "4.06 cm", "5": "2.32 cm"},
-        "slope_range_deg": {"1": "-", "2": "-", "3": "-", "4": "-45 to 20 deg",
-                            "5": "-35 to 15 deg"},
-        "speed_reached": {"1": "-", "2": "-", "3": "-", "4": "about 3.2 cm/s",
-                          "5": "about 14.5 cm/s"},
-        "speed_tracking": {"1": "no", "2": "no", "3": "no", "4": "no", "5": "yes"},
-        "energy_per_stride_J": {"1": "-", "2": "-", "3": "-", "4": "-",
-                                "5": "4.21 J (optimal gait 3.16 J)"},
-    }
-    LABELS = {
-        "stability": "stability (flat ground, no fall for the whole run)",
-        "rough_sigma_cm": "rough terrain: largest sigma survived [cm]",
-        "slope_range_deg": "sloped terrain: range hopped [deg]",
-        "speed_reached": "speed reached on flat ground [cm/s]",
-        "speed_tracking": "following a desired speed",
-        "energy_per_stride_J": "energy per stride, closed loop vs optimal gait [J]",
-    }
 
 SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
     "main body closer": "body low", "|phi| > 90": "pitched over", "leg shorter": "leg short",

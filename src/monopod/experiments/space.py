@@ -26,6 +26,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from ..cli.options import OPTIONS as RUN_OPTIONS
 from ..errors import ParameterError
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import Option, TerrainSpec
@@ -111,16 +112,23 @@ def _terrain_field(o: Option) -> Field:
                  o.help + meaning, choices=o.choices, lo_open=o.lo_open)
 
 
+def _run_field(name: str, dest: str, help_text: str | None = None) -> Field:
+    """A sweep field from the run options' declaration (`monopod.cli.options`): the same
+    unit, range, default and meaning as the subcommands' option `dest`."""
+    o = RUN_OPTIONS[dest]
+    return Field(name, "float", o.default, o.lo, o.hi, o.unit, help_text or o.help,
+                 lo_open=o.lo_open, allow_inf=o.allow_inf)
+
+
 _F = Field
 FIELDS: dict[str, Field] = {f.name: f for f in (
     _F("scenario", "int", 5, 1, 5, "", "Table I scenario (1 open loop ... 5 + regulator)"),
     _F("speed_cm_s", "float_or_none", None, 0.0, 100.0, "cm/s",
        "scenario 5: desired speed; 1-4: speed of the tracked library gait (off: the preset)"),
     *(_terrain_field(o) for o in TERRAIN_OPTIONS.values()),
-    _F("friction_mu", "float", 1.0, 0.0, 100.0, "", "Coulomb friction of the foot (inf: pinned)",
-       lo_open=True, allow_inf=True),
-    _F("duration_s", "float", 150.0, 0.0, 1e5, "s", "simulated time", lo_open=True),
-    _F("control_rate_hz", "float", 1000.0, 100.0, 1e5, "Hz", "controller rate"),
+    _run_field("friction_mu", "friction", "Coulomb friction of the foot (inf: pinned)"),
+    _run_field("duration_s", "duration"),
+    _run_field("control_rate_hz", "control_rate"),
     _F("gait_family", "choice", None, help="library family of the tracked gait (preset's)",
        choices=(None, "standard", "clear4cm", "clear8cm")),
     _F("gait_speed_cm_s", "float_or_none", None, 0.0, 25.0, "cm/s",
