@@ -14,9 +14,8 @@ terrain's options are declared the same way in `monopod.terrain_spec`.
 | max_memory | MiB | [1, 1e7] | recorder's default | every run |
 | friction | - | (0, 100] or inf | 1 | every run |
 
-`add` gives every option the argparse default None, so that a command can tell an option the
-user typed (`typed`) from its default, and refuse one that would have no effect; `value`
-reads an option with the declared default filled in. The help always ends with the default.
+`add` records the options the user typed, so that a command can tell one from its default
+(`typed`) and refuse one that would have no effect. The help always ends with the default.
 """
 
 from __future__ import annotations
@@ -85,56 +84,36 @@ OPTIONS: dict[str, RunOption] = {o.dest: o for o in (
 MEMORY_NAMES = {"duration": "--duration", "log_rate": "--log-rate", "max_memory": "--max-memory"}
 
 
-class _Typed(argparse.Action):
-    """Store the value and remember that the user typed the option."""
+class Typed(argparse.Action):
+    """argparse's store, remembering that the user typed the option (`typed`)."""
 
     def __call__(self, parser, namespace, values, option_string=None):
         setattr(namespace, self.dest, values)
-        typed_set = set(getattr(namespace, "_typed", ()))
-        typed_set.add(self.dest)
-        namespace._typed = typed_set
-
-
-def default_help(help_text: str, default: Any) -> str:
-    """`help_text` with its default appended, as every option's help shows it."""
-    d = default if isinstance(default, str) else f"{default:g}"
-    return f"{help_text} (default {d})"
+        namespace._typed = set(getattr(namespace, "_typed", ())) | {self.dest}
 
 
 def add(sp: argparse.ArgumentParser, dest: str, *, default: Any = None, help: str | None = None,
         metavar: str | None = None) -> None:
     """Add the declared option `dest` to `sp` (`default`: this subcommand's, where it differs;
-    `help`: a subcommand's wording of what it does, the range and default appended)."""
+    `help`: a subcommand's wording of what it does; unit, range and default appended)."""
     o = OPTIONS[dest]
     d = o.default if default is None else default
     shown = o.default_text or (f"{d:g}" + (f" {o.unit}" if o.unit else ""))
     text = f"{help or o.help} [{o.unit or '-'}], in {o.range_text()} (default {shown})"
-    sp.add_argument(o.flag, type=o.convert, default=None, action=_Typed,
+    sp.add_argument(o.flag, type=o.convert, default=d, action=Typed,
                     metavar=metavar or (o.unit.upper() if o.unit else "X"), help=text)
-    defaults = dict(getattr(sp, "_run_defaults", {}))
-    defaults[dest] = d
-    sp._run_defaults = defaults  # type: ignore[attr-defined]
-    sp.set_defaults(_run_defaults=defaults)
+    track(sp, dest)
+
+
+def track(sp: argparse.ArgumentParser, dest: str) -> None:
+    """Mark `dest` (an option of `sp` with action `Typed`) as one `typed` asks the action
+    about, whatever its default."""
+    sp.set_defaults(_tracked=(sp.get_default("_tracked") or frozenset()) | {dest})
 
 
 def typed(a: argparse.Namespace, dest: str) -> bool:
-    """Did the user type option `dest` (an option added by `add`, or any whose default is
-    None)?"""
-    if dest in getattr(a, "_typed", ()):
-        return True
-    return dest not in getattr(a, "_run_defaults", {}) and getattr(a, dest, None) not in (
-        None, False)
-
-
-def value(a: argparse.Namespace, dest: str) -> Any:
-    """The option's value: what the user typed, else the subcommand's declared default."""
-    v = getattr(a, dest, None)
-    return getattr(a, "_run_defaults", {}).get(dest) if v is None else v
-
-
-def resolve(a: argparse.Namespace) -> None:
-    """Fill every declared option the user left out with its default, in place (after the
-    checks that need to know what was typed)."""
-    for dest, d in getattr(a, "_run_defaults", {}).items():
-        if getattr(a, dest, None) is None:
-            setattr(a, dest, d)
+    """Did the user type option `dest`? (one added with action `Typed`; any other: its value
+    is neither None nor False, the defaults of a valued option and of a flag)"""
+    if dest in getattr(a, "_tracked", ()):
+        return dest in getattr(a, "_typed", ())
+    return getattr(a, dest, None) not in (None, False)

@@ -169,9 +169,6 @@ def _check_combinations(a) -> None:
     if a.n != 5 and a.speed is not None and a.gait_speed is not None:
         raise UsageError(f"--speed and --gait-speed both name the tracked gait of scenario "
                          f"{a.n} (--speed is a desired speed in scenario 5 only); give one")
-    options.resolve(a)
-    if a.out is None:
-        a.out = OUT_DEFAULT
     if not a.floquet:
         plan_memory(a.duration, a.control_rate,
                     a.control_rate if a.log_rate is None else a.log_rate,
@@ -244,8 +241,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers instead of a run "
                     "(scenarios 4, 5; flat; no run options, nothing written) (default off)")
-    sp.add_argument("--out", default=None, metavar="DIR",
+    sp.add_argument("--out", default=OUT_DEFAULT, metavar="DIR", action=options.Typed,
                     help=f"output folder (default {OUT_DEFAULT})")
+    options.track(sp, "out")
     sp.add_argument("--no-plot", action="store_true", help="skip the PNG plot (default off)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on for runs over 20 s in a terminal)")

@@ -18,6 +18,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..io import atomic_write, check_output_dir
 from ..params import RobotParams
+from . import options
 from ._args import (
     UsageError,
     add_params_args,
@@ -29,7 +30,6 @@ from ._args import (
     stderr_is_tty,
     terrain_from_args,
 )
-from . import options
 from ._feedback import COMPILE_MESSAGE, slow_notice
 
 RESULT, SUMMARY, PLOT = "result.npz", "summary.json", "plot.png"
@@ -68,8 +68,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     for dest in ("control_rate", "log_rate", "max_memory"):
         options.add(sp, dest)
     sp.add_argument("--saturate", action="store_true",
-                    help="clip commanded torques at the actuator limits (force level; raibert only: "
-                    "passive holds the motors, gait replays motor commands) (default off)")
+                    help="clip commanded torques at the actuator limits (force level; "
+                    "raibert only: passive holds the motors, gait replays motor commands) "
+                    "(default off)")
     options.add(sp, "friction", metavar="MU")
     sp.add_argument("--rtol", type=range_type("--rtol", 1e-14, 1e-3), default=1e-9,
                     help="integrator relative tolerance (default 1e-9)")
@@ -88,7 +89,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def check_combinations(a: argparse.Namespace) -> None:
     """Options the chosen controller would ignore, and plot windows outside the run."""
-    options.resolve(a)
     if a.saturate and a.controller != "raibert":
         raise UsageError(f"--saturate has no effect with --controller {a.controller} ("
                          + ("motor level: it clips force-level commands" if a.controller ==

@@ -238,7 +238,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
                  gait_family: str | None = None, gait_speed_cm_s: float | None = None,
                  friction: float | None = 1.0, control_rate_hz: float = 1000.0,
                  rtol: float = 1e-9, progress: bool = False, log_rate_hz: float | None = None,
-                 max_memory_mb: float | None = None, robot=None, knobs=None, controller: str = "paper", tuned=None,
+                 max_memory_mb: float | None = None, robot=None, knobs=None,
+                 controller: str = "paper", tuned=None,
                  **overrides) -> ScenarioRun:
     """Run Table I's scenario n on `terrain` (default flat) for `duration_s` seconds.
 
@@ -246,7 +247,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     of the tracked gait (default the preset's). gait_family / gait_speed_cm_s override the
     tracked gait. friction: Coulomb coefficient of the contact (None: no slip). overrides:
     PaperConfig fields (scenarios 2-5). log_rate_hz: the stored log's rate (`simulate`;
-    default every control tick); max_memory_mb: its memory budget (`simulate`'s). robot: the simulated robot's RobotParams (default the
+    default every control tick); max_memory_mb: its memory budget (`simulate`'s). robot:
+    the simulated robot's RobotParams (default the
     gait's, which stays the controller's model). knobs: `robust.Knobs` (sensor noise,
     delay, saturation, model mismatch) applied to the controller the loop runs; the
     returned run's `controller` is the bare law (its `decisions` replay it on the true
