@@ -39,7 +39,7 @@ def test_each_shared_option_has_one_range_in_every_subcommand(dest):
     o = opts.OPTIONS[dest]
     for name in ("simulate", "scenario"):
         a = _action(_sub(name), o.flag)
-        assert o.range_text() in a.help and "(default " in a.help, (name, a.help)
+        assert o.range_text(unit=False) in a.help and "(default " in a.help, (name, a.help)
         with pytest.raises(argparse.ArgumentTypeError, match="outside"):
             a.type(f"{o.hi * 10:g}")
         if o.allow_inf:
@@ -103,7 +103,8 @@ def test_scenario_speed_and_gait_speed_both_naming_the_gait(capsys, tmp_path):
 
 def test_scenario_memory_advice_names_the_cli_options(tmp_path, capsys):
     out = tmp_path / "o"
-    err = _refused(["scenario", "5", "--duration", "20000", "--out", str(out)], "--duration", capsys)
+    err = _refused(["scenario", "5", "--duration", "20000", "--out", str(out)], "--duration",
+                   capsys)
     assert "--log-rate" in err and "log_rate_hz" not in err and "duration_s" not in err
     assert not out.exists()
 
@@ -132,4 +133,24 @@ def test_sweep_bad_or_unreachable_scheduler_is_one_line_and_writes_nothing(
     out = tmp_path / "sw"
     _refused(["sweep", "--param", "scenario=5", "--duration", "0.1", "--scheduler", address,
               "--out", str(out)], "--scheduler", capsys)
+    assert not out.exists()
+
+
+def test_sweep_scheduler_check_passes_a_real_scheduler():
+    from distributed import LocalCluster
+
+    from monopod.cli.sweep import check_scheduler
+
+    with LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                      dashboard_address=":0") as cluster:
+        check_scheduler(cluster.scheduler_address)  # no error
+
+
+def test_run_sweep_leaves_nothing_for_a_scheduler_that_does_not_answer(tmp_path):
+    from monopod.experiments.sweep import run_sweep
+
+    out = tmp_path / "sw"
+    with pytest.raises(ParameterError, match="scheduler"):
+        run_sweep({"scenario": [5]}, out, fixed={"duration_s": 0.1},
+                  scheduler=f"tcp://127.0.0.1:{_closed_port()}")
     assert not out.exists()

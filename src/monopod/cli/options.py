@@ -47,8 +47,8 @@ class RunOption:
     def flag(self) -> str:
         return "--" + self.dest.replace("_", "-")
 
-    def range_text(self) -> str:
-        u = f" {self.unit}" if self.unit else ""
+    def range_text(self, unit: bool = True) -> str:
+        u = f" {self.unit}" if self.unit and unit else ""
         b = "(" if self.lo_open else "["
         return f"{b}{self.lo:g}, {self.hi:g}]{u}" + (" or inf" if self.allow_inf else "")
 
@@ -98,8 +98,9 @@ def add(sp: argparse.ArgumentParser, dest: str, *, default: Any = None, help: st
     `help`: a subcommand's wording of what it does; unit, range and default appended)."""
     o = OPTIONS[dest]
     d = o.default if default is None else default
-    shown = o.default_text or (f"{d:g}" + (f" {o.unit}" if o.unit else ""))
-    text = f"{help or o.help} [{o.unit or '-'}], in {o.range_text()} (default {shown})"
+    shown = o.default_text or f"{d:g}"
+    unit = f" [{o.unit}]" if o.unit else ""
+    text = f"{help or o.help}{unit}, in {o.range_text(unit=False)} (default {shown})"
     sp.add_argument(o.flag, type=o.convert, default=d, action=Typed,
                     metavar=metavar or (o.unit.upper() if o.unit else "X"), help=text)
     track(sp, dest)

@@ -46,13 +46,35 @@ def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> Non
         raise UsageError(f"--scheduler {address!r} is not a dask scheduler address: expected "
                          "tcp://HOST:PORT with a port in [1, 65535], e.g. tcp://127.0.0.1:8786")
     host, port = m.group(1).strip("[]"), int(m.group(2))
+    why = None
     try:
         socket.create_connection((host, port), timeout=timeout_s).close()
     except OSError as e:
         why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+    if why is None:  # something listens: is it a dask scheduler? (its handshake)
+        why = _dask_handshake(f"tcp://{m.group(1)}:{port}", timeout_s)
+    if why is not None:
         raise UsageError(f"--scheduler {address}: no dask scheduler reachable there within "
                          f"{timeout_s:g} s ({why}); start one (`dask scheduler`) or leave "
-                         "--scheduler out for a local cluster") from None
+                         "--scheduler out for a local cluster")
+
+
+def _dask_handshake(address: str, timeout_s: float) -> str | None:
+    """None if a dask scheduler answers at `address`, else why not (one phrase)."""
+    import logging
+
+    from distributed import Client
+
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)
+    try:
+        Client(address, timeout=f"{timeout_s:g}s").close()
+    except Exception as e:  # anything but a scheduler answers in many ways  # noqa: BLE001
+        return f"what answers is not a dask scheduler: {type(e).__name__}"
+    finally:
+        quiet.setLevel(level)
+    return None
 
 
 def cmd_sweep(a) -> int:

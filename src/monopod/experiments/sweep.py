@@ -197,17 +197,31 @@ def run_sweep(grid: Mapping[str, list[Any]], out: str | os.PathLike, *,
     check_terrain_options_apply(grid, fixed or {}, points)
     out = check_sweep_dir(out)
     ids = [run_id(p) for p in points]
+    farm = None
+    if scheduler:  # connected before anything is written: a bad address leaves nothing
+        farm = Farm(out, scheduler=scheduler, keep_logs=keep_logs, retries=retries)
+        try:
+            _ = farm.client
+        except Exception as e:  # noqa: BLE001 - what answers at a bad address varies
+            farm.close()
+            raise ParameterError("scheduler", scheduler, "no dask scheduler answers there "
+                                 f"({type(e).__name__}: {str(e).splitlines()[0][:120]})"
+                                 ) from None
     store = Store(out)
-    manifest = store.open("sweep", grid, fixed or {}, ids_hash(ids), len(ids))
+    try:
+        manifest = store.open("sweep", grid, fixed or {}, ids_hash(ids), len(ids))
+    except BaseException:
+        if farm is not None:
+            farm.close()
+        raise
     done = store.done_ids()
     todo = [p for p, r in zip(points, ids, strict=True) if r not in done]
     n_done0 = len(points) - len(todo)
-    farm = None
     bar = None
     try:
         if todo:
-            farm = Farm(out, workers=workers, scheduler=scheduler, keep_logs=keep_logs,
-                        retries=retries)
+            farm = farm or Farm(out, workers=workers, scheduler=scheduler,
+                                keep_logs=keep_logs, retries=retries)
             say(f"monopod sweep: {len(todo)} runs to do"
                 + (f" ({n_done0} already recorded in {out})" if n_done0 else "")
                 + f" on {farm.n_workers} workers")
