@@ -154,3 +154,22 @@ def test_run_sweep_leaves_nothing_for_a_scheduler_that_does_not_answer(tmp_path)
         run_sweep({"scenario": [5]}, out, fixed={"duration_s": 0.1},
                   scheduler=f"tcp://127.0.0.1:{_closed_port()}")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--controller", "gait", "--gait", "MISSING"], "--gait = "),
+    (["simulate", "--controller", "gait", "--gait", "TEXT"], "this file is a text file"),
+    (["simulate", "--set", "m1=-2"], "--set m1 = "),
+    (["scenario", "3", "--controller", "tuned"], "--controller = "),
+    (["sweep", "--grid", "MISSING"], "this path is missing"),
+    (["sweep", "--grid", "TEXT"], "this file is a text file"),
+    (["sweep", "--grid", "DIR"], "this path is a folder"),
+])
+def test_inputs_named_as_typed_and_files_described_as_they_are(argv, needle, tmp_path,
+                                                               capsys):
+    (tmp_path / "t.txt").write_text("hello\n")
+    sub = {"MISSING": str(tmp_path / "nope.toml"), "TEXT": str(tmp_path / "t.txt"),
+           "DIR": str(tmp_path)}
+    out = tmp_path / "o"
+    _refused([sub.get(w, w) for w in argv] + ["--out", str(out)], needle, capsys)
+    assert not out.exists()

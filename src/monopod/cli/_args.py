@@ -126,7 +126,12 @@ def add_params_args(sp: argparse.ArgumentParser) -> None:
 def params_from_args(a: argparse.Namespace) -> RobotParams:
     p = RobotParams.named(a.params)
     if a.set:
-        p = p.replace(**dict(a.set))
+        from ..errors import ParameterError
+
+        try:
+            p = p.replace(**dict(a.set))
+        except ParameterError as exc:  # named as typed: --set FIELD
+            raise ParameterError(f"--set {exc.field}", exc.value, exc.allowed) from None
     return p
 
 

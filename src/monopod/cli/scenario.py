@@ -179,7 +179,10 @@ def _tuned(a):
     """The tuned controller's levers (--tuned-file or the preset), checked before any run."""
     from ..control.scenarios import check_controller
 
-    check_controller(a.controller, a.n)
+    try:
+        check_controller(a.controller, a.n)
+    except ParameterError as exc:  # named as the option the user typed
+        raise ParameterError("--controller", a.controller, exc.allowed) from None
     if a.controller != "tuned":
         if a.tuned_file is not None:
             raise ParameterError("--tuned-file", a.tuned_file, "applies to --controller tuned")

@@ -178,7 +178,10 @@ def _load_gait(a: argparse.Namespace, p: RobotParams):
     from ..gaits.library import load_library_gait
 
     if a.gait is not None:
-        return load_gait(a.gait, p)
+        try:
+            return load_gait(a.gait, p)
+        except ParameterError as exc:  # named as the option the user typed
+            raise ParameterError("--gait", a.gait, exc.allowed) from None
     if p.physics_hash() != RobotParams.reference().physics_hash():
         raise ParameterError("--gait-speed", _opt(a, "gait_speed"),
                              "library gaits are for the reference robot; give --gait FILE")

@@ -390,19 +390,26 @@ def load_grid_file(path: str) -> dict[str, list[Any]]:
     [grid] table)."""
     from pathlib import Path
 
+    from ..io import describe_file
+
     p = Path(path)
+    kind = "TOML" if p.suffix.lower() == ".toml" else "JSON"
     if not p.is_file():
-        raise ParameterError("--grid", path, "must be a TOML or JSON file")
-    text = p.read_text()
+        raise ParameterError("--grid", path, f"must be a TOML or JSON grid file; this path is "
+                             f"{describe_file(p)}")
     try:
-        if p.suffix.lower() == ".toml":
+        text = p.read_text()
+        if kind == "TOML":
             import tomllib
 
             data = tomllib.loads(text)
         else:
             data = json.loads(text)
-    except Exception as exc:  # noqa: BLE001 - any parse error is a message about the file
-        raise ParameterError("--grid", path, f"cannot be read: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - any read or parse error is about the file
+        raise ParameterError("--grid", path, f"must be a TOML (.toml) or JSON grid file; this "
+                             f"file is {describe_file(p)} that does not parse as {kind} "
+                             f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                             ) from None
     if isinstance(data, dict) and isinstance(data.get("grid"), dict):
         data = data["grid"]
     if not isinstance(data, dict) or not data:
