@@ -173,3 +173,27 @@ def test_inputs_named_as_typed_and_files_described_as_they_are(argv, needle, tmp
     out = tmp_path / "o"
     _refused([sub.get(w, w) for w in argv] + ["--out", str(out)], needle, capsys)
     assert not out.exists()
+
+
+def test_one_list_of_actuation_names_and_one_gait_speed_rule():
+    from monopod.control.paper import ACTUATIONS
+    from monopod.control.scenarios import nearest_library_speed, tracked_gait_speed
+    from monopod.simulator.controller import MODES
+
+    assert ACTUATIONS is MODES
+    assert tuple(_action(_sub("scenario"), "--actuation").choices) == MODES
+    assert tracked_gait_speed(4, 9.0) == 9.0  # 1-4: the speed names the gait
+    assert tracked_gait_speed(5, 9.3) == nearest_library_speed(9.3)  # 5: the nearest gait
+    assert tracked_gait_speed(5, 9.3, 20.0) == 20.0 and tracked_gait_speed(3, None) is None
+
+
+def test_event_codes_invert_event_names():
+    from monopod.simulator.result import EVENT_CODES, EVENT_NAMES
+
+    assert {EVENT_NAMES[c]: c for c in EVENT_CODES.values()} == EVENT_CODES
+    assert len(EVENT_CODES) == len(EVENT_NAMES)
+
+
+def test_sweep_list_params_refuses_the_options_of_a_sweep(capsys):
+    _refused(["sweep", "--list-params", "--param", "scenario=5"], "--param", capsys)
+    assert main(["sweep", "--list-params"]) == 0

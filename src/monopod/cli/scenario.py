@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..io import check_output_dir
+from ..simulator.controller import MODES as ACTUATIONS
 from . import options
 from ._args import UsageError, terrain_spec_from_args
 
@@ -229,7 +230,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     options.add(sp, "friction", metavar="MU")
     for dest in ("control_rate", "log_rate", "max_memory"):
         options.add(sp, dest)
-    sp.add_argument("--actuation", choices=["force", "force-ramp", "motor"], default=None,
+    sp.add_argument("--actuation", choices=list(ACTUATIONS), default=None,
                     help="how the torque reaches the joints: force (ideal SEA force loop, "
                     "the torque held over each tick; the default), force-ramp (the same "
                     "loop, its torque ramped linearly from the last command to this one "

@@ -81,6 +81,14 @@ def cmd_sweep(a) -> int:
     from ..experiments.space import load_grid_file, parse_param_args
 
     if a.list_params:
+        from ._args import reject_unused
+
+        reject_unused(a, [("param", "--param"), ("grid", "--grid"), ("workers", "--workers"),
+                          ("scheduler", "--scheduler"), ("title", "--title")]
+                      + [(d, f) for d, f in (("duration", "--duration"), ("out", "--out"),
+                                             ("keep_logs", "--keep-logs"))
+                         if options.typed(a, d)],
+                      "with --list-params (it lists the parameters and exits)")
         _print_params()
         return 0
     grid = parse_param_args(a.param or [])
@@ -133,7 +141,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "`--list-params` lists the names and ranges")
     sp.add_argument("--grid", metavar="FILE", help="a TOML or JSON grid file "
                     "{name: [values]} (TOML: top level or a [grid] table)")
-    sp.add_argument("--out", default="runs/sweep", help="study folder (default runs/sweep)")
+    sp.add_argument("--out", default="runs/sweep", action=options.Typed,
+                    help="study folder (default runs/sweep)")
+    options.track(sp, "out")
     options.add(sp, "duration", help="simulated time of every run (the paper's: 150)",
                 metavar="S")
     sp.add_argument("--workers", type=int_type("--workers", 1, 1024), default=None,

@@ -40,6 +40,7 @@ from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity
 from ..model.dynamics import sea_motor_velocity_for_torque
 from ..params import N_P, RobotParams
+from ..simulator.controller import MODES as _MODES
 from ..simulator.controller import CompiledController
 from . import feedback as _fb
 from . import feedforward as _ff
@@ -207,7 +208,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     st[S_UREG] = u_reg
 
 
-ACTUATIONS = ("force", "force-ramp", "motor")
+ACTUATIONS = _MODES  # the simulator's command modes: one list of the actuation names
 CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": INTERPOLATIONS,
                   "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
                   "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}
@@ -424,9 +425,8 @@ def phase_seen(result) -> np.ndarray:
     """The contact phase the controller saw at each tick: the phase after every event
     strictly before the tick. (The logged phase is the one after the tick's command took
     effect, which differs where that command lifted the foot off at once.)"""
-    from ..simulator.result import EVENT_NAMES
+    from ..simulator.result import EVENT_CODES as code
 
-    code = {v: k for k, v in EVENT_NAMES.items()}
     t = result.t
     ph = np.empty(t.shape[0], dtype=np.int64)
     lo_at_0 = np.any((result.ev_kind == code["liftoff"]) & (result.ev_t == t[0]))

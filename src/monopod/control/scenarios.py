@@ -149,6 +149,16 @@ def nearest_library_speed(speed_cm_s: float) -> float:
     return min(LIBRARY_SPEEDS_CM_S, key=lambda v: abs(v - speed_cm_s))
 
 
+def tracked_gait_speed(n: int, speed_cm_s: float | None,
+                       gait_speed_cm_s: float | None = None) -> float | None:
+    """The library speed [cm/s] of scenario n's tracked gait (None: the preset's): the one
+    named by gait_speed_cm_s; else, from speed_cm_s, 1-4 the gait of that speed and 5 the
+    library gait nearest the desired speed."""
+    if gait_speed_cm_s is not None or speed_cm_s is None:
+        return gait_speed_cm_s
+    return speed_cm_s if n != 5 else nearest_library_speed(speed_cm_s)
+
+
 def load_scenario_gait(sc: Scenario, *, family: str | None = None,
                        speed_cm_s: float | None = None):
     from ..gaits.library import load_library_gait
@@ -269,10 +279,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     ter = terrain if terrain is not None else terrain_mod.Flat()
     if speed_cm_s is not None:
         check_range("speed_cm_s", speed_cm_s, -100.0, 100.0, unit="cm/s")
-    g_speed = gait_speed_cm_s
-    if g_speed is None and speed_cm_s is not None:
-        # 1-4: the speed names the gait; 5: the library gait nearest the desired speed
-        g_speed = speed_cm_s if n != 5 else nearest_library_speed(speed_cm_s)
+    g_speed = tracked_gait_speed(n, speed_cm_s, gait_speed_cm_s)
     gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
@@ -337,13 +344,12 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     linearized on the closed loop's own periodic orbit, found by Newton from the apex after
     `settle_s` of hopping. Returns (FloquetResult, info)."""
     from ..gaits.floquet import ApexSection, fixed_point, monodromy
-    from ..simulator.result import EVENT_NAMES
+    from ..simulator.result import EVENT_CODES
 
     if n not in (4, 5):
         raise ParameterError("scenario", n, "Floquet analysis is for scenarios 4 and 5")
     sc = scenario(n)
-    g_speed = None if speed_cm_s is None else (
-        speed_cm_s if n == 4 else nearest_library_speed(speed_cm_s))
+    g_speed = tracked_gait_speed(n, speed_cm_s)
     gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
@@ -373,7 +379,7 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
                    control_rate_hz=control_rate_hz)
     if res.failed:
         raise ParameterError("scenario", n, f"falls on flat ground ({res.failure_reason})")
-    code = {v: k for k, v in EVENT_NAMES.items()}["apex"]
+    code = EVENT_CODES["apex"]
     z_apex = res.ev_z[res.ev_kind == code][-1][:12]
     # force level: the motor positions do not act on the dynamics (tau = cmd), so they are
     # no coordinates of the map (they would only add neutral multipliers 1); with the motor

@@ -135,12 +135,9 @@ def preflight(points: list[dict[str, Any]]) -> None:
         overrides = {k[len(CFG_PREFIX):]: v for k, v in p.items() if k.startswith(CFG_PREFIX)}
         if sc.open_loop:
             continue
-        from ..control.scenarios import nearest_library_speed
+        from ..control.scenarios import tracked_gait_speed
 
-        g = kw["gait_speed_cm_s"]
-        if g is None and kw["speed_cm_s"] is not None:
-            g = kw["speed_cm_s"] if p["scenario"] != 5 else nearest_library_speed(
-                kw["speed_cm_s"])
+        g = tracked_gait_speed(p["scenario"], kw["speed_cm_s"], kw["gait_speed_cm_s"])
         gait = load_scenario_gait(sc, family=kw["gait_family"], speed_cm_s=g)
         try:
             build_controller(sc, gait, duration=1.0, controller=p.get(CONTROLLER, "paper"),

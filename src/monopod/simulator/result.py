@@ -72,9 +72,11 @@ EVENT_NAMES = {
     core.K_SLIDE: "slide",
     core.K_IMPACT: "impact",
 }
+EVENT_CODES = {name: code for code, name in EVENT_NAMES.items()}  # the inverse: name -> code
 
 
-__all__ = ["SimulationResult", "atomic_write", "COLUMNS", "EVENT_NAMES", "FAILURES"]
+__all__ = ["SimulationResult", "atomic_write", "COLUMNS", "EVENT_CODES", "EVENT_NAMES",
+           "FAILURES"]
 
 
 def _tidy(obj):
@@ -273,10 +275,9 @@ class SimulationResult:
 
     @staticmethod
     def _event_code(kind: str) -> int:
-        codes = {v: k for k, v in EVENT_NAMES.items()}
-        if kind not in codes:
-            raise ParameterError("kind", kind, f"must be one of {sorted(codes)}")
-        return codes[kind]
+        if kind not in EVENT_CODES:
+            raise ParameterError("kind", kind, f"must be one of {sorted(EVENT_CODES)}")
+        return EVENT_CODES[kind]
 
     # -- strides ------------------------------------------------------------------------------
     def strides(self) -> dict[str, np.ndarray]:
