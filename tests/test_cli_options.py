@@ -197,3 +197,16 @@ def test_event_codes_invert_event_names():
 def test_sweep_list_params_refuses_the_options_of_a_sweep(capsys):
     _refused(["sweep", "--list-params", "--param", "scenario=5"], "--param", capsys)
     assert main(["sweep", "--list-params"]) == 0
+
+
+def test_report_refuses_gif_seconds_without_a_gif(capsys):
+    _refused(["report", "nowhere", "--no-gif", "--gif-seconds", "3"], "--gif-seconds", capsys)
+
+
+def test_no_plot_removes_the_plot_of_an_earlier_run(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["simulate", "--duration", "0.2", "--out", str(out)]) == 0
+    assert (out / "plot.png").is_file()
+    assert main(["simulate", "--duration", "0.2", "--no-plot", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["result.npz", "summary.json"]
+    assert "removed plot.png of an earlier run" in capsys.readouterr().out

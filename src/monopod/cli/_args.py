@@ -198,6 +198,22 @@ def terrain_from_args(a: argparse.Namespace, p: RobotParams) -> terrain_mod.Terr
     return terrain_spec_from_args(a).build(p)
 
 
+def remove_stale(out, names: Iterable[str], written: Iterable[str]) -> list[str]:
+    """Remove from folder `out` the outputs among `names` that this run did not write (a
+    plot of an earlier run beside a --no-plot result, ...), so that every file there is of
+    the same run; returns the names removed."""
+    from pathlib import Path
+
+    keep = {Path(w).name for w in written}
+    gone = []
+    for name in names:
+        p = Path(out) / name
+        if name not in keep and p.is_file():
+            p.unlink()
+            gone.append(name)
+    return gone
+
+
 def stderr_is_tty() -> bool:
     try:
         return sys.stderr.isatty()

@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
-from ._args import range_type
+from . import options
+from ._args import UsageError, range_type, remove_stale
+
+GIF_SECONDS = 6.0  # default span of hopper.gif [s]
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -24,10 +28,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     default=30.0, metavar="S",
                     help="span of the browser animation from the run's start [s] (default 30)")
     sp.add_argument("--gif-seconds", type=range_type("--gif-seconds", 0.04, 120, "s"),
-                    default=6.0, metavar="S",
+                    default=GIF_SECONDS, metavar="S", action=options.Typed,
                     help="span of the animated GIF [s] (default 6; about 0.1 s of work per "
                     "frame at 25 frames/s)")
-    sp.add_argument("--no-gif", action="store_true", help="skip hopper.gif")
+    options.track(sp, "gif_seconds")
+    sp.add_argument("--no-gif", action="store_true", help="skip hopper.gif (default off)")
     sp.set_defaults(func=run)
     return sp
 
@@ -37,13 +42,22 @@ def run(a: argparse.Namespace) -> int:
     from ..reporting.report import REPORT_FILES, write_report
     from ..reporting.study import read_study_info
 
+    if a.no_gif and options.typed(a, "gif_seconds"):
+        raise UsageError("--gif-seconds has no effect with --no-gif; leave it out")
     read_study_info(a.study)  # a bad study is one message before anything else
     out = Path(a.study) / "report" if a.out is None else Path(a.out)
     check_output_dir("--out", out, REPORT_FILES)
-    page = write_report(a.study, out, anim_seconds=a.anim_seconds, gif_seconds=a.gif_seconds,
+    t0 = time.time()
+    page = write_report(a.study, out, anim_seconds=a.anim_seconds,
+                        gif_seconds=a.gif_seconds,
                         gif=not a.no_gif,
                         log=lambda m: print(f"monopod report: {m}", file=sys.stderr,
                                             flush=True))
+    # the files of an earlier report that this one did not write (its GIF, a figure the
+    # study no longer has) would stand beside the new page as if of it
+    written = [p.name for p in page.parent.iterdir()
+               if p.name in REPORT_FILES and p.stat().st_mtime >= t0 - 1.0]
+    remove_stale(page.parent, REPORT_FILES, written)
     names = sorted(p.name for p in page.parent.iterdir() if p.name in REPORT_FILES)
     print(f"wrote {page} ({', '.join(n for n in names if n != 'report.html')} beside it); "
           f"open it in a browser: file://{page.resolve()}")

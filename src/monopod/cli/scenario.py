@@ -19,7 +19,7 @@ from ..errors import ParameterError
 from ..io import check_output_dir
 from ..simulator.controller import MODES as ACTUATIONS
 from . import options
-from ._args import UsageError, terrain_spec_from_args
+from ._args import UsageError, remove_stale, terrain_spec_from_args
 
 OUT_DEFAULT = "runs/scenario"
 # options of a run that --floquet (an apex-map analysis, nothing written) has no use for
@@ -145,12 +145,15 @@ def cmd_scenario(a) -> int:
     atomic_write(out / "summary.json", lambda tmp: Path(tmp).write_text(text))
     if not a.no_plot:
         plot_scenario(run, out / "plot.png")
+    stale = remove_stale(out, ("result.npz", "summary.json", "plot.png"),
+                         ["result.npz", "summary.json"] + ([] if a.no_plot else ["plot.png"]))
     print(f"monopod scenario {a.n} ({sc.feature}) on {run.summary['terrain']}, "
           f"friction mu = {a.friction:g}, controller {a.controller}"
           + (f" (levers: {', '.join(tuned.levers_on()) or 'none'})" if tuned else ""))
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
-          + ("" if a.no_plot else f", {out / 'plot.png'}"))
+          + ("" if a.no_plot else f", {out / 'plot.png'}")
+          + (f" (removed {', '.join(stale)} of an earlier run)" if stale else ""))
     return 0
 
 

@@ -27,6 +27,7 @@ from ._args import (
     params_from_args,
     range_type,
     reject_unused,
+    remove_stale,
     stderr_is_tty,
     terrain_from_args,
 )
@@ -168,8 +169,10 @@ def run(a: argparse.Namespace) -> int:
 
         plot_result(r, out / PLOT, start_s=a.plot_start or 0.0, end_s=a.plot_end)
         written.append(out / PLOT)
+    stale = remove_stale(out, (RESULT, SUMMARY, PLOT), written)
     print_summary(s)
-    print("wrote " + ", ".join(str(w) for w in written))
+    print("wrote " + ", ".join(str(w) for w in written)
+          + (f" (removed {', '.join(stale)} of an earlier run)" if stale else ""))
     return 0
 
 
