@@ -75,7 +75,8 @@ def test_grid_files_points_and_run_ids(tmp_path):
                            env={**os.environ, "PYTHONPATH": SRC}, check=True)
     assert other.stdout.strip() == ids[-1]
     assert expand({"seed": [0, 0, 1]}) == expand({"seed": [0, 1]})  # duplicates dropped
-    with pytest.raises(ParameterError, match="must be a TOML or JSON file"):
+    with pytest.raises(ParameterError,
+                       match="must be a TOML or JSON grid file; this path is missing"):
         load_grid_file(str(tmp_path / "missing.toml"))
     bad = tmp_path / "b.toml"
     bad.write_text("sigma_cm = [0, 99]\n")
