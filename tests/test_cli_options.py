@@ -63,11 +63,15 @@ def test_control_rate_is_one_range():
         FIELDS["control_rate_hz"].check(50)
 
 
-def test_every_help_of_scenario_shows_its_default():
-    for a in _sub("scenario")._actions:
+@pytest.mark.parametrize("name", ["simulate", "scenario", "sweep", "report"])
+def test_every_help_shows_its_default(name):
+    for a in _sub(name)._actions:
         if not a.option_strings or a.dest == "help":
             continue
         assert "default" in a.help or "required" in a.help, (a.option_strings, a.help)
+
+
+def test_scenario_gait_speed_help_is_true():
     gs = _action(_sub("scenario"), "--gait-speed").help
     assert not gs.startswith("scenario 5")  # it names the tracked gait of every scenario
 

@@ -120,7 +120,7 @@ def add_params_args(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--set", action="append", type=assignment, metavar="FIELD=VALUE",
         help="override a RobotParams field in normalized units, e.g. --set k_l=18 "
-        "(see docs/model.md for the fields)")
+        "(see docs/model.md for the fields; default: none, the named set as it is)")
 
 
 def params_from_args(a: argparse.Namespace) -> RobotParams:

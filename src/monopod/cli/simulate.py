@@ -54,7 +54,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     help=f"--controller gait: the library gait at this speed [cm/s] (default "
                     f"{DEFAULTS['gait_speed']:g}; see `monopod gait list`)")
     sp.add_argument("--gait", metavar="FILE.npz",
-                    help="--controller gait: replay this gait file instead")
+                    help="--controller gait: replay this gait file instead (default: the "
+                    "library gait of --gait-speed)")
     options.add(sp, "duration", default=10.0, metavar="S")
     sp.add_argument("--speed", type=range_type("--speed", -200, 200, "cm/s"), default=None,
                     metavar="CM_S", help="initial forward speed [cm/s], and raibert's target "
@@ -77,7 +78,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                     help="integrator relative tolerance (default 1e-9)")
     sp.add_argument("--out", default="runs/simulate", metavar="DIR",
                     help="output folder (default runs/simulate)")
-    sp.add_argument("--no-plot", action="store_true", help=f"skip {PLOT}")
+    sp.add_argument("--no-plot", action="store_true", help=f"skip {PLOT} (default off)")
     sp.add_argument("--plot-start", type=range_type("--plot-start", 0, 1e5, "s"), default=None,
                     metavar="S", help="plot from this time [s] (default 0)")
     sp.add_argument("--plot-end", type=range_type("--plot-end", 0, 1e5, "s"), default=None,

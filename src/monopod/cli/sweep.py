@@ -138,9 +138,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "run again with the same grid and --out. All in SI units.")
     sp.add_argument("--param", action="append", metavar="NAME=V1,V2,...",
                     help="a swept parameter and its values (repeat; integers also a..b); "
-                    "`--list-params` lists the names and ranges")
+                    "`--list-params` lists the names and ranges; default: none, give it or "
+                    "--grid)")
     sp.add_argument("--grid", metavar="FILE", help="a TOML or JSON grid file "
-                    "{name: [values]} (TOML: top level or a [grid] table)")
+                    "{name: [values]} (TOML: top level or a [grid] table) (default: none)")
     sp.add_argument("--out", default="runs/sweep", action=options.Typed,
                     help="study folder (default runs/sweep)")
     options.track(sp, "out")
@@ -160,6 +161,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.add_argument("--list-params", action="store_true",
-                    help="list the sweep parameters with their ranges and exit")
+                    help="list the sweep parameters with their ranges and exit (default off)")
     sp.set_defaults(func=cmd_sweep)
     return sp
