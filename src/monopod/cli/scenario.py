@@ -19,45 +19,13 @@ from ..errors import ParameterError
 from ..io import check_output_dir
 from ..simulator.controller import MODES as ACTUATIONS
 from . import options
-from ._args import UsageError, remove_stale, terrain_spec_from_args
+from ._args import UsageError, int_type, range_type, remove_stale, terrain_spec_from_args
 
 OUT_DEFAULT = "runs/scenario"
 # options of a run that --floquet (an apex-map analysis, nothing written) has no use for
 RUN_ONLY = (("duration", "--duration"), ("friction", "--friction"), ("log_rate", "--log-rate"),
             ("max_memory", "--max-memory"), ("gait_speed", "--gait-speed"),
             ("out", "--out"), ("no_plot", "--no-plot"), ("progress", "--progress"))
-
-
-def _num(name: str, lo: float, hi: float, unit: str = "", lo_open: bool = False,
-         allow_inf: bool = False):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if allow_inf and v == math.inf:
-            return v
-        if v != v or not (lo < v if lo_open else lo <= v) or not v <= hi:
-            b = "(" if lo_open else "["
-            extra = " or inf" if allow_inf else ""
-            raise argparse.ArgumentTypeError(f"{name} = {text} is outside {b}{lo:g}, {hi:g}] "
-                                             f"{unit}{extra}")
-        return v
-
-    return conv
-
-
-def _int(name: str, lo: int, hi: int):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{name} = {v} is outside [{lo}, {hi}]")
-        return v
-
-    return conv
 
 
 def _print_summary(s: dict, file=None) -> None:
@@ -215,9 +183,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Run scenario N of the paper's Table I (1 open loop, 2 pure feed-forward, "
         "3 + feedback, 4 + trajectory modifier, 5 + speed regulator) from the tracked gait's "
         "apex; writes OUT/result.npz, OUT/summary.json and OUT/plot.png. All in SI units.")
-    sp.add_argument("n", type=_int("N", 1, 5), metavar="N", help="scenario number 1..5")
+    sp.add_argument("n", type=int_type("N", 1, 5), metavar="N", help="scenario number 1..5")
     add_terrain_args(sp)
-    sp.add_argument("--speed", type=_num("--speed", 0, 100, "cm/s"), default=None,
+    sp.add_argument("--speed", type=range_type("--speed", 0, 100, "cm/s"), default=None,
                     metavar="CM_S", help="scenario 5: desired speed [cm/s], in [0, 100] "
                     "(default the tracked gait's); 1-4: the speed of the tracked library gait "
                     "(default the preset's)")
@@ -225,7 +193,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     choices=["standard", "clear4cm", "clear8cm"],
                     help="library family of the tracked gait (default: the preset's, or the "
                     "tuned levers')")
-    sp.add_argument("--gait-speed", type=_num("--gait-speed", 0, 25, "cm/s"), default=None,
+    sp.add_argument("--gait-speed", type=range_type("--gait-speed", 0, 25, "cm/s"), default=None,
                     metavar="CM_S", help="speed of the tracked library gait [cm/s], in "
                     "[0, 25] (default: 1-4 the preset's or --speed; 5 the library gait "
                     "nearest --speed, else the preset's); with --speed, scenario 5 only")
