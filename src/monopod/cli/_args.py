@@ -120,13 +120,18 @@ def add_params_args(sp: argparse.ArgumentParser) -> None:
     sp.add_argument(
         "--set", action="append", type=assignment, metavar="FIELD=VALUE",
         help="override a RobotParams field in normalized units, e.g. --set k_l=18 "
-        "(see docs/model.md for the fields)")
+        "(see docs/model.md for the fields; default: none, the named set as it is)")
 
 
 def params_from_args(a: argparse.Namespace) -> RobotParams:
     p = RobotParams.named(a.params)
     if a.set:
-        p = p.replace(**dict(a.set))
+        from ..errors import ParameterError
+
+        try:
+            p = p.replace(**dict(a.set))
+        except ParameterError as exc:  # named as typed: --set FIELD
+            raise ParameterError(f"--set {exc.field}", exc.value, exc.allowed) from None
     return p
 
 
@@ -191,6 +196,22 @@ def check_terrain_args(a: argparse.Namespace) -> None:
 
 def terrain_from_args(a: argparse.Namespace, p: RobotParams) -> terrain_mod.Terrain:
     return terrain_spec_from_args(a).build(p)
+
+
+def remove_stale(out, names: Iterable[str], written: Iterable[str]) -> list[str]:
+    """Remove from folder `out` the outputs among `names` that this run did not write (a
+    plot of an earlier run beside a --no-plot result, ...), so that every file there is of
+    the same run; returns the names removed."""
+    from pathlib import Path
+
+    keep = {Path(w).name for w in written}
+    gone = []
+    for name in names:
+        p = Path(out) / name
+        if name not in keep and p.is_file():
+            p.unlink()
+            gone.append(name)
+    return gone
 
 
 def stderr_is_tty() -> bool:

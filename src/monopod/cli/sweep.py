@@ -10,10 +10,15 @@ OUT/runs.parquet (one row per run), OUT/study.json and, with --keep-logs, OUT/lo
 from __future__ import annotations
 
 import argparse
+import re
+import socket
 import sys
 
 from ..errors import ParameterError
-from ._args import int_type, range_type
+from . import options
+from ._args import int_type
+
+SCHEDULER_TIMEOUT_S = 3.0  # connect timeout of the --scheduler check [s]
 
 
 def _print_params(file=None) -> None:
@@ -31,10 +36,59 @@ def _print_params(file=None) -> None:
           "as --set)", file=file)
 
 
+def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """--scheduler: a dask address ([tcp://]HOST:PORT) where something answers within
+    `timeout_s`, else one UsageError naming the option (checked before anything is written)."""
+    from ._args import UsageError
+
+    m = re.fullmatch(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})/?", address)
+    if not m or not 1 <= int(m.group(2)) <= 65535:
+        raise UsageError(f"--scheduler {address!r} is not a dask scheduler address: expected "
+                         "tcp://HOST:PORT with a port in [1, 65535], e.g. tcp://127.0.0.1:8786")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    why = None
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as e:
+        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e))
+    if why is None:  # something listens: is it a dask scheduler? (its handshake)
+        why = _dask_handshake(f"tcp://{m.group(1)}:{port}", timeout_s)
+    if why is not None:
+        raise UsageError(f"--scheduler {address}: no dask scheduler reachable there within "
+                         f"{timeout_s:g} s ({why}); start one (`dask scheduler`) or leave "
+                         "--scheduler out for a local cluster")
+
+
+def _dask_handshake(address: str, timeout_s: float) -> str | None:
+    """None if a dask scheduler answers at `address`, else why not (one phrase)."""
+    import logging
+
+    from distributed import Client
+
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)
+    try:
+        Client(address, timeout=f"{timeout_s:g}s").close()
+    except Exception as e:  # anything but a scheduler answers in many ways  # noqa: BLE001
+        return f"what answers is not a dask scheduler: {type(e).__name__}"
+    finally:
+        quiet.setLevel(level)
+    return None
+
+
 def cmd_sweep(a) -> int:
     from ..experiments.space import load_grid_file, parse_param_args
 
     if a.list_params:
+        from ._args import reject_unused
+
+        reject_unused(a, [("param", "--param"), ("grid", "--grid"), ("workers", "--workers"),
+                          ("scheduler", "--scheduler"), ("title", "--title")]
+                      + [(d, f) for d, f in (("duration", "--duration"), ("out", "--out"),
+                                             ("keep_logs", "--keep-logs"))
+                         if options.typed(a, d)],
+                      "with --list-params (it lists the parameters and exits)")
         _print_params()
         return 0
     grid = parse_param_args(a.param or [])
@@ -51,8 +105,10 @@ def cmd_sweep(a) -> int:
 
         raise UsageError("--workers has no effect with --scheduler (the cluster has its own "
                          "workers); leave it out")
+    if a.scheduler:
+        check_scheduler(a.scheduler)
     fixed = {}
-    if a.duration is not None:
+    if options.typed(a, "duration"):
         if "duration_s" in grid:
             raise ParameterError("--duration", a.duration, "duration_s is also in the grid")
         fixed["duration_s"] = a.duration
@@ -82,25 +138,29 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "run again with the same grid and --out. All in SI units.")
     sp.add_argument("--param", action="append", metavar="NAME=V1,V2,...",
                     help="a swept parameter and its values (repeat; integers also a..b); "
-                    "`--list-params` lists the names and ranges")
+                    "`--list-params` lists the names and ranges; default: none, give it or "
+                    "--grid)")
     sp.add_argument("--grid", metavar="FILE", help="a TOML or JSON grid file "
-                    "{name: [values]} (TOML: top level or a [grid] table)")
-    sp.add_argument("--out", default="runs/sweep", help="study folder (default runs/sweep)")
-    sp.add_argument("--duration", type=range_type("--duration", 0, 1e5, "s", True),
-                    default=None, metavar="S",
-                    help="simulated time of every run [s] (default 150, the paper's)")
+                    "{name: [values]} (TOML: top level or a [grid] table) (default: none)")
+    sp.add_argument("--out", default="runs/sweep", action=options.Typed,
+                    help="study folder (default runs/sweep)")
+    options.track(sp, "out")
+    options.add(sp, "duration", help="simulated time of every run (the paper's: 150)",
+                metavar="S")
     sp.add_argument("--workers", type=int_type("--workers", 1, 1024), default=None,
                     help="local worker processes (default: one per core)")
     sp.add_argument("--scheduler", metavar="ADDRESS", default=None,
                     help="an existing dask scheduler (e.g. tcp://host:8786) instead of a "
-                    "local cluster")
+                    "local cluster (default: a local cluster)")
     sp.add_argument("--keep-logs", action="store_true",
                     help="also write every run's full log to OUT/logs/<run_id>/ "
-                    "(result.npz at the control rate: ~0.24 MB per simulated second)")
-    sp.add_argument("--title", default=None, help="title of the study (study.json)")
+                    "(result.npz at the control rate: ~0.24 MB per simulated second) "
+                    "(default off)")
+    sp.add_argument("--title", default=None, help="title of the study (study.json) "
+                    "(default: parameter sweep)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.add_argument("--list-params", action="store_true",
-                    help="list the sweep parameters with their ranges and exit")
+                    help="list the sweep parameters with their ranges and exit (default off)")
     sp.set_defaults(func=cmd_sweep)
     return sp

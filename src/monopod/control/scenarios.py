@@ -149,6 +149,16 @@ def nearest_library_speed(speed_cm_s: float) -> float:
     return min(LIBRARY_SPEEDS_CM_S, key=lambda v: abs(v - speed_cm_s))
 
 
+def tracked_gait_speed(n: int, speed_cm_s: float | None,
+                       gait_speed_cm_s: float | None = None) -> float | None:
+    """The library speed [cm/s] of scenario n's tracked gait (None: the preset's): the one
+    named by gait_speed_cm_s; else, from speed_cm_s, 1-4 the gait of that speed and 5 the
+    library gait nearest the desired speed."""
+    if gait_speed_cm_s is not None or speed_cm_s is None:
+        return gait_speed_cm_s
+    return speed_cm_s if n != 5 else nearest_library_speed(speed_cm_s)
+
+
 def load_scenario_gait(sc: Scenario, *, family: str | None = None,
                        speed_cm_s: float | None = None):
     from ..gaits.library import load_library_gait
@@ -238,7 +248,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
                  gait_family: str | None = None, gait_speed_cm_s: float | None = None,
                  friction: float | None = 1.0, control_rate_hz: float = 1000.0,
                  rtol: float = 1e-9, progress: bool = False, log_rate_hz: float | None = None,
-                 robot=None, knobs=None, controller: str = "paper", tuned=None,
+                 max_memory_mb: float | None = None, robot=None, knobs=None,
+                 controller: str = "paper", tuned=None,
                  **overrides) -> ScenarioRun:
     """Run Table I's scenario n on `terrain` (default flat) for `duration_s` seconds.
 
@@ -246,7 +257,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     of the tracked gait (default the preset's). gait_family / gait_speed_cm_s override the
     tracked gait. friction: Coulomb coefficient of the contact (None: no slip). overrides:
     PaperConfig fields (scenarios 2-5). log_rate_hz: the stored log's rate (`simulate`;
-    default every control tick). robot: the simulated robot's RobotParams (default the
+    default every control tick); max_memory_mb: its memory budget (`simulate`'s). robot:
+    the simulated robot's RobotParams (default the
     gait's, which stays the controller's model). knobs: `robust.Knobs` (sensor noise,
     delay, saturation, model mismatch) applied to the controller the loop runs; the
     returned run's `controller` is the bare law (its `decisions` replay it on the true
@@ -267,10 +279,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     ter = terrain if terrain is not None else terrain_mod.Flat()
     if speed_cm_s is not None:
         check_range("speed_cm_s", speed_cm_s, -100.0, 100.0, unit="cm/s")
-    g_speed = gait_speed_cm_s
-    if g_speed is None and speed_cm_s is not None:
-        # 1-4: the speed names the gait; 5: the library gait nearest the desired speed
-        g_speed = speed_cm_s if n != 5 else nearest_library_speed(speed_cm_s)
+    g_speed = tracked_gait_speed(n, speed_cm_s, gait_speed_cm_s)
     gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
@@ -286,7 +295,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     state = initial_state(gait, ter)
     res = simulate(p, ter, loop_ctl, duration=duration, initial_state=state,
                    control_rate_hz=control_rate_hz, friction=friction, rtol=rtol,
-                   progress=progress, log_rate_hz=log_rate_hz)
+                   progress=progress, log_rate_hz=log_rate_hz,
+                   **({} if max_memory_mb is None else {"max_memory_mb": max_memory_mb}))
     s = res.summary()
     v_st, v_sd, n_st = steady_speed(res)
     s.update({
@@ -334,13 +344,12 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     linearized on the closed loop's own periodic orbit, found by Newton from the apex after
     `settle_s` of hopping. Returns (FloquetResult, info)."""
     from ..gaits.floquet import ApexSection, fixed_point, monodromy
-    from ..simulator.result import EVENT_NAMES
+    from ..simulator.result import EVENT_CODES
 
     if n not in (4, 5):
         raise ParameterError("scenario", n, "Floquet analysis is for scenarios 4 and 5")
     sc = scenario(n)
-    g_speed = None if speed_cm_s is None else (
-        speed_cm_s if n == 4 else nearest_library_speed(speed_cm_s))
+    g_speed = tracked_gait_speed(n, speed_cm_s)
     gait = load_scenario_gait(sc, family=gait_family, speed_cm_s=g_speed)
     p = gait.robot_params
     sf = p.units.factor("speed_cm")
@@ -370,7 +379,7 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
                    control_rate_hz=control_rate_hz)
     if res.failed:
         raise ParameterError("scenario", n, f"falls on flat ground ({res.failure_reason})")
-    code = {v: k for k, v in EVENT_NAMES.items()}["apex"]
+    code = EVENT_CODES["apex"]
     z_apex = res.ev_z[res.ev_kind == code][-1][:12]
     # force level: the motor positions do not act on the dynamics (tau = cmd), so they are
     # no coordinates of the map (they would only add neutral multipliers 1); with the motor
