@@ -36,7 +36,9 @@ SMOKE_WINDOW_S = 2.0  # smoke mode: the longest plotted or animated window, s
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
 HOPPING = {"scenario", "simulate"}  # subcommands whose run must hop its whole duration
 TIMED = {"scenario", "simulate", "sweep"}  # subcommands with a --duration
-PARSED_ONLY = {"reproduce"}  # smoke mode parses these (even `--quick` is 133 runs)
+# smoke mode parses these (even `--quick` is 133 runs; a tuning or a training is minutes;
+# their CI smoke runs are tests/test_falls_tune.py and tests/test_learning_train.py)
+PARSED_ONLY = {"reproduce", "tune", "train"}
 NO_EXAMPLE = {"gait library"}  # a usage block but no example to run (regenerating the
 #                                library takes minutes)
 
