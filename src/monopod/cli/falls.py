@@ -52,7 +52,10 @@ def cmd_falls(a) -> int:
                       duration_s=a.duration, controller=a.controller, progress=a.progress)
     cmd = "monopod falls " + " ".join(shlex.quote(x) for x in sys.argv[2:])
     text = (f"Measured {datetime.now(UTC).strftime('%Y-%m-%d')} by `{cmd}` "
-            f"(seeds {a.seeds[0]}..{a.seeds[-1]}, training seeds).\n\n" + fall_tables(recs))
+            f"(seeds {a.seeds[0]}..{a.seeds[-1]}, "
+            + ("training seeds" if max(a.seeds) < 200 else "evaluation seeds"
+               if min(a.seeds) >= 5000 else "seeds outside the tuning's split")
+            + ").\n\n" + fall_tables(recs))
     Path(a.out, "falls.md").write_text(text)
     print(text)
     return 0
