@@ -74,8 +74,10 @@ def cmd_tune(a) -> int:
                 + (f", sensor-noise seeds {a.noise_seeds[0]}..{a.noise_seeds[-1]}"
                    if a.noise_seeds else "") + f"; wall {wall:.0f} s on {a.workers} "
                 "worker(s)). Cells: seeds of "
-                f"{len(seeds)} hopping the whole run; flat: energy per stride over the "
-                "second half against the tracked gait's optimum.\n\n"
+                f"{len(seeds)} that survive (no fall for the whole run and on average at "
+                "least half the desired speed, `monopod reproduce`'s rule); flat: energy "
+                "per stride over the second half against the tracked gait's optimum, and "
+                "the speed.\n\n"
                 + ablation_table(res, a.join, sm))
         Path(a.out).mkdir(parents=True, exist_ok=True)
         Path(a.out, "ablation.md").write_text(text)

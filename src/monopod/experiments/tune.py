@@ -168,17 +168,43 @@ class Evaluator:
         self.farm.close()
 
 
-def survived_fraction(row: dict[str, Any]) -> float:
-    if row["status"] == "ok":
+MIN_PROGRESS = 0.5  # survival, as `monopod reproduce` counts it: no fall for the whole run
+# and on average at least half the desired speed (hopping in place on the flat start, or
+# sliding back, is not crossing the ground)
+
+
+def progress(row: dict[str, Any]) -> float:
+    """The run's average speed over MIN_PROGRESS of its desired speed, clipped to [0, 1]."""
+    v, vd = row.get("average_speed_cm_s"), row.get("desired_speed_cm_s")
+    if vd is None or vd <= 0:
         return 1.0
+    if v is None or not math.isfinite(v):
+        return 0.0
+    return min(max(v / (MIN_PROGRESS * vd), 0.0), 1.0)
+
+
+def survives(row: dict[str, Any]) -> bool:
+    """`reproduce.survived` with MIN_PROGRESS: no fall and at least half the desired speed."""
+    from .reproduce import survived
+
+    return survived(row, MIN_PROGRESS)
+
+
+def survived_fraction(row: dict[str, Any]) -> float:
+    """The tuning's smooth survival: 1 for a run that `survives`; else the fraction of the
+    duration it lasted times its `progress`."""
     if row["status"] == "error" or row.get("end_time_s") is None:
         return 0.0
-    return float(row["end_time_s"]) / float(row["duration_s"])
+    if survives(row):
+        return 1.0
+    return float(row["end_time_s"]) / float(row["duration_s"]) * progress(row)
 
 
 def energy_excess(row: dict[str, Any]) -> float:
+    """Energy per stride over the tracked gait's optimum (NaN: the flat run fell or did not
+    make half its desired speed)."""
     e, g = row.get("steady_energy_per_stride_J"), row.get("gait_energy_per_stride_J")
-    if row["status"] != "ok" or e is None or g is None:
+    if not survives(row) or e is None or g is None:
         return math.nan
     return float(e) / float(g) - 1.0
 
@@ -318,7 +344,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
                     scores.append(-surv + pen)
                     details.append({"x": x, "levers": asdict(levers_from_x(x, bases[sc])),
                                     "cost": -surv + pen, "survived_fraction": surv,
-                                    "survived_runs": sum(r["status"] == "ok" for r in rr[:-1]),
+                                    "survived_runs": sum(survives(r) for r in rr[:-1]),
                                     "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
                 es[sc].tell([np.asarray(x) for x in xs], scores)
                 kb = int(np.argmin(scores))
@@ -423,10 +449,10 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
                 for j in joins:
                     rr = rows[k:k + len(seeds)]
                     k += len(seeds)
-                    cells[f"{sc}/{j}"] = sum(r["status"] == "ok" for r in rr)
+                    cells[f"{sc}/{j}"] = sum(survives(r) for r in rr)
             f5, f4 = rows[-2], rows[-1]
             noisy = rows[k:k + len(noise_seeds)]
-            res.append({"name": name, "noise_ok": sum(r["status"] == "ok" for r in noisy),
+            res.append({"name": name, "noise_ok": sum(survives(r) for r in noisy),
                         "n_noise": len(noise_seeds),
                         "rough_wall_s": [r.get("wall_s") for r in rows[:k]],
                         "levers": None if levs is None else {
@@ -436,6 +462,7 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
                         "flat5_vs_gait": energy_excess(f5), "flat5_status": f5["status"],
                         "flat5_speed_cm_s": f5.get("steady_speed_cm_s"),
                         "flat4_energy_J": f4.get("steady_energy_per_stride_J"),
+                        "flat4_speed_cm_s": f4.get("steady_speed_cm_s"),
                         "flat4_vs_gait": energy_excess(f4), "flat4_status": f4["status"],
                         "flat5_wall_s": f5.get("wall_s")})
     finally:
@@ -453,16 +480,20 @@ def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
         " scen. 5 flat, sensor noise 0.1 cm / 0.5 deg |" if noise else "")
     lines = [head, "|---" * (len(cols) + 3 + noise) + "|"]
 
-    def en(e, x, st):
+    def en(e, x, st, v):
         if st != "ok" or e is None:
-            return f"fell ({st})" if st != "ok" else "-"
-        return f"{e:.3f} J ({100 * x:+.0f} %)"
+            return "fell" if st == "fell" else (st if st != "ok" else "-")
+        slow = "" if math.isfinite(x) else ", under half the desired speed"
+        return (f"{e:.3f} J ({100 * x:+.0f} %" if math.isfinite(x) else f"{e:.3f} J (") + (
+            f", {v:.2f} cm/s{slow})" if v is not None else ")")
 
     for r in res:
         n = r["n_seeds"]
         lines.append(f"| {r['name']} | " + " | ".join(
             f"{r['rough_ok'][f'{sc}/{j}']} of {n}" for sc, j in cols) + " | "
-            + en(r["flat5_energy_J"], r["flat5_vs_gait"], r["flat5_status"]) + " | "
-            + en(r["flat4_energy_J"], r["flat4_vs_gait"], r["flat4_status"]) + " |"
+            + en(r["flat5_energy_J"], r["flat5_vs_gait"], r["flat5_status"],
+                 r["flat5_speed_cm_s"]) + " | "
+            + en(r["flat4_energy_J"], r["flat4_vs_gait"], r["flat4_status"],
+                 r.get("flat4_speed_cm_s")) + " |"
             + (f" {r['noise_ok']} of {r['n_noise']} |" if noise else ""))
     return "\n".join(lines) + "\n"
