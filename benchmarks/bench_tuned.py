@@ -32,17 +32,23 @@ def main() -> int:
         run_scenario(5, terrain=ter, duration_s=0.5)
         run_scenario(5, terrain=ter, duration_s=0.5, controller="tuned", tuned=lev)
     print(f"levers: {', '.join(lev.levers_on()) or 'none'}; best of {a.repeat}, interleaved")
+    print(f"wall time per {a.duration:g} s episode (a run that falls: scaled from its "
+          "simulated time)")
     print(f"{'job':<28} {'paper [s]':>10} {'tuned [s]':>10} {'ratio':>7}  outcome (paper / tuned)")
     for name, ter in jobs.items():
         best = {"paper": float("inf"), "tuned": float("inf")}
+        sim = {}
         out = {}
         for _ in range(a.repeat):
             for ctl in ("paper", "tuned"):
                 t0 = time.perf_counter()
                 run = run_scenario(5, terrain=ter, duration_s=a.duration, controller=ctl,
                                    tuned=lev if ctl == "tuned" else None)
-                best[ctl] = min(best[ctl], time.perf_counter() - t0)
+                w = time.perf_counter() - t0
                 s = run.summary
+                # per simulated second: a run that falls early is not a whole episode
+                best[ctl] = min(best[ctl], w / s["duration_s"] * a.duration)
+                sim[ctl] = s["duration_s"]
                 out[ctl] = (f"fell {s['failure_time_s']:.1f} s" if s["fell"] else
                             f"{s['steady_speed_cm_s']:.2f} cm/s")
         print(f"{name:<28} {best['paper']:>10.3f} {best['tuned']:>10.3f} "

@@ -483,9 +483,10 @@ def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
     def en(e, x, st, v):
         if st != "ok" or e is None:
             return "fell" if st == "fell" else (st if st != "ok" else "-")
-        slow = "" if math.isfinite(x) else ", under half the desired speed"
-        return (f"{e:.3f} J ({100 * x:+.0f} %" if math.isfinite(x) else f"{e:.3f} J (") + (
-            f", {v:.2f} cm/s{slow})" if v is not None else ")")
+        speed = "" if v is None else f"{v:.2f} cm/s"
+        if not math.isfinite(x):
+            return f"{e:.3f} J ({speed}: under half the desired speed)"
+        return f"{e:.3f} J ({100 * x:+.0f} %" + (f", {speed})" if speed else ")")
 
     for r in res:
         n = r["n_seeds"]
