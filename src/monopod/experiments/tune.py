@@ -387,12 +387,15 @@ def ablation_sets(tuned: dict[int, Any]) -> list[tuple[str, dict[int, Any] | Non
     from ..control.tuned import LEVERS, TunedConfig, lever_alone
 
     out: list[tuple[str, dict[int, Any] | None]] = [("paper (no lever)", None)]
+    observer = any(v.estimator for v in tuned.values())
     for name in LEVERS:
+        if name == "estimator" and not observer:
+            continue  # its gains alone, the observer off, are the paper's law: added below
         alone = {sc: lever_alone(lev, name) for sc, lev in tuned.items()}
         if any(v != TunedConfig() for v in alone.values()):
             out.append((f"{name} alone", alone))
     out.append(("tuned (all levers)", dict(tuned)))
-    if not any(v.estimator for v in tuned.values()):  # the observer, for noisy sensors
+    if not observer:  # the observer, for noisy sensors
         out.insert(-1, ("estimator alone", {sc: TunedConfig(
             estimator=True, est_alpha=v.est_alpha, est_beta=v.est_beta)
             for sc, v in tuned.items()}))
