@@ -154,3 +154,26 @@ def test_the_packaged_preset_loads_and_names_its_levers():
     for name in ("bandwidth", "thrust", "retraction", "estimator"):
         alone = lever_alone(lev, name)
         assert set(alone.levers_on()) <= set(lev.levers_on())
+
+
+def test_the_environment_offers_the_same_choice():
+    gym = pytest.importorskip("gymnasium")
+    import monopod.envs  # noqa: F401 - registers the environment
+    from monopod.envs.policies import paper_policy, tuned_policy
+
+    acts = []
+    for make in (paper_policy, lambda e: tuned_policy(e, tuned=TunedConfig())):
+        env = gym.make("monopod/Hopper-v0", frame_skip=1)
+        pol = make(env)
+        obs, _ = env.reset(seed=0)
+        seq = []
+        for _ in range(400):
+            a = pol(obs)
+            seq.append(a)
+            obs, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                break
+        acts.append(np.array(seq))
+    assert len(acts[0]) == 400 and np.array_equal(acts[0], acts[1])
+    with pytest.raises(ParameterError, match="controller"):
+        paper_policy(gym.make("monopod/Hopper-v0"), controller="learnt")
