@@ -177,3 +177,19 @@ def test_the_environment_offers_the_same_choice():
     assert len(acts[0]) == 400 and np.array_equal(acts[0], acts[1])
     with pytest.raises(ParameterError, match="controller"):
         paper_policy(gym.make("monopod/Hopper-v0"), controller="learnt")
+
+
+def test_a_sweep_run_of_the_tuned_controller_is_keyed_by_its_levers(tmp_path, monkeypatch):
+    """A study resumes rows by run id: a tuned run's id follows the preset's levers (another
+    tuned file is another run), while the paper's runs keep theirs."""
+    from monopod.control.tuned import TUNED_ENV, TunedConfig
+    from monopod.experiments.space import run_id, validate_point
+
+    tuned = validate_point({"scenario": 5, "controller": "tuned", "duration_s": 5.0})
+    paper = validate_point({"scenario": 5, "duration_s": 5.0})
+    before = run_id(tuned), run_id(paper)
+    p = save_tuned(tmp_path / "other.json", {4: TunedConfig(), 5: TunedConfig(
+        stance_settle=0.3)})
+    monkeypatch.setenv(TUNED_ENV, str(p))
+    assert run_id(tuned) != before[0]
+    assert run_id(paper) == before[1]

@@ -341,6 +341,12 @@ def run_id(point: Mapping[str, Any]) -> str:
     a point that does not use them keeps the id it always had (an older study resumes)."""
     keep = {k: point[k] for k in sorted(point)
             if not (k in NEW_TERRAIN_FIELDS and point[k] == FIELDS[k].default)}
+    if keep.get(CONTROLLER) == "tuned":  # the preset's levers decide the run, not its name
+        from dataclasses import asdict
+
+        from ..control.tuned import tuned_preset
+
+        keep["tuned_preset"] = asdict(tuned_preset(scenario=point["scenario"]))
     canon = json.dumps(keep, sort_keys=True, default=_json_default, allow_nan=True)
     return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
