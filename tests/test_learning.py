@@ -298,3 +298,29 @@ def test_learned_law_sees_what_training_saw_with_lookahead():
     with pytest.raises(ParameterError) as e:
         LearnedPolicy(pol.net, _meta(obs_size=12, lookahead=n_look))
     assert e.value.field == "meta.obs_size"
+
+
+def test_a_sweep_runs_the_shipped_policy_and_refuses_what_it_cannot_do():
+    """controller=learned in a sweep point runs the shipped policy on scenario 5 (the row of
+    the same run as `run_learned`'s summary), keyed by the policy's network; a point asking
+    for another scenario, sensor noise or a controller configuration is refused by name."""
+    from monopod.errors import ParameterError
+    from monopod.experiments.runner import run_point
+    from monopod.experiments.space import run_id, validate_point
+    from monopod.learning.evaluate import run_learned
+    from monopod.terrain_spec import TerrainSpec
+
+    p = validate_point({"scenario": 5, "controller": "learned", "sigma_cm": 1.0,
+                        "join": "steps", "seed": 5000, "duration_s": 2.0})
+    assert run_id(p) != run_id({k: v for k, v in p.items() if k != "controller"})
+    row = run_point(p)
+    ter = TerrainSpec.implied(p).build()
+    ref = run_learned(None, terrain=ter, duration_s=2.0).summary
+    assert row["status"] == ("fell" if ref["fell"] else "ok")
+    assert row["distance_cm"] == pytest.approx(ref["distance_cm"], rel=1e-12)
+    assert row["strides"] == ref["strides"]
+    for bad, field in (({"scenario": 4}, "controller"), ({"noise_pos_cm": 0.1}, "noise_pos_cm"),
+                       ({"cfg.stance_settle": 0.3}, "cfg.stance_settle")):
+        with pytest.raises(ParameterError) as e:
+            validate_point({"scenario": 5, "controller": "learned", **bad})
+        assert e.value.field == field

@@ -168,8 +168,8 @@ def test_rough_grid_cells_are_the_runs(study):
     out, _ = study
     grid = json.loads((out / "rough_grid.json").read_text())
     keys = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]) for c in grid}
-    assert keys == {(5, ctl, j, mu) for ctl in ("paper", "tuned") for j in ("linear", "steps")
-                    for mu in (1.0, "inf")}
+    assert keys == {(5, ctl, j, mu) for ctl in ("paper", "tuned", "learned")
+                    for j in ("linear", "steps") for mu in (1.0, "inf")}
     rows = pq.read_table(out / "runs.parquet").to_pylist()
     for c in grid:
         mu = math.inf if c["friction_mu"] == "inf" else c["friction_mu"]

@@ -55,7 +55,7 @@ from .store import RUNS, Store, jsonable, write_json
 SCENARIOS = (1, 2, 3, 4, 5)
 MUS = (1.0, 3.0)
 GRID_SCENARIOS = (4, 5)  # the rough-ground grid (Table I's rough rows, issue 17)
-GRID_CONTROLLERS = ("paper", "tuned")
+GRID_CONTROLLERS = ("paper", "tuned", "learned")  # learned: scenario 5 only
 GRID_JOINS = ("linear", "steps")
 GRID_MUS = (0.6, 1.0, 3.0, math.inf)  # inf: the pinned foot, the paper's contact
 GRID_SEED0 = 5000  # evaluation seeds: the tuning draws from 0-199 (control.tuned)
@@ -401,6 +401,8 @@ class Reproduction:
         n = s.grid_seeds
         for sc in s.grid_scenarios:
             for ctl in s.grid_controllers:
+                if ctl == "learned" and sc != 5:
+                    continue  # the shipped policy acts on scenario 5
                 for join in s.grid_joins:
                     for mu in s.grid_mus:
                         extra = {} if ctl == "paper" else {"controller": ctl}

@@ -86,7 +86,7 @@ def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
         speed_cm_s=point["speed_cm_s"], gait_family=point["gait_family"],
         gait_speed_cm_s=point["gait_speed_cm_s"],
         friction=point["friction_mu"], control_rate_hz=point["control_rate_hz"], **overrides)
-    if point.get(CONTROLLER, "paper") != "paper":
+    if point.get(CONTROLLER, "paper") == "tuned":
         kw["controller"] = point[CONTROLLER]
         kw["tuned"] = tuned_of(point)
     if robot:
@@ -134,6 +134,11 @@ def preflight(points: list[dict[str, Any]]) -> None:
         knobs_of(p, RobotParams.reference())
         overrides = {k[len(CFG_PREFIX):]: v for k, v in p.items() if k.startswith(CFG_PREFIX)}
         if sc.open_loop:
+            continue
+        if p.get(CONTROLLER) == "learned":  # the shipped policy file, checked once
+            from ..learning.policy import load_policy
+
+            load_policy()
             continue
         from ..control.scenarios import tracked_gait_speed
 
@@ -219,7 +224,14 @@ def run_point(point: dict[str, Any], log_dir: str | None = None,
         rate = point["control_rate_hz"]
         lr = None if log_rate_hz is None or log_dir is not None else _log_rate(rate,
                                                                                log_rate_hz)
-        run = run_scenario(point["scenario"], log_rate_hz=lr, knobs=knobs, **kw)
+        if point.get(CONTROLLER) == "learned":  # checked by space._check_learned
+            from ..learning.evaluate import run_learned
+
+            run = run_learned(None, terrain=kw["terrain"], duration_s=point["duration_s"],
+                              friction=point["friction_mu"], speed_cm_s=point["speed_cm_s"],
+                              log_rate_hz=lr)
+        else:
+            run = run_scenario(point["scenario"], log_rate_hz=lr, knobs=knobs, **kw)
         row = {"run_id": rid, **point, **summary_row(run.summary)}
         if log_dir is not None:
             d = Path(log_dir) / rid

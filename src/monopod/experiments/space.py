@@ -34,7 +34,8 @@ from ..terrain_spec import Option, TerrainSpec
 CFG_PREFIX = "cfg."
 ROBOT_PREFIX = "robot."
 TUNED_PREFIX = "tuned."  # a lever of the tuned controller (`control.tuned.TunedConfig`, SI)
-CONTROLLER = "controller"  # "paper" (default, left out of the point) or "tuned"
+CONTROLLER = "controller"  # "paper" (default, left out of the point), "tuned" or "learned"
+CONTROLLERS = ("paper", "tuned", "learned")  # learned: the shipped policy (monopod.learning)
 
 
 @dataclass(frozen=True)
@@ -248,8 +249,6 @@ def check_value(name: str, value: Any) -> Any:
     if name in FIELDS:
         return FIELDS[name].check(value)
     if name == CONTROLLER:
-        from ..control.tuned import CONTROLLERS
-
         if str(value) not in CONTROLLERS:
             raise ParameterError(name, value, f"must be one of {list(CONTROLLERS)}")
         return str(value)
@@ -300,7 +299,27 @@ def validate_point(point: Mapping[str, Any]) -> dict[str, Any]:
     if out.get(CONTROLLER) == "tuned" and sc not in (4, 5):
         raise ParameterError(CONTROLLER, "tuned", f"scenario {sc}: the tuned controller "
                              "applies to scenarios 4 and 5")
+    if out.get(CONTROLLER) == "learned":
+        _check_learned(out, extra, knobs)
     return _terrain_canonical(out)
+
+
+def _check_learned(out: dict[str, Any], extra: list[str], knobs: list[str]) -> None:
+    """The shipped learned policy runs scenario 5 at 1 kHz with its own gait and exact
+    sensors: a point asking for anything else is refused, not run as something else."""
+    if out["scenario"] != 5:
+        raise ParameterError(CONTROLLER, "learned", f"scenario {out['scenario']}: the learned "
+                             "policy acts on scenario 5")
+    if out["control_rate_hz"] != 1000.0:
+        raise ParameterError("control_rate_hz", out["control_rate_hz"], "must be 1000 with "
+                             "controller=learned (the rate it was trained at)")
+    for k in ("gait_family", "gait_speed_cm_s", "saturation"):
+        if out[k] is not None:
+            raise ParameterError(k, out[k], "does not apply to controller=learned")
+    bad = knobs + [k for k in extra if k.startswith((CFG_PREFIX, ROBOT_PREFIX))] + [
+        k for k in ("mismatch_mass", "mismatch_inertia") if out[k] != 1.0]
+    if bad:
+        raise ParameterError(bad[0], out[bad[0]], "does not apply to controller=learned")
 
 
 def _terrain_canonical(out: dict[str, Any]) -> dict[str, Any]:
@@ -347,6 +366,10 @@ def run_id(point: Mapping[str, Any]) -> str:
         from ..control.tuned import tuned_preset
 
         keep["tuned_preset"] = asdict(tuned_preset(scenario=point["scenario"]))
+    if keep.get(CONTROLLER) == "learned":  # likewise the shipped policy's network
+        from ..learning.policy import load_policy
+
+        keep["policy_sha256"] = load_policy().meta["net_sha256"]
     canon = json.dumps(keep, sort_keys=True, default=_json_default, allow_nan=True)
     return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
