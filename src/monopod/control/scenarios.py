@@ -243,6 +243,19 @@ def steady_speed(result) -> tuple[float, float, int]:
     return v, float(np.std(sp)) if sp.size else math.nan, int(sp.size)
 
 
+def add_steady_energy(summary: dict, res, gait) -> None:
+    """Into a run's summary: the positive motor work per stride over the second half
+    [J] and its excess over the tracked gait's optimum (a run without strides there: none)."""
+    if summary["energy_per_stride_J"] is None or not summary["strides"]:
+        return
+    st = res.strides()
+    sel = st["t_start"] >= 0.5 * res.end_time
+    if np.any(sel):
+        e = float(np.mean(st["positive_work"][sel]) * res.params.units.energy_J)
+        summary["steady_energy_per_stride_J"] = e
+        summary["steady_energy_vs_gait"] = e / gait.work_positive_J - 1.0
+
+
 def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
                  duration_s: float = 150.0, speed_cm_s: float | None = None,
                  gait_family: str | None = None, gait_speed_cm_s: float | None = None,
@@ -316,13 +329,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
         "wall_s": res.wall_s,  # the run's stepping; the first run's compiling apart:
         "compile_s": res.compile_s,
     })
-    if s["energy_per_stride_J"] is not None and s["strides"]:
-        st = res.strides()
-        sel = st["t_start"] >= 0.5 * res.end_time
-        if np.any(sel):
-            e = float(np.mean(st["positive_work"][sel]) * p.units.energy_J)
-            s["steady_energy_per_stride_J"] = e
-            s["steady_energy_vs_gait"] = e / gait.work_positive_J - 1.0
+    add_steady_energy(s, res, gait)
     if not sc.open_loop:
         s["controller"] = {k: ctl.info[k] for k in ("mu", "psi", "gamma0", "v_des", "tau_start")}
         s["controller"]["actuation"] = ctl.info["config"]["actuation"]

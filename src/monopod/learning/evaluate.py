@@ -14,8 +14,6 @@ above it), so no evaluation ground was seen in training.
 
 from __future__ import annotations
 
-import numpy as np
-
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from .curriculum import TRAIN_SEED_MIN
@@ -30,6 +28,7 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     `controller` is the paper's law under it (its decisions: the desired trajectory)."""
     from ..control.scenarios import (
         ScenarioRun,
+        add_steady_energy,
         build_controller,
         describe_si,
         initial_state,
@@ -70,13 +69,7 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
             "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
             "policy_file": pol.path},
     })
-    if s["energy_per_stride_J"] is not None and s["strides"]:
-        st = res.strides()
-        sel = st["t_start"] >= 0.5 * res.end_time
-        if np.any(sel):
-            e = float(np.mean(st["positive_work"][sel]) * p.units.energy_J)
-            s["steady_energy_per_stride_J"] = e
-            s["steady_energy_vs_gait"] = e / gait.work_positive_J - 1.0
+    add_steady_energy(s, res, gait)
     return ScenarioRun(scenario(5), gait, base, res, s)
 
 
