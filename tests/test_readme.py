@@ -35,7 +35,7 @@ SMOKE_S = 10.0  # smoke mode: the longest simulated run or episode, s
 SMOKE_WINDOW_S = 2.0  # smoke mode: the longest plotted or animated window, s
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
 HOPPING = {"scenario", "simulate"}  # subcommands whose run must hop its whole duration
-TIMED = {"scenario", "simulate", "sweep"}  # subcommands with a --duration
+TIMED = {"scenario", "simulate", "sweep", "falls"}  # subcommands with a --duration
 # smoke mode parses these (even `--quick` is 133 runs; a tuning or a training is minutes;
 # their CI smoke runs are tests/test_falls_tune.py and tests/test_learning_train.py)
 PARSED_ONLY = {"reproduce", "tune", "train"}
@@ -143,6 +143,10 @@ def check_outputs(argv: list[str], cwd: Path) -> None:
         folder = cwd / (out or ("runs/reproduce-quick" if "--quick" in argv else "runs/reproduce"))
         assert (folder / "study.json").is_file() and (folder / "table1.json").is_file()
         assert ("--no-report" in argv) != (folder / "report" / "report.html").is_file()
+    elif name == "falls":
+        folder = cwd / (out or "runs/falls")
+        rows = [json.loads(t) for t in (folder / "falls.jsonl").read_text().splitlines()]
+        assert rows and (folder / "falls.md").is_file()
     elif name == "report":
         study = cwd / argv[1]
         assert ((cwd / out) if out else study / "report").joinpath("report.html").is_file()
