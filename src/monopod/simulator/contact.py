@@ -252,7 +252,7 @@ def actuator(q, qd, u, cmd, act, p, tau, ud, s):
         sea_torque(q, qd, u, ud, p, tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
                      col):  # fmt: skip
     """q'' and the contact force lam (world frame) in the given contact mode."""
