@@ -25,10 +25,26 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import _jitcache
+from .. import params as _params
 from .. import terrain as tr
+from ..control import feedback as _fb
+from ..control import feedforward as _ff
+from ..control import modifier as _mod
+from ..control import paper as _paper
+from ..control import regulator as _reg
+from ..control import trajectory as _trj
 from ..control.paper import paper_step
+from ..envs import _kernels as _ek
 from ..envs._kernels import H_C0, H_C1, N_HELD
+from ..model import _generated as _gen
+from ..model import dynamics as _dyn
 from ..model._generated import foot
+
+# the laws inline the paper's blocks, the held command and the model: their cache goes
+# with any of those sources
+_jitcache.guard(__file__, *(m.__file__ for m in (_fb, _ff, _mod, _paper, _reg, _trj, _ek,
+                                                 _gen, _dyn, _params, tr)))
 
 # learned_step's parameter header (the array `prm`)
 (L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER,
