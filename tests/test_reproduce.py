@@ -74,7 +74,9 @@ def test_table1_cells_are_the_runs(study):
                  "delay_ticks": 0, "saturation": None, "mismatch_mass": 1.0,
                  "mismatch_inertia": 1.0, "friction_mu": 1.0}
 
-    def plain(r, **but):
+    def plain(r, **but):  # the paper's controller (the rough grid's runs name theirs)
+        if r.get("controller") not in (None, "paper"):
+            return False
         return all(r[k] == v for k, v in {**knobs_off, **but}.items() if k not in but) and all(
             r[k] == v for k, v in but.items() if v is not ...)
 
