@@ -187,3 +187,22 @@ def test_rough_grid_cells_are_the_runs(study):
         assert c["at"]["survived"] == sum(r["status"] == "ok" for r in at)
         pct = [r["landings_outside_cone_pct"] for r in at]
         assert c["at"]["landings_outside_cone_pct"] == pytest.approx(float(np.mean(pct)))
+
+
+def test_the_report_shows_the_rough_grid(study, tmp_path):
+    """The report's grid table: one row per controller and join, a column per friction,
+    each cell the grid's own words for that cell."""
+    from monopod.experiments.reproduce import grid_cell_text
+    from monopod.reporting.report import write_report
+
+    out, _ = study
+    page = write_report(out, tmp_path / "rep", gif=False).read_text()
+    i = page.index('id="rough-grid"')
+    table = page[i:page.index("</table>", i)]
+    assert table.count("<tr>") == 1 + 3 * 2  # the header, 3 controllers x 2 joins
+    assert "pinned foot" in table and "mu = 1" in table
+    import html
+
+    for c in json.loads((out / "rough_grid.json").read_text()):
+        c["friction_mu"] = math.inf if c["friction_mu"] == "inf" else c["friction_mu"]
+        assert html.escape(grid_cell_text(c)) in table

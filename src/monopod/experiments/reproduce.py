@@ -720,26 +720,26 @@ def format_table(t1: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def format_rough_grid(grid: list[dict[str, Any]]) -> str:
-    """Table I's rough rows as Markdown: per scenario, controller and join, the largest
-    sigma survived at each friction and the share of landings outside the friction cone
-    there (and where the bracket failed)."""
+def grid_table(grid: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """Table I's rough rows as (header, rows): per scenario, controller and join, the
+    largest sigma survived at each friction and the share of landings outside the friction
+    cone there (and where the bracket failed). The terminal's table and the report's."""
     mus = sorted({c["friction_mu"] for c in grid})
-    head = " | ".join("pinned" if not math.isfinite(m) else f"mu = {m:g}" for m in mus)
-    lines = [f"| scenario | controller | join | {head} |",
-             "|---|---|---|" + "---|" * len(mus)]
+    head = ["scenario", "controller", "join"] + [
+        "pinned foot" if not math.isfinite(m) else f"mu = {m:g}" for m in mus]
     by = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]): c for c in grid}
-    for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
-                                       for c in grid):
-        cells = []
-        for m in mus:
-            c = by.get((sc, ctl, join, m))
-            if c is None:
-                cells.append("-")
-                continue
-            cells.append(grid_cell_text(c))
-        lines.append(f"| {sc} | {ctl} | {join} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    rows = [[str(sc), ctl, join] + [grid_cell_text(by[(sc, ctl, join, m)])
+                                    if (sc, ctl, join, m) in by else "-" for m in mus]
+            for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
+                                               for c in grid)]
+    return head, rows
+
+
+def format_rough_grid(grid: list[dict[str, Any]]) -> str:
+    """`grid_table` as Markdown."""
+    head, rows = grid_table(grid)
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                     + ["| " + " | ".join(r) + " |" for r in rows])
 
 
 def grid_cell_text(c: dict[str, Any]) -> str:

@@ -339,21 +339,10 @@ def _robustness(study: Study) -> str:
 
 
 def _rough_grid(study: Study) -> str:
-    from ..experiments.reproduce import grid_cell_text
+    from ..experiments.reproduce import grid_table
 
-    mus = sorted({c["friction_mu"] for c in study.rough_grid})
-    by = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]): c
-          for c in study.rough_grid}
-    rows = []
-    for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
-                                       for c in study.rough_grid):
-        rows.append([str(sc), ctl, join] + [
-            grid_cell_text(by[(sc, ctl, join, m)]) if (sc, ctl, join, m) in by else "-"
-            for m in mus])
-    head = ["scenario", "controller", "join"] + [
-        "pinned foot" if not math.isfinite(m) else f"mu = {_fmt(m)}" for m in mus]
-    c0 = study.rough_grid[0]
-    seeds = c0.get("seeds") or []
+    head, rows = grid_table(study.rough_grid)
+    seeds = study.rough_grid[0].get("seeds") or []
     note = ("<p>The largest sigma (heights N(0, sigma&sup2;) every 2.9 cm) that the rule's "
             "share of the evaluation seeds " + (f"{seeds[0]}-{seeds[-1]} " if seeds else "")
             + "survive (never used by the tuning), with the share of landings on faces "
