@@ -193,3 +193,40 @@ def test_a_sweep_run_of_the_tuned_controller_is_keyed_by_its_levers(tmp_path, mo
     monkeypatch.setenv(TUNED_ENV, str(p))
     assert run_id(tuned) != before[0]
     assert run_id(paper) == before[1]
+
+
+def _foot_x_after_liftoff(run, after_s: float) -> tuple[float, float]:
+    """(foot x at the first lift-off, foot x `after_s` later) [l0], from the logged ticks."""
+    from monopod.model import Monopod
+
+    res = run.result
+    m = Monopod(res.params)
+    dt = after_s / res.params.units.time_s
+    lo, td = res.event_times("liftoff"), res.event_times("touchdown")
+    # the first lift-off into a real flight (a touch-down's rebound lands within a tick)
+    t_lo = next(t for t in lo if not np.any((td > t) & (td < t + dt)))
+    k0 = np.searchsorted(res.t, t_lo)
+    k1 = np.searchsorted(res.t, t_lo + dt)
+    return float(m.foot(res.q[k0])[0]), float(m.foot(res.q[k1])[0])
+
+
+def test_liftoff_hold_keeps_the_foot_over_its_foothold_early_in_the_flight():
+    """The paper's swing moves the foot forward 0.6 cm in the first 40 ms of a flight (a
+    riser that close ahead is struck); held, the foot stays above the point it left within
+    1.5 mm, and the flight after the release still lands where Raibert's law puts it
+    (the run goes on hopping)."""
+    cm = RobotParams.reference().units.factor("length_cm")
+    paper = run_scenario(5, duration_s=2.0)
+    held = run_scenario(5, duration_s=2.0, controller="tuned",
+                        tuned=TunedConfig(liftoff_hold_ms=40.0))
+    x0, x1 = _foot_x_after_liftoff(paper, 0.04)
+    h0, h1 = _foot_x_after_liftoff(held, 0.04)
+    assert (x1 - x0) * cm > 0.4
+    assert abs(h1 - h0) * cm < 0.15
+    assert abs(h1 - h0) < 0.25 * (x1 - x0)
+    assert not held.result.failed
+    assert held.result.summary()["strides"] >= 4
+    # off at 0 ms: the paper's behaviour bit for bit
+    off = run_scenario(5, duration_s=1.0, controller="tuned",
+                       tuned=TunedConfig(liftoff_lift_cm=1.0))
+    assert np.array_equal(off.result.log, run_scenario(5, duration_s=1.0).result.log)

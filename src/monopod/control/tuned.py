@@ -78,19 +78,20 @@ TUNED_ENV = "MONOPOD_TUNED_FILE"
 TP = Layout("tuned_params", [
     ("n_inner", 1), ("robot", N_P), ("est", 1), ("est_a", 1), ("est_b", 1), ("dt", 1),
     ("thrust_k", 1), ("thrust_max", 1), ("h_nom", 1), ("retract", 1), ("t_fall", 1),
-    ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1),
+    ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1), ("hold", 1), ("lift", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
- P_KPF, P_KDF, P_RETRL, P_YAPEX0) = (TP.fields[f][0] for f in TP.fields)
+ P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT) = (TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
     ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
-    ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1),
+    ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
- S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND) = (
+ S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
+ S_XLO) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -144,6 +145,10 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     st[S_INIT] = 1.0
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
+        if st[S_PREV] == 1.0:  # a lift-off: where the foot leaves the ground
+            foot(qf, p, xy)
+            st[S_TLO] = t
+            st[S_XLO] = xy[0]
         com_velocity(qf, qdf, p, v2)
         if v2[1] > 0.0:
             st[S_RISING] = 1.0
@@ -194,6 +199,27 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] = e0
         st[S_EXTRA + 1] += e1
+    # 6. lift-off clearance: early in the flight the hip holds the foot above the point it
+    #    left (its ground speed cancelled) while the leg shortens, so a riser just ahead of
+    #    the foothold is not struck; released linearly over a second hold time
+    if phase == 0 and prm[P_HOLD] > 0.0 and st[S_TLO] == st[S_TLO]:  # (NaN: none yet)
+        hold_ = prm[P_HOLD]
+        s = t - st[S_TLO]
+        if s < 2.0 * hold_:
+            w = 1.0 if s < hold_ else 2.0 - s / hold_
+            foot(qf, p, xy)
+            th = qf[2] + qf[3]
+            lc = qf[4] * math.cos(th)
+            vfx = qdf[0] + qdf[4] * math.sin(th) + lc * (qdf[2] + qdf[3])
+            da = -(xy[0] - st[S_XLO]) / lc + qf[3] - ist[_paper.S_QDES + 3]
+            dad = -vfx / lc + qdf[3] - ist[_paper.S_QDDES + 3]
+            dl = -prm[P_LIFT]
+            e0 = w * (prm[P_KPF] * da + prm[P_KDF] * dad + prm[P_KPF + 1] * dl)
+            e1 = w * (prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad + prm[P_KPF + 3] * dl)
+            cmd[0] += e0
+            cmd[1] += e1
+            st[S_EXTRA] += e0
+            st[S_EXTRA + 1] += e1
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
 
@@ -216,6 +242,8 @@ class TunedConfig:
     raibert_scale: float = 1.0
     tau_fraction: float = 1.0 / 3.0
     gait_family: str | None = None
+    liftoff_hold_ms: float = 0.0
+    liftoff_lift_cm: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
@@ -230,6 +258,8 @@ class TunedConfig:
         check_range("retract_late_deg_s", self.retract_late_deg_s, -500.0, 500.0,
                     unit="deg/s")
         check_range("raibert_scale", self.raibert_scale, 0.1, 5.0)
+        check_range("liftoff_hold_ms", self.liftoff_hold_ms, 0.0, 100.0, unit="ms")
+        check_range("liftoff_lift_cm", self.liftoff_lift_cm, 0.0, 5.0, unit="cm")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
             raise ParameterError("gait_family", self.gait_family,
@@ -260,6 +290,7 @@ LEVERS = {
     "raibert": ("raibert_scale",),
     "transitions": ("tau_fraction",),
     "gait": ("gait_family",),
+    "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm"),
 }
 
 
@@ -276,8 +307,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     from ..gaits.floquet import gait_apex
 
     if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s
-                                                 or levers.retract_late_deg_s):
-        raise ParameterError("actuation", config.actuation, "the thrust and retraction levers "
+                                                 or levers.retract_late_deg_s
+                                                 or levers.liftoff_hold_ms):
+        raise ParameterError("actuation", config.actuation, "the thrust, retraction and "
+                             "lift-off levers "
                              f"add torques: need a force-level actuation {list(FORCE_MODES)}")
     mu = None
     if levers.raibert_scale != 1.0:
@@ -315,6 +348,8 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_RETR] = direction * levers.retract_deg_s / rate
     head[P_RETRL] = direction * levers.retract_late_deg_s / rate
     head[P_TFALL] = t_fall
+    head[P_HOLD] = levers.liftoff_hold_ms * 1e-3 / u.time_s
+    head[P_LIFT] = levers.liftoff_lift_cm / cm
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
@@ -322,6 +357,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     params = np.concatenate([head, inner.params])
     state = TS.zeros()
     state[S_YFOOT] = math.nan  # no foothold yet
+    state[S_TLO] = math.nan  # no lift-off yet
     state = np.concatenate([state, inner.state])
     info = dict(inner.info)
     info["tuned"] = {"levers": asdict(levers), "levers_on": levers.levers_on(),

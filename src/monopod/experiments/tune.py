@@ -58,6 +58,7 @@ SPACE = (
     Dim("retract_late_deg_s", -100.0, 300.0),
     Dim("raibert_scale", 0.5, 2.0),
     Dim("tau_fraction", 0.15, 0.6),
+    Dim("liftoff_hold_ms", 0.0, 60.0),
 )
 
 
@@ -293,6 +294,10 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
             raise ParameterError("--out", str(out), "holds a tuning of other settings "
                                  f"({state.get('settings')}); repeat its command to resume "
                                  "it, or choose another folder")
+        if state.get("space") != [asdict(d) for d in SPACE]:
+            raise ParameterError("--out", str(out), "holds a tuning of another lever space "
+                                 f"({[d['name'] for d in state.get('space') or []]}); choose "
+                                 "another folder")
         if len(state["generations"]) < settings.generations:
             say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
                 f"{settings.generations} in {out}")
