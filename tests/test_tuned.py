@@ -230,3 +230,83 @@ def test_liftoff_hold_keeps_the_foot_over_its_foothold_early_in_the_flight():
     off = run_scenario(5, duration_s=1.0, controller="tuned",
                        tuned=TunedConfig(liftoff_lift_cm=1.0))
     assert np.array_equal(off.result.log, run_scenario(5, duration_s=1.0).result.log)
+
+
+class _Profile(Terrain):
+    """A test profile: piecewise linear through (xs, zs) [cm], flat outside."""
+
+    def __init__(self, xs_cm, zs_cm) -> None:
+        cm = RobotParams.reference().units.factor("length_cm")
+        self.xs = np.asarray(xs_cm, float) / cm
+        self.zs = np.asarray(zs_cm, float) / cm
+        self.tan_slope = 0.0
+
+    def to_dict(self) -> dict:
+        return {"kind": "test-profile", "xs": self.xs.tolist(), "zs": self.zs.tolist()}
+
+    def describe(self) -> str:
+        return "test profile"
+
+
+def _touchdowns(run) -> list[tuple[float, float, float]]:
+    """(t [s], foot x [cm], |n_x|) of every touch-down: |n_x| near 1 is a riser struck."""
+    cm = run.result.params.units.factor("length_cm")
+    return [(e["t_s"], e["info"][0] * cm, abs(e["info"][2]))
+            for e in run.result.events("touchdown")]
+
+
+def test_the_perceptive_foothold_steps_away_from_a_riser():
+    """The paper's first landing is at 3.30 cm: a 1 cm step up at 3.40 cm puts it 1 mm
+    before the riser, which the foot strikes at the next lift-off. With the foothold lever
+    (margin 0.5 cm) the landing moves off the riser by at least the margin, on a level
+    face, and no riser is struck in the first second."""
+    ter = _Profile([3.40, 3.41], [0.0, 1.0])
+    paper = _touchdowns(run_scenario(5, terrain=ter, duration_s=1.0))
+    assert abs(paper[0][1] - 3.30) < 0.02
+    assert any(nx > 0.9 for _, _, nx in paper)  # the riser struck
+    held = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                        tuned=TunedConfig(foothold_margin_cm=0.5))
+    tds = _touchdowns(held)
+    assert not held.result.failed
+    assert tds[0][1] < 3.40 - 0.5 + 0.02 or tds[0][1] > 3.41 + 0.5 - 0.02
+    assert all(nx < 1e-6 for _, _, nx in tds)
+
+
+def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
+    """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
+    the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,
+    and the next landing is on the wall's top."""
+    ter = _Profile([3.60, 3.61], [0.0, 2.0])
+    paper = _touchdowns(run_scenario(5, terrain=ter, duration_s=1.0))
+    assert any(nx > 0.9 for _, _, nx in paper)
+    run = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                       tuned=TunedConfig(liftoff_clear_cm=0.5))
+    tds = _touchdowns(run)
+    assert all(nx < 1e-6 for _, _, nx in tds)
+    later = [x for t, x, _ in tds if t > 0.2]
+    assert later and later[0] > 3.61
+
+
+def test_the_terrain_helpers_of_the_perceptive_levers():
+    from monopod.control.tuned import (
+        highest_in,
+        predicted_touchdown,
+        safe_foothold,
+        steepest_in,
+    )
+
+    xs, zs = np.array([1.0, 1.001, 2.0]), np.array([0.0, 0.1, 0.1])
+    assert steepest_in(0.0, 0.9, xs, zs, 0.0) == 0.0
+    assert steepest_in(0.9, 1.1, xs, zs, 0.0) == pytest.approx(100.0)
+    assert highest_in(0.0, 0.99, xs, zs, 0.0) == 0.0
+    assert highest_in(0.0, 1.5, xs, zs, 0.0) == pytest.approx(0.1)
+    # safe: unchanged; next to the riser: the nearest point at least the margin away
+    assert safe_foothold(0.5, 0.05, 0.5, 0.0, 1.0, 0.3, 0.0, xs, zs, 0.0) == 0.5
+    x = safe_foothold(0.99, 0.05, 0.5, 0.0, 1.0, 0.3, 0.0, xs, zs, 0.0)
+    assert abs(x - 0.95) < 1.0 / 290 or abs(x - 1.051) < 1.0 / 290
+    assert safe_foothold(0.99, 0.05, 0.5, 0.0, 1.0, 0.3, 1.0, xs, zs, 0.0) > 1.0
+    # flat ground: the ballistic fall of the hip to leg * cos(gamma) above the ground
+    x0, y0, vx, vy, g, leg = 0.0, 1.2, 0.1, 0.05, 0.1, 1.05
+    xf = predicted_touchdown(x0, y0, vx, vy, g, leg, np.zeros(1), np.zeros(1), 0.0)
+    t = vy + math.sqrt(vy * vy + 2.0 * (y0 - leg * math.cos(g)))
+    assert xf == pytest.approx(x0 + vx * t + leg * math.sin(g), rel=1e-12)

@@ -87,7 +87,8 @@ def cmd_tune(a) -> int:
     s = TuneSettings(generations=a.generations, popsize=a.popsize,
                      seeds=tuple(a.seeds or range(0, 20)), duration_s=a.duration,
                      flat_duration_s=a.flat_duration, joins=tuple(a.join),
-                     sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers)
+                     sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers,
+                     perception=a.perception)
     start = None
     if a.start is not None:
         from ..control.tuned import load_tuned
@@ -138,6 +139,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=1.0, help="weight of the flat-ground energy excess in the cost")
     sp.add_argument("--workers", type=int_type("--workers", 1, 256), default=1,
                     help="dask worker processes (default 1)")
+    sp.add_argument("--perception", action="store_true",
+                    help="also search the perceptive levers (the foothold and the lift-off "
+                    "clearance: the controller reads the terrain map)")
     sp.add_argument("--start", default=None, metavar="TUNED_FILE",
                     help="start each search at this tuned file's levers (default: the "
                     "paper's behaviour)")

@@ -186,7 +186,7 @@ def check_controller(controller: str, n: int, tuned=None):
 
 def build_controller(sc: Scenario, gait, *, duration: float, desired_speed: float | None = None,
                      control_rate_hz: float = 1000.0, controller: str = "paper", tuned=None,
-                     **overrides):
+                     terrain=None, **overrides):
     """The controller of scenario `sc` tracking `gait` (normalized duration and speed);
     controller "tuned": the paper's law inside the levers `tuned` (default: the preset)."""
     check_controller(controller, sc.number, tuned)
@@ -201,7 +201,7 @@ def build_controller(sc: Scenario, gait, *, duration: float, desired_speed: floa
         return tuned_controller(gait, cfg, tuned if tuned is not None else tuned_preset(
                                     scenario=sc.number),
                                 control_rate_hz=control_rate_hz,
-                                name=f"scenario {sc.number} (tuned)")
+                                name=f"scenario {sc.number} (tuned)", terrain=terrain)
     if sc.open_loop:
         from ..gaits.replay import replay_controller
 
@@ -301,7 +301,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     ctl = build_controller(sc, gait, duration=duration + 1.0,
                            desired_speed=v_des if n == 5 else None,
                            control_rate_hz=control_rate_hz, controller=controller,
-                           tuned=tuned, **overrides)
+                           tuned=tuned, terrain=ter, **overrides)
     loop_ctl = ctl if knobs is None else knobs.apply(ctl, p, robot)
     if robot is not None:
         p = robot

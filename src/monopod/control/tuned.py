@@ -51,6 +51,7 @@ from numba import njit
 
 from .. import _jitcache
 from .. import params as _params
+from .. import terrain as _ter
 from ..errors import ParameterError, check_range
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
@@ -68,9 +69,13 @@ from .layout import Layout
 from .paper import PaperConfig, paper_controller, paper_step
 
 _jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__,
+                _ter.__file__,
                 *(m.__file__ for m in (_fb, _ff, _mod, _reg, _trj)))
 
 CONTROLLERS = ("paper", "tuned")
+# the perceptive lift-off: the ground scanned ahead of the foot, the longest hold, and the
+# shortest release of a hold
+LIFTOFF_AHEAD_CM, LIFTOFF_HOLD_MAX_MS, LIFTOFF_RELEASE_MS = 2.0, 100.0, 20.0
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -79,21 +84,110 @@ TP = Layout("tuned_params", [
     ("n_inner", 1), ("robot", N_P), ("est", 1), ("est_a", 1), ("est_b", 1), ("dt", 1),
     ("thrust_k", 1), ("thrust_max", 1), ("h_nom", 1), ("retract", 1), ("t_fall", 1),
     ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1), ("hold", 1), ("lift", 1),
+    ("fh_margin", 1), ("fh_tan", 1), ("fh_reach", 1), ("n_ter", 1), ("ter_tan", 1),
+    ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
+    ("fh_rise", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
- P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT) = (TP.fields[f][0] for f in TP.fields)
+ P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
+ P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE) = (
+    TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
     ("init", 1), ("qf", 5), ("qdf", 5), ("v2", 2), ("xy", 2), ("rising", 1),
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
+    ("fh_side", 1), ("hold_end", 1), ("t_first", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO) = (
+ S_XLO, S_FHT, S_HEND, S_T0) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
+
+
+@njit(cache=True)
+def steepest_in(a, b, xs, zs, tan_slope):
+    """The largest |dz/dx| of the terrain profile over [a, b]."""
+    if xs.shape[0] == 1:
+        return abs(tan_slope)
+    worst = 0.0
+    for i in range(_ter._locate(xs, a), _ter._locate(xs, b) + 1):
+        s = abs(tan_slope + _ter._segment_slope(i, xs, zs))
+        if s > worst:
+            worst = s
+    return worst
+
+
+@njit(cache=True)
+def highest_in(a, b, xs, zs, tan_slope):
+    """The highest ground of the terrain profile over [a, b]."""
+    h = max(_ter.height(a, xs, zs, tan_slope), _ter.height(b, xs, zs, tan_slope))
+    if xs.shape[0] > 1:
+        for i in range(max(_ter._locate(xs, a), 0), xs.shape[0]):
+            if xs[i] > b:
+                break
+            if xs[i] > a:
+                h = max(h, tan_slope * xs[i] + zs[i])
+    return h
+
+
+@njit(cache=True)
+def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
+    """Where the foot meets the ground if the hip falls ballistically (g = 1) with the leg
+    held at the absolute angle gamma and length leg: a fixed point of the fall time."""
+    sg = math.sin(gamma)
+    cg = math.cos(gamma)
+    xf = x + leg * sg
+    for _ in range(4):
+        c = _ter.height(xf, xs, zs, tan_slope) + leg * cg - y
+        disc = vy * vy - 2.0 * c
+        if disc < 0.0:  # the hip never comes that low: the foot is met at once
+            break
+        xf = x + vx * (vy + math.sqrt(disc)) + leg * sg
+    return xf
+
+
+@njit(cache=True)
+def foothold_badness(x, margin, tan_max, ahead, rise_max, xs, zs, tan_slope):
+    """How unsafe a foothold at x is: 0 where the ground within +-margin is nowhere steeper
+    than tan_max and the ground within `ahead` in front rises at most rise_max above it,
+    else the larger excess (of the steepest slope over tan_max, of the rise over rise_max
+    in l0)."""
+    bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope) - tan_max, 0.0)
+    if ahead > 0.0:
+        rise = highest_in(x, x + ahead, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
+        bad = max(bad, rise - rise_max)
+    return bad
+
+
+@njit(cache=True)
+def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, tan_slope):
+    """The foothold nearest x0 within reach (1 mm steps of the reference robot's 0.29 m
+    leg: 1/290 l0) that `foothold_badness` finds safe, searched first on the side `prefer`
+    (+1 ahead, -1 behind, 0 both alike); where none is, the least unsafe candidate."""
+    best = x0
+    best_s = foothold_badness(x0, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+    if best_s <= 0.0:
+        return x0
+    d = 1.0 / 290.0
+    n = int(reach / d)
+    first = 1.0 if prefer >= 0.0 else -1.0
+    for rnd in range(2 if prefer != 0.0 else 1):
+        for k in range(1, n + 1):
+            for j in range(2):
+                sgn = first if j == 0 else -first
+                if prefer != 0.0 and (sgn == first) != (rnd == 0):
+                    continue
+                xc = x0 + sgn * k * d
+                b = foothold_badness(xc, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+                if b <= 0.0:
+                    return xc
+                if b < best_s:
+                    best_s = b
+                    best = xc
+    return best
 
 
 @njit(cache=True)
@@ -142,6 +236,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             qdf[i] = qd[i]
         if st[S_INIT] == 0.0:  # the ground under the start taken as the gait's (level)
             st[S_YGND] = q[1] - prm[P_YAPEX0]
+            st[S_T0] = t
     st[S_INIT] = 1.0
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
@@ -149,6 +244,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             foot(qf, p, xy)
             st[S_TLO] = t
             st[S_XLO] = xy[0]
+            st[S_HEND] = math.nan
         com_velocity(qf, qdf, p, v2)
         if v2[1] > 0.0:
             st[S_RISING] = 1.0
@@ -168,6 +264,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         foot(qf, p, xy)
         st[S_YFOOT] = xy[1]
         st[S_YGND] = xy[1]
+        st[S_FHT] = math.nan
     st[S_PREV] = float(phase)
     # 3. the paper's law, unchanged
     paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
@@ -201,13 +298,24 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         st[S_EXTRA + 1] += e1
     # 6. lift-off clearance: early in the flight the hip holds the foot above the point it
     #    left (its ground speed cancelled) while the leg shortens, so a riser just ahead of
-    #    the foothold is not struck; released linearly over a second hold time
-    if phase == 0 and prm[P_HOLD] > 0.0 and st[S_TLO] == st[S_TLO]:  # (NaN: none yet)
-        hold_ = prm[P_HOLD]
+    #    the foothold is not struck: for the hold time, and with the terrain map until the
+    #    foot is the clearance above the highest ground just ahead (at most hold_max);
+    #    then released linearly
+    if phase == 0 and (prm[P_HOLD] > 0.0 or prm[P_CLR] > 0.0) and st[S_TLO] == st[S_TLO]:
         s = t - st[S_TLO]
-        if s < 2.0 * hold_:
-            w = 1.0 if s < hold_ else 2.0 - s / hold_
-            foot(qf, p, xy)
+        foot(qf, p, xy)
+        if st[S_HEND] != st[S_HEND]:  # (NaN: still holding)
+            done = s >= prm[P_HOLD]
+            if done and prm[P_CLR] > 0.0 and s < prm[P_HOLDMAX]:
+                nt = int(prm[P_NTER])
+                o = TP_SIZE + nip
+                hmax = highest_in(st[S_XLO], st[S_XLO] + prm[P_CLRAHEAD], prm[o:o + nt],
+                                  prm[o + nt:o + 2 * nt], prm[P_TERTAN])
+                done = xy[1] >= hmax + prm[P_CLR]
+            if done:
+                st[S_HEND] = t
+        w = 1.0 if st[S_HEND] != st[S_HEND] else 1.0 - (t - st[S_HEND]) / prm[P_RELEASE]
+        if w > 0.0:
             th = qf[2] + qf[3]
             lc = qf[4] * math.cos(th)
             vfx = qdf[0] + qdf[4] * math.sin(th) + lc * (qdf[2] + qdf[3])
@@ -220,6 +328,35 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             cmd[1] += e1
             st[S_EXTRA] += e0
             st[S_EXTRA + 1] += e1
+    # 7. foothold by perception: after the apex the touch-down the law is heading for is
+    #    predicted on the terrain map and, where the ground within the margin there is
+    #    steeper than allowed (a riser, a face outside the friction cone), the hip reference
+    #    turns to the nearest safe foothold (faded in; the side, ahead or behind, is kept
+    #    for the rest of the flight so that the target does not jump across a riser)
+    if phase == 0 and prm[P_FHM] > 0.0:
+        nt = int(prm[P_NTER])
+        o = TP_SIZE + nip
+        xs = prm[o:o + nt]
+        zs = prm[o + nt:o + 2 * nt]
+        tan = prm[P_TERTAN]
+        g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
+        leg = prm[P_LTD]
+        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, xs, zs, tan)
+        side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
+        xt = safe_foothold(xp, prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
+                           prm[P_FHREACH], side, xs, zs, tan)
+        if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
+            st[S_FHT] = 1.0 if xt > xp else -1.0
+        da = (xt - xp) / (leg * math.cos(g_star))
+        da = min(max(da, -0.3), 0.3)
+        s = t - (st[S_TLO] if st[S_TLO] == st[S_TLO] else st[S_T0])  # (the first flight:
+        w = min(1.0, s / (0.3 * prm[P_TFALL]))                      # from the start)
+        e0 = w * prm[P_KPF] * da
+        e1 = w * prm[P_KPF + 2] * da
+        cmd[0] += e0
+        cmd[1] += e1
+        st[S_EXTRA] += e0
+        st[S_EXTRA + 1] += e1
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
 
@@ -244,6 +381,11 @@ class TunedConfig:
     gait_family: str | None = None
     liftoff_hold_ms: float = 0.0
     liftoff_lift_cm: float = 0.0
+    liftoff_clear_cm: float = 0.0
+    foothold_margin_cm: float = 0.0
+    foothold_slope_deg: float = 30.0
+    foothold_reach_cm: float = 2.0
+    foothold_rise_cm: float = 5.0
 
     def __post_init__(self) -> None:
         check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
@@ -260,6 +402,11 @@ class TunedConfig:
         check_range("raibert_scale", self.raibert_scale, 0.1, 5.0)
         check_range("liftoff_hold_ms", self.liftoff_hold_ms, 0.0, 100.0, unit="ms")
         check_range("liftoff_lift_cm", self.liftoff_lift_cm, 0.0, 5.0, unit="cm")
+        check_range("liftoff_clear_cm", self.liftoff_clear_cm, 0.0, 5.0, unit="cm")
+        check_range("foothold_margin_cm", self.foothold_margin_cm, 0.0, 3.0, unit="cm")
+        check_range("foothold_slope_deg", self.foothold_slope_deg, 0.0, 80.0, unit="deg")
+        check_range("foothold_rise_cm", self.foothold_rise_cm, 0.0, 20.0, unit="cm")
+        check_range("foothold_reach_cm", self.foothold_reach_cm, 0.0, 5.0, unit="cm")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
             raise ParameterError("gait_family", self.gait_family,
@@ -278,7 +425,8 @@ class TunedConfig:
         """The levers that depart from the paper (names of the fields off their default)."""
         base = TunedConfig()
         on = [f.name for f in fields(self) if getattr(self, f.name) != getattr(base, f.name)
-              and f.name not in ("est_alpha", "est_beta", "thrust_max_n")]
+              and f.name not in ("est_alpha", "est_beta", "thrust_max_n")
+              and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)]
         return on
 
 
@@ -290,7 +438,9 @@ LEVERS = {
     "raibert": ("raibert_scale",),
     "transitions": ("tau_fraction",),
     "gait": ("gait_family",),
-    "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm"),
+    "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm", "liftoff_clear_cm"),
+    "foothold": ("foothold_margin_cm", "foothold_slope_deg", "foothold_reach_cm",
+                 "foothold_rise_cm"),
 }
 
 
@@ -302,15 +452,19 @@ def lever_alone(tuned: TunedConfig, lever: str) -> TunedConfig:
 
 
 def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
-                     control_rate_hz: float = 1000.0, name: str = "tuned") -> CompiledController:
-    """The paper's controller of `config` tracking `gait`, inside the levers of `levers`."""
+                     control_rate_hz: float = 1000.0, name: str = "tuned",
+                     terrain=None) -> CompiledController:
+    """The paper's controller of `config` tracking `gait`, inside the levers of `levers`;
+    `terrain`: the map the foothold lever reads (needed when that lever is on)."""
     from ..gaits.floquet import gait_apex
 
     if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s
                                                  or levers.retract_late_deg_s
-                                                 or levers.liftoff_hold_ms):
-        raise ParameterError("actuation", config.actuation, "the thrust, retraction and "
-                             "lift-off levers "
+                                                 or levers.liftoff_hold_ms
+                                                 or levers.foothold_margin_cm
+                                                 or levers.liftoff_clear_cm):
+        raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
+                             "lift-off and foothold levers "
                              f"add torques: need a force-level actuation {list(FORCE_MODES)}")
     mu = None
     if levers.raibert_scale != 1.0:
@@ -350,14 +504,33 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_TFALL] = t_fall
     head[P_HOLD] = levers.liftoff_hold_ms * 1e-3 / u.time_s
     head[P_LIFT] = levers.liftoff_lift_cm / cm
+    head[P_CLR] = levers.liftoff_clear_cm / cm
+    head[P_CLRAHEAD] = LIFTOFF_AHEAD_CM / cm
+    head[P_HOLDMAX] = LIFTOFF_HOLD_MAX_MS * 1e-3 / u.time_s
+    head[P_RELEASE] = max(levers.liftoff_hold_ms, LIFTOFF_RELEASE_MS) * 1e-3 / u.time_s
+    xs = zs = np.zeros(0)
+    if levers.foothold_margin_cm or levers.liftoff_clear_cm:
+        if terrain is None:
+            raise ParameterError("terrain", None, "the foothold and lift-off clearance "
+                                 "levers read the terrain map: pass the run's terrain")
+        xs = np.asarray(terrain.xs, float)
+        zs = np.asarray(terrain.zs, float)
+        head[P_FHM] = levers.foothold_margin_cm / cm
+        head[P_FHTAN] = math.tan(math.radians(levers.foothold_slope_deg))
+        head[P_FHREACH] = levers.foothold_reach_cm / cm
+        head[P_FHRISE] = levers.foothold_rise_cm / cm
+        head[P_NTER] = xs.size
+        head[P_TERTAN] = float(terrain.tan_slope)
+        head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
     head[P_KDF:P_KDF + 4] = np.asarray(gains["kd_flight"], float).ravel()
-    params = np.concatenate([head, inner.params])
+    params = np.concatenate([head, inner.params, xs, zs])
     state = TS.zeros()
     state[S_YFOOT] = math.nan  # no foothold yet
     state[S_TLO] = math.nan  # no lift-off yet
+    state[S_FHT] = math.nan  # no foothold side chosen
     state = np.concatenate([state, inner.state])
     info = dict(inner.info)
     info["tuned"] = {"levers": asdict(levers), "levers_on": levers.levers_on(),

@@ -116,6 +116,7 @@ def preflight(points: list[dict[str, Any]]) -> None:
     """Check, before any run, what only building a run can check: the robot overrides, the
     controller configuration (cfg.*) and the knobs of every distinct combination in
     `points` (a ParameterError naming the field)."""
+    from .. import terrain as terrain_mod
     from ..control.scenarios import build_controller, load_scenario_gait, scenario
     from ..errors import ParameterError
     from ..params import RobotParams
@@ -146,7 +147,7 @@ def preflight(points: list[dict[str, Any]]) -> None:
         gait = load_scenario_gait(sc, family=kw["gait_family"], speed_cm_s=g)
         try:
             build_controller(sc, gait, duration=1.0, controller=p.get(CONTROLLER, "paper"),
-                             tuned=tuned_of(p), **overrides)
+                             tuned=tuned_of(p), terrain=terrain_mod.Flat(), **overrides)
         except ParameterError as exc:
             raise ParameterError(CFG_PREFIX + exc.field if f"{CFG_PREFIX}{exc.field}" in p
                                  else exc.field, exc.value, exc.allowed) from None

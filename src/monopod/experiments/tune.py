@@ -60,20 +60,32 @@ SPACE = (
     Dim("tau_fraction", 0.15, 0.6),
     Dim("liftoff_hold_ms", 0.0, 60.0),
 )
+# the perceptive levers (`--perception`): the controller reads the terrain map
+PERCEPTIVE_SPACE = (
+    Dim("liftoff_clear_cm", 0.0, 2.0),
+    Dim("foothold_margin_cm", 0.05, 1.5),
+    Dim("foothold_reach_cm", 0.3, 3.0),
+    Dim("foothold_slope_deg", 10.0, 50.0),
+    Dim("foothold_rise_cm", 0.5, 10.0),
+)
 
 
-def levers_from_x(x: Sequence[float], base) -> Any:
+def space_of(perception: bool) -> tuple[Dim, ...]:
+    return SPACE + PERCEPTIVE_SPACE if perception else SPACE
+
+
+def levers_from_x(x: Sequence[float], base, space: Sequence[Dim] = SPACE) -> Any:
     """The levers of a point x in [0, 1]^d (clipped) on top of `base`."""
     kw = {}
-    for d, v in zip(SPACE, x, strict=True):
+    for d, v in zip(space, x, strict=True):
         v = min(max(float(v), 0.0), 1.0)
         kw[d.name] = d.lo + v * (d.hi - d.lo)
     return base.replace(**kw)
 
 
-def x_from_levers(levers) -> list[float]:
+def x_from_levers(levers, space: Sequence[Dim] = SPACE) -> list[float]:
     return [min(max((getattr(levers, d.name) - d.lo) / (d.hi - d.lo), 0.0), 1.0)
-            for d in SPACE]
+            for d in space]
 
 
 def lever_point(levers) -> dict[str, Any]:
@@ -223,6 +235,7 @@ class TuneSettings:
     sigma0: float = 0.25
     cma_seed: int = 1
     workers: int = 1
+    perception: bool = False  # also search PERCEPTIVE_SPACE
 
     def sigma_map(self) -> dict[tuple[int, str], float]:
         return {(sc, j): s for sc, j, s in self.sigma}
@@ -281,6 +294,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
     settings_doc = json.loads(json.dumps(asdict(settings)))
     base_doc = {sc: asdict(b) for sc, b in bases.items()}
     scs = [str(sc) for sc in TUNED_SCENARIOS]
+    space = space_of(settings.perception)
     state: dict[str, Any]
     if state_path.is_file():
         try:
@@ -294,7 +308,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
             raise ParameterError("--out", str(out), "holds a tuning of other settings "
                                  f"({state.get('settings')}); repeat its command to resume "
                                  "it, or choose another folder")
-        if state.get("space") != [asdict(d) for d in SPACE]:
+        if state.get("space") != [asdict(d) for d in space]:
             raise ParameterError("--out", str(out), "holds a tuning of another lever space "
                                  f"({[d['name'] for d in state.get('space') or []]}); choose "
                                  "another folder")
@@ -302,11 +316,11 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
             say(f"monopod tune: resuming at generation {len(state['generations']) + 1} of "
                 f"{settings.generations} in {out}")
     else:
-        es = {sc: cma.CMAEvolutionStrategy(x_from_levers(bases[sc]), settings.sigma0, {
+        es = {sc: cma.CMAEvolutionStrategy(x_from_levers(bases[sc], space), settings.sigma0, {
             "bounds": [0.0, 1.0], "popsize": settings.popsize,
             "seed": settings.cma_seed + int(sc), "verbose": -9}) for sc in scs}
         state = {"format": "monopod-tune-state", "version": 1, "settings": settings_doc,
-                 "base": base_doc, "space": [asdict(d) for d in SPACE], "generations": [],
+                 "base": base_doc, "space": [asdict(d) for d in space], "generations": [],
                  "pending": None, "best": {sc: None for sc in scs}, "wall_s": 0.0}
         with cma_path.open("wb") as f:
             pickle.dump(es, f)
@@ -329,7 +343,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
             points = []
             for sc in scs:
                 for x in pend[sc]:
-                    lp = lever_point(levers_from_x(x, bases[sc]))
+                    lp = lever_point(levers_from_x(x, bases[sc], space))
                     points += rough_points(lp, seeds=settings.seeds, joins=settings.joins,
                                            sigma=sm, duration_s=settings.duration_s,
                                            scenarios=(int(sc),))
@@ -347,7 +361,8 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
                     ex = energy_excess(rr[-1])
                     pen = settings.energy_weight * (max(0.0, ex) if math.isfinite(ex) else 1.0)
                     scores.append(-surv + pen)
-                    details.append({"x": x, "levers": asdict(levers_from_x(x, bases[sc])),
+                    details.append({"x": x, "levers": asdict(levers_from_x(x, bases[sc],
+                                                                             space)),
                                     "cost": -surv + pen, "survived_fraction": surv,
                                     "survived_runs": sum(survives(r) for r in rr[:-1]),
                                     "rough_runs": len(rr) - 1, "flat_energy_vs_gait": ex})
