@@ -150,9 +150,12 @@ def test_sweep_scheduler_check_passes_a_real_scheduler():
         check_scheduler(cluster.scheduler_address)  # no error
 
 
-def test_run_sweep_leaves_nothing_for_a_scheduler_that_does_not_answer(tmp_path):
+def test_run_sweep_leaves_nothing_for_a_scheduler_that_does_not_answer(tmp_path,
+                                                                      monkeypatch):
+    from monopod.experiments import sweep
     from monopod.experiments.sweep import run_sweep
 
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT_S", 2.0)  # (20 s for a real cluster)
     out = tmp_path / "sw"
     with pytest.raises(ParameterError, match="scheduler"):
         run_sweep({"scenario": [5]}, out, fixed={"duration_s": 0.1},

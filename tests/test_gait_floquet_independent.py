@@ -52,13 +52,15 @@ def test_library_gait_multipliers_match_an_independent_scipy_monodromy():
     t_a = float(gait.info["t_apex"])
     q, qd = gait.state(t_a)
     r0 = np.r_[q[1:5], qd[0], qd[2:5]]
-    h = 1e-4  # central differences: O(h^2) ~ 1e-8, above the integrator's noise
+    # forward differences: O(h) ~ 1e-5 relative, far inside the tolerance below and above
+    # the integrator's noise (1e-10 / h); 9 return maps instead of central differences' 16
+    h = 1e-5
+    f0 = _apex_map(gait, robot, r0, t_a)
     cols = []
     for k in range(8):
         e = np.zeros(8)
         e[k] = h
-        cols.append((_apex_map(gait, robot, r0 + e, t_a) - _apex_map(gait, robot, r0 - e, t_a))
-                    / (2 * h))
+        cols.append((_apex_map(gait, robot, r0 + e, t_a) - f0) / h)
     lam_ref = np.sort(np.abs(np.linalg.eigvals(np.array(cols).T)))[::-1]
     ours = gait_floquet(gait)  # 1 kHz motor-level replay in the simulator
     lam = np.sort(np.abs(ours.eigenvalues))[::-1]

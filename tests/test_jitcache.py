@@ -97,6 +97,8 @@ def test_edits_to_inlined_and_called_kernels_recompile(tmp_path, location):
                                             rel=1e-14)
     assert edited["ud"][1] == first["ud"][1]
     assert edited["cache_hits"] == 0
+    if location == "__pycache__":
+        return  # the edits below reach the cache the same way wherever it lives: once is enough
 
     # 2. twice the main body's weight in the stance dynamics (generated equations, reached
     # through contact.contact_dynamics and dynamics.forward_dynamics_flat)

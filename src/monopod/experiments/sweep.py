@@ -32,6 +32,7 @@ from .space import check_terrain_options_apply, expand, run_id
 from .store import LOGS, RUNS, STUDY, Store, ids_hash, jsonable, utc_now, write_json
 
 DEFAULT_RETRIES = 1  # a worker that dies during a run: the run is tried once more elsewhere
+SCHEDULER_TIMEOUT_S = 20.0  # how long a scheduler address may take to answer
 
 
 def default_workers() -> int:
@@ -67,7 +68,7 @@ class Farm:
 
             workers, scheduler, retries, memory_limit = self._how
             if scheduler:
-                self._client = Client(scheduler, timeout="20s")
+                self._client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
             else:
                 n = workers or default_workers()
                 # one task at a time per single-threaded worker: a worker that dies takes
