@@ -28,7 +28,7 @@ SRC = Path(monopod.__file__).resolve().parent
 
 # One process of the edited package: two cached kernels of the simulator: `actuator`
 # (simulator/contact.py) inlines dynamics.sea_motor_velocity_for_torque (one module away) and
-# `contact_force` (simulator/core.py) reaches _generated.stance_terms through contact and
+# `contact_force` (simulator/events.py) reaches _generated.stance_terms through contact and
 # dynamics (two and three modules away).
 PROBE = r"""
 import json
@@ -83,8 +83,9 @@ def test_edits_to_inlined_and_called_kernels_recompile(tmp_path, location):
     again = _run(root, env)
     assert again["cache_hits"] == 2, "the second process must load both kernels from disk"
     assert again["ud"] == first["ud"] and again["lam"] == first["lam"]
-    cached = list((tmp_path / "nbcache").rglob("co*.*.nbi")) if env else list(
-        (root / "monopod" / "simulator" / "__pycache__").glob("co*.*.nbi"))
+    where = (tmp_path / "nbcache") if env else (root / "monopod" / "simulator" / "__pycache__")
+    cached = [f for pat in ("contact.actuator-*.nbi", "events.contact_force-*.nbi")
+              for f in where.rglob(pat)]
     assert len(cached) >= 2, "the cache is where numba's locator says it is"
 
     # 1. the SEA force loop halves its correction: u'_alpha = q'_alpha + (u'_alpha - q'_alpha)/2

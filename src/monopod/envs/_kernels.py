@@ -201,12 +201,7 @@ def reset_one(i, z, dt, Z, Z0, IST, FST, CMD, cprm, OUT, p, XS, ZS, OFF, TAN, n_
     for k in range(z.shape[0]):
         Z[i, k] = z[k]
         Z0[i, k] = z[k]
-    for k in range(IST.shape[1]):
-        IST[i, k] = 0
-    IST[i, core.S_VERTEX] = -1
-    for k in range(FST.shape[1]):
-        FST[i, k] = 0.0
-    FST[i, core.F_H] = dt
+    core.reset_run_state(IST[i], FST[i], dt)
     for k in range(CMD.shape[1]):
         CMD[i, k] = 0.0
     for k in range(cprm.shape[1]):

@@ -18,7 +18,7 @@ import numpy as np
 from .. import _compiling
 from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
-from ..simulator import core
+from ..simulator import core, run_options
 from ..simulator.controller import controller_callback
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec, kind_of
@@ -253,8 +253,8 @@ class HopperBatch:
         act = core.FORCE if cfg.action_mode == "force" else core.MOTOR
         lim = cfg.params.tau_limits
         mu = d["mu"]
-        self.opts = np.array([cfg.rtol, cfg.rtol * 0.1, mu, 0.0, act, lim[0], lim[1], self.dt,
-                              1e-12 * self.dt])
+        self.opts = run_options(rtol=cfg.rtol, atol=cfg.rtol * 0.1, mu=mu, saturate=False,
+                                act=act, tau_limits=lim, dt=self.dt)
         self.scale = np.ascontiguousarray(cfg.action_scale, dtype=float)
         with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
             self.ctrl = controller_callback(_k.held_command)

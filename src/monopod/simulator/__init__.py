@@ -116,6 +116,111 @@ def check_friction(mu) -> float:
     return mu
 
 
+def run_options(*, rtol: float, atol: float, mu: float, saturate: bool, act: int,
+                tau_limits, dt: float) -> np.ndarray:
+    """The compiled loop's options (layout O_*) for `simulate` and the environment's batch:
+    tolerances, friction, saturation, actuation, the effort limits, the control interval
+    and the smallest step (1e-12 of it)."""
+    o = np.zeros(core.N_OPTS)
+    o[core.O_RTOL], o[core.O_ATOL], o[core.O_MU] = rtol, atol, mu
+    o[core.O_SAT] = 1.0 if saturate else 0.0
+    o[core.O_ACT] = act
+    o[core.O_LIMA], o[core.O_LIML] = tau_limits[0], tau_limits[1]
+    o[core.O_DT] = dt
+    o[core.O_HMIN] = 1e-12 * dt
+    return o
+
+
+def _checked_run(params, terrain, duration, duration_s, control_rate_hz, log_rate_hz,
+                 max_memory_mb, rtol, atol, friction):
+    """simulate()'s arguments checked before any work: (params, terrain, T, rate, log rate,
+    mu); a friction above the well-posed range of sliding is warned about."""
+    params = params if params is not None else RobotParams.reference()
+    if not isinstance(params, RobotParams):
+        raise ParameterError("params", params, "must be a monopod.RobotParams")
+    terrain = terrain if terrain is not None else terrain_mod.Flat()
+    if not isinstance(terrain, terrain_mod.Terrain):
+        raise ParameterError("terrain", terrain, "must be a monopod.terrain terrain")
+    units = params.units
+    if (duration is None) == (duration_s is None):
+        raise ParameterError("duration", duration, "give exactly one of duration, duration_s")
+    # the message names the argument the caller gave, in its units
+    if duration_s is not None:
+        T = check_range("duration_s", duration_s, 0.0, 1e7 * units.time_s, lo_open=True,
+                        unit="s") / units.time_s
+    else:
+        T = check_range("duration", duration, 0.0, 1e7, lo_open=True,
+                        unit="normalized time units sqrt(l0/g)")
+    rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
+    log_rate = rate if log_rate_hz is None else check_range("log_rate_hz", log_rate_hz, 0.0,
+                                                           rate, lo_open=True, unit="Hz")
+    check_range("max_memory_mb", max_memory_mb, 0.0, lo_open=True, unit="MiB")
+    check_range("rtol", rtol, 1e-14, 1e-3)
+    check_range("atol", atol, 1e-16, 1e-3)
+    mu = check_friction(friction)
+    if math.isfinite(mu) and mu > 2.0 and mu > (mu_star := well_posed_friction(params)):
+        warnings.warn(
+            f"friction mu = {mu:g} is above the range in which sliding is always well posed "
+            f"for this robot (mu* = {mu_star:.2f}): a sliding foot may meet Painleve's "
+            "paradox, which ends the run as an inconsistent contact", stacklevel=3)
+    return params, terrain, T, rate, log_rate, mu
+
+
+def _actuation(controller, params: RobotParams, state: State):
+    """(controller, the loop's actuation code): None is the passive hopper."""
+    if controller is None:
+        controller = passive(state.u)
+    if not isinstance(controller, (CompiledController, PythonController)):
+        raise ParameterError(
+            "controller", controller, "must be a CompiledController, a PythonController or None"
+        )
+    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.mode, core.MOTOR)
+    if act != core.MOTOR and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
+        raise ParameterError(
+            "damping_ratio_hip/leg",
+            (params.damping_ratio_hip, params.damping_ratio_leg),
+            "must be > 0 for a force-level controller (ideal SEA force loop)",
+        )
+    return controller, act
+
+
+class _Events:
+    """The event log the compiled loop fills, grown on demand (STATUS_GROW)."""
+
+    def __init__(self, cap: int = 256) -> None:
+        self.t = np.zeros(cap)
+        self.kind = np.zeros(cap, dtype=np.int64)
+        self.z = np.zeros((cap, core.NZ))
+        self.info = np.zeros((cap, core.N_EV_INFO))
+
+    def arrays(self) -> tuple:
+        return self.t, self.kind, self.z, self.info
+
+    def grow(self) -> None:
+        n = int(self.t.size * (EVENT_GROWTH - 1.0)) + 1
+        self.t = np.concatenate([self.t, np.zeros(n)])
+        self.kind = np.concatenate([self.kind, np.zeros(n, dtype=np.int64)])
+        self.z = np.concatenate([self.z, np.zeros((n, core.NZ))])
+        self.info = np.concatenate([self.info, np.zeros((n, core.N_EV_INFO))])
+
+
+def _python_command(controller: PythonController, t, z, ist, cparams) -> None:
+    """A Python controller's command for this tick, into the held command's parameters."""
+    c = np.asarray(controller.fn(t, z[:5].copy(), z[5:10].copy(), z[10:12].copy(),
+                                 int(ist[core.S_CONTACT] != core.FLIGHT)), float)
+    if c.shape not in ((2,), (4,)) or not np.all(np.isfinite(c)):
+        raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
+    cparams[:] = 0.0
+    cparams[: c.size] = c
+
+
+def _progress_bar(total_s: float):
+    from tqdm import tqdm
+
+    return tqdm(total=round(total_s, 3), unit="s", desc="simulating",
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
+
+
 def simulate(
     params: RobotParams | None = None,
     terrain: terrain_mod.Terrain | None = None,
@@ -155,37 +260,12 @@ def simulate(
         80 % of the machine's available memory) is refused up front with the figure (see
         `monopod.simulator.recorder`).
     """
-    params = params if params is not None else RobotParams.reference()
-    if not isinstance(params, RobotParams):
-        raise ParameterError("params", params, "must be a monopod.RobotParams")
-    terrain = terrain if terrain is not None else terrain_mod.Flat()
-    if not isinstance(terrain, terrain_mod.Terrain):
-        raise ParameterError("terrain", terrain, "must be a monopod.terrain terrain")
+    params, terrain, T, rate, log_rate, mu = _checked_run(
+        params, terrain, duration, duration_s, control_rate_hz, log_rate_hz, max_memory_mb,
+        rtol, atol, friction)
     units = params.units
-    if (duration is None) == (duration_s is None):
-        raise ParameterError("duration", duration, "give exactly one of duration, duration_s")
-    # the message names the argument the caller gave, in its units
-    if duration_s is not None:
-        T = check_range("duration_s", duration_s, 0.0, 1e7 * units.time_s, lo_open=True,
-                        unit="s") / units.time_s
-    else:
-        T = check_range("duration", duration, 0.0, 1e7, lo_open=True,
-                        unit="normalized time units sqrt(l0/g)")
-    rate = check_range("control_rate_hz", control_rate_hz, 1.0, 1e6, unit="Hz")
-    log_rate = rate if log_rate_hz is None else check_range("log_rate_hz", log_rate_hz, 0.0,
-                                                           rate, lo_open=True, unit="Hz")
-    check_range("max_memory_mb", max_memory_mb, 0.0, lo_open=True, unit="MiB")
-    check_range("rtol", rtol, 1e-14, 1e-3)
-    check_range("atol", atol, 1e-16, 1e-3)
-    mu = check_friction(friction)
-    if math.isfinite(mu) and mu > 2.0 and mu > (mu_star := well_posed_friction(params)):
-        warnings.warn(
-            f"friction mu = {mu:g} is above the range in which sliding is always well posed "
-            f"for this robot (mu* = {mu_star:.2f}): a sliding foot may meet Painleve's "
-            "paradox, which ends the run as an inconsistent contact", stacklevel=2)
     dt = 1.0 / rate / units.time_s
     n_ticks = int(math.ceil(T / dt - 1e-9))
-
     state = initial_state if initial_state is not None else State.apex(terrain=terrain)
     if not isinstance(state, State):
         raise ParameterError("initial_state", state, "must be a monopod.simulator.State")
@@ -195,40 +275,18 @@ def simulate(
     p = params.array()
     xs, zs, tan = terrain.arrays()
     ist = np.zeros(core.N_IST, dtype=np.int64)
-    ist[core.S_VERTEX] = -1
     fst = np.zeros(core.N_FST)
-    fst[core.F_H] = dt
-    fst[core.F_LASTA] = fst[core.F_LASTL] = np.nan  # no command delivered yet
+    core.reset_run_state(ist, fst, dt)
     _place_initial_contact(state, z, p, mu, terrain, ist, fst)
     z0 = z.copy()
-
-    if controller is None:
-        controller = passive(state.u)
-    if not isinstance(controller, (CompiledController, PythonController)):
-        raise ParameterError(
-            "controller", controller, "must be a CompiledController, a PythonController or None"
-        )
-    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.mode, core.MOTOR)
-    if act != core.MOTOR and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
-        raise ParameterError(
-            "damping_ratio_hip/leg",
-            (params.damping_ratio_hip, params.damping_ratio_leg),
-            "must be > 0 for a force-level controller (ideal SEA force loop)",
-        )
+    controller, act = _actuation(controller, params, state)
     mem = plan_memory(T * units.time_s, rate, log_rate, max_memory_mb=max_memory_mb,
                       other_bytes=controller.params.nbytes + controller.state.nbytes
                       if isinstance(controller, CompiledController) else 0)
-    lim = params.tau_limits
-    opts = np.array(
-        [rtol, atol, mu, 1.0 if saturate else 0.0, act, lim[0], lim[1], dt, 1e-12 * dt]
-    )
-
+    opts = run_options(rtol=rtol, atol=atol, mu=mu, saturate=saturate, act=act,
+                       tau_limits=params.tau_limits, dt=dt)
     log = TickLog(n_ticks, round(rate / mem.log_rate_hz), params.tau_limits)
-    cap = 256  # grown on demand (STATUS_GROW)
-    ev_t = np.zeros(cap)
-    ev_kind = np.zeros(cap, dtype=np.int64)
-    ev_z = np.zeros((cap, core.NZ))
-    ev_info = np.zeros((cap, core.N_EV_INFO))
+    ev = _Events()
     cmd = np.zeros(core.N_CMD)
 
     with _compiling.phase("the simulator's numba kernels") as compiled:
@@ -244,78 +302,45 @@ def simulate(
             chunk = 1
         log_rows, log_k0 = log.target(0, 0)
         core.run_chunk(ctrl, cparams, cstate, z, ist, fst, cmd, int(ist[core.S_TICK]), p, xs,
-                       zs, tan, opts, log_rows, log_k0, ev_t, ev_kind, ev_z, ev_info)  # no tick
+                       zs, tan, opts, log_rows, log_k0, *ev.arrays())  # no tick
     t_run = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=round(T * units.time_s, 3),
-            unit="s",
-            desc="simulating",
-            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]",
-        )
+    bar = _progress_bar(T * units.time_s) if progress else None
     try:
         while ist[core.S_TICK] < n_ticks and ist[core.S_FAIL] == 0:
             k0 = int(ist[core.S_TICK])
             if isinstance(controller, PythonController):
-                c = np.asarray(
-                    controller.fn(
-                        k0 * dt,
-                        z[:5].copy(),
-                        z[5:10].copy(),
-                        z[10:12].copy(),
-                        int(ist[core.S_CONTACT] != core.FLIGHT),
-                    ),
-                    float,
-                )
-                if c.shape not in ((2,), (4,)) or not np.all(np.isfinite(c)):
-                    raise ParameterError("controller output", c, "must be 2 or 4 finite numbers")
-                cparams[:] = 0.0
-                cparams[: c.size] = c
+                _python_command(controller, k0 * dt, z, ist, cparams)
             k1 = min(n_ticks, k0 + chunk)
             log_rows, log_k0 = log.target(k0, k1)
-            status = core.run_chunk(
-                ctrl,
-                cparams,
-                cstate,
-                z,
-                ist,
-                fst,
-                cmd,
-                k1,
-                p,
-                xs,
-                zs,
-                tan,
-                opts,
-                log_rows,
-                log_k0,
-                ev_t,
-                ev_kind,
-                ev_z,
-                ev_info,
-            )
+            status = core.run_chunk(ctrl, cparams, cstate, z, ist, fst, cmd, k1, p, xs, zs, tan,
+                                    opts, log_rows, log_k0, *ev.arrays())
             log.collect(k0, int(ist[core.S_TICK]))
             if status == core.STATUS_GROW:
-                n = int(ev_t.size * (EVENT_GROWTH - 1.0)) + 1
-                ev_t = np.concatenate([ev_t, np.zeros(n)])
-                ev_kind = np.concatenate([ev_kind, np.zeros(n, dtype=np.int64)])
-                ev_z = np.concatenate([ev_z, np.zeros((n, core.NZ))])
-                ev_info = np.concatenate([ev_info, np.zeros((n, core.N_EV_INFO))])
+                ev.grow()
             if bar is not None:
                 bar.update(round(ist[core.S_TICK] * dt * units.time_s, 3) - bar.n)
     finally:
         if bar is not None:
             bar.close()
-
     wall_s = time.perf_counter() - t_run
     n_ev = int(ist[core.S_NEV])
-    failed = int(ist[core.S_FAIL])
+    meta = _run_meta(controller, rate, mem, log, dt, T, n_ticks, ist, fst, saturate, mu, rtol,
+                     atol, z0)
+    return SimulationResult(
+        log=log.finish(), ev_t=ev.t[:n_ev].copy(), ev_kind=ev.kind[:n_ev].copy(),
+        ev_z=ev.z[:n_ev].copy(), ev_info=ev.info[:n_ev].copy(), final_state=z.copy(),
+        params=params, terrain=terrain, meta=meta, wall_s=wall_s,
+        compile_s=compiled.compile_s,
+    )
+
+
+def _run_meta(controller, rate, mem, log, dt, T, n_ticks, ist, fst, saturate, mu, rtol, atol,
+              z0) -> dict:
+    """The result's metadata: what ran, how, how it ended, the integrator's counts."""
     from .. import __version__  # here, not at import: the package imports this module
 
-    meta = {
+    failed = int(ist[core.S_FAIL])
+    return {
         "monopod_version": __version__,
         "controller": {"name": controller.name, "mode": controller.mode, **controller.info},
         "control_rate_hz": rate,
@@ -345,16 +370,3 @@ def simulate(
             "root_finding_iterations": int(ist[core.S_NROOT]),
         },
     }
-    return SimulationResult(
-        log=log.finish(),
-        ev_t=ev_t[:n_ev].copy(),
-        ev_kind=ev_kind[:n_ev].copy(),
-        ev_z=ev_z[:n_ev].copy(),
-        ev_info=ev_info[:n_ev].copy(),
-        final_state=z.copy(),
-        params=params,
-        terrain=terrain,
-        meta=meta,
-        wall_s=wall_s,
-        compile_s=compiled.compile_s,
-    )

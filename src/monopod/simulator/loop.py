@@ -1,0 +1,424 @@
+"""The run loop: the controller callback at each control tick (zero-order hold of its
+command), one control interval of integration with event location and mode switches, and
+the log row of the tick."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+
+from .. import _jitcache
+from .. import params as _params
+from .. import terrain as tr
+from ..model import _generated as _gen
+from ..model import dynamics as _dyn
+from ..model._generated import kinetic_energy, potential_energy
+from ..model.dynamics import (
+    spring_energies,
+)
+from ..params import P_ALPHA0, P_KA, P_KL, P_L0
+from . import contact as _contact
+from . import events as _events
+from . import integrator as _integrator
+from . import layout as _layout
+from . import transitions as _transitions
+from .contact import (
+    actuator,
+)
+from .events import (
+    TD_TOL,
+    _failing,
+    _finite,
+    _locate,
+    _mode_broken,
+    _to_terrain_frame,
+    contact_force,
+    event_values,
+)
+from .integrator import _FALSE, _TRUE, _split, dopri_step, error_norm, rhs, workspace
+from .layout import (
+    C_CONTACT,
+    C_FRIC,
+    C_KE,
+    C_LAM,
+    C_P,
+    C_PE,
+    C_PHASE,
+    C_Q,
+    C_QD,
+    C_SE,
+    C_T,
+    C_TAU,
+    C_U,
+    C_UD,
+    C_WPOS,
+    EV_APEX,
+    EV_CONE_R,
+    EV_FAIL,
+    EV_FIRST_FALL,
+    EV_TD,
+    F_H,
+    F_LASTA,
+    F_LASTL,
+    F_N1X,
+    F_N1Y,
+    F_N2X,
+    F_N2Y,
+    F_NX,
+    F_NY,
+    F_PCX,
+    F_PCY,
+    FAIL_NONE,
+    FAIL_NONFINITE,
+    FAIL_SINGULAR,
+    FAIL_STEP,
+    FAIL_ZENO,
+    FLIGHT,
+    FORCE_RAMP,
+    IQ,
+    IQD,
+    IU,
+    K_APEX,
+    MOTOR,
+    NEV,
+    NZ,
+    O_ACT,
+    O_ATOL,
+    O_DT,
+    O_HMIN,
+    O_LIMA,
+    O_LIML,
+    O_MU,
+    O_RTOL,
+    O_SAT,
+    S_CONTACT,
+    S_FAIL,
+    S_NEV,
+    S_NFEV,
+    S_NREJ,
+    S_NSTEP,
+    S_TICK,
+    S_VERTEX,
+    T_INTERVAL,
+    W_NET_A,
+    W_POS_A,
+    W_POS_L,
+)
+from .transitions import _fail, _record, _switch
+
+_jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__,
+                _contact.__file__, _layout.__file__, _integrator.__file__, _events.__file__,
+                _transitions.__file__)
+
+STATUS_OK, STATUS_GROW = 0, 1
+EV_MARGIN = 64
+MAX_EVENTS_PER_TICK = 16
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _admit_command(z, contact, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
+                   ev_z, ev_info, ws, g0):  # fmt: skip
+    """The derivative at the tick's start under the new command (into K[0]: the first
+    stage of the first step) and the events' values there; a command that changes the
+    contact force at once switches to the mode it admits. Returns (contact, ok, switches);
+    contact < 0: the run ended (recorded)."""
+    K = ws[1]
+    ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+    ist[S_NFEV] += 1
+    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
+    n_switch = 0
+    while _mode_broken(contact, g0):
+        prev = contact
+        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist,
+                          fst, ev_t, ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        if contact < 0:
+            return contact, ok0, n_switch
+        ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+        ist[S_NFEV] += 1
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
+        if contact == prev:
+            # a force on the mode's boundary that the rates keep in it (the friction demand
+            # falls): the boundary's value is <= 0 by round-off only and rises from here
+            break
+        n_switch += 1
+        if n_switch > MAX_EVENTS_PER_TICK:
+            _fail(np.int64(FAIL_ZENO), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return -1, ok0, n_switch
+    return contact, ok0, n_switch
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accepted_step(z, h, t_now, cmd, act, contact, p, fst, pc, opts, ist, ev_t, ev_kind, ev_z,
+                   ev_info, ws, fsal):  # fmt: skip
+    """One Dormand-Prince step from z into ws[2], shrunk until its error is accepted.
+    Returns (h, err); h < 0: the step failed (recorded)."""
+    z1, zerr = ws[2], ws[3]
+    while True:
+        ok = dopri_step(z, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, fsal)
+        ist[S_NFEV] += 6 if fsal else 7
+        fsal = True
+        if not ok:
+            _fail(np.int64(FAIL_SINGULAR), t_now, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return -1.0, 0.0
+        err = error_norm(z, z1, zerr, opts[O_RTOL], opts[O_ATOL])
+        if err <= 1.0 and _finite(z1):
+            ist[S_NSTEP] += 1
+            return h, err
+        ist[S_NREJ] += 1
+        if not math.isfinite(err):
+            err = 1e10
+        h *= max(0.1, 0.9 * err**-0.2)
+        if h < opts[O_HMIN]:
+            code = FAIL_NONFINITE if not _finite(z1) else FAIL_STEP
+            _fail(code, t_now, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return -1.0, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, ws):
+    """The earliest state-changing event within the step of length h from z (its index, -1
+    for none, and its time in the step) and the apex's time (-1: none; the apex is only
+    marked, into ws[6]); whether any event function crossed zero (root finding reuses the
+    step's stages)."""
+    zroot, zapex = ws[4], ws[6]
+    ev = -1
+    s_ev = h
+    s_apex = -1.0
+    crossed = False
+    for i in range(NEV):
+        if g0[i] > 0.0 and g1[i] <= 0.0:
+            crossed = True
+            out = zapex if i == EV_APEX else zroot
+            # touch-down fires at TD_TOL penetration (so it re-arms after a lift-off at
+            # zero gap) but is located where the gap itself vanishes whenever the step
+            # started clear of the ground
+            off = TD_TOL if i == EV_TD and g0[i] > 2.0 * TD_TOL else 0.0
+            s = _locate(z, h, i, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, ist,
+                        out, ws, off)  # fmt: skip
+            if i == EV_APEX:
+                s_apex = s
+            elif ev < 0 or s < s_ev:
+                ev = i
+                s_ev = s
+    return ev, s_ev, s_apex, crossed
+
+
+@njit(cache=True, error_model="numpy")
+def advance_interval(
+    z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, row
+):
+    """Log the tick's row, then integrate the hybrid system over one control interval with
+    the command held: accepted steps, each watched for its mode's events, which are located
+    and switched at."""
+    act = int(opts[O_ACT])
+    dt = opts[O_DT]
+    mu = opts[O_MU]
+    z1, zerr, zapex = ws[2], ws[3], ws[6]
+    g0, g1 = ws[7], ws[8]
+    pc = fst[F_PCX : F_PCY + 1]
+    K = ws[1]
+    contact, ok0, n_switch = _admit_command(z, ist[S_CONTACT], t_tick, cmd, act, p, mu, xs, zs,
+                                            tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws,
+                                            g0)  # fmt: skip
+    if contact < 0:
+        return
+    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, _TRUE)
+    code = _failing(g0)
+    if code != FAIL_NONE:
+        _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return
+    if not ok0:
+        _fail(np.int64(FAIL_SINGULAR), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        return
+    t = 0.0
+    fsal = True  # K[0] holds the derivative at z (valid while the command and z stand)
+    while dt - t > 1e-14:
+        h, err = _accepted_step(z, min(fst[F_H], dt - t), t_tick + t, cmd, act, contact, p,
+                                fst, pc, opts, ist, ev_t, ev_kind, ev_z, ev_info, ws,
+                                fsal)  # fmt: skip
+        if h < 0.0:
+            return
+        fsal = True
+        fac = 5.0 if err < 1e-10 else min(5.0, 0.9 * err**-0.2)
+        h_next = h * fac
+        if h >= dt - t - 1e-14:
+            h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
+        fst[F_H] = min(h_next, dt)
+        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, _TRUE)
+        ev, s_ev, s_apex, crossed = _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst,
+                                                    pc, xs, zs, tan, ist, ws)  # fmt: skip
+        if crossed:
+            fsal = False
+        if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
+            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
+        if ev < 0:
+            for i in range(NZ):
+                z[i] = z1[i]
+                if fsal:
+                    K[0, i] = K[6, i]  # the last stage is the derivative at z1 (FSAL)
+            for i in range(NEV):
+                g0[i] = g1[i]
+            t += h
+            continue
+        fsal = False
+        if s_ev > 0.0:
+            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, _TRUE)
+            ist[S_NFEV] += 6
+            for i in range(NZ):
+                z[i] = z1[i]
+        t += s_ev
+        te = t_tick + t
+        if ev >= EV_FIRST_FALL:
+            _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
+        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
+                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        if contact < 0:
+            return
+        n_switch += 1
+        if n_switch > MAX_EVENTS_PER_TICK:
+            _fail(np.int64(FAIL_ZENO), te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
+        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _FALSE)
+        code = _failing(g0)
+        if code != FAIL_NONE:
+            _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            return
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
+    """One log row at the tick start. lam_ready: event_values just computed the contact
+    force (world frame) into ws[13]."""
+    tau, ud, v = ws[10], ws[11], ws[14]
+    if contact != FLIGHT:
+        if not lam_ready:
+            contact_force(z, cmd, act, contact, fst, p, ws)
+        lam = ws[13]
+        _to_terrain_frame(lam, fst[F_NX], fst[F_NY], v)
+        row[C_LAM] = v[0]
+        row[C_LAM + 1] = v[1]
+        # against the cone that applies: the face's, or both faces' at a wedged vertex
+        row[C_FRIC] = _contact.friction_need(lam[0], lam[1], fst[F_N1X], fst[F_N1Y],
+                                             fst[F_N2X], fst[F_N2Y], v[0], v[1])
+    else:
+        row[C_LAM] = 0.0
+        row[C_LAM + 1] = 0.0
+        row[C_FRIC] = 0.0
+    q, qd, u = _split(z, ws)
+    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
+    row[C_T] = t
+    for i in range(5):
+        row[C_Q + i] = q[i]
+        row[C_QD + i] = qd[i]
+    for i in range(2):
+        row[C_U + i] = u[i]
+        row[C_UD + i] = ud[i]
+        row[C_TAU + i] = tau[i]
+        row[C_P + i] = tau[i] * ud[i]
+    row[C_WPOS] = z[W_POS_A]
+    row[C_WPOS + 1] = z[W_POS_L]
+    row[C_PHASE] = 0.0 if contact == FLIGHT else 1.0
+    row[C_CONTACT] = contact
+    row[C_KE] = kinetic_energy(q, qd, p)
+    row[C_PE] = potential_energy(q, p)
+    spring_energies(q, u, p, v)
+    row[C_SE] = v[0]
+    row[C_SE + 1] = v[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def apply_command(z, cmd, opts, p, fst):
+    """Motor level: the motors are put at the commanded positions (velocity held over the
+    tick); the spring energy that jump stores or releases is booked as impulsive motor work,
+    so the energy accounts stay closed. Force level: optional saturation at the limits;
+    the force ramp runs from the last command delivered to this one over the interval.
+    The state's interval clock restarts."""
+    z[T_INTERVAL] = 0.0
+    act = int(opts[O_ACT])
+    if act == MOTOR:
+        for j, (kk, rest) in enumerate(((P_KA, P_ALPHA0), (P_KL, P_L0))):
+            d_old = p[rest] + z[IU + j] - z[IQ + 3 + j]
+            d_new = p[rest] + cmd[j] - z[IQ + 3 + j]
+            dw = 0.5 * p[kk] * (d_new * d_new - d_old * d_old)
+            z[W_NET_A + j] += dw
+            if dw > 0.0:
+                z[W_POS_A + j] += dw
+            z[IU + j] = cmd[j]
+        return
+    if opts[O_SAT] > 0.0:
+        cmd[0] = min(max(cmd[0], -opts[O_LIMA]), opts[O_LIMA])
+        cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
+    if act == FORCE_RAMP:
+        for j, last in enumerate((F_LASTA, F_LASTL)):
+            start = cmd[j] if math.isnan(fst[last]) else fst[last]
+            fst[last] = cmd[j]
+            cmd[2 + j] = (cmd[j] - start) / opts[O_DT]
+            cmd[j] = start
+
+
+
+
+@njit(cache=True, error_model="numpy")
+def reset_run_state(ist, fst, dt):
+    """The run state at a run's start, for `simulate` and the environment's batch alike: no
+    tick done, in flight, no vertex, the first step one control interval, no command
+    delivered yet (the ramped force loop starts from the first command)."""
+    for i in range(ist.shape[0]):
+        ist[i] = 0
+    ist[S_VERTEX] = -1
+    for i in range(fst.shape[0]):
+        fst[i] = 0.0
+    fst[F_H] = dt
+    fst[F_LASTA] = np.nan
+    fst[F_LASTL] = np.nan
+
+
+_PTR = types.CPointer(types.float64)
+# the controller callback the loop calls (see controller.controller_callback):
+# (t, q*, qd*, u*, phase, params*, n_params, state*, n_state, cmd*)
+CONTROLLER_SIG = types.void(
+    types.float64, _PTR, _PTR, _PTR, types.int64, _PTR, types.int64, _PTR, types.int64, _PTR
+)
+
+
+@njit(cache=True, error_model="numpy")
+def run_chunk(
+    ctrl, cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, log_k0, ev_t,
+    ev_kind, ev_z, ev_info,
+):  # fmt: skip
+    """Control ticks up to k_end: the controller callback, then one interval of integration.
+    Tick k's row goes to log[k - log_k0] (a chunk buffer of a long run, or the whole log).
+
+    `ctrl` is a first-class C function (CONTROLLER_SIG), so this loop is compiled once and
+    cached for every controller; it receives copies of q, q', u, never the state itself."""
+    dt = opts[O_DT]
+    cap = ev_t.shape[0]
+    ws = workspace()
+    qc = np.empty(5)
+    qdc = np.empty(5)
+    uc = np.empty(2)
+    while ist[S_TICK] < k_end:
+        if ist[S_FAIL] != FAIL_NONE:
+            return STATUS_OK
+        if ist[S_NEV] > cap - EV_MARGIN:
+            return STATUS_GROW
+        k = ist[S_TICK]
+        t = k * dt
+        for i in range(5):
+            qc[i] = z[IQ + i]
+            qdc[i] = z[IQD + i]
+        uc[0] = z[IU]
+        uc[1] = z[IU + 1]
+        phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
+        ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
+             cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
+        apply_command(z, cmd, opts, p, fst)
+        advance_interval(
+            z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
+            log[k - log_k0],
+        )
+        ist[S_TICK] = k + 1
+    return STATUS_OK
