@@ -262,6 +262,29 @@ def test_compare_tables_count_runs_on_unseen_seeds():
     assert e.value.field == "seeds"
 
 
+def test_compare_measures_slopes_and_speed_tracking():
+    """--slopes and --speeds: one run per angle and per desired speed for each controller (a
+    zero residual is the paper's law on the same gait: the same slope outcome), and the
+    table says whether the steady speed is within 5 % of the desired one."""
+    from monopod.learning.compare import compare, tables
+
+    res = compare({"paper": "paper", "zero": _zero_residual()}, sigmas=(), n_seeds=1,
+                  duration_s=2.0, flat_s=6.0, slopes=(5.0,), speeds=(9.0,),
+                  log=lambda s: None)
+    sl = {r["controller"]: r for r in res["slopes"]}
+    sp = {r["controller"]: r for r in res["speeds"]}
+    assert sl["paper"]["fell"] == sl["zero"]["fell"] and sl["paper"]["slope_deg"] == 5.0
+    assert set(sp) == {"paper", "zero"} and sp["paper"]["desired_cm_s"] == 9.0
+    md = tables(res)
+    assert "| +5 |" in md
+    row = next(line for line in md.splitlines() if line.startswith("| 9 |"))
+    for name in ("paper", "zero"):
+        e = sp[name]["steady_speed_cm_s"] / 9.0 - 1.0
+        assert f"{sp[name]['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %" in row
+    assert row.count("not tracked") == sum(
+        abs(r["steady_speed_cm_s"] / 9.0 - 1.0) > 0.05 for r in sp.values())
+
+
 def test_learned_law_sees_what_training_saw_with_lookahead():
     """The compiled law's observation (terrain lookahead included) is the training batch's:
     the same actions, the same trajectory, at the same tolerance."""

@@ -1,7 +1,9 @@
 """The learned controllers beside the paper's: survival against rough ground's sigma, energy
-per stride and speed on flat ground, wall time per simulated second (docs/learning.md).
+per stride and speed on flat ground, wall time per simulated second, and with --slopes and
+--speeds the slopes survived and the speeds tracked (docs/learning.md).
 
     python -m monopod.learning.compare --out runs/compare [--seeds 10 --duration 20]
+        [--slopes -10 -5 5 10 --speeds 3 9 20 25]
 
 Every run is `run_scenario(5, ...)` (the paper's controller) or `run_learned` (a policy
 file in the 1 kHz loop), at `simulate`'s rtol 1e-9 and mu = 1, rough ground with the
@@ -44,10 +46,27 @@ def _flat(name, ctl, duration_s, friction):
             "wall_per_sim_s": s["wall_s"] / max(s["duration_s"], 1e-9)}
 
 
+def _run(ctl, *, duration_s, friction, terrain=None, speed_cm_s=None):
+    from ..control.scenarios import run_scenario
+    from .evaluate import run_learned
+
+    if isinstance(ctl, LearnedPolicy):
+        return run_learned(ctl, terrain=terrain, duration_s=duration_s, friction=friction,
+                           speed_cm_s=speed_cm_s)
+    return run_scenario(5, terrain=terrain, duration_s=duration_s, friction=friction,
+                        speed_cm_s=speed_cm_s)
+
+
+TRACK_TOL = 0.05  # a speed is tracked when the steady speed is within 5 % of the desired
+
+
 def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 10,
             duration_s: float = 20.0, flat_s: float = 60.0, friction: float = 1.0,
-            log=print) -> dict:
-    """Run the comparison (module docstring); returns {"flat": [...], "rough": [...]}."""
+            slopes=(), speeds=(), log=print) -> dict:
+    """Run the comparison (module docstring); returns {"flat": [...], "rough": [...],
+    "slopes": [...], "speeds": [...]} (slopes: one run per angle, deterministic, of
+    duration_s; speeds: flat ground, flat_s, the steady speed against the desired one)."""
+    from .. import terrain as terrain_mod
     from .evaluate import survival_sweep
 
     pols = {k: (v if isinstance(v, LearnedPolicy) or v == "paper" else load_policy(v))
@@ -59,7 +78,22 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
         log(f"flat {name}: {r}")
     rough = survival_sweep(pols, sigmas, range(n_seeds), duration_s=duration_s,
                            friction=friction, on_run=lambda row: log(f"rough {row}"))
-    return {"flat": flat, "rough": rough, "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
+    slope_rows, speed_rows = [], []
+    for name, ctl in pols.items():
+        for deg in slopes:
+            s = _run(ctl, duration_s=duration_s, friction=friction,
+                     terrain=terrain_mod.Slope(float(deg))).summary
+            slope_rows.append({"controller": name, "slope_deg": float(deg), "fell": s["fell"],
+                               "failure_time_s": s["failure_time_s"],
+                               "steady_speed_cm_s": s["steady_speed_cm_s"]})
+            log(f"slope {slope_rows[-1]}")
+        for v in speeds:
+            s = _run(ctl, duration_s=flat_s, friction=friction, speed_cm_s=float(v)).summary
+            speed_rows.append({"controller": name, "desired_cm_s": float(v), "fell": s["fell"],
+                               "steady_speed_cm_s": s["steady_speed_cm_s"]})
+            log(f"speed {speed_rows[-1]}")
+    return {"flat": flat, "rough": rough, "slopes": slope_rows, "speeds": speed_rows,
+            "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
             "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
             "policies": {k: (v.meta if isinstance(v, LearnedPolicy) else "scenario 5")
                          for k, v in pols.items()}}
@@ -97,6 +131,39 @@ def tables(res: dict) -> str:
                      f"{f(e, '%.3f')} | "
                      f"{f(None if e is None else 100 * (e / g - 1), '%+.0f %%')} "
                      f"(optimum {g:.3f} J) | {r['wall_per_sim_s']:.3f} |")
+    if res.get("slopes"):
+        degs = sorted({r["slope_deg"] for r in res["slopes"]})
+        lines += ["", f"Slopes, one run of {res['duration_s']:g} s each (deterministic), mu = "
+                  f"{res['friction']:g}: survived, or the time of the fall:", "",
+                  "| slope [deg] | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for d in degs:
+            cells = []
+            for name in names:
+                r = next((r for r in res["slopes"] if r["controller"] == name
+                          and r["slope_deg"] == d), None)
+                cells.append("-" if r is None else (f"fell at {r['failure_time_s']:.1f} s"
+                                                    if r["fell"] else "survived"))
+            lines.append(f"| {d:+g} | " + " | ".join(cells) + " |")
+    if res.get("speeds"):
+        vs = sorted({r["desired_cm_s"] for r in res["speeds"]})
+        lines += ["", f"Speed tracking on flat ground, {res['flat_s']:g} s each: the steady "
+                  f"speed [cm/s] and its error (tracked: within {100 * TRACK_TOL:g} %):", "",
+                  "| desired [cm/s] | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        for v in vs:
+            cells = []
+            for name in names:
+                r = next((r for r in res["speeds"] if r["controller"] == name
+                          and r["desired_cm_s"] == v), None)
+                if r is None:
+                    cells.append("-")
+                elif r["fell"] or r["steady_speed_cm_s"] is None:
+                    cells.append("fell")
+                else:
+                    e = r["steady_speed_cm_s"] / v - 1.0
+                    cells.append(f"{r['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %"
+                                 f"{'' if abs(e) <= TRACK_TOL else ', not tracked'})")
+            lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -108,6 +175,10 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=20.0, help="rough runs [s] (default 20)")
     ap.add_argument("--flat", type=float, default=60.0, help="flat run [s] (default 60)")
     ap.add_argument("--sigmas", type=float, nargs="+", default=[1.0, 2.0, 3.0, 4.06])
+    ap.add_argument("--slopes", type=float, nargs="*", default=[],
+                    help="slopes [deg] to run each controller on (one run each)")
+    ap.add_argument("--speeds", type=float, nargs="*", default=[],
+                    help="desired speeds [cm/s] (0-25) to track on flat ground")
     ap.add_argument("--policy", action="append", default=None, metavar="NAME=FILE",
                     help="a policy to compare (default the shipped residual and plain ones)")
     a = ap.parse_args(argv)
@@ -123,7 +194,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     res = compare(ctl, sigmas=a.sigmas, n_seeds=a.seeds, duration_s=a.duration,
-                  flat_s=a.flat, log=lambda s: print(s, file=sys.stderr, flush=True))
+                  flat_s=a.flat, slopes=a.slopes, speeds=a.speeds,
+                  log=lambda s: print(s, file=sys.stderr, flush=True))
     res["wall_s"] = time.perf_counter() - t0
     (out / "compare.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     md = tables(res)
