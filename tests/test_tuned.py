@@ -222,7 +222,7 @@ def test_liftoff_hold_keeps_the_foot_over_its_foothold_early_in_the_flight():
     x0, x1 = _foot_x_after_liftoff(paper, 0.04)
     h0, h1 = _foot_x_after_liftoff(held, 0.04)
     assert (x1 - x0) * cm > 0.4
-    assert abs(h1 - h0) * cm < 0.15
+    assert abs(h1 - h0) * cm < 0.125
     assert abs(h1 - h0) < 0.25 * (x1 - x0)
     assert not held.result.failed
     assert held.result.summary()["strides"] >= 4
@@ -285,6 +285,20 @@ def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     assert all(nx < 1e-6 for _, _, nx in tds)
     later = [x for t, x, _ in tds if t > 0.2]
     assert later and later[0] > 3.61
+    # held until the foot is the clearance above the wall: 2.5 cm up, still over its foothold
+    # (a hold that ends at 0.5 cm above the ground behind has it 6 mm forward by then)
+    from monopod.model import Monopod
+
+    res = run.result
+    m = Monopod(res.params)
+    cm = res.params.units.factor("length_cm")
+    lo, td = res.event_times("liftoff"), res.event_times("touchdown")
+    tick = 1e-3 / res.params.units.time_s
+    t_lo = next(t for t in lo if not np.any((td > t) & (td < t + 10 * tick)))  # (no rebound)
+    k0 = np.searchsorted(res.t, t_lo)
+    f0 = m.foot(res.q[k0])
+    k = next(k for k in range(k0, res.t.size) if (m.foot(res.q[k])[1] - f0[1]) * cm >= 2.5)
+    assert abs(m.foot(res.q[k])[0] - f0[0]) * cm < 0.2
 
 
 def test_the_terrain_helpers_of_the_perceptive_levers():
