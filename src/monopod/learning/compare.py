@@ -134,15 +134,19 @@ def tables(res: dict) -> str:
     if res.get("slopes"):
         degs = sorted({r["slope_deg"] for r in res["slopes"]})
         lines += ["", f"Slopes, one run of {res['duration_s']:g} s each (deterministic), mu = "
-                  f"{res['friction']:g}: survived, or the time of the fall:", "",
+                  f"{res['friction']:g}: survived (with its steady speed along x), or the time "
+                  "of the fall:", "",
                   "| slope [deg] | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
         for d in degs:
             cells = []
             for name in names:
                 r = next((r for r in res["slopes"] if r["controller"] == name
                           and r["slope_deg"] == d), None)
-                cells.append("-" if r is None else (f"fell at {r['failure_time_s']:.1f} s"
-                                                    if r["fell"] else "survived"))
+                v = None if r is None else r["steady_speed_cm_s"]
+                cells.append("-" if r is None else (
+                    f"fell at {r['failure_time_s']:.1f} s" if r["fell"] else
+                    "survived" + ("" if v is None or not math.isfinite(v)
+                                  else f", {v:.2f} cm/s")))
             lines.append(f"| {d:+g} | " + " | ".join(cells) + " |")
     if res.get("speeds"):
         vs = sorted({r["desired_cm_s"] for r in res["speeds"]})
