@@ -20,6 +20,7 @@ from .. import terrain as terrain_mod
 from ..errors import ParameterError, check_range
 from ..simulator import core, run_options
 from ..simulator.controller import controller_callback
+from ..simulator.result import stride_starts
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec, kind_of
 from . import _kernels as _k
@@ -462,17 +463,11 @@ class HopperBatch:
         u = self.units
         cm = self.cfg.derived["cm"]
         out = []
-        for k in range(n):
-            if kind[k] == core.K_APEX:
-                self.apex_seen[i] = True
-            if kind[k] != core.K_TOUCHDOWN:
-                continue
-            if k + 1 < n and kind[k + 1] == core.K_LIFTOFF and t[k + 1] == t[k]:
-                continue  # touch-and-go
+        starts, seen = stride_starts(kind, t, first=not np.isfinite(self.last_td[i, 0]),
+                                     apex_seen=bool(self.apex_seen[i]))
+        self.apex_seen[i] = seen
+        for k in starts:
             prev = self.last_td[i]
-            if np.isfinite(prev[0]) and not self.apex_seen[i]:
-                continue  # the foot landing again within a hop
-            self.apex_seen[i] = False
             rec = np.array([t[k], info[k, 0], z[k, core.W_POS_A], z[k, core.W_POS_L],
                             z[k, core.SLIP], info[k, 4]])
             if np.isfinite(prev[0]):

@@ -102,13 +102,14 @@ def energy_account(model, z: np.ndarray) -> float:
                  + z[core.D_DAMP] + z[core.D_FRIC] - z[core.W_NET_A] - z[core.W_NET_L])
 
 
-def stride_touchdowns(ev_kind: np.ndarray, ev_t: np.ndarray) -> np.ndarray:
-    """Indices of the events that start a stride (see `SimulationResult.strides`): touch-
-    downs that are no touch-and-go and follow an apex since the previous one counted (the
-    first touch-down counts)."""
+def stride_starts(ev_kind: np.ndarray, ev_t: np.ndarray, *, first: bool = True,
+                  apex_seen: bool = False) -> tuple[np.ndarray, bool]:
+    """The stride rule, for a whole run or a run read in pieces: indices of the events that
+    start a stride (touch-downs that are no touch-and-go and follow an apex since the
+    previous one counted; `first`: no stride started before these events, so the first
+    such touch-down counts) and whether an apex has been seen since the last one counted
+    (carried into the next piece)."""
     out = []
-    first = True
-    apex_seen = False
     n = ev_kind.size
     for k in range(n):
         kind = ev_kind[k]
@@ -121,7 +122,12 @@ def stride_touchdowns(ev_kind: np.ndarray, ev_t: np.ndarray) -> np.ndarray:
                 out.append(k)
                 first = False
                 apex_seen = False
-    return np.asarray(out, dtype=np.int64)
+    return np.asarray(out, dtype=np.int64), apex_seen
+
+
+def stride_touchdowns(ev_kind: np.ndarray, ev_t: np.ndarray) -> np.ndarray:
+    """Indices of the events that start a stride (see `SimulationResult.strides`)."""
+    return stride_starts(ev_kind, ev_t)[0]
 
 
 @dataclass
