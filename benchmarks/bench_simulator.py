@@ -368,7 +368,8 @@ def main(argv=None) -> int:
         return wall * DURATION_S / s["sim_s"]  # per 150 s of simulated time
 
     w_def, w_loose, w_mjc, w_mjs = (norm_wall(i) for i in range(4))
-    print("ratio ours/MuJoCo (wall per simulated second; issue 19 target at the default tolerance: <= 0.6 vs stepping only):")
+    print("ratio ours/MuJoCo (wall per simulated second; issue 19's target: <= 0.6 at the "
+          "default tolerance vs stepping only):")
     print(f"  default tol vs MuJoCo stepping only : {w_def / w_mjs:.2f}")
     print(f"  default tol vs MuJoCo closed loop   : {w_def / w_mjc:.2f}")
     print(f"  rtol 1e-6   vs MuJoCo stepping only : {w_loose / w_mjs:.2f}")
