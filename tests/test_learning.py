@@ -269,8 +269,14 @@ def test_compare_measures_slopes_and_speed_tracking():
     from monopod.learning.compare import compare, tables
 
     res = compare({"paper": "paper", "zero": _zero_residual()}, sigmas=(), n_seeds=1,
-                  duration_s=2.0, flat_s=6.0, slopes=(5.0,), speeds=(9.0,),
-                  log=lambda s: None)
+                  duration_s=2.0, flat_s=6.0, slopes=(5.0,), speeds=(9.0,), noises=(0.3,),
+                  delays=(4,), noise_seeds=1, log=lambda s: None)
+    # noise and delay wrap the policy's law as they wrap the paper's: a zero residual under
+    # them is the paper's law under them, run for run
+    rob = {(r["controller"], r["knob"]): r for r in res["robust"]}
+    for knob in ("noise", "delay"):
+        a, b = rob[("paper", knob)], rob[("zero", knob)]
+        assert a["fell"] == b["fell"] and a["failure_time_s"] == b["failure_time_s"]
     sl = {r["controller"]: r for r in res["slopes"]}
     sp = {r["controller"]: r for r in res["speeds"]}
     assert sl["paper"]["fell"] == sl["zero"]["fell"] and sl["paper"]["slope_deg"] == 5.0
@@ -283,6 +289,7 @@ def test_compare_measures_slopes_and_speed_tracking():
         assert f"{sp[name]['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %" in row
     assert row.count("not tracked") == sum(
         abs(r["steady_speed_cm_s"] / 9.0 - 1.0) > 0.05 for r in sp.values())
+    assert "sensor noise on the positions" in md and "delayed by n 1 ms ticks" in md
 
 
 def test_learned_law_sees_what_training_saw_with_lookahead():

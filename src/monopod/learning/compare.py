@@ -3,7 +3,7 @@ per stride and speed on flat ground, wall time per simulated second, and with --
 --speeds the slopes survived and the speeds tracked (docs/learning.md).
 
     python -m monopod.learning.compare --out runs/compare [--seeds 10 --duration 20]
-        [--slopes -10 -5 5 10 --speeds 3 9 20 25]
+        [--slopes -10 -5 5 10 --speeds 3 9 20 25 --noise 0.05 0.1 --delays 2 5]
 
 Every run is `run_scenario(5, ...)` (the paper's controller) or `run_learned` (a policy
 file in the 1 kHz loop), at `simulate`'s rtol 1e-9 and mu = 1, rough ground with the
@@ -46,15 +46,25 @@ def _flat(name, ctl, duration_s, friction):
             "wall_per_sim_s": s["wall_s"] / max(s["duration_s"], 1e-9)}
 
 
-def _run(ctl, *, duration_s, friction, terrain=None, speed_cm_s=None):
+def _run(ctl, *, duration_s, friction, terrain=None, speed_cm_s=None, knobs=None):
     from ..control.scenarios import run_scenario
     from .evaluate import run_learned
 
     if isinstance(ctl, LearnedPolicy):
         return run_learned(ctl, terrain=terrain, duration_s=duration_s, friction=friction,
-                           speed_cm_s=speed_cm_s)
+                           speed_cm_s=speed_cm_s, knobs=knobs)
     return run_scenario(5, terrain=terrain, duration_s=duration_s, friction=friction,
-                        speed_cm_s=speed_cm_s)
+                        speed_cm_s=speed_cm_s, knobs=knobs)
+
+
+def _noise_knobs(s: float, seed: int):
+    """White noise of s cm on x, y, l and s deg on phi, alpha (the rates exact), seeded."""
+    from ..control.robust import Knobs
+    from ..params import RobotParams
+
+    u = RobotParams.reference().units
+    sp, sa = s / u.factor("length_cm"), s / u.factor("angle_deg")
+    return Knobs(noise_std=(sp, sp, sa, sa, sp) + (0.0,) * 5, noise_seed=seed)
 
 
 TRACK_TOL = 0.05  # a speed is tracked when the steady speed is within 5 % of the desired
@@ -62,7 +72,8 @@ TRACK_TOL = 0.05  # a speed is tracked when the steady speed is within 5 % of th
 
 def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 10,
             duration_s: float = 20.0, flat_s: float = 60.0, friction: float = 1.0,
-            slopes=(), speeds=(), log=print) -> dict:
+            slopes=(), speeds=(), noises=(), delays=(), noise_seeds: int = 3,
+            log=print) -> dict:
     """Run the comparison (module docstring); returns {"flat": [...], "rough": [...],
     "slopes": [...], "speeds": [...]} (slopes: one run per angle, deterministic, of
     duration_s; speeds: flat ground, flat_s, the steady speed against the desired one)."""
@@ -92,7 +103,27 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
             speed_rows.append({"controller": name, "desired_cm_s": float(v), "fell": s["fell"],
                                "steady_speed_cm_s": s["steady_speed_cm_s"]})
             log(f"speed {speed_rows[-1]}")
+    robust_rows = []
+    for name, ctl in pols.items():
+        for lvl in noises:
+            for sd in range(noise_seeds):
+                s = _run(ctl, duration_s=flat_s, friction=friction,
+                         knobs=_noise_knobs(float(lvl), sd)).summary
+                robust_rows.append({"controller": name, "knob": "noise", "value": float(lvl),
+                                    "seed": sd, "fell": s["fell"],
+                                    "failure_time_s": s["failure_time_s"]})
+                log(f"noise {robust_rows[-1]}")
+        for d in delays:
+            from ..control.robust import Knobs
+
+            s = _run(ctl, duration_s=flat_s, friction=friction,
+                     knobs=Knobs(delay_ticks=int(d))).summary
+            robust_rows.append({"controller": name, "knob": "delay", "value": float(d),
+                                "seed": 0, "fell": s["fell"],
+                                "failure_time_s": s["failure_time_s"]})
+            log(f"delay {robust_rows[-1]}")
     return {"flat": flat, "rough": rough, "slopes": slope_rows, "speeds": speed_rows,
+            "robust": robust_rows,
             "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
             "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
             "policies": {k: (v.meta if isinstance(v, LearnedPolicy) else "scenario 5")
@@ -168,6 +199,24 @@ def tables(res: dict) -> str:
                     cells.append(f"{r['steady_speed_cm_s']:.2f} ({100 * e:+.1f} %"
                                  f"{'' if abs(e) <= TRACK_TOL else ', not tracked'})")
             lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
+    for knob, head in (("noise", "sensor noise on the positions, s cm on x, y, l and s deg on "
+                                 "phi, alpha (rates exact)"),
+                       ("delay", "the command delayed by n 1 ms ticks")):
+        rows = [r for r in res.get("robust", []) if r["knob"] == knob]
+        if not rows:
+            continue
+        lines += ["", f"Flat ground, {res['flat_s']:g} s at 14.5 cm/s desired, {head}: runs "
+                  "without a fall (mean time of the falls):", "",
+                  f"| {'s' if knob == 'noise' else 'n'} | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        for val in sorted({r["value"] for r in rows}):
+            cells = []
+            for name in names:
+                rr = [r for r in rows if r["controller"] == name and r["value"] == val]
+                tf = [r["failure_time_s"] for r in rr if r["fell"]]
+                cells.append(f"{sum(not r['fell'] for r in rr)}/{len(rr)}"
+                             + (f" ({np.mean(tf):.1f} s)" if tf else ""))
+            lines.append(f"| {val:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -183,6 +232,11 @@ def main(argv=None) -> int:
                     help="slopes [deg] to run each controller on (one run each)")
     ap.add_argument("--speeds", type=float, nargs="*", default=[],
                     help="desired speeds [cm/s] (0-25) to track on flat ground")
+    ap.add_argument("--noise", type=float, nargs="*", default=[],
+                    help="sensor-noise levels s: s cm on x, y, l and s deg on phi, alpha")
+    ap.add_argument("--noise-seeds", type=int, default=3, help="noise seeds per level")
+    ap.add_argument("--delays", type=int, nargs="*", default=[],
+                    help="command delays [1 ms ticks]")
     ap.add_argument("--policy", action="append", default=None, metavar="NAME=FILE",
                     help="a policy to compare (default the shipped residual and plain ones)")
     a = ap.parse_args(argv)
@@ -198,7 +252,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     res = compare(ctl, sigmas=a.sigmas, n_seeds=a.seeds, duration_s=a.duration,
-                  flat_s=a.flat, slopes=a.slopes, speeds=a.speeds,
+                  flat_s=a.flat, slopes=a.slopes, speeds=a.speeds, noises=a.noise,
+                  delays=a.delays, noise_seeds=a.noise_seeds,
                   log=lambda s: print(s, file=sys.stderr, flush=True))
     res["wall_s"] = time.perf_counter() - t0
     (out / "compare.json").write_text(json.dumps(res, indent=1, default=float) + "\n")

@@ -23,9 +23,11 @@ from .policy import LearnedPolicy, load_policy, policy_gait
 def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
                 duration_s: float = 150.0, friction: float = 1.0, rtol: float = 1e-9,
                 speed_cm_s: float | None = None, progress: bool = False,
-                log_rate_hz: float | None = None):
+                log_rate_hz: float | None = None, knobs=None):
     """Run the learned controller (module docstring); returns a `ScenarioRun` whose
-    `controller` is the paper's law under it (its decisions: the desired trajectory)."""
+    `controller` is the paper's law under it (its decisions: the desired trajectory).
+    knobs: `control.robust.Knobs` of sensor noise and delay around the policy's law (a
+    model mismatch or a saturation does not apply to a policy and is refused)."""
     from ..control.scenarios import (
         ScenarioRun,
         add_steady_energy,
@@ -48,7 +50,13 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     v_des = v_cm / sf
     duration = duration_s / p.units.time_s
     ctl = pol.controller(ter, duration=duration + 1.0, gait=gait, desired_speed=v_des)
-    base = ctl.base or build_controller(scenario(5), gait, duration=duration + 1.0,
+    law_base = ctl.base
+    if knobs is not None:
+        if knobs.mismatched or knobs.saturation is not None:
+            raise ParameterError("knobs", knobs, "a learned policy takes sensor noise and "
+                                 "delay only (no model mismatch, no saturation)")
+        ctl = knobs.apply(ctl, p)
+    base = law_base or build_controller(scenario(5), gait, duration=duration + 1.0,
                                                      desired_speed=v_des)
     res = simulate(p, ter, ctl, duration=duration, initial_state=initial_state(gait, ter),
                    control_rate_hz=1000.0, friction=friction, rtol=rtol, progress=progress,
