@@ -93,6 +93,12 @@ def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
         TuneSettings(seeds=(5000,)).check()
     state_file = json.loads((tmp_path / "tune_state.json").read_text())
     assert state_file["settings"]["seeds"] == [0, 1, 2, 3]
+    # a tuning made over another lever space (an older version's) is refused on resume,
+    # not continued with its points read as other levers
+    state_file["space"] = state_file["space"][:-1]
+    (tmp_path / "tune_state.json").write_text(json.dumps(state_file))
+    with pytest.raises(ParameterError, match="another lever space"):
+        tune(tmp_path, s, progress=False)
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -301,16 +301,17 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     #    the foothold is not struck: for the hold time, and with the terrain map until the
     #    foot is the clearance above the highest ground just ahead (at most hold_max);
     #    then released linearly
+    nt = int(prm[P_NTER])  # the terrain map the perceptive levers read (empty: none)
+    xs = prm[TP_SIZE + nip:TP_SIZE + nip + nt]
+    zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
+    tan = prm[P_TERTAN]
     if phase == 0 and (prm[P_HOLD] > 0.0 or prm[P_CLR] > 0.0) and st[S_TLO] == st[S_TLO]:
         s = t - st[S_TLO]
         foot(qf, p, xy)
         if st[S_HEND] != st[S_HEND]:  # (NaN: still holding)
             done = s >= prm[P_HOLD]
             if done and prm[P_CLR] > 0.0 and s < prm[P_HOLDMAX]:
-                nt = int(prm[P_NTER])
-                o = TP_SIZE + nip
-                hmax = highest_in(st[S_XLO], st[S_XLO] + prm[P_CLRAHEAD], prm[o:o + nt],
-                                  prm[o + nt:o + 2 * nt], prm[P_TERTAN])
+                hmax = highest_in(st[S_XLO], st[S_XLO] + prm[P_CLRAHEAD], xs, zs, tan)
                 done = xy[1] >= hmax + prm[P_CLR]
             if done:
                 st[S_HEND] = t
@@ -328,17 +329,12 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             cmd[1] += e1
             st[S_EXTRA] += e0
             st[S_EXTRA + 1] += e1
-    # 7. foothold by perception: after the apex the touch-down the law is heading for is
+    # 7. foothold by perception: through the flight the touch-down the law is heading for is
     #    predicted on the terrain map and, where the ground within the margin there is
     #    steeper than allowed (a riser, a face outside the friction cone), the hip reference
     #    turns to the nearest safe foothold (faded in; the side, ahead or behind, is kept
     #    for the rest of the flight so that the target does not jump across a riser)
     if phase == 0 and prm[P_FHM] > 0.0:
-        nt = int(prm[P_NTER])
-        o = TP_SIZE + nip
-        xs = prm[o:o + nt]
-        zs = prm[o + nt:o + 2 * nt]
-        tan = prm[P_TERTAN]
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         leg = prm[P_LTD]
         xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, xs, zs, tan)
@@ -513,14 +509,14 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         if terrain is None:
             raise ParameterError("terrain", None, "the foothold and lift-off clearance "
                                  "levers read the terrain map: pass the run's terrain")
-        xs = np.asarray(terrain.xs, float)
-        zs = np.asarray(terrain.zs, float)
+        xs, zs, tan = terrain.arrays()
+        xs, zs = np.asarray(xs, float), np.asarray(zs, float)
         head[P_FHM] = levers.foothold_margin_cm / cm
         head[P_FHTAN] = math.tan(math.radians(levers.foothold_slope_deg))
         head[P_FHREACH] = levers.foothold_reach_cm / cm
         head[P_FHRISE] = levers.foothold_rise_cm / cm
         head[P_NTER] = xs.size
-        head[P_TERTAN] = float(terrain.tan_slope)
+        head[P_TERTAN] = tan
         head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]

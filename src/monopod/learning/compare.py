@@ -57,14 +57,16 @@ def _run(ctl, *, duration_s, friction, terrain=None, speed_cm_s=None, knobs=None
                         speed_cm_s=speed_cm_s, knobs=knobs)
 
 
-def _noise_knobs(s: float, seed: int):
-    """White noise of s cm on x, y, l and s deg on phi, alpha (the rates exact), seeded."""
-    from ..control.robust import Knobs
+def _knobs(noise: float = 0.0, seed: int = 0, delay: int = 0):
+    """Sensor noise of `noise` cm on x, y, l and `noise` deg on phi, alpha (the rates exact),
+    seeded, and a command delay in ticks: a sweep point's knobs (`runner.knobs_of`)."""
+    from ..experiments.runner import knobs_of
     from ..params import RobotParams
 
-    u = RobotParams.reference().units
-    sp, sa = s / u.factor("length_cm"), s / u.factor("angle_deg")
-    return Knobs(noise_std=(sp, sp, sa, sa, sp) + (0.0,) * 5, noise_seed=seed)
+    return knobs_of({"noise_pos_cm": noise, "noise_angle_deg": noise, "noise_vel_cm_s": 0.0,
+                     "noise_rate_deg_s": 0.0, "noise_seed": seed, "delay_ticks": delay,
+                     "saturation": None, "mismatch_mass": 1.0, "mismatch_inertia": 1.0},
+                    RobotParams.reference())
 
 
 TRACK_TOL = 0.05  # a speed is tracked when the steady speed is within 5 % of the desired
@@ -108,16 +110,13 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
         for lvl in noises:
             for sd in range(noise_seeds):
                 s = _run(ctl, duration_s=flat_s, friction=friction,
-                         knobs=_noise_knobs(float(lvl), sd)).summary
+                         knobs=_knobs(noise=float(lvl), seed=sd)).summary
                 robust_rows.append({"controller": name, "knob": "noise", "value": float(lvl),
                                     "seed": sd, "fell": s["fell"],
                                     "failure_time_s": s["failure_time_s"]})
                 log(f"noise {robust_rows[-1]}")
         for d in delays:
-            from ..control.robust import Knobs
-
-            s = _run(ctl, duration_s=flat_s, friction=friction,
-                     knobs=Knobs(delay_ticks=int(d))).summary
+            s = _run(ctl, duration_s=flat_s, friction=friction, knobs=_knobs(delay=int(d))).summary
             robust_rows.append({"controller": name, "knob": "delay", "value": float(d),
                                 "seed": 0, "fell": s["fell"],
                                 "failure_time_s": s["failure_time_s"]})
