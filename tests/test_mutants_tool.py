@@ -25,9 +25,10 @@ def test_the_list_is_well_formed_and_covers_model_simulator_and_gaits():
         for t in m.tests:
             assert (ROOT / t.split("::")[0]).is_file(), (m.id, t)
     files = {m.file for m in ms}
-    for part in ("params.py", "model/dynamics.py", "simulator/core.py", "simulator/contact.py",
-                 "simulator/layout.py", "simulator/result.py", "gaits/validate.py",
-                 "gaits/gait.py"):
+    for part in ("params.py", "model/dynamics.py", "simulator/integrator.py",
+                 "simulator/events.py", "simulator/transitions.py", "simulator/loop.py",
+                 "simulator/contact.py", "simulator/layout.py", "simulator/result.py",
+                 "gaits/validate.py", "gaits/gait.py"):
         assert any(f.endswith(part) for f in files), part
 
 
