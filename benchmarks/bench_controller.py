@@ -38,14 +38,14 @@ import mujoco_monopod as mjm  # noqa: E402
 
 from monopod.control import regulator as rg  # noqa: E402
 from monopod.control.paper import S_QACC, ST, paper_step, replay_decisions  # noqa: E402
-from monopod.control.scenarios import (  # noqa: E402
+from monopod.scenarios import (  # noqa: E402
     build_controller,
     initial_state,
     load_scenario_gait,
-    make_terrain,
     run_scenario,
     scenario,
 )
+from monopod.terrain_spec import make_terrain  # noqa: E402
 
 DURATION_S = 150.0
 MJ_DT_S = 0.5e-3

@@ -15,8 +15,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from monopod.control.scenarios import make_terrain, run_scenario
 from monopod.control.tuned import tuned_preset
+from monopod.scenarios import run_scenario
+from monopod.terrain_spec import make_terrain
 
 
 def main() -> int:

@@ -14,7 +14,7 @@ if what == "raibert":
                  duration_s=T, initial_state=State.apex(1.2, 0.05), rtol=1e-9, atol=1e-10)
     print("end", r.end_time)
 else:
-    from monopod.control.scenarios import run_scenario
+    from monopod.scenarios import run_scenario
 
     run_scenario(5, duration_s=T)
     print("done")

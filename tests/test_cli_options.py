@@ -184,7 +184,7 @@ def test_inputs_named_as_typed_and_files_described_as_they_are(argv, needle, tmp
 
 def test_one_list_of_actuation_names_and_one_gait_speed_rule():
     from monopod.control.paper import ACTUATIONS
-    from monopod.control.scenarios import nearest_library_speed, tracked_gait_speed
+    from monopod.scenarios import nearest_library_speed, tracked_gait_speed
     from monopod.simulator.controller import MODES
 
     assert ACTUATIONS is MODES

@@ -11,10 +11,10 @@ import pytest
 
 from monopod.cli import main
 from monopod.control.paper import PaperConfig, paper_controller
-from monopod.control.scenarios import load_scenario_gait, run_scenario, scenario
 from monopod.errors import ParameterError
 from monopod.experiments.space import check_value
 from monopod.params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
+from monopod.scenarios import load_scenario_gait, run_scenario, scenario
 
 
 def test_an_unknown_actuation_is_refused_naming_the_field_and_the_choices():
@@ -102,7 +102,7 @@ def test_the_ramped_force_loop_hops_150s_at_the_speed_and_pays_less_than_the_hel
 def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinates():
     # held motor velocity: the motor positions set the spring's force within a tick, so the
     # apex map has them as coordinates (measured spectral radius 0.5816; force: 0.581)
-    from monopod.control.scenarios import scenario_floquet
+    from monopod.scenarios import scenario_floquet
 
     fr, info = scenario_floquet(4, actuation="motor")
     assert "u_l" in fr.names and info["refined"] and fr.residual < 1e-9
@@ -112,7 +112,7 @@ def test_scenario_4_with_motor_actuation_is_stable_with_the_motors_as_coordinate
 def test_scenario_4_with_the_ramped_force_loop_is_stable():
     # the ramp carries one command into the next tick; the map restarts it at each return
     # (measured spectral radius 0.5826; force: 0.581)
-    from monopod.control.scenarios import scenario_floquet
+    from monopod.scenarios import scenario_floquet
 
     fr, info = scenario_floquet(4, actuation="force-ramp")
     assert "u_l" not in fr.names and info["refined"] and fr.residual < 1e-9

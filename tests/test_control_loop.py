@@ -14,7 +14,7 @@ import pytest
 from monopod.cli import main
 from monopod.control import regulator as rg
 from monopod.control.paper import phase_seen
-from monopod.control.scenarios import PRESETS, run_scenario, scenario
+from monopod.scenarios import PRESETS, run_scenario, scenario
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_a_foot_that_lands_again_within_a_hop_ticks_the_regulator_once():
     # a hop; the regulator ticks at the first touch-down after an apex only, once per
     # stride as `SimulationResult.strides` counts them (before: at every touch-down, which
     # read 16.2 cm/s for the desired 14.5 on sigma 0.25 cm over 150 s)
-    from monopod.control.scenarios import make_terrain
+    from monopod.terrain_spec import make_terrain
 
     run = run_scenario(5, terrain=make_terrain("rough", sigma_cm=0.25, seed=0), duration_s=30.0,
                        friction=1.0, actuation="motor")

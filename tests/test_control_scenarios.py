@@ -7,8 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from monopod.control.scenarios import make_terrain, run_scenario, scenario_floquet
+from monopod.scenarios import run_scenario, scenario_floquet
 from monopod.simulator.result import NUMERICAL_FAILURES
+from monopod.terrain_spec import make_terrain
 
 EPISODE_S = 150.0
 

@@ -16,12 +16,13 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 import monopod.envs  # noqa: E402,F401 - registers the environment
-from monopod.control.scenarios import make_terrain, run_scenario  # noqa: E402
 from monopod.envs import ENV_ID  # noqa: E402
 from monopod.envs.policies import paper_policy, raibert_policy  # noqa: E402
 from monopod.errors import ParameterError  # noqa: E402
+from monopod.scenarios import run_scenario  # noqa: E402
 from monopod.simulator import core  # noqa: E402
 from monopod.simulator.result import FAILURES, NUMERICAL_FAILURES, energy_account  # noqa: E402
+from monopod.terrain_spec import make_terrain  # noqa: E402
 
 VARIANTS = {
     "flat": {},
@@ -153,8 +154,8 @@ def test_scenario_5_through_the_env_reproduces_the_direct_run_tick_for_tick(kw, 
 
 
 def test_scenario_5_through_the_env_at_its_default_tolerance_is_simulate_at_the_same():
-    from monopod.control.scenarios import build_controller, initial_state, scenario
     from monopod.envs import HopperConfig
+    from monopod.scenarios import build_controller, initial_state, scenario
     from monopod.simulator import simulate
 
     env = _paper_through_env(3000)

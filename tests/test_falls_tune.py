@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from monopod.control.scenarios import run_scenario
 from monopod.errors import ParameterError
 from monopod.experiments.falls import analyse_run, fall_study, fall_tables, rough_terrain
+from monopod.scenarios import run_scenario
 
 
 @pytest.fixture(scope="module")

@@ -63,8 +63,9 @@ def _zero_residual():
 
 
 def test_zero_residual_is_the_paper_controller_tick_for_tick():
-    from monopod.control.scenarios import make_terrain, run_scenario
     from monopod.learning.evaluate import run_learned
+    from monopod.scenarios import run_scenario
+    from monopod.terrain_spec import make_terrain
 
     ter = make_terrain("rough", sigma_cm=1.0, seed=3)
     a = run_learned(_zero_residual(), terrain=ter, duration_s=1.5)
@@ -295,10 +296,10 @@ def test_compare_measures_slopes_and_speed_tracking():
 def test_learned_law_sees_what_training_saw_with_lookahead():
     """The compiled law's observation (terrain lookahead included) is the training batch's:
     the same actions, the same trajectory, at the same tolerance."""
-    from monopod.control.scenarios import make_terrain
     from monopod.envs import _kernels as _k
     from monopod.learning.batch import TrainingBatch, obs_stats
     from monopod.learning.evaluate import run_learned
+    from monopod.terrain_spec import make_terrain
 
     rng = np.random.default_rng(0)
     n_look = 8

@@ -269,7 +269,7 @@ def test_bash_blocks_run_and_show_what_they_say(tmp_path, monkeypatch):
 
 def _results(ns: dict):
     from monopod import SimulationResult
-    from monopod.control.scenarios import ScenarioRun
+    from monopod.scenarios import ScenarioRun
 
     for name, v in ns.items():
         if isinstance(v, ScenarioRun):

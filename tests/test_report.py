@@ -287,9 +287,9 @@ def test_the_figures_are_labelled_in_si_and_nothing_is_clipped(quick_study):
 
 def test_a_run_that_falls_before_its_first_stride_still_renders(quick_study, tmp_path):
     """Fig. 4 and the animation of scenario 2, which falls at 0.25 s without a stride."""
-    from monopod.control.scenarios import run_scenario
     from monopod.reporting.study_fixture import write_fig4
     from monopod.reporting.study_plots import fig4_figure
+    from monopod.scenarios import run_scenario
 
     study = _copy(quick_study, tmp_path / "fall", ("study.json", "runs.parquet"))
     run = run_scenario(2, duration_s=1.0)

@@ -21,9 +21,9 @@ from monopod.control.robust import (
     robust_controller,
     with_model,
 )
-from monopod.control.scenarios import initial_state, run_scenario
 from monopod.errors import ParameterError
 from monopod.params import N_P, RobotParams
+from monopod.scenarios import initial_state, run_scenario
 from monopod.simulator import CompiledController, simulate
 
 DURATION_S = 2.0  # about 7 strides: flight, stance and both transitions many times

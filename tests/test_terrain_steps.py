@@ -233,7 +233,8 @@ def test_the_wedged_ticks_of_scenario_4_on_rough_ground_stay_within_mu():
     mu = 1 before the ratio was measured against the cone that applies: one stick tick
     wedged at a concave vertex 63.8 s in, whose |lambda_t| / lambda_n in the bisector's
     frame is 2.078. Against both faces' cones it is within mu, as every tick is."""
-    from monopod.control.scenarios import make_terrain, run_scenario
+    from monopod.scenarios import run_scenario
+    from monopod.terrain_spec import make_terrain
 
     run = run_scenario(4, terrain=make_terrain("rough", sigma_cm=1.0, seed=0),
                        duration_s=64.0, friction=1.0)

@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 
-from monopod.control.scenarios import run_scenario
 from monopod.control.tuned import (
     TunedConfig,
     lever_alone,
@@ -20,6 +19,7 @@ from monopod.control.tuned import (
 )
 from monopod.errors import ParameterError
 from monopod.params import RobotParams
+from monopod.scenarios import run_scenario
 from monopod.terrain import Terrain
 
 

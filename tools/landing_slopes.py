@@ -36,7 +36,7 @@ def ground_median_slope_deg(ter) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from monopod.control.scenarios import run_scenario
+    from monopod.scenarios import run_scenario
     from monopod.terrain_spec import TerrainSpec
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -288,3 +288,10 @@ def _why_moot(o: Option, label: Callable[[str], str], kind: str,
 
 def _g(v: float) -> str:
     return f"{v:.3g}"
+
+
+def make_terrain(kind: str = "flat", *, params=None, **options) -> terrain_mod.Terrain:
+    """A terrain in SI terms: `TerrainSpec(kind, **options).build(params)` (slope_deg,
+    sigma_cm, spacing_cm, seed, join, riser_mm; an option the kind does not take is
+    refused)."""
+    return TerrainSpec(kind, **options).build(params)

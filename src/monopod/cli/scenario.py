@@ -74,8 +74,8 @@ def cmd_scenario(a) -> int:
         return _cmd_learned(a)
     if getattr(a, "policy", None) is not None:
         raise ParameterError("--policy", a.policy, "applies to --controller learned only")
-    from ..control.scenarios import run_scenario, scenario, scenario_floquet
     from ..reporting.scenario_plot import plot_scenario
+    from ..scenarios import run_scenario, scenario, scenario_floquet
     from ..simulator.result import atomic_write
 
     sc = scenario(a.n)
@@ -155,7 +155,7 @@ def _check_combinations(a) -> None:
 
 def _tuned(a):
     """The tuned controller's levers (--tuned-file or the preset), checked before any run."""
-    from ..control.scenarios import check_controller
+    from ..scenarios import check_controller
 
     try:
         check_controller(a.controller, a.n)

@@ -109,8 +109,8 @@ class HopperConfig:
     derived: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        from ..control.scenarios import nearest_library_speed
         from ..gaits.library import load_library_gait
+        from ..scenarios import nearest_library_speed
         from ..simulator import check_friction, well_posed_friction
 
         self.terrain_spec(0)  # the terrain's one validation (monopod.terrain_spec)
@@ -213,7 +213,7 @@ class HopperConfig:
     def start_state(self, ter: terrain_mod.Terrain, noise: np.ndarray | None = None
                     ) -> np.ndarray:
         """The state vector z (layout `simulator.core.STATE`) of the gait's apex over `ter`
-        (scenario 5's start, `control.scenarios.initial_state`), plus noise on q[1:] and q'
+        (scenario 5's start, `scenarios.initial_state`), plus noise on q[1:] and q'
         (9 numbers, normalized); the accounts at zero."""
         from ..gaits.floquet import gait_apex
 
@@ -226,7 +226,7 @@ class HopperConfig:
             z = last[1].copy()
         else:
             z = self.derived["apex"].copy()
-            z[1] += ter.height(float(z[0]))  # as `control.scenarios.initial_state`
+            z[1] += ter.height(float(z[0]))  # as `scenarios.initial_state`
             self.derived["start"] = (ter, z.copy())
         if noise is not None:
             z[1:5] += noise[:4]

@@ -85,7 +85,7 @@ class PaperPolicy(_CompiledPolicy):
     """Scenario 5 through the environment (module docstring)."""
 
     def __init__(self, env, controller: str = "paper", tuned=None, **overrides) -> None:
-        from ..control.scenarios import build_controller, check_controller, scenario
+        from ..scenarios import build_controller, check_controller, scenario
 
         u = _base(env)
         check_controller(controller, 5, tuned)

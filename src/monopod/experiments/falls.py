@@ -57,7 +57,7 @@ def short_cause(reason: str) -> str:
 def rough_terrain(sigma_cm: float, seed: int, join: str = "linear"):
     """Gaussian rough ground (the paper's 2.9 cm spacing) joined `join` ("linear", or
     "steps" where the terrain module offers it)."""
-    from ..control.scenarios import make_terrain
+    from ..terrain_spec import make_terrain
 
     if join not in JOINS:
         raise ParameterError("join", join, f"must be one of {list(JOINS)}")
@@ -70,7 +70,7 @@ def _slope_deg(nx: float, ny: float) -> float:
 
 
 def analyse_run(run, mu: float | None) -> dict[str, Any]:
-    """The fall record of one `control.scenarios.ScenarioRun` (logged at every tick)."""
+    """The fall record of one `scenarios.ScenarioRun` (logged at every tick)."""
     from ..simulator import core
     from ..simulator.result import stride_touchdowns
 
@@ -186,7 +186,7 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
                duration_s: float = 150.0, controller: str = "paper",
                progress: bool | None = None) -> list[dict[str, Any]]:
     """Run the grid, appending to OUT/falls.jsonl (resumes); every record of the grid."""
-    from ..control.scenarios import check_controller, run_scenario
+    from ..scenarios import check_controller, run_scenario
 
     sig = dict(PAPER_SIGMA_CM)
     sig.update(sigma_cm or {})

@@ -278,7 +278,7 @@ def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[s
     ("fig3": t, q, q_des; "fig4": the steady window and per-stride energy; "animation":
     the result and summary files' content)."""
     from .._compiling import compile_seconds
-    from ..control.scenarios import run_scenario
+    from ..scenarios import run_scenario
     from .runner import peak_rss_mb, scenario_kwargs, summary_row, worker_name
 
     c0, t0 = compile_seconds(), time.perf_counter()

@@ -1,6 +1,6 @@
 """One run of a sweep: a validated point (`space`) in, one row of summaries out.
 
-`run_point` runs `control.scenarios.run_scenario` with the point's terrain, friction, speed,
+`run_point` runs `scenarios.run_scenario` with the point's terrain, friction, speed,
 controller overrides, robot overrides and robustness knobs, the log kept at a low rate
 (`LOG_RATE_HZ`: the summary, strides and peaks are computed from every tick anyway), and
 returns the row: the point, status "ok" (no fall), "fell" or "error" (the run raised; the
@@ -76,8 +76,8 @@ def terrain_of(point: dict[str, Any]):
 
 def scenario_kwargs(point: dict[str, Any]) -> dict[str, Any]:
     """The arguments of `run_scenario` for a validated point (without the knobs)."""
-    from ..control.scenarios import load_scenario_gait, scenario
     from ..errors import ParameterError
+    from ..scenarios import load_scenario_gait, scenario
 
     overrides = {k[len(CFG_PREFIX):]: v for k, v in point.items() if k.startswith(CFG_PREFIX)}
     robot = {k[len(ROBOT_PREFIX):]: v for k, v in point.items() if k.startswith(ROBOT_PREFIX)}
@@ -117,9 +117,9 @@ def preflight(points: list[dict[str, Any]]) -> None:
     controller configuration (cfg.*) and the knobs of every distinct combination in
     `points` (a ParameterError naming the field)."""
     from .. import terrain as terrain_mod
-    from ..control.scenarios import build_controller, load_scenario_gait, scenario
     from ..errors import ParameterError
     from ..params import RobotParams
+    from ..scenarios import build_controller, load_scenario_gait, scenario
 
     seen: set[str] = set()
     for p in points:
@@ -141,7 +141,7 @@ def preflight(points: list[dict[str, Any]]) -> None:
 
             load_policy()
             continue
-        from ..control.scenarios import tracked_gait_speed
+        from ..scenarios import tracked_gait_speed
 
         g = tracked_gait_speed(p["scenario"], kw["speed_cm_s"], kw["gait_speed_cm_s"])
         gait = load_scenario_gait(sc, family=kw["gait_family"], speed_cm_s=g)
@@ -217,8 +217,8 @@ def run_point(point: dict[str, Any], log_dir: str | None = None,
         if (k == "run_id" and rid == v) or (k in point and str(point[k]) == v):
             os._exit(3)
     try:
-        from ..control.scenarios import run_scenario
         from ..params import RobotParams
+        from ..scenarios import run_scenario
 
         kw = scenario_kwargs(point)
         knobs = knobs_of(point, RobotParams.reference())

@@ -30,7 +30,7 @@ from .policy import MODES, OBS_SIZE
 
 
 def _paper_law(cfg: HopperConfig):
-    from ..control.scenarios import build_controller, scenario
+    from ..scenarios import build_controller, scenario
 
     d = cfg.derived
     return build_controller(scenario(5), cfg.gait, duration=d["n_max"] * d["dt"] + 1.0,

@@ -27,7 +27,7 @@ from .policy import LearnedPolicy, load_policy, shipped_policy_path
 
 
 def _flat(name, ctl, duration_s, friction):
-    from ..control.scenarios import run_scenario
+    from ..scenarios import run_scenario
     from .evaluate import run_learned
 
     def go(d):
@@ -47,7 +47,7 @@ def _flat(name, ctl, duration_s, friction):
 
 
 def _run(ctl, *, duration_s, friction, terrain=None, speed_cm_s=None, knobs=None):
-    from ..control.scenarios import run_scenario
+    from ..scenarios import run_scenario
     from .evaluate import run_learned
 
     if isinstance(ctl, LearnedPolicy):

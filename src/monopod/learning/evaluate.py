@@ -28,11 +28,11 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     `controller` is the paper's law under it (its decisions: the desired trajectory).
     knobs: `control.robust.Knobs` of sensor noise and delay around the policy's law (a
     model mismatch or a saturation does not apply to a policy and is refused)."""
-    from ..control.scenarios import (
+    from ..describe import terrain_text
+    from ..scenarios import (
         ScenarioRun,
         add_steady_energy,
         build_controller,
-        describe_si,
         initial_state,
         scenario,
         steady_speed,
@@ -71,7 +71,8 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
         "gait_energy_per_stride_J": gait.work_positive_J,
         "desired_speed_cm_s": v_cm, "steady_speed_cm_s": v_st * sf,
         "speed_std_cm_s": v_sd * sf, "steady_strides": n_st,
-        "terrain": describe_si(ter, p), "friction_mu": friction, "control_rate_hz": 1000.0,
+        "terrain": terrain_text(ter, p.units, short=True), "friction_mu": friction,
+        "control_rate_hz": 1000.0,
         "wall_s": res.wall_s, "compile_s": res.compile_s,  # the stepping; compiling apart
         "controller": {"actuation": "force", "policy": {k: pol.meta.get(k) for k in (
             "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
@@ -97,7 +98,8 @@ def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 3
     """For each controller (name -> "paper" or a policy / policy file), sigma [cm] and seed:
     one run on rough ground (linear join); returns rows (controller, sigma_cm, seed, fell,
     failure_time_s, failure, wall_s, energy_per_stride_J)."""
-    from ..control.scenarios import make_terrain, run_scenario
+    from ..scenarios import run_scenario
+    from ..terrain_spec import make_terrain
 
     seeds = _check_seeds(seeds)
     pols = {k: (v if isinstance(v, LearnedPolicy) or v == "paper" else load_policy(v))

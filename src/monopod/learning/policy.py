@@ -190,7 +190,7 @@ class LearnedPolicy:
         measured over); residual: the paper's scenario-5 law tracking `gait` (default the
         environment's gait at the policy's speed) at `desired_speed` (normalized) under it.
         `duration`: normalized, as `build_controller`'s."""
-        from ..control.scenarios import build_controller, scenario
+        from ..scenarios import build_controller, scenario
         from ..simulator.controller import CompiledController
         from . import _laws as L
 
@@ -232,8 +232,8 @@ class LearnedPolicy:
 
 def policy_gait(policy: LearnedPolicy):
     """The gait the policy's environment starts from (and the residual's law tracks)."""
-    from ..control.scenarios import nearest_library_speed
     from ..gaits.library import load_library_gait
+    from ..scenarios import nearest_library_speed
 
     return load_library_gait(nearest_library_speed(policy.meta["speed_cm_s"]),
                              family="clear4cm")

@@ -78,7 +78,8 @@ def make_study(path: str | Path, *, seconds: float = 8.0, fig5_seconds: float = 
     import pyarrow.parquet as pq
 
     from .. import __version__
-    from ..control.scenarios import make_terrain, run_scenario
+    from ..scenarios import run_scenario
+    from ..terrain_spec import make_terrain
 
     check_range("seconds", seconds, 1.0, 150.0, unit="s")
     check_range("fig5_seconds", fig5_seconds, 1.0, 150.0, unit="s")

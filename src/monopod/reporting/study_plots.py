@@ -28,7 +28,7 @@ Q_ROWS = (  # (column of q, axis label) in the order the figures draw them
     (0, "forward position x [cm]"),
 )
 FEATURES = {1: "open loop", 2: "pure feed-forward", 3: "+ feedback", 4: "+ trajectory modifier",
-            5: "+ regulator"}  # Table I's feature row (control.scenarios.PRESETS)
+            5: "+ regulator"}  # Table I's feature row (scenarios.PRESETS)
 
 
 def save_png(fig, path, dpi: int = 100) -> Path:
