@@ -192,7 +192,7 @@ def test_rough_grid_cells_are_the_runs(study):
 def test_the_report_shows_the_rough_grid(study, tmp_path):
     """The report's grid table: one row per controller and join, a column per friction,
     each cell the grid's own words for that cell."""
-    from monopod.experiments.reproduce import grid_cell_text
+    from monopod.experiments.tables import grid_cell_text
     from monopod.reporting.report import write_report
 
     out, _ = study

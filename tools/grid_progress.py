@@ -18,7 +18,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from monopod.experiments.reproduce import survived
+from monopod.experiments.searches import survived
 from monopod.experiments.store import Store
 
 

@@ -39,7 +39,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +49,10 @@ import numpy as np
 from ..reporting.study import LABELS
 from ..reporting.study import PAPER_TABLE1 as PAPER
 from .bisection import Bisection, Rule
-from .space import run_id, validate_point
+from .figures import figure_run, write_figures
+from .searches import Driver, Search, survived
 from .store import RUNS, Store, jsonable, write_json
+from .tables import fmt, format_rough_grid, format_table, short_failure
 
 SCENARIOS = (1, 2, 3, 4, 5)
 MUS = (1.0, 3.0)
@@ -68,24 +70,7 @@ FIG5_SLOPES_DEG = (-10.0, -5.0, 0.0, 5.0, 10.0)
 FIG5_SPEEDS_CM_S = (6.0, 9.0, 12.0, 14.5, 17.0, 20.0)
 ANIMATION_SIGMA_CM = 1.0
 ANIMATION_S = 10.0
-FIG4_WINDOW_S = 3.0
 
-SHORT_FAILURES = {  # the simulator's failure reasons, in a table cell's words
-    "main body closer": "body low", "|phi| > 90": "pitched over", "leg shorter": "leg short",
-    "leg longer": "leg long", "inconsistent contact": "inconsistent contact",
-    "Zeno": "Zeno", "non-finite": "non-finite state",
-}
-
-
-def _short_failure(row: dict[str, Any]) -> str:
-    """A run's end in a table cell's words: the fall's cause, "error", or "too slow" for a
-    run that hopped the whole time below the survival speed."""
-    if row["status"] == "error":
-        return "error"
-    if row["status"] == "ok":
-        return "too slow"
-    why = row["failure_reason"]
-    return next((v for k, v in SHORT_FAILURES.items() if why.startswith(k)), why)
 
 
 @dataclass(frozen=True)
@@ -140,200 +125,9 @@ class Settings:
         return Rule(f if seeds > 1 else 1.0, seeds, self.survive)
 
 
-# -- what a search evaluates ----------------------------------------------------------------
-@dataclass
-class Search:
-    """A bisection and how a value becomes runs: `points(x)` -> one point per seed (a value
-    at which the seed does not matter gives one point, its outcome shared by every seed)."""
-
-    name: str
-    bisection: Bisection
-    points: Callable[[float], list[dict[str, Any]]]
-    n_seeds: int
-    waiting: dict[float, dict[str, bool | None]] = field(default_factory=dict)
-    notes: list[str] = field(default_factory=list)
-    rows: dict[float, list[dict[str, Any]]] = field(default_factory=dict)  # per value tried
-
-    def values(self) -> list[float]:
-        return self.bisection.pending()
-
-
-def survived(row: dict[str, Any], min_progress: float) -> bool:
-    """The survival of a search: no fall for the whole run, and on average at least
-    `min_progress` of the desired speed (a robot trapped hopping in place in a pit of rough
-    ground, or sliding back down a slope, is not crossing the terrain)."""
-    if row["status"] != "ok":
-        return False
-    v, vd = row.get("average_speed_cm_s"), row.get("desired_speed_cm_s")
-    if not min_progress or vd is None or vd <= 0:
-        return True
-    return v is not None and v >= min_progress * vd
-
-
-class Driver:
-    """Runs searches and single points on a `Farm`, each point once (the store first)."""
-
-    def __init__(self, farm, echo: Callable[[str], None]) -> None:
-        self.farm = farm
-        self.store = farm.store
-        self.echo = echo
-        self.rows: dict[str, dict[str, Any]] = {}
-        self.inflight: dict[str, list[Callable[[dict[str, Any]], None]]] = {}
-        self.done_ids = self.store.done_ids()
-        self.order: list[str] = []
-        self._ordered: set[str] = set()
-        self.n_runs = 0
-        self.payloads: dict[str, Any] = {}
-        self.notes: list[str] = []
-        self.bar = None
-        self.min_progress = 0.0
-
-    def want(self, point: dict[str, Any], then: Callable[[dict[str, Any]], None],
-             task: Callable | None = None, tag: str | None = None) -> None:
-        """Run `point` (or take its recorded row) and call `then(row)`. `task` (a worker
-        function returning (row, payload)) replaces the plain run; its payload lands in
-        `payloads[tag]`."""
-        point = validate_point(point)
-        rid = run_id(point)
-        if rid not in self._ordered:
-            self._ordered.add(rid)
-            self.order.append(rid)
-        if task is None:
-            if rid in self.rows:
-                then(self.rows[rid])
-                return
-            if rid in self.done_ids and rid not in self.inflight:
-                row = self.store.read_row(rid)
-                self.rows[rid] = row
-                then(row)
-                return
-            if rid in self.inflight:
-                self.inflight[rid].append(then)
-                return
-        self.inflight.setdefault(rid, []).append(then)
-        self.farm.submit(point, task=task, tag=tag)
-        self.n_runs += 1
-        if self.bar is not None:
-            self.bar.total = (self.bar.total or 0) + 1
-            self.bar.refresh()
-
-    def run(self) -> None:
-        while self.farm.pending:
-            point, row, tag, payload = self.farm.next_done()
-            rid = row["run_id"]
-            if tag is not None:
-                if payload is None:  # the figure's task failed: its run still counts
-                    self.notes.append(f"{tag}: {row['error'].splitlines()[0]}")
-                    if self.inflight.get(rid):
-                        self.farm.submit(point)
-                        continue
-                else:
-                    self.payloads[tag] = payload
-            self.rows[rid] = row
-            if self.bar is not None:
-                self.bar.update(1)
-            for cb in self.inflight.pop(rid, []):
-                cb(row)
-
-    # -- searches ---------------------------------------------------------------------------
-    def search(self, s: Search, done: Callable[[Search], None]) -> None:
-        def feed() -> None:
-            if s.bisection.done:
-                done(s)
-                return
-            for x in s.values():
-                pts = s.points(x)
-                s.waiting[x] = {}
-                n = len(pts)
-                for i, p in enumerate(pts):
-                    self.want(p, lambda row, x=x, i=i, n=n: answer(x, i, n, row))
-
-        def answer(x: float, i: int, n: int, row: dict[str, Any]) -> None:
-            w = s.waiting[x]
-            w[i] = survived(row, self.min_progress)
-            s.rows.setdefault(x, []).append(row)
-            if row["status"] == "error":
-                s.notes.append(f"{s.name} at {x:g}: run {row['run_id']} raised "
-                               f"({row['error'].splitlines()[0]}); counted as a fall")
-            if len(w) == n:
-                outs = [w[k] for k in range(n)]
-                if n == 1 and s.n_seeds > 1:
-                    outs = outs * s.n_seeds  # the seed does not matter here
-                del s.waiting[x]
-                s.bisection.tell(x, outs)
-                feed()
-
-        feed()
-
-
-# -- worker tasks with arrays ---------------------------------------------------------------
-def _si_q(q: np.ndarray, p) -> np.ndarray:
-    u = p.units
-    cm, deg = u.factor("length_cm"), u.factor("angle_deg")
-    return np.asarray(q, float)[:, :5] * np.array([cm, cm, deg, deg, cm])
-
-
-def figure_run(point: dict[str, Any], kind: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    """A run at the full control rate with its row and the arrays a figure needs
-    ("fig3": t, q, q_des; "fig4": the steady window and per-stride energy; "animation":
-    the result and summary files' content)."""
-    from .._compiling import compile_seconds
-    from ..scenarios import run_scenario
-    from .runner import peak_rss_mb, scenario_kwargs, summary_row, worker_name
-
-    c0, t0 = compile_seconds(), time.perf_counter()
-    run = run_scenario(point["scenario"], **scenario_kwargs(point))
-    row = {"run_id": run_id(point), **point, **summary_row(run.summary)}
-    row.update(wall_s=time.perf_counter() - t0 - (compile_seconds() - c0), worker=worker_name(),
-               peak_rss_mb=peak_rss_mb(), duration_s=point["duration_s"])
-    res, p = run.result, run.result.params
-    u = p.units
-    payload: dict[str, Any] = {}
-    if kind in ("fig3", "fig4"):
-        dec = run.decisions()
-        t = res.t * u.time_s
-        q, qdes = _si_q(res.q, p), _si_q(dec["q_des"], p)
-        if kind == "fig4":
-            sel = t >= max(0.0, t[-1] - FIG4_WINDOW_S)
-            t, q, qdes = t[sel], q[sel], qdes[sel]
-        payload.update(t=t, q=q, q_des=qdes, end_s=res.end_time * u.time_s,
-                       failure=res.failure_reason or "")
-    if kind == "fig4":
-        st = res.strides()
-        half = st["t_start"] >= 0.5 * res.end_time  # the strides of the second half
-        st = {k: np.asarray(v)[half] for k, v in st.items()}
-        gait = run.gait
-        payload.update(
-            stride_t_start=st["t_start"] * u.time_s,
-            stride_energy_J=st["positive_work"] * u.energy_J,
-            stride_cot=np.asarray(st["cot"], float),
-            gait_energy_J=float(gait.work_positive_J), gait_cot=float(gait.cot),
-            stride_speed_cm_s=st["speed"] * u.factor("speed_cm"),
-            speed_cm_s=float(run.summary["steady_speed_cm_s"]),
-            speed_std_cm_s=float(run.summary["speed_std_cm_s"]),
-            desired_speed_cm_s=float(run.summary["desired_speed_cm_s"]))
-    if kind == "animation":
-        import os
-        import tempfile
-
-        fd, tmp = tempfile.mkstemp(suffix=".npz")
-        os.close(fd)
-        try:
-            res.save(tmp)
-            payload["result_npz"] = Path(tmp).read_bytes()
-        finally:
-            os.unlink(tmp)
-        payload["summary"] = jsonable(run.summary)
-    return row, payload
-
-
 # -- the study ------------------------------------------------------------------------------
 def _base(sc: int, mu: float, s: Settings, **kw) -> dict[str, Any]:
     return {"scenario": sc, "friction_mu": mu, "duration_s": s.duration_s, **kw}
-
-
-def _fmt(v: float | None, nd: int = 2) -> str:
-    return "-" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
 
 
 class Reproduction:
@@ -491,7 +285,7 @@ class Reproduction:
     def _fell_text(self, row: dict[str, Any]) -> str:
         if row["status"] == "error":
             return f"error: {row['error'].splitlines()[0]}"
-        return f"falls at {row['end_time_s']:.2f} s ({_short_failure(row)})"
+        return f"falls at {row['end_time_s']:.2f} s ({short_failure(row)})"
 
     def table1(self) -> dict[str, Any]:
         s = self.s
@@ -522,13 +316,13 @@ class Reproduction:
                 if ok:
                     cells["speed_reached"][k] = {
                         "value": st["steady_speed_cm_s"],
-                        "text": f"{_fmt(st['steady_speed_cm_s'])} +- "
-                                f"{_fmt(st['speed_std_cm_s'])} cm/s (desired "
-                                f"{_fmt(st['desired_speed_cm_s'], 1)})"}
+                        "text": f"{fmt(st['steady_speed_cm_s'])} +- "
+                                f"{fmt(st['speed_std_cm_s'])} cm/s (desired "
+                                f"{fmt(st['desired_speed_cm_s'], 1)})"}
                     e, g = st["steady_energy_per_stride_J"], st["gait_energy_per_stride_J"]
                     rel = (f", {100 * (e / g - 1):+.0f} %" if e is not None and g else "")
                     cells["energy_per_stride_J"][k] = {
-                        "value": e, "text": f"{_fmt(e, 3)} J vs {_fmt(g, 3)} J optimal{rel}"}
+                        "value": e, "text": f"{fmt(e, 3)} J vs {fmt(g, 3)} J optimal{rel}"}
                 else:
                     cells["speed_reached"][k] = {"value": None, "text": "- (falls)"}
                     cells["energy_per_stride_J"][k] = {"value": None, "text": "- (falls)"}
@@ -554,8 +348,8 @@ class Reproduction:
                 return {"value": False, "text": "no: no speed input (and it falls)"}
             # (its desired speed is the tracked gait's own)
             return {"value": False, "text": f"no: no speed input (hops at "
-                    f"{_fmt(st['steady_speed_cm_s'])} cm/s, its gait's "
-                    f"{_fmt(st['desired_speed_cm_s'], 1)})"}
+                    f"{fmt(st['steady_speed_cm_s'])} cm/s, its gait's "
+                    f"{fmt(st['desired_speed_cm_s'], 1)})"}
         parts, good = [], True
         for v in self.s.track_speeds:
             r = self.track[(sc, mu)][v]
@@ -581,7 +375,7 @@ class Reproduction:
                 rows = srch.rows.get(x, []) if x is not None else []
                 pct = [v for v in (rw.get("landings_outside_cone_pct") for rw in rows)
                        if v is not None and math.isfinite(v)]
-                falls = Counter(_short_failure(rw) for rw in rows if rw["status"] != "ok")
+                falls = Counter(short_failure(rw) for rw in rows if rw["status"] != "ok")
                 return {"runs": len(rows),
                         "survived": sum(survived(rw, self.s.min_progress) for rw in rows),
                         "landings_outside_cone_pct": float(np.mean(pct)) if pct else None,
@@ -671,96 +465,6 @@ class Reproduction:
             "fig5": f"scenario 5 at slopes {list(s.fig5_slopes)} deg x desired speeds "
                     f"{list(s.fig5_speeds)} cm/s, mu {list(s.fig5_mus)}",
         }
-
-
-def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
-    from ..io import atomic_write
-
-    def w(tmp: str) -> None:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-
-    atomic_write(path, w)
-
-
-def write_figures(out: Path, payloads: dict[str, Any]) -> None:
-    if all(f"fig3:{sc}" in payloads for sc in (1, 2, 3)):
-        a: dict[str, Any] = {}
-        for sc in (1, 2, 3):
-            p = payloads[f"fig3:{sc}"]
-            a.update({f"s{sc}_t": p["t"], f"s{sc}_q": p["q"], f"s{sc}_q_des": p["q_des"],
-                      f"s{sc}_end_s": np.float64(p["end_s"]),
-                      f"s{sc}_failure": np.str_(p["failure"])})
-        _save_npz(out / "fig3.npz", a)
-    if "fig4" in payloads:
-        p = payloads["fig4"]
-        _save_npz(out / "fig4.npz", {k: (np.str_(v) if isinstance(v, str) else np.asarray(v))
-                                      for k, v in p.items()})
-    if "animation" in payloads:
-        from ..io import atomic_write
-
-        p = payloads["animation"]
-        d = out / "animation"
-        atomic_write(d / "result.npz", lambda tmp: Path(tmp).write_bytes(p["result_npz"]))
-        write_json(d / "summary.json", p["summary"])
-
-
-def format_table(t1: dict[str, Any]) -> str:
-    """Table I as Markdown (measured beside the paper's)."""
-    scs = [str(s) for s in t1["scenarios"]]
-    lines = ["| row | mu | " + " | ".join(f"scenario {s}" for s in scs) + " |",
-             "|---|---|" + "---|" * len(scs)]
-    for r in t1["rows"]:
-        lines.append(f"| {r['label']} | {r['mu']:g} | "
-                     + " | ".join(r["cells"][s]["text"] for s in scs) + " |")
-    lines.append("| paper (no slip) | - | " + " | ".join("" for _ in scs) + " |")
-    for key in PAPER:
-        lines.append(f"| {LABELS[key]} | paper | "
-                     + " | ".join(PAPER[key].get(s, "-") for s in scs) + " |")
-    return "\n".join(lines)
-
-
-def grid_table(grid: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
-    """Table I's rough rows as (header, rows): per scenario, controller and join, the
-    largest sigma survived at each friction and the share of landings outside the friction
-    cone there (and where the bracket failed). The terminal's table and the report's."""
-    mus = sorted({c["friction_mu"] for c in grid})
-    head = ["scenario", "controller", "join"] + [
-        "pinned foot" if not math.isfinite(m) else f"mu = {m:g}" for m in mus]
-    by = {(c["scenario"], c["controller"], c["join"], c["friction_mu"]): c for c in grid}
-    rows = [[str(sc), ctl, join] + [grid_cell_text(by[(sc, ctl, join, m)])
-                                    if (sc, ctl, join, m) in by else "-" for m in mus]
-            for sc, ctl, join in dict.fromkeys((c["scenario"], c["controller"], c["join"])
-                                               for c in grid)]
-    return head, rows
-
-
-def format_rough_grid(grid: list[dict[str, Any]]) -> str:
-    """`grid_table` as Markdown."""
-    head, rows = grid_table(grid)
-    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-                     + ["| " + " | ".join(r) + " |" for r in rows])
-
-
-def grid_cell_text(c: dict[str, Any]) -> str:
-    """One cell of the rough grid in words (the terminal's table and the report's)."""
-    if c["censored"] == "safe end fails":
-        return "none: falls on smooth ground"
-    if c["censored"] == "unsafe end survives":
-        text = f">= {c['sigma_cm']:g} cm (the whole range)"
-    else:
-        text = f"{c['sigma_cm']:.2f} cm"
-    pct = c["at"]["landings_outside_cone_pct"]
-    if pct is not None and c["sigma_cm"]:
-        text += f" ({pct:.0f} % of landings outside the cone)"
-    f = c["at_failing"]
-    if c["failing_sigma_cm"] is not None and f["runs"]:
-        falls = ", ".join(f"{k} {v}" for k, v in sorted(f["falls"].items()))
-        out = ("" if f["landings_outside_cone_pct"] is None
-               else f"{f['landings_outside_cone_pct']:.0f} % outside, ")
-        text += (f"; at {c['failing_sigma_cm']:.2f} cm {out}{f['survived']}/{f['runs']} "
-                 f"survive" + (f" ({falls})" if falls else ""))
-    return text
 
 
 def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = None,

@@ -197,8 +197,8 @@ def progress(row: dict[str, Any]) -> float:
 
 
 def survives(row: dict[str, Any]) -> bool:
-    """`reproduce.survived` with MIN_PROGRESS: no fall and at least half the desired speed."""
-    from .reproduce import survived
+    """`searches.survived` with MIN_PROGRESS: no fall and at least half the desired speed."""
+    from .searches import survived
 
     return survived(row, MIN_PROGRESS)
 

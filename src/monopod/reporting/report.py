@@ -339,7 +339,7 @@ def _robustness(study: Study) -> str:
 
 
 def _rough_grid(study: Study) -> str:
-    from ..experiments.reproduce import grid_table
+    from ..experiments.tables import grid_table
 
     head, rows = grid_table(study.rough_grid)
     seeds = study.rough_grid[0].get("seeds") or []
