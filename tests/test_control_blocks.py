@@ -222,9 +222,9 @@ def test_deviation_extrapolation_is_the_identity_on_the_gait():
 def test_modifier_restarts_at_each_transition_and_continues_into_the_next_phase():
     tf, ts = GAIT.durations["flight"], GAIT.durations["stance"]
     mod, _ = md.modifier_params(GAIT, restart=True, soft=True, raibert=False, arc=False,
-                                tau_start=0.1)
+                                t_start=0.1)
     ms = md.modifier_state()
-    assert md.clock(mod, ms, 0.0, 0)[0] == pytest.approx(0.1)  # starts at tau_start
+    assert md.clock(mod, ms, 0.0, 0)[0] == pytest.approx(0.1)  # starts at t_start
     assert md.clock(mod, ms, 0.3, 0)[0] == pytest.approx(0.4)
     # a flight longer than nominal runs on into the stance samples (tau > T_f)
     tau, s, new = md.clock(mod, ms, tf + 0.2, 0)
@@ -239,7 +239,7 @@ def test_modifier_restarts_at_each_transition_and_continues_into_the_next_phase(
     assert new and tau == 0.0
     # without the modifier (scenarios 2, 3) the clock runs on regardless of the phase
     mod2, _ = md.modifier_params(GAIT, restart=False, soft=False, raibert=False, arc=False,
-                                 tau_start=0.1)
+                                 t_start=0.1)
     ms2 = md.modifier_state()
     for t, ph in ((0.0, 0), (0.5, 1), (1.7, 0)):
         assert md.clock(mod2, ms2, t, ph)[0] == pytest.approx(0.1 + t)

@@ -85,7 +85,7 @@ _jitcache.guard(__file__)
 MOD = Layout("modifier", [
     ("t_flight", 1), ("t_stance", 1), ("restart", 1), ("soft", 1),
     ("tau1_flight", 5), ("tau2_flight", 5), ("tau1_stance", 5), ("tau2_stance", 5),
-    ("raibert", 1), ("mu", 1), ("psi", 1), ("pitch_measured", 1), ("tau_start", 1),
+    ("raibert", 1), ("raibert_mu", 1), ("psi", 1), ("pitch_measured", 1), ("t_start", 1),
     ("continuity", 1), ("mem_cmd0", 2), ("gamma0", 1),
     ("exact", 1), ("deviation", 1), ("hold", 1),
 ])
@@ -93,8 +93,8 @@ MS = Layout("modifier_state", [
     ("phase", 1), ("t0", 1), ("tau0", 1), ("q0", 5), ("qd0", 5), ("transitions", 1),
     ("cmd0", 2), ("cmd_prev", 2),
 ])
-(M_TF, M_TS, M_RESTART, M_SOFT, M_T1F, M_T2F, M_T1S, M_T2S, M_RAIBERT, M_MU, M_PSI,
- M_PITCH_MEAS, M_TAU_START, M_CONT, M_MEMCMD0, M_GAMMA0, M_EXACT, M_DEVIATION,
+(M_TF, M_TS, M_RESTART, M_SOFT, M_T1F, M_T2F, M_T1S, M_T2S, M_RAIBERT, M_RAIBERT_MU, M_PSI,
+ M_PITCH_MEAS, M_T_START, M_CONT, M_MEMCMD0, M_GAMMA0, M_EXACT, M_DEVIATION,
  M_HOLD) = (MOD.fields[f][0] for f in MOD.fields)
 (MS_PHASE, MS_T0, MS_TAU0, MS_Q0, MS_QD0, MS_NTR, MS_CMD0,
  MS_CMDPREV) = (MS.fields[f][0] for f in MS.fields)
@@ -121,9 +121,9 @@ def modifier_clock(mod, ms, t, phase):
         first = ms[MS_PHASE] == NO_PHASE
         ms[MS_PHASE] = phase
         if first:
-            # started mid-phase (e.g. at a flight apex): the clock starts at tau_start, as
+            # started mid-phase (e.g. at a flight apex): the clock starts at t_start, as
             # if the phase had begun on time, s0 ago (the memory is anchored accordingly)
-            tau = mod[M_TAU_START]
+            tau = mod[M_T_START]
             s0 = tau if phase == 0 else tau - mod[M_TF]
             if s0 < 0.0:
                 s0 = 0.0
@@ -141,7 +141,7 @@ def modifier_clock(mod, ms, t, phase):
     s = t - ms[MS_T0]
     if mod[M_RESTART] > 0.0:
         return ms[MS_TAU0] + s, s, new
-    return mod[M_TAU_START] + t, s, new
+    return mod[M_T_START] + t, s, new
 
 
 @njit(cache=True)
@@ -218,7 +218,7 @@ def raibert_attack(mod, vx, u, phi, phid, q_opt, qd_opt, qdd_opt):
         p, pd, pdd = phi, phid, 0.0
     else:
         p, pd, pdd = q_opt[2], qd_opt[2], qdd_opt[2]
-    q_opt[3] = mod[M_MU] * (vx - mod[M_PSI] * u) - p + mod[M_GAMMA0]
+    q_opt[3] = mod[M_RAIBERT_MU] * (vx - mod[M_PSI] * u) - p + mod[M_GAMMA0]
     qd_opt[3] = -pd
     qdd_opt[3] = -pdd
 
@@ -240,8 +240,8 @@ def arc_dip(tau1: float, tau2: float) -> float:
 
 def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool,
                     tau_fraction: float = 1.0 / 3.0, arc_kappa: float = 2.0,
-                    mu: float = 0.0, psi: float = 0.0, raibert_pitch: str = "measured",
-                    tau_start: float = 0.0, continuity: bool | None = None,
+                    raibert_mu: float = 0.0, psi: float = 0.0, raibert_pitch: str = "measured",
+                    t_start: float = 0.0, continuity: bool | None = None,
                     gamma0: float = 0.0, derivatives: str = "weighted",
                     extrapolate: str = "deviation", continuation: str = "next-phase",
                     ) -> tuple[np.ndarray, dict]:
@@ -250,8 +250,8 @@ def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool
     tau_fraction: tau1 = tau2 = tau_fraction * T_phase on every coordinate (1/3 leaves
     a(T) = exp(-9) = 1.2e-4: eq. 12 to that tolerance); arc: the flight leg length gets
     tau1 = arc_tau1(tau2, l_lo, arc_kappa) < tau2, the foot leaving the ground with
-    arc_kappa g (l_lo the gait's lift-off leg length). mu [time / l0]: the coefficient
-    of eq. 16; psi: the regulator's weight (0 disables it). tau_start: the stride time of
+    arc_kappa g (l_lo the gait's lift-off leg length). raibert_mu [time / l0]: the coefficient
+    of eq. 16; psi: the regulator's weight (0 disables it). t_start: the stride time of
     the first tick (e.g. the gait's apex time when a run starts at the apex); the memory of
     that first phase is the gait's state and command at the phase start. continuity: the
     command continuity at lift-off (default: with the soft transitions)."""
@@ -274,15 +274,15 @@ def modifier_params(gait, *, restart: bool, soft: bool, raibert: bool, arc: bool
         t1f[4] = arc_tau1(t2f[4], l_lo, arc_kappa)
     t2s = np.full(5, tau_fraction * ts)
     # the command memory of a run started mid-phase: the gait's at that phase's start
-    t_mem = 0.0 if (tau_start % gait.period) < tf else tf
+    t_mem = 0.0 if (t_start % gait.period) < tf else tf
     q_mem, qd_mem = gait.state(t_mem)
     u_mem, ud_mem = gait_motor_command(gait, t_mem)
     cmd_mem = Monopod(gait.robot_params).sea_torque(q_mem, qd_mem, u_mem, ud_mem)
     prm = MOD.pack({
         "t_flight": tf, "t_stance": ts, "restart": float(restart), "soft": float(soft),
         "tau1_flight": t1f, "tau2_flight": t2f, "tau1_stance": t2s, "tau2_stance": t2s,
-        "raibert": float(raibert), "mu": mu, "psi": psi,
-        "pitch_measured": float(raibert_pitch == "measured"), "tau_start": tau_start,
+        "raibert": float(raibert), "raibert_mu": raibert_mu, "psi": psi,
+        "pitch_measured": float(raibert_pitch == "measured"), "t_start": t_start,
         "continuity": float(soft if continuity is None else continuity),
         "mem_cmd0": cmd_mem, "gamma0": gamma0,
         "exact": float(derivatives == "exact"), "deviation": float(extrapolate == "deviation"),

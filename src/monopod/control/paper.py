@@ -224,7 +224,7 @@ class PaperConfig:
     soft transitions with restart and continuation; raibert: eq. 16 in flight; arc: the
     arc-shaped foot path; regulator: the SOC (its psi, desired speed and scalings below).
     Gains: `feedback.feedback_gains` with stance_settle, flight_settle, zeta. mu: the
-    attack-angle coefficient of eq. 16 [time / l0] (None: `raibert_mu`).
+    attack-angle coefficient of eq. 16 [time / l0] (None: `default_raibert_mu`).
 
     stance_weights: None (eq. 8: the least-squares fit of the free rows' generalized
     forces, the paper's) or (w_phi, w_alpha, w_l) > 0: the fit of the stance accelerations
@@ -261,7 +261,7 @@ class PaperConfig:
     extrapolate: str = "deviation"
     continuation: str = "hold"
     arc_kappa: float = 1.0
-    mu: float | None = None
+    raibert_mu: float | None = None
     raibert_offset: bool = True
     psi: float = 1.0
     raibert_pitch: str = "measured"
@@ -293,7 +293,7 @@ def gait_touchdown(gait) -> tuple[float, float]:
     return float(fl.q[-1, 2] + fl.q[-1, 3]), v
 
 
-def raibert_mu(gait, rho: float = 0.0) -> float:
+def default_raibert_mu(gait, rho: float = 0.0) -> float:
     """Attack-angle coefficient of eq. 16 by Raibert's stride-to-stride speed model: the
     leg's neutral angle grows with speed as gamma_n = x' T_s / (2 l_td) (the foot half a
     stance sweep ahead), and a touch-down angle off neutral by d gamma changes the speed over
@@ -323,11 +323,11 @@ def regulator_scales(v_des: float) -> dict[str, float]:
     return {"e_scale": e, "ce_scale": e, "du_scale": e / (4.0 * PLANT_GAIN)}
 
 
-def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: float | None = None,
+def paper_controller(gait, config: PaperConfig | None = None, *, t_start: float | None = None,
                      name: str = "paper") -> CompiledController:
     """The paper's controller tracking `gait`, configured by `config` (see `PaperConfig`).
 
-    tau_start: the stride time of the first tick (default: the gait's apex time, for a run
+    t_start: the stride time of the first tick (default: the gait's apex time, for a run
     started at the gait's apex state). The gait's robot parameters are the controller's
     model (`model` in info: the same physics hash as the gait)."""
     cfg = config or PaperConfig()
@@ -345,17 +345,18 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
         raise ParameterError("fb_stance", True, "passes through the inverse dynamics: "
                              "needs ff_stance")
     prm_robot: RobotParams = gait.robot_params
-    t0 = float(gait.info["t_apex"]) if tau_start is None else float(tau_start)
+    t0 = float(gait.info["t_apex"]) if t_start is None else float(t_start)
     gains = feedback_gains(gait, stance_settle=cfg.stance_settle,
                            flight_settle=cfg.flight_settle, zeta=cfg.zeta)
-    mu = raibert_mu(gait) if cfg.mu is None else check_range("mu", cfg.mu, 0.0, 20.0)
+    mu = (default_raibert_mu(gait) if cfg.raibert_mu is None
+          else check_range("raibert_mu", cfg.raibert_mu, 0.0, 20.0))
     psi = cfg.psi if cfg.regulator else 0.0
     gamma_td, v_gait = gait_touchdown(gait)
     gamma0 = gamma_td - mu * v_gait if cfg.raibert_offset else 0.0
     mod, mod_design = modifier_params(
         gait, restart=cfg.modifier, soft=cfg.modifier, raibert=cfg.raibert,
         arc=cfg.arc and cfg.modifier, tau_fraction=cfg.tau_fraction, arc_kappa=cfg.arc_kappa,
-        mu=mu, psi=psi, raibert_pitch=cfg.raibert_pitch, tau_start=t0, gamma0=gamma0,
+        raibert_mu=mu, psi=psi, raibert_pitch=cfg.raibert_pitch, t_start=t0, gamma0=gamma0,
         derivatives=cfg.derivatives, extrapolate=cfg.extrapolate,
         continuation=cfg.continuation)
     v_des = gait.speed if cfg.v_des is None else float(cfg.v_des)
@@ -380,7 +381,7 @@ def paper_controller(gait, config: PaperConfig | None = None, *, tau_start: floa
     state = ST.pack({"ms": modifier_state(), "rs": regulator_state(u0)})
     info = {
         "config": asdict(cfg), "gait_speed": gait.speed, "gait_period": gait.period,
-        "gait_physics_hash": gait.physics_hash, "tau_start": t0, "mu": mu, "psi": psi,
+        "gait_physics_hash": gait.physics_hash, "t_start": t0, "raibert_mu": mu, "psi": psi,
         "gamma0": gamma0, "v_des": v_des, "u0": u0,
         "regulator_scales": {"e_scale": e_sc, "ce_scale": ce_sc, "du_scale": du_sc,
                              "delay": cfg.delay},

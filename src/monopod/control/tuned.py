@@ -464,12 +464,13 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                              f"add torques: need a force-level actuation {list(FORCE_MODES)}")
     mu = None
     if levers.raibert_scale != 1.0:
-        mu = _paper.raibert_mu(gait) * levers.raibert_scale if config.mu is None else (
-            config.mu * levers.raibert_scale)
+        base = (_paper.default_raibert_mu(gait) if config.raibert_mu is None
+                else config.raibert_mu)
+        mu = base * levers.raibert_scale
     cfg = config.replace(stance_settle=levers.stance_settle,
                          flight_settle=levers.flight_settle,
                          tau_fraction=levers.tau_fraction,
-                         **({} if mu is None else {"mu": mu}))
+                         **({} if mu is None else {"raibert_mu": mu}))
     inner = paper_controller(gait, cfg, name=name)
     p: RobotParams = gait.robot_params
     u = p.units

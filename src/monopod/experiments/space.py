@@ -11,7 +11,7 @@ Besides the fixed names, two families are open:
 
 * ``cfg.FIELD``: a field of the paper's controller configuration (`control.paper.
   PaperConfig`, normalized units; e.g. ``cfg.stance_settle`` for the stance gains'
-  settling, ``cfg.mu`` for the attack-angle coefficient); scenarios 2-5;
+  settling, ``cfg.raibert_mu`` for the attack-angle coefficient); scenarios 2-5;
 * ``robot.FIELD``: a field of the *simulated* robot's `RobotParams` (normalized, as
   ``monopod simulate --set``; the controller keeps the gait's robot as its model).
 """

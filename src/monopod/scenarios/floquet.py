@@ -51,7 +51,7 @@ def scenario_floquet(n: int, *, speed_cm_s: float | None = None, gait_family: st
     t_apex = float(gait.info["t_apex"])
 
     def factory():
-        return paper_controller(gait, cfg, tau_start=t_apex, name=f"scenario {n} (Floquet)")
+        return paper_controller(gait, cfg, t_start=t_apex, name=f"scenario {n} (Floquet)")
 
     # the closed loop's own orbit: hop for settle_s, take the last apex state
     from ..simulator import simulate

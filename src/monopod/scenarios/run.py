@@ -152,7 +152,8 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     })
     add_steady_energy(s, res, gait)
     if not sc.open_loop:
-        s["controller"] = {k: ctl.info[k] for k in ("mu", "psi", "gamma0", "v_des", "tau_start")}
+        s["controller"] = {k: ctl.info[k] for k in (
+            "raibert_mu", "psi", "gamma0", "v_des", "t_start")}
         s["controller"]["actuation"] = ctl.info["config"]["actuation"]
         s["controller"]["gain_design"] = ctl.info["gain_design"]
         if "tuned" in ctl.info:
