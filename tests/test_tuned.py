@@ -324,3 +324,73 @@ def test_the_terrain_helpers_of_the_perceptive_levers():
     xf = predicted_touchdown(x0, y0, vx, vy, g, leg, np.zeros(1), np.zeros(1), 0.0)
     t = vy + math.sqrt(vy * vy + 2.0 * (y0 - leg * math.cos(g)))
     assert xf == pytest.approx(x0 + vx * t + leg * math.sin(g), rel=1e-12)
+
+
+def test_the_kalman_observer_averages_a_still_coordinate_exactly():
+    """No acceleration noise, a coordinate at rest: the filter's variance is the one of the
+    weighted mean of the prior and n measurements, 1 / (1 / P0 + n / R), and its estimate
+    that mean."""
+    from monopod.control.tuned import P_KALIMP, P_KALQ, P_KALR, TP, _kalman_correct
+
+    prm = TP.zeros()
+    prm[P_KALQ], prm[P_KALIMP] = 0.0, 0.0
+    r = 0.01**2
+    prm[P_KALR:P_KALR + 5] = r
+    cov = np.zeros(15)
+    p0 = 0.04
+    cov[0::3] = p0
+    rng = np.random.default_rng(0)
+    truth = np.array([0.1, 1.2, 0.05, -0.2, 0.9])
+    qf, qdf = truth + 0.2, np.zeros(5)  # a prior 0.2 off
+    meas = truth + 0.01 * rng.standard_normal((400, 5))
+    for m in meas:
+        _kalman_correct(m, qf, qdf, cov, prm, 1e-3, False)
+    n = len(meas)
+    np.testing.assert_allclose(cov[0::3], 1.0 / (1.0 / p0 + n / r), rtol=1e-9)
+    mean = ((truth + 0.2) / p0 + meas.sum(0) / r) / (1.0 / p0 + n / r)
+    np.testing.assert_allclose(qf, mean, rtol=1e-9)
+    assert np.all(qdf == 0.0)  # no rate uncertainty, no rate correction
+
+
+def test_an_impact_opens_the_kalman_rate_gain():
+    from monopod.control.tuned import P_KALIMP, P_KALQ, P_KALR, TP, _kalman_correct
+
+    prm = TP.zeros()
+    prm[P_KALQ], prm[P_KALIMP] = 1e-4, 0.5
+    prm[P_KALR:P_KALR + 5] = 1e-4
+    gains = []
+    for impact in (False, True):  # the rate's uncertainty shows in the next tick's gain
+        cov = np.tile([1e-6, 0.0, 1e-6], 5)
+        qf, qdf = np.zeros(5), np.zeros(5)
+        _kalman_correct(np.zeros(5), qf, qdf, cov, prm, 1e-2, impact)
+        _kalman_correct(np.full(5, 1e-3), qf, qdf, cov, prm, 1e-2, False)
+        gains.append(qdf[0] / 1e-3)
+    assert gains[1] > 100 * gains[0] > 0.0
+
+
+def test_the_kalman_observer_hops_through_sensor_noise_where_fixed_gains_fall():
+    """Issue 17's sensor noise (0.1 cm on x, y, l; 0.5 deg on phi, alpha; the law reads the
+    observer's rates), flat ground, training noise seed 0."""
+    from monopod.control.robust import Knobs
+
+    u = RobotParams.reference().units
+    sp, sa = 0.1 / u.factor("length_cm"), 0.5 / u.factor("angle_deg")
+    knobs = Knobs(noise_std=(sp, sp, sa, sa, sp, 0, 0, 0, 0, 0), noise_seed=0)
+    ends = {}
+    for kalman in (False, True):
+        lev = TunedConfig(estimator=True, est_kalman=kalman, est_accel_g=0.03,
+                          est_impact_cm_s=0.0)
+        run = run_scenario(5, duration_s=20.0, controller="tuned", tuned=lev, knobs=knobs)
+        ends[kalman] = run.result.end_time * u.time_s if run.result.failed else 20.0
+    assert ends[False] < 2.0 and ends[True] == 20.0, ends
+
+
+def test_the_kalman_levers_are_validated():
+    with pytest.raises(ParameterError, match="est_accel_g"):
+        TunedConfig(est_accel_g=-1.0)
+    with pytest.raises(ParameterError, match="est_sensor_cm"):
+        TunedConfig(est_sensor_cm=0.0)
+    with pytest.raises(ParameterError, match="est_kalman.*true or false"):
+        TunedConfig(est_kalman=1)
+    assert "est_kalman" in TunedConfig(estimator=True, est_kalman=True).levers_on()
+    assert TunedConfig(est_kalman=True).levers_on() == []  # the observer off: inert

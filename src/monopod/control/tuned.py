@@ -14,6 +14,11 @@ controller interface, and every departure from the paper is one named, switchabl
   the contact phase seen, the plastic impact map at a touch-down, also at one the foot
   switch misses, where the falling foot reaches the last foothold's height) and the measured
   positions correct it (``est_alpha``, ``est_beta``: the position and rate gains per tick);
+  ``est_kalman``: the gains instead from a Kalman filter per coordinate (the position and
+  rate of a double integrator under white acceleration noise ``est_accel_g``, measured with
+  the sensor noise ``est_sensor_cm`` / ``est_sensor_deg``), whose rate uncertainty grows by
+  ``est_impact_cm_s`` at each impact the observer applies: the gains are small while the
+  model predicts well and large for the ticks after a touch-down, where it does not;
 * ``thrust_n_per_cm``: Raibert's thrust control, per stride: the apex height of the centre
   of mass above the last foothold (both from the robot's own kinematics) against the tracked
   gait's, and in the next stance's push-off (the leg extending) the leg force raised by the
@@ -86,11 +91,12 @@ TP = Layout("tuned_params", [
     ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1), ("hold", 1), ("lift", 1),
     ("fh_margin", 1), ("fh_tan", 1), ("fh_reach", 1), ("n_ter", 1), ("ter_tan", 1),
     ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
-    ("fh_rise", 1),
+    ("fh_rise", 1), ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
- P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE) = (
+ P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_KAL, P_KALQ, P_KALR,
+ P_KALIMP) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -98,11 +104,11 @@ TS = Layout("tuned_state", [
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
-    ("fh_side", 1), ("hold_end", 1), ("t_first", 1),
+    ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("cov", 15),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO, S_FHT, S_HEND, S_T0) = (
+ S_XLO, S_FHT, S_HEND, S_T0, S_COV) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -191,6 +197,28 @@ def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, t
 
 
 @njit(cache=True)
+def _kalman_correct(q, qf, qdf, cov, prm, dt, impact):
+    """The measured positions q correct the model's prediction (qf, qdf) with Kalman gains:
+    per coordinate a position-rate pair whose covariance (cov: pp, pv, vv) grows by white
+    acceleration noise over the tick (and, at an impact, by the rate uncertainty of its
+    timing within the tick) and shrinks with each measurement."""
+    qa = prm[P_KALQ]
+    for i in range(5):
+        pp, pv, vv = cov[3 * i], cov[3 * i + 1], cov[3 * i + 2]
+        pp += dt * (2.0 * pv + dt * vv) + 0.25 * qa * dt**4
+        pv += dt * vv + 0.5 * qa * dt**3
+        vv += qa * dt * dt + (prm[P_KALIMP] if impact else 0.0)
+        s = pp + prm[P_KALR + i]
+        k0, k1 = pp / s, pv / s
+        r = q[i] - qf[i]
+        qf[i] += k0 * r
+        qdf[i] += k1 * r
+        cov[3 * i] = (1.0 - k0) * pp
+        cov[3 * i + 1] = (1.0 - k0) * pv
+        cov[3 * i + 2] = vv - k1 * pv
+
+
+@njit(cache=True)
 def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     """One tick of the tuned controller: observer, stride memory, the paper's law, levers."""
     nip = int(prm[P_NIN])
@@ -216,8 +244,10 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         for i in range(5):
             qf[i] = qf[i] + dt * qdf[i] + 0.5 * dt * dt * acc[i]
             qdf[i] = qdf[i] + dt * acc[i]
+        impact = False
         if phase == 1 and stance_prev == 0:
             contact_projection(qf, qdf, p, qdf, st[S_IMP:S_IMP + 2])
+            impact = True
         elif phase == 0 and st[S_HIT] == 0.0 and st[S_AFTER] > 0.0:
             # a touch-down the foot switch cannot see (the foot lands and bounces off within
             # one tick): predicted where the falling foot reaches the last foothold's height
@@ -226,10 +256,14 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             if xy[1] <= st[S_YGND]:
                 contact_projection(qf, qdf, p, qdf, st[S_IMP:S_IMP + 2])
                 st[S_HIT] = 1.0
-        for i in range(5):
-            r = q[i] - qf[i]
-            qf[i] = qf[i] + a * r
-            qdf[i] = qdf[i] + (b / dt) * r
+                impact = True
+        if prm[P_KAL] > 0.0:
+            _kalman_correct(q, qf, qdf, st[S_COV:S_COV + 15], prm, dt, impact)
+        else:
+            for i in range(5):
+                r = q[i] - qf[i]
+                qf[i] = qf[i] + a * r
+                qdf[i] = qdf[i] + (b / dt) * r
     else:  # the observer starts at the first tick's state (the known start: the gait apex)
         for i in range(5):
             qf[i] = q[i]
@@ -368,6 +402,11 @@ class TunedConfig:
     estimator: bool = False
     est_alpha: float = 0.5
     est_beta: float = 0.1
+    est_kalman: bool = False
+    est_accel_g: float = 0.01
+    est_sensor_cm: float = 0.1
+    est_sensor_deg: float = 0.5
+    est_impact_cm_s: float = 5.0
     thrust_n_per_cm: float = 0.0
     thrust_max_n: float = 20.0
     retract_deg_s: float = 0.0
@@ -390,6 +429,13 @@ class TunedConfig:
             raise ParameterError("estimator", self.estimator, "must be true or false")
         check_range("est_alpha", self.est_alpha, 0.0, 1.0, lo_open=True)
         check_range("est_beta", self.est_beta, 0.0, 2.0, lo_open=True)
+        if not isinstance(self.est_kalman, bool):
+            raise ParameterError("est_kalman", self.est_kalman, "must be true or false")
+        check_range("est_accel_g", self.est_accel_g, 0.0, 10.0, unit="g")
+        check_range("est_sensor_cm", self.est_sensor_cm, 0.0, 5.0, lo_open=True, unit="cm")
+        check_range("est_sensor_deg", self.est_sensor_deg, 0.0, 10.0, lo_open=True,
+                    unit="deg")
+        check_range("est_impact_cm_s", self.est_impact_cm_s, 0.0, 200.0, unit="cm/s")
         check_range("thrust_n_per_cm", self.thrust_n_per_cm, -100.0, 100.0, unit="N/cm")
         check_range("thrust_max_n", self.thrust_max_n, 0.0, 242.0, unit="N")
         check_range("retract_deg_s", self.retract_deg_s, -500.0, 500.0, unit="deg/s")
@@ -421,14 +467,17 @@ class TunedConfig:
         """The levers that depart from the paper (names of the fields off their default)."""
         base = TunedConfig()
         on = [f.name for f in fields(self) if getattr(self, f.name) != getattr(base, f.name)
-              and f.name not in ("est_alpha", "est_beta", "thrust_max_n")
+              and f.name not in ("est_alpha", "est_beta", "est_accel_g", "est_sensor_cm",
+                                 "est_sensor_deg", "est_impact_cm_s", "thrust_max_n")
+              and not (f.name == "est_kalman" and not self.estimator)
               and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)]
         return on
 
 
 LEVERS = {
     "bandwidth": ("stance_settle", "flight_settle"),
-    "estimator": ("estimator", "est_alpha", "est_beta"),
+    "estimator": ("estimator", "est_alpha", "est_beta", "est_kalman", "est_accel_g",
+                  "est_sensor_cm", "est_sensor_deg", "est_impact_cm_s"),
     "thrust": ("thrust_n_per_cm", "thrust_max_n"),
     "retraction": ("retract_deg_s", "retract_late_deg_s"),
     "raibert": ("raibert_scale",),
@@ -489,6 +538,11 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_EST] = float(levers.estimator)
     head[P_ESTA] = levers.est_alpha
     head[P_ESTB] = levers.est_beta
+    head[P_KAL] = float(levers.est_kalman)
+    head[P_KALQ] = levers.est_accel_g**2  # g is the unit of acceleration (of l0 rad for angles)
+    r_cm, r_rad = levers.est_sensor_cm / cm, math.radians(levers.est_sensor_deg)
+    head[P_KALR:P_KALR + 5] = np.array([r_cm, r_cm, r_rad, r_rad, r_cm]) ** 2  # x y phi alpha l
+    head[P_KALIMP] = (levers.est_impact_cm_s / u.factor("speed_cm")) ** 2
     head[P_DT] = 1.0 / (control_rate_hz * u.time_s)
     # N/cm -> (force unit)/(length unit)
     head[P_THRK] = levers.thrust_n_per_cm / f_unit * cm
