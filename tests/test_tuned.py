@@ -378,8 +378,7 @@ def test_the_kalman_observer_hops_through_sensor_noise_where_fixed_gains_fall():
     knobs = Knobs(noise_std=(sp, sp, sa, sa, sp, 0, 0, 0, 0, 0), noise_seed=0)
     ends = {}
     for kalman in (False, True):
-        lev = TunedConfig(estimator=True, est_kalman=kalman, est_accel_g=0.03,
-                          est_impact_cm_s=0.0)
+        lev = TunedConfig(estimator=True, est_kalman=kalman)  # the picked defaults
         run = run_scenario(5, duration_s=20.0, controller="tuned", tuned=lev, knobs=knobs)
         ends[kalman] = run.result.end_time * u.time_s if run.result.failed else 20.0
     assert ends[False] < 2.0 and ends[True] == 20.0, ends

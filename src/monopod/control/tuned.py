@@ -406,7 +406,7 @@ class TunedConfig:
     est_accel_g: float = 0.01
     est_sensor_cm: float = 0.1
     est_sensor_deg: float = 0.5
-    est_impact_cm_s: float = 5.0
+    est_impact_cm_s: float = 0.0
     thrust_n_per_cm: float = 0.0
     thrust_max_n: float = 20.0
     retract_deg_s: float = 0.0
