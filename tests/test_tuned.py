@@ -324,3 +324,56 @@ def test_the_terrain_helpers_of_the_perceptive_levers():
     xf = predicted_touchdown(x0, y0, vx, vy, g, leg, np.zeros(1), np.zeros(1), 0.0)
     t = vy + math.sqrt(vy * vy + 2.0 * (y0 - leg * math.cos(g)))
     assert xf == pytest.approx(x0 + vx * t + leg * math.sin(g), rel=1e-12)
+
+
+def test_the_perceptive_swing_clears_a_step_taller_than_the_blind_swing():
+    """A 5 cm step up at 7 cm, in the second flight's path: the paper's swing (its foot
+    peaks at 4.7 cm) strikes the riser and the run falls; with the swing height read from
+    the map (1 cm clearance) the leg shortens over the riser, no riser is struck, the foot
+    lands on the step's top and the run goes on. Off (0 cm) it is the paper's law bit for
+    bit on the same ground; the environment's policies, which carry no map, refuse it."""
+    ter = _Profile([7.0, 7.01], [0.0, 5.0])
+    paper = run_scenario(5, terrain=ter, duration_s=1.5)
+    assert paper.result.failed
+    assert any(nx > 0.9 for _, _, nx in _touchdowns(paper))
+    lev = TunedConfig(swing_clear_cm=1.0)
+    run = run_scenario(5, terrain=ter, duration_s=1.5, controller="tuned", tuned=lev)
+    tds = _touchdowns(run)
+    assert not run.result.failed
+    assert all(nx < 1e-6 for _, _, nx in tds)
+    assert any(x > 7.01 for t, x, _ in tds if t > 0.2)
+    # the lever acted by shortening the flight leg: its added command is not zero
+    assert np.any(np.abs(run.decisions()["lever_cmd"]) > 0)
+    off = run_scenario(5, terrain=ter, duration_s=1.5, controller="tuned",
+                       tuned=TunedConfig(swing_clear_cm=0.0))
+    assert np.array_equal(off.result.log, paper.result.log)
+    with pytest.raises(ParameterError, match="swing_clear_cm"):
+        TunedConfig(swing_clear_cm=11.0)
+    from monopod.control.scenarios import build_controller, load_scenario_gait, scenario
+
+    sc = scenario(5)
+    with pytest.raises(ParameterError, match="terrain map"):
+        build_controller(sc, load_scenario_gait(sc), duration=10.0, controller="tuned",
+                         tuned=lev, terrain=None)
+
+
+def test_the_swing_helper_shortens_only_below_a_rise_ahead():
+    from monopod.control.tuned import fall_time, swing_shortening
+
+    xs, zs = np.array([1.0, 1.001]), np.array([0.0, 0.1])
+
+    def dl(xf, yhip, xp, t_rem=1.0, restore=0.0):
+        # the leg vertical at length 1, at rest; clearance 0.02, no look-ahead, l_min 0.6
+        return swing_shortening(xf, yhip, 0.0, 0.0, 1.0, xp, t_rem, 0.02, 0.0, restore,
+                                0.6, xs, zs, 0.0)
+
+    # the foot 0.05 above the ground, a 0.1 rise ahead within the stride: shorten by 0.07
+    assert dl(0.9, 1.05, 1.2) == pytest.approx(-0.07)
+    # the rise beyond the touch-down, or the foot over it already: nothing
+    assert dl(0.5, 1.05, 0.95) == 0.0
+    assert dl(1.05, 1.15, 1.2) == 0.0
+    # never shorter than l_min, and faded out over the last `restore` of the fall
+    assert dl(0.9, 0.7, 1.2) == pytest.approx(-0.4)
+    assert dl(0.9, 1.05, 1.2, t_rem=0.4, restore=0.8) == pytest.approx(-0.035)
+    assert fall_time(1.0, 0.0, 0.5) == pytest.approx(1.0)
+    assert fall_time(1.0, 0.0, 1.5) == 0.0

@@ -140,8 +140,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--workers", type=int_type("--workers", 1, 256), default=1,
                     help="dask worker processes (default 1)")
     sp.add_argument("--perception", action="store_true",
-                    help="also search the perceptive levers (the foothold and the lift-off "
-                    "clearance: the controller reads the terrain map)")
+                    help="also search the perceptive levers (the foothold, the lift-off "
+                    "clearance and the swing height: the controller reads the terrain map)")
     sp.add_argument("--start", default=None, metavar="TUNED_FILE",
                     help="start each search at this tuned file's levers (default: the "
                     "paper's behaviour)")

@@ -31,6 +31,21 @@ controller interface, and every departure from the paper is one named, switchabl
 * ``gait_family``: the tracked gait (more clearance or a higher apex where the ground asks
   for it; None: the scenario's).
 
+The perceptive levers read the run's terrain map (`terrain.arrays()`; the environment's
+policies carry none and refuse them): ``liftoff_*`` (the foot held over its foothold after a
+lift-off, until it clears the ground just ahead), ``foothold_*`` (the touch-down moved off
+risers and steep faces), and ``swing_clear_cm``, the swing height: through the flight the
+highest ground between the foot and the gait's touch-down point (the hip's ballistic fall
+to the touch-down length above the last foothold's level, the leg at eq. 16's angle: a
+higher tread is met within that span) is read from the map (`highest_in`) and, where it
+rises above the ground under the foot and the foot the law plans (the hip's fall
+`SWING_LOOK_MS` ahead, the law's leg length reference) would pass below it plus the
+clearance, the flight's leg length reference is shortened (down to `SWING_LEG_MIN` l0,
+inside the failure rule's 0.5) so the foot clears it. Once the foot is over the highest
+ground the shortening ends and the leg extends onto the tread at the gait's touch-down
+length; it also fades out over the last `SWING_RESTORE_MS` before the gait's touch-down
+time (0: off, the paper's swing bit for bit).
+
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
 line naming the field); the ``tuned`` preset loads the packaged one
@@ -76,6 +91,9 @@ CONTROLLERS = ("paper", "tuned")
 # the perceptive lift-off: the ground scanned ahead of the foot, the longest hold, and the
 # shortest release of a hold
 LIFTOFF_AHEAD_CM, LIFTOFF_HOLD_MAX_MS, LIFTOFF_RELEASE_MS = 2.0, 100.0, 20.0
+# the perceptive swing height: how far ahead the planned foot is read (about the flight PD's
+# lag), the fade-out before the gait's touch-down time, the shortest leg it asks for [l0]
+SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -86,11 +104,12 @@ TP = Layout("tuned_params", [
     ("kp_f", 4), ("kd_f", 4), ("retract_late", 1), ("y_apex0", 1), ("hold", 1), ("lift", 1),
     ("fh_margin", 1), ("fh_tan", 1), ("fh_reach", 1), ("n_ter", 1), ("ter_tan", 1),
     ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
-    ("fh_rise", 1),
+    ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
- P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE) = (
+ P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
+ P_SWREST, P_SWLMIN) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -98,11 +117,11 @@ TS = Layout("tuned_state", [
     ("after_apex", 1), ("t_apex", 1), ("y_apex", 1), ("apex_seen", 1), ("y_foot", 1),
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
-    ("fh_side", 1), ("hold_end", 1), ("t_first", 1),
+    ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO, S_FHT, S_HEND, S_T0) = (
+ S_XLO, S_FHT, S_HEND, S_T0, S_SWDL) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -147,6 +166,42 @@ def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
             break
         xf = x + vx * (vy + math.sqrt(disc)) + leg * sg
     return xf
+
+
+@njit(cache=True)
+def fall_time(y, vy, y_low):
+    """The time the hip falling ballistically (g = 1) from height y at rate vy takes to come
+    down to y_low (0 where it is already lower, or never that low)."""
+    disc = vy * vy - 2.0 * (y_low - y)
+    if disc < 0.0:
+        return 0.0
+    return max(vy + math.sqrt(disc), 0.0)
+
+
+@njit(cache=True)
+def swing_shortening(xf, yhip, vy, th, l_des, xp, t_rem, clear, look, restore, l_min,
+                     xs, zs, tan_slope):
+    """The leg length offset (<= 0) of the perceptive swing: the foot at x xf under the hip
+    at height yhip (rate vy), the leg at absolute angle th with the law's length l_des; where
+    the ground between the foot and the touch-down xp rises above the ground under the foot
+    and the foot planned `look` ahead (the hip's ballistic fall, the leg as it is asked)
+    passes below its highest point plus `clear`, the shortening that lifts it there (the leg
+    no shorter than l_min), faded out linearly over the last `restore` of the remaining
+    fall t_rem. Once the foot is over the highest ground (past the riser) it is 0: the leg
+    extends onto the tread."""
+    a, b = (xf, xp) if xp >= xf else (xp, xf)
+    h_obs = highest_in(a, b, xs, zs, tan_slope)
+    if h_obs <= _ter.height(xf, xs, zs, tan_slope):  # nothing rises ahead of the foot
+        return 0.0
+    s = min(look, t_rem)
+    c = math.cos(th)
+    y_plan = yhip + vy * s - 0.5 * s * s - l_des * c
+    need = h_obs + clear - y_plan
+    if need <= 0.0 or c <= 0.0:
+        return 0.0
+    dl = -min(need / c, max(l_des - l_min, 0.0))
+    w = min(t_rem / restore, 1.0) if restore > 0.0 else 1.0
+    return w * dl
 
 
 @njit(cache=True)
@@ -353,6 +408,29 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] += e0
         st[S_EXTRA + 1] += e1
+    # 8. the perceptive swing height: where the ground between the foot and the touch-down
+    #    rises above the ground under it and the foot the law plans would pass below it plus
+    #    the clearance, the flight's leg length reference is shortened (through the flight
+    #    PD, as the lift-off lever's). The touch-down is the gait's (the hip's ballistic
+    #    fall to the touch-down length above the last foothold's level): a higher tread is
+    #    met sooner, within that span, and a tread the nominal leg cannot reach still has
+    #    one; the shortening fades out before it, and ends once the foot is over the rise
+    if phase == 0 and prm[P_SWCLR] > 0.0:
+        g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
+        leg = prm[P_LTD]
+        t_rem = fall_time(qf[1], qdf[1], st[S_YGND] + leg * math.cos(g_star))
+        xp = qf[0] + qdf[0] * t_rem + leg * math.sin(g_star)
+        foot(qf, p, xy)
+        dl = swing_shortening(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
+                              t_rem, prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST],
+                              prm[P_SWLMIN], xs, zs, tan)
+        st[S_SWDL] = dl
+        e0 = prm[P_KPF + 1] * dl
+        e1 = prm[P_KPF + 3] * dl
+        cmd[0] += e0
+        cmd[1] += e1
+        st[S_EXTRA] += e0
+        st[S_EXTRA + 1] += e1
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
 
@@ -382,6 +460,7 @@ class TunedConfig:
     foothold_slope_deg: float = 30.0
     foothold_reach_cm: float = 2.0
     foothold_rise_cm: float = 5.0
+    swing_clear_cm: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
@@ -403,6 +482,7 @@ class TunedConfig:
         check_range("foothold_slope_deg", self.foothold_slope_deg, 0.0, 80.0, unit="deg")
         check_range("foothold_rise_cm", self.foothold_rise_cm, 0.0, 20.0, unit="cm")
         check_range("foothold_reach_cm", self.foothold_reach_cm, 0.0, 5.0, unit="cm")
+        check_range("swing_clear_cm", self.swing_clear_cm, 0.0, 10.0, unit="cm")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
             raise ParameterError("gait_family", self.gait_family,
@@ -437,6 +517,7 @@ LEVERS = {
     "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm", "liftoff_clear_cm"),
     "foothold": ("foothold_margin_cm", "foothold_slope_deg", "foothold_reach_cm",
                  "foothold_rise_cm"),
+    "swing": ("swing_clear_cm",),
 }
 
 
@@ -458,9 +539,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                                                  or levers.retract_late_deg_s
                                                  or levers.liftoff_hold_ms
                                                  or levers.foothold_margin_cm
-                                                 or levers.liftoff_clear_cm):
+                                                 or levers.liftoff_clear_cm
+                                                 or levers.swing_clear_cm):
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
-                             "lift-off and foothold levers "
+                             "lift-off, foothold and swing levers "
                              f"add torques: need a force-level actuation {list(FORCE_MODES)}")
     mu = None
     if levers.raibert_scale != 1.0:
@@ -505,10 +587,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_HOLDMAX] = LIFTOFF_HOLD_MAX_MS * 1e-3 / u.time_s
     head[P_RELEASE] = max(levers.liftoff_hold_ms, LIFTOFF_RELEASE_MS) * 1e-3 / u.time_s
     xs = zs = np.zeros(0)
-    if levers.foothold_margin_cm or levers.liftoff_clear_cm:
+    if levers.foothold_margin_cm or levers.liftoff_clear_cm or levers.swing_clear_cm:
         if terrain is None:
-            raise ParameterError("terrain", None, "the foothold and lift-off clearance "
-                                 "levers read the terrain map: pass the run's terrain")
+            raise ParameterError("terrain", None, "the foothold, lift-off clearance and "
+                                 "swing levers read the terrain map: pass the run's terrain")
         xs, zs, tan = terrain.arrays()
         xs, zs = np.asarray(xs, float), np.asarray(zs, float)
         head[P_FHM] = levers.foothold_margin_cm / cm
@@ -518,6 +600,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_NTER] = xs.size
         head[P_TERTAN] = tan
         head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
+        head[P_SWCLR] = levers.swing_clear_cm / cm
+        head[P_SWLOOK] = SWING_LOOK_MS * 1e-3 / u.time_s
+        head[P_SWREST] = SWING_RESTORE_MS * 1e-3 / u.time_s
+        head[P_SWLMIN] = SWING_LEG_MIN
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
