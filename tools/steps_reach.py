@@ -94,8 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     gaits = {n: flat_gait(n, a.flat_duration) for n in SCENARIO_SPEEDS_CM_S}
     print("Gait (paper's law, flat ground, medians of the steady flights):\n")
-    print("| scenario | speed | stride | blind swing: foot peak above the ground left | "
-          "hip apex above it | kinematic maximum (apex - 0.5 l0) |")
+    print("| scenario | speed of the flat run | stride | blind swing: foot peak above the "
+          "ground left | hip apex above it | kinematic maximum (apex - 0.5 l0) |")
     print("|---|---|---|---|---|---|")
     for n, g in gaits.items():
         kin = g["apex_cm"] - SHORTEST_LEG_L0 * g["l0_cm"]
@@ -103,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {n} | {g['speed_cm_s']:.2f} cm/s | {g['stride_cm']:.2f} cm | "
               f"{g['peak_cm']:.2f} cm | {g['apex_cm']:.2f} cm | {kin:.2f} cm |")
     print(f"\nRequired clearance per stride, steps join, seeds {a.seeds[0]}..{a.seeds[-1]} "
-          f"({len(a.seeds)}), {a.duration:g} s at the scenario's speed, {a.phases} foothold "
+          f"({len(a.seeds)}), {a.duration:g} s at the scenario's desired speed (4: 3.2, 5: 14.5 "
+          f"cm/s), {a.phases} foothold "
           "phases averaged:\n")
     print("| scenario | sigma | strides per run | strides crossing a riser up | rise median / "
           "99 % / max (risers up) | strides over the blind peak, per run | seeds with one | "
