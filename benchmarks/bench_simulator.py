@@ -174,18 +174,17 @@ def kernel_costs(params):
         dz = np.empty(core.NZ)
         acc = 0.0
         for _ in range(n):
-            core.rhs(z, cmd, 0, contact, fst, p, dz, ws)
+            core.rhs_flat(z, dz, contact, cmd, 0, fst, p, ws.flow)
             acc += dz[7]
         return acc
 
     @numba.njit
-    def t_dopri(z, cmd, contact, fst, p, pc, h, n):
+    def t_dopri(z, contact, model, run, h, n):
         ws = core.workspace()
         z1 = np.empty(core.NZ)
-        ze = np.empty(core.NZ)
         acc = 0.0
         for _ in range(n):
-            core.dopri_step(z, h, cmd, 0, contact, p, fst, pc, z1, ze, ws)
+            core.dopri_step(z, h, z1, contact, model, run, ws)
             acc += z1[0]
         return acc
 
@@ -199,27 +198,27 @@ def kernel_costs(params):
             for i in range(5):
                 q[i] = z[i]
                 qd[i] = z[5 + i]
-            project_to_contact_ws(q, qd, p, pc, ws[0])
+            project_to_contact_ws(q, qd, p, pc, ws.flow.dyn)
             acc += q[0]
         return acc
 
     @numba.njit
-    def t_events(z, contact, cmd, p, xs, zs, tan, fst, ist, n):
+    def t_events(z, contact, model, run, n):
         ws = core.workspace()
         g = np.empty(core.NEV)
         acc = 0.0
         for _ in range(n):
-            core.event_values(z, contact, cmd, 0, p, xs, zs, tan, fst, ist, g, ws)
+            core.event_values(z, g, contact, model, run, ws)
             acc += g[0]
         return acc
 
     @numba.njit
-    def t_log(z, contact, cmd, p, fst, n):
+    def t_log(z, contact, model, run, n):
         ws = core.workspace()
         row = np.empty(core.NCOL)
         acc = 0.0
         for k in range(n):
-            core.log_row(z, contact, cmd, 0, k * 1e-3, p, fst, row, ws)
+            core.log_row(z, contact, k * 1e-3, model, run, row, ws)
             acc += row[3]
         return acc
 
@@ -250,23 +249,26 @@ def kernel_costs(params):
     cmd = np.array([0.05, 1.2, 0.0, 0.0])
     h = 1e-3 / params.units.time_s / 3
     prm = raibert_hopper().params
-    xs, zs, tan = terrain.Flat().arrays()
+    opts = np.zeros(core.N_OPTS)
+    opts[core.O_MU] = 1.0  # force level (O_ACT 0)
+    model = core.Model(p, opts, core.Ground(*terrain.Flat().arrays()))
     ist = np.zeros(core.N_IST, dtype=np.int64)
     fst = np.zeros(core.N_FST)
-    core.place_stance(z, p, 1.0, xs, zs, tan, ist, fst)
+    run = core.Run(ist, fst, cmd, core.EventLog(np.zeros(1), np.zeros(1, dtype=np.int64),
+                                                np.zeros((1, core.NZ)),
+                                                np.zeros((1, core.N_EV_INFO))))
+    core.place_stance(z, model, ist, fst)
     n = 200_000
     out = {}
     for name, fn in [
         ("rhs flight", lambda k: t_rhs(z, cmd, 0, fst, p, k)),
         ("rhs stick", lambda k: t_rhs(z, cmd, 1, fst, p, k)),
-        ("dopri_step flight (7 rhs)", lambda k: t_dopri(z, cmd, 0, fst, p, pc, h, k)),
-        ("dopri_step stick (7 rhs + projection)",
-         lambda k: t_dopri(z, cmd, 1, fst, p, pc, h, k)),
+        ("dopri_step flight (7 rhs)", lambda k: t_dopri(z, 0, model, run, h, k)),
+        ("dopri_step stick (7 rhs + projection)", lambda k: t_dopri(z, 1, model, run, h, k)),
         ("project_to_contact", lambda k: t_proj(z, p, pc, k)),
-        ("event_values flight", lambda k: t_events(z, 0, cmd, p, xs, zs, tan, fst, ist, k)),
-        ("event_values stick (contact-force solve)",
-         lambda k: t_events(z, 1, cmd, p, xs, zs, tan, fst, ist, k)),
-        ("log_row flight", lambda k: t_log(z, 0, cmd, p, fst, k)),
+        ("event_values flight", lambda k: t_events(z, 0, model, run, k)),
+        ("event_values stick (contact-force solve)", lambda k: t_events(z, 1, model, run, k)),
+        ("log_row flight", lambda k: t_log(z, 0, model, run, k)),
         ("raibert_step (controller)", lambda k: t_ctrl(z, prm, k)),
     ]:
         fn(10)

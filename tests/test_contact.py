@@ -187,34 +187,32 @@ def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
     which below mu* has one solution: exactly one tied candidate's margin rises, and the
     selection takes it (the rate rule, not the order of the candidates or the vanishing
     margins: every candidate rises somewhere)."""
-    p = P.array()
-    ws = core.workspace()
-    ws0, sc = ws[0], ws[18]
-    tau_s, ud_s, b_s = sc[0:2], sc[2:4], sc[11:13]
     xs = zs = np.zeros(1)
-    g = np.empty(contact.N_G)
+    opts = np.zeros(core.N_OPTS)  # force level (O_ACT 0)
+    model = core.Model(P.array(), opts, core.Ground(xs, zs, 0.0))
+    sc, d = core.mode_scratch(), core.workspace().flow.dyn
+    g = sc.geom
     chosen = {}
     rng = np.random.default_rng(7)
     for kind, q, qd, tau, mu, mv, th in _switching_points(rng, 600):
+        opts[core.O_MU] = mu
         contact.segment_geometry(0, mu, xs, zs, math.tan(th), g)
         cmd = np.array([tau[0], tau[1], 0.0, 0.0])
-        u = np.zeros(2)
+        f = core.Flow(q, qd, np.zeros(2), sc.tau, sc.ud, sc.qdd, sc.lam, d)
         rates = {}
         for c in range(4):
             sgn = (0, g[contact.G_SA], g[contact.G_SB], 0)[c]
             if (c == contact.C_STICK and mv) or (mv and sgn and sgn != mv):
                 continue
-            m = contact._margin(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, ws0, tau_s, ud_s, b_s,
-                                0.0)  # fmt: skip
+            m = contact._margin(c, f, mv != 0, 0.0, cmd, model, sc)
             if abs(m) <= 1e-12:  # tied (the others are clearly inadmissible)
-                rates[c] = contact._margin_rate(c, q, qd, u, cmd, 0, p, mu, mv != 0, g, m,
-                                                ws0, sc, 0.0)  # fmt: skip
+                rates[c] = contact._margin_rate(c, f, mv != 0, 0.0, m, cmd, model, sc)
             else:
                 assert m < -1e-6, (kind, c, m)
         assert len(rates) >= 2, (kind, rates)
         rising = [c for c, r in rates.items() if r > 1e-6]
         assert len(rising) == 1 and all(r < -1e-6 for c, r in rates.items() if c != rising[0])
-        got = contact.choose_mode(q, qd, u, cmd, 0, p, mu, mv, g, ws0, sc, 0.0)
+        got = contact.choose_mode(f, mv, 0.0, cmd, model, sc)
         assert got == rising[0], (kind, rates, got)
         chosen.setdefault(kind, set()).add(got)
     assert chosen["edge"] == {contact.C_STICK, contact.C_SLIDE_A, contact.C_SLIDE_B}
@@ -290,10 +288,12 @@ def _z0(r):
 @pytest.mark.parametrize("seed", range(6))
 def test_impact_with_friction_respects_cone_complementarity_and_loses_energy(seed):
     rng = np.random.default_rng(seed)
-    p = P.array()
-    ws = core.workspace()
+    opts = np.zeros(core.N_OPTS)
+    model = core.Model(P.array(), opts, core.Ground(np.zeros(1), np.zeros(1), 0.0))
+    sc, d = core.mode_scratch(), core.workspace().flow.dyn
     for _ in range(200):
         mu = float(rng.choice([0.3, 1.0, 3.0]))
+        opts[core.O_MU] = mu
         th = rng.uniform(-1.2, 1.2)
         n = np.array([-math.sin(th), math.cos(th)])
         t = np.array([n[1], -n[0]])
@@ -307,7 +307,7 @@ def test_impact_with_friction_respects_cone_complementarity_and_loses_energy(see
         z = np.zeros(core.NZ)
         z[:5], z[5:10] = q, qd
         ke0 = M.kinetic_energy(q, qd)
-        loss, sign = contact.plastic_impact(z, p, mu, n[0], n[1], np.zeros(4), ws[0], ws[18])
+        loss, sign = contact.plastic_impact(z, n[0], n[1], np.zeros(4), model, sc, d)
         qd1 = z[5:10]
         W = J @ np.linalg.solve(M.mass_matrix(q), J.T)
         imp = np.linalg.solve(W, J @ (qd1 - qd))  # the impulse on the foot

@@ -40,15 +40,20 @@ q = np.array([0.0, 1.0, 0.1, 0.2, 0.95])
 qd = np.array([0.1, -0.2, 0.3, 0.4, 0.5])
 u = np.array([0.05, -0.02])
 cmd = np.array([0.3, 1.2, 0.0, 0.0])
-tau, ud = np.empty(2), np.empty(2)
-core.actuator(q, qd, u, cmd, core.FORCE, p, tau, ud, 0.0)
+ws = core.workspace()
+f = ws.flow._replace(q=q, qd=qd, u=u)
+core.actuator(f, cmd, core.FORCE, p, 0.0)
+ud = f.ud.copy()
 z = np.zeros(core.NZ)
 z[:5], z[5:10], z[10:12] = q, qd, u
 fst = np.zeros(core.N_FST)
 fst[core.F_NY] = 1.0  # stick on flat ground
-ws = core.workspace()
-core.contact_force(z, cmd, core.FORCE, core.STICK, fst, p, ws)
-lam = ws[13]
+opts = np.zeros(core.N_OPTS)
+opts[core.O_ACT] = core.FORCE
+model = core.Model(p, opts, core.Ground(np.zeros(1), np.zeros(1), 0.0))
+run = core.Run(np.zeros(core.N_IST, dtype=np.int64), fst, cmd, None)
+core.contact_force(z, core.STICK, model, run, ws)
+lam = ws.flow.lam
 hits = 0
 if hasattr(core.actuator, "stats"):  # not under NUMBA_DISABLE_JIT
     hits = sum(sum(f.stats.cache_hits.values()) for f in (core.actuator, core.contact_force))

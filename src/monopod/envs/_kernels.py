@@ -119,9 +119,10 @@ def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, c
     k0 = int(OUT[i, O_K0])
     kend = min(k0 + n_ticks, n_max)
     a, b = OFF[i], OFF[i + 1]
-    status[i] = core.run_chunk(ctrl, cprm[i], cst[i], Z[i], IST[i], FST[i], CMD[i], kend, p,
-                               XS[a:b], ZS[a:b], TAN[i], opts, LOG[i], k0, EVT[i], EVK[i],
-                               EVZ[i], EVI[i])  # fmt: skip
+    model = core.Model(p, opts, core.Ground(XS[a:b], ZS[a:b], TAN[i]))
+    run = core.Run(IST[i], FST[i], CMD[i], core.EventLog(EVT[i], EVK[i], EVZ[i], EVI[i]))
+    status[i] = core.run_chunk(ctrl, core.Ctrl(cprm[i], cst[i]), Z[i], kend, model, run, LOG[i],
+                               k0)  # fmt: skip
     n = 0
     for k in range(IST[i, core.S_NEV]):
         if EVK[i, k] == core.K_TOUCHDOWN or EVK[i, k] == core.K_APEX:

@@ -6,6 +6,8 @@ and a controller's inverse dynamics can call it per step. Units are normalized.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
@@ -23,6 +25,13 @@ from ._generated import (
 _jitcache.guard(__file__, _params.__file__, __file__.replace("dynamics.py", "_generated.py"))
 
 NQ = 5
+
+# the dynamics' scratch (one argument, read by name): M, its factor_mass factor L, the contact
+# Jacobian J, B = M^-1 J^T, W = A = J M^-1 J^T, the bias h, J' q' (jd), a column, the foot
+# point f and the 2x2 solve's result y (the projections' multipliers)
+DynScratch = namedtuple("DynScratch", ["M", "L", "J", "B", "A", "h", "jd", "col", "f", "y"])
+# the forward dynamics run 7 times a step: compiled without reference counting (they allocate
+# nothing and keep no array; see simulator.integrator)
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,9 +119,8 @@ def spring_energies(q, u, p, out):
 
 @njit(cache=True, error_model="numpy")
 def workspace():
-    """Scratch arrays for the *_ws kernels, allocated once per run instead of per call:
-    (M, L = factor_mass factor, J, B, A, h, jd, col, f, y)."""
-    return (
+    """The DynScratch of the kernels here, allocated once per run instead of per call."""
+    return DynScratch(
         np.empty((NQ, NQ)),
         np.empty(13),
         np.empty((2, NQ)),
@@ -157,10 +165,11 @@ def _solve2(A, r0, r1, out):
     out[1] = (-A[1, 0] * r0 + A[0, 0] * r1) / det
 
 
-@njit(cache=True, error_model="numpy")
-def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _free_foot_acceleration(q, qd, tau, p, qdd, b, d):
     """q'' at zero contact force (into qdd) and the foot's acceleration then,
-    b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch."""
+    b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch d."""
+    M, L, J, h, jd = d.M, d.L, d.J, d.h, d.jd
     stance_terms(q, qd, p, M, h, J, jd)
     if not factor_mass(M, L):
         return False
@@ -177,14 +186,14 @@ def _free_foot_acceleration(q, qd, tau, p, qdd, b, M, L, J, h, jd):
     return True
 
 
-@njit(cache=True, error_model="numpy")
-def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, d):
     """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
 
     In stance the foot is pinned: Jc q'' = -Jc' q'. Returns False if M is not SPD.
-    Scratch arrays are explicit arguments: the integrator calls this 7 times a step and
-    unpacking a workspace tuple each time costs more than the dynamics.
+    d: the DynScratch (a namedtuple passes as its arrays: no unpacking cost per call).
     """
+    M, L, J, B, A, h, col = d.M, d.L, d.J, d.B, d.A, d.h, d.col
     if not stance:
         flight_terms(q, qd, p, M, h)
         if not factor_mass(M, L):
@@ -198,7 +207,7 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd,
         lam[1] = 0.0
         return True
     # the foot's acceleration b at zero force (into lam), then the force that cancels it
-    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, M, L, J, h, jd):
+    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, d):
         return False
     _schur(L, J, B, A, col)
     _solve2(A, -lam[0], -lam[1], lam)
@@ -207,10 +216,10 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd,
     return True
 
 
-@njit(cache=True, error_model="numpy")
-def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
-                                col):
-    """q'' and contact force of a foot sliding on a straight segment of unit normal n.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def forward_dynamics_slide_flat(q, qd, tau, p, nd, qdd, lam, d):
+    """q'' and contact force of a foot sliding on a straight segment of unit normal n
+    (nd = (nx, ny, dx, dy): n and the force direction d).
 
     One constraint, n^T (Jc q'' + Jc' q') = 0, with the force along the fixed direction
     d = n - mu s t (Coulomb: lam = lam_n d, world frame): lam_n = -n^T b / (n^T W d) with
@@ -218,7 +227,9 @@ def forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J
     or n^T W d <= 0 (friction beyond the well-posed range: no consistent sliding force).
     J and jd hold Jc(q) and Jc' q' on return (the caller reads the foot velocity from J).
     """
-    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, M, L, J, h, jd):
+    nx, ny, dx, dy = nd
+    L, J, B, A, col = d.L, d.J, d.B, d.A, d.col
+    if not _free_foot_acceleration(q, qd, tau, p, qdd, lam, d):
         return False
     _schur(L, J, B, A, col)
     b0 = lam[0]
@@ -239,29 +250,22 @@ def free_foot_terms(q, qd, tau, p, b, ws):
     """The foot's acceleration at zero contact force, b = Jc M^-1 (S^T tau - h) + Jc' q'
     (world frame, into b), with W = Jc M^-1 Jc^T left in ws's A and M^-1 Jc^T in its B.
     The contact-mode tests of the simulator read both. Returns False if M is not SPD."""
-    M, L, J, B, A, h, jd, col, f, y = ws
-    if not _free_foot_acceleration(q, qd, tau, p, col, b, M, L, J, h, jd):
+    if not _free_foot_acceleration(q, qd, tau, p, ws.col, b, ws):
         return False
-    _schur(L, J, B, A, col)
+    _schur(ws.L, ws.J, ws.B, ws.A, ws.col)
     return True
 
 
 @njit(cache=True, error_model="numpy")
-def forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, ws):
-    M, L, J, B, A, h, jd, col, _, _ = ws
-    return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, M, L, J, B, A, h, jd, col)
-
-
-@njit(cache=True, error_model="numpy")
 def forward_dynamics(q, qd, tau, p, stance, qdd, lam):
-    return forward_dynamics_ws(q, qd, tau, p, stance, qdd, lam, workspace())
+    return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, workspace())
 
 
 @njit(cache=True, error_model="numpy")
 def contact_projection_ws(q, qd, p, qd_out, impulse, ws):
     """Plastic impact map qd+ = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) qd and its impulse
     (world frame, on the foot). qd_out may alias qd."""
-    M, L, J, B, A, _, _, col, _, _ = ws
+    M, L, J, B, A, col = ws.M, ws.L, ws.J, ws.B, ws.A, ws.col
     mass_matrix(q, p, M)
     factor_mass(M, L)
     _constraint_terms(q, p, L, J, B, A, col)
@@ -286,7 +290,7 @@ def project_to_contact_ws(q, qd, p, pc, ws):
 
     The drift per step is ~1e-12, so one Newton step usually suffices; the velocity
     projection reuses that step's factorization (its Jacobian is off by the drift only)."""
-    M, L, J, B, A, _, imp, col, f, y = ws
+    M, L, J, B, A, col, f, y = ws.M, ws.L, ws.J, ws.B, ws.A, ws.col, ws.f, ws.y
     for it in range(4):
         foot(q, p, f)
         e0 = f[0] - pc[0]
@@ -303,16 +307,16 @@ def project_to_contact_ws(q, qd, p, pc, ws):
     for i in range(NQ):
         v0 += J[0, i] * qd[i]
         v1 += J[1, i] * qd[i]
-    _solve2(A, v0, v1, imp)
+    _solve2(A, v0, v1, y)
     for i in range(NQ):
-        qd[i] -= B[i, 0] * imp[0] + B[i, 1] * imp[1]
+        qd[i] -= B[i, 0] * y[0] + B[i, 1] * y[1]
 
 
 @njit(cache=True, error_model="numpy")
 def project_to_line_ws(q, qd, p, pc, nx, ny, ws):
     """Put the foot back on the line through pc of unit normal n with zero normal velocity
     (the sliding constraint; Gauss-Newton in the mass metric, as project_to_contact_ws)."""
-    M, L, J, B, A, _, imp, col, f, y = ws
+    M, L, J, B, A, col, f = ws.M, ws.L, ws.J, ws.B, ws.A, ws.col, ws.f
     w = 1.0
     for it in range(4):
         foot(q, p, f)

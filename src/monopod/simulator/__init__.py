@@ -75,10 +75,10 @@ class State:
         return z
 
 
-def _place_initial_contact(state: State, z, p, mu, terrain, ist, fst) -> None:
+def _place_initial_contact(state: State, z, model, terrain, ist, fst) -> None:
     """Check the initial foot against the terrain; in stance pin it where it stands."""
     f = np.empty(2)
-    gen.foot(z[:5], p, f)
+    gen.foot(z[:5], model.p, f)
     gap = f[1] - terrain.height(f[0])
     if state.phase == "flight":
         if gap < 0:
@@ -88,8 +88,7 @@ def _place_initial_contact(state: State, z, p, mu, terrain, ist, fst) -> None:
     if abs(gap) > 1e-6:
         raise ParameterError("initial_state.q", state.q,
                              f"must put the foot on the terrain in stance (gap {gap:.3g})")
-    xs, zs, tan = terrain.arrays()
-    core.place_stance(z, p, mu, xs, zs, tan, ist, fst)
+    core.place_stance(z, model, ist, fst)
 
 
 _MU_STAR: dict[str, float] = {}
@@ -193,8 +192,8 @@ class _Events:
         self.z = np.zeros((cap, core.NZ))
         self.info = np.zeros((cap, core.N_EV_INFO))
 
-    def arrays(self) -> tuple:
-        return self.t, self.kind, self.z, self.info
+    def arrays(self) -> core.EventLog:
+        return core.EventLog(self.t, self.kind, self.z, self.info)
 
     def grow(self) -> None:
         n = int(self.t.size * (EVENT_GROWTH - 1.0)) + 1
@@ -273,18 +272,18 @@ def simulate(
         raise ParameterError("initial_state.phase", state.phase, "must be 'flight' or 'stance'")
     z = state.vector()
     p = params.array()
-    xs, zs, tan = terrain.arrays()
     ist = np.zeros(core.N_IST, dtype=np.int64)
     fst = np.zeros(core.N_FST)
     core.reset_run_state(ist, fst, dt)
-    _place_initial_contact(state, z, p, mu, terrain, ist, fst)
-    z0 = z.copy()
     controller, act = _actuation(controller, params, state)
+    opts = run_options(rtol=rtol, atol=atol, mu=mu, saturate=saturate, act=act,
+                       tau_limits=params.tau_limits, dt=dt)
+    model = core.Model(p, opts, core.Ground(*terrain.arrays()))
+    _place_initial_contact(state, z, model, terrain, ist, fst)
+    z0 = z.copy()
     mem = plan_memory(T * units.time_s, rate, log_rate, max_memory_mb=max_memory_mb,
                       other_bytes=controller.params.nbytes + controller.state.nbytes
                       if isinstance(controller, CompiledController) else 0)
-    opts = run_options(rtol=rtol, atol=atol, mu=mu, saturate=saturate, act=act,
-                       tau_limits=params.tau_limits, dt=dt)
     log = TickLog(n_ticks, round(rate / mem.log_rate_hz), params.tau_limits)
     ev = _Events()
     cmd = np.zeros(core.N_CMD)
@@ -294,29 +293,30 @@ def simulate(
         # here (announced), so that the run's wall time below holds no compilation
         if isinstance(controller, CompiledController):
             ctrl = controller_callback(controller.step)
-            cparams, cstate = controller.params, controller.state.copy()
+            c = core.Ctrl(controller.params, controller.state.copy())
             chunk = min(CHUNK_TICKS_MAX, max(1, int(round(chunk_s / units.time_s / dt))))
         else:
             ctrl = controller_callback(_external)
-            cparams, cstate = np.zeros(4), np.zeros(1)
+            c = core.Ctrl(np.zeros(4), np.zeros(1))
             chunk = 1
         log_rows, log_k0 = log.target(0, 0)
-        core.run_chunk(ctrl, cparams, cstate, z, ist, fst, cmd, int(ist[core.S_TICK]), p, xs,
-                       zs, tan, opts, log_rows, log_k0, *ev.arrays())  # no tick
+        run = core.Run(ist, fst, cmd, ev.arrays())
+        core.run_chunk(ctrl, c, z, int(ist[core.S_TICK]), model, run, log_rows,
+                       log_k0)  # no tick
     t_run = time.perf_counter()
     bar = _progress_bar(T * units.time_s) if progress else None
     try:
         while ist[core.S_TICK] < n_ticks and ist[core.S_FAIL] == 0:
             k0 = int(ist[core.S_TICK])
             if isinstance(controller, PythonController):
-                _python_command(controller, k0 * dt, z, ist, cparams)
+                _python_command(controller, k0 * dt, z, ist, c.params)
             k1 = min(n_ticks, k0 + chunk)
             log_rows, log_k0 = log.target(k0, k1)
-            status = core.run_chunk(ctrl, cparams, cstate, z, ist, fst, cmd, k1, p, xs, zs, tan,
-                                    opts, log_rows, log_k0, *ev.arrays())
+            status = core.run_chunk(ctrl, c, z, k1, model, run, log_rows, log_k0)
             log.collect(k0, int(ist[core.S_TICK]))
             if status == core.STATUS_GROW:
                 ev.grow()
+                run = core.Run(ist, fst, cmd, ev.arrays())
             if bar is not None:
                 bar.update(round(ist[core.S_TICK] * dt * units.time_s, 3) - bar.n)
     finally:

@@ -72,6 +72,8 @@ from .layout import (
     IQ,
     IQD,
     IU,
+    O_ACT,
+    O_MU,
     S_CONTACT,
     S_SEG,
     S_SIGN,
@@ -79,6 +81,8 @@ from .layout import (
     SLIDE,
     STICK,
     T_INTERVAL,
+    Contact,
+    Flow,
 )
 
 # the kernels here inline the dynamics, the generated equations, the terrain and the layouts:
@@ -234,10 +238,12 @@ def friction_need(lx, ly, n1x, n1y, n2x, n2y, lt, ln):
 
 
 # -- flows --------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
-def actuator(q, qd, u, cmd, act, p, tau, ud, s):
-    """Joint torques and motor velocities of the SEAs under the command, at the time s into
-    the control interval (the state's `T_INTERVAL`; only the force ramp depends on it)."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def actuator(f, cmd, act, p, s):
+    """Joint torques and motor velocities of the SEAs (into f.tau, f.ud) under the command at
+    f's (q, q', u) (f: a layout.Flow), at the time s into the control interval (the state's
+    `T_INTERVAL`; only the force ramp depends on it)."""
+    q, qd, u, tau, ud = f.q, f.qd, f.u, f.tau, f.ud
     if act == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
@@ -253,25 +259,27 @@ def actuator(q, qd, u, cmd, act, p, tau, ud, s):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A, h, jd,
-                     col):  # fmt: skip
-    """q'' and the contact force lam (world frame) in the given contact mode."""
-    if contact == SLIDE:
-        return forward_dynamics_slide_flat(q, qd, tau, p, nx, ny, dx, dy, qdd, lam, M, L, J, B,
-                                           A, h, jd, col)  # fmt: skip
-    return forward_dynamics_flat(q, qd, tau, p, contact == STICK, qdd, lam, M, L, J, B, A, h,
-                                 jd, col)  # fmt: skip
+def contact_dynamics(f, p, c):
+    """q'' and the contact force (world frame) of the flow f (layout.Flow: into f.qdd, f.lam)
+    in the contact c (layout.Contact)."""
+    if c.mode == SLIDE:
+        return forward_dynamics_slide_flat(f.q, f.qd, f.tau, p, (c.nx, c.ny, c.dx, c.dy),
+                                           f.qdd, f.lam, f.dyn)  # fmt: skip
+    return forward_dynamics_flat(f.q, f.qd, f.tau, p, c.mode == STICK, f.qdd, f.lam, f.dyn)
 
 
 # -- mode selection -----------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b, s_int):
-    """Margin of candidate c at (q, qd, u) and the time s_int into the interval: the least
-    of its admissibility inequalities."""
-    actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
-    if not free_foot_terms(q, qd, tau, p, b, ws):
+def _margin(c, f, moving, s_int, cmd, model, sc):
+    """Margin of candidate c (of the contact sc.geom) at the flow f's (q, q', u) and the time
+    s_int into the interval: the least of its admissibility inequalities."""
+    g, b = sc.geom, sc.b
+    p = model.p
+    mu = model.opts[O_MU]
+    actuator(f, cmd, int(model.opts[O_ACT]), p, s_int)
+    if not free_foot_terms(f.q, f.qd, f.tau, p, b, f.dyn):
         return -INF
-    A = ws[4]
+    A = f.dyn.A
     if c == C_FLIGHT:
         return min(g[G_N1X] * b[0] + g[G_N1Y] * b[1], g[G_N2X] * b[0] + g[G_N2Y] * b[1])
     if c == C_STICK:
@@ -298,12 +306,15 @@ def _margin(c, q, qd, u, cmd, act, p, mu, moving, g, ws, tau, ud, b, s_int):
 
 
 @njit(cache=True, error_model="numpy")
-def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc, s_int):
-    """d(margin)/dt along candidate c's own flow (one Euler step of RATE_STEP)."""
-    tau, ud, qdd, lam, b, q1, qd1, u1 = sc[0:2], sc[2:4], sc[4:9], sc[9:11], sc[11:13], \
-        sc[13:18], sc[18:23], sc[23:25]
-    actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
-    M, L, J, B, A, h, jd, col, _, _ = ws
+def _margin_rate(c, f, moving, s_int, m0, cmd, model, sc):
+    """d(margin)/dt along candidate c's own flow (one Euler step of RATE_STEP) from f's
+    state."""
+    g = sc.geom
+    q, qd, u, ud, qdd = f.q, f.qd, f.u, f.ud, f.qdd
+    q1, qd1, u1 = sc.q1, sc.qd1, sc.u1
+    p = model.p
+    mu = model.opts[O_MU]
+    actuator(f, cmd, int(model.opts[O_ACT]), p, s_int)
     if c == C_FLIGHT:
         contact = FLIGHT
         nx = ny = dx = dy = 0.0
@@ -316,8 +327,7 @@ def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc, s_int):
         contact = SLIDE
         dx = nx - mu * s * ny
         dy = ny + mu * s * nx
-    if not contact_dynamics(q, qd, tau, p, contact, nx, ny, dx, dy, qdd, lam, M, L, J, B, A,
-                            h, jd, col):  # fmt: skip
+    if not contact_dynamics(f, p, Contact(contact, nx, ny, dx, dy)):
         return -INF
     for i in range(5):
         q1[i] = q[i] + RATE_STEP * qd[i]
@@ -325,16 +335,19 @@ def _margin_rate(c, q, qd, u, cmd, act, p, mu, moving, g, m0, ws, sc, s_int):
     u1[0] = u[0] + RATE_STEP * ud[0]
     u1[1] = u[1] + RATE_STEP * ud[1]
     # the ramp moves on with the flow
-    m1 = _margin(c, q1, qd1, u1, cmd, act, p, mu, moving, g, ws, tau, ud, b, s_int + RATE_STEP)
+    f1 = Flow(q1, qd1, u1, f.tau, ud, qdd, f.lam, f.dyn)
+    m1 = _margin(c, f1, moving, s_int + RATE_STEP, cmd, model, sc)
     return (m1 - m0) / RATE_STEP
 
 
 @njit(cache=True, error_model="numpy")
-def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc, s_int):
+def choose_mode(f, moving_sign, s_int, cmd, model, sc):
     """The admissible candidate (C_STICK, C_SLIDE_A, C_SLIDE_B, C_FLIGHT) of the contact
-    described by g, or -1 if none is (an inconsistent contact). moving_sign: the sign of the
-    foot's tangential velocity (0 at rest): a moving foot can only slide on or fly."""
-    tau, ud, b = sc[0:2], sc[2:4], sc[11:13]
+    described by sc.geom at the flow f's (q, q', u), or -1 if none is (an inconsistent
+    contact). moving_sign: the sign of the foot's tangential velocity (0 at rest): a moving
+    foot can only slide on or fly."""
+    g = sc.geom
+    mu = model.opts[O_MU]
     m = np.full(4, -INF)
     for c in range(4):
         if c == C_STICK and moving_sign != 0:
@@ -345,8 +358,7 @@ def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc, s_int):
             sgn = g[G_SA] if c == C_SLIDE_A else g[G_SB]
             if moving_sign != 0 and sgn != moving_sign:
                 continue
-        m[c] = _margin(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, ws, tau, ud, b,
-                       s_int)
+        m[c] = _margin(c, f, moving_sign != 0, s_int, cmd, model, sc)
     if m[C_FLIGHT] > MARGIN_TOL:  # a free motion that clears the terrain: no force needed
         return C_FLIGHT
     best = int(np.argmax(m))
@@ -357,8 +369,7 @@ def choose_mode(q, qd, u, cmd, act, p, mu, moving_sign, g, ws, sc, s_int):
     rate_best = -INF
     for c in range(4):
         if m[c] >= -MARGIN_TOL:
-            r = _margin_rate(c, q, qd, u, cmd, act, p, mu, moving_sign != 0, g, m[c], ws, sc,
-                             s_int)
+            r = _margin_rate(c, f, moving_sign != 0, s_int, m[c], cmd, model, sc)
             if r > rate_best:
                 best = c
                 rate_best = r
@@ -375,8 +386,9 @@ def foot_velocity(q, qd, J, out):
 
 
 @njit(cache=True, error_model="numpy")
-def enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst):
+def enter_mode(c, z, model, ist, fst, g):
     """Set the run state for candidate c of the contact g; returns the contact mode."""
+    p, mu, xs = model.p, model.opts[O_MU], model.ground.xs
     if c == C_FLIGHT:
         ist[S_CONTACT] = FLIGHT
         return FLIGHT
@@ -405,11 +417,18 @@ def enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst):
 
 
 @njit(cache=True, error_model="numpy")
-def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
+def settle(z, model, run, sc, d):
     """Choose and enter the mode a foot on the terrain takes now (after a touch-down impact,
     a transition, or a new command): the contact is the current segment, or the concave
-    vertex the foot is wedged in. Returns the new contact mode, or -FAIL_* on failure."""
-    q, qd, u = sc[25:30], sc[30:35], sc[35:37]
+    vertex the foot is wedged in (its candidates into sc.geom; sc: the jumps' scratch
+    layout.ModeScratch, d: the dynamics'). Returns the new contact mode, or -FAIL_* on
+    failure."""
+    p, mu = model.p, model.opts[O_MU]
+    xs, zs, tan_slope = model.ground
+    cmd, ist, fst = run.cmd, run.ist, run.fst
+    g = sc.geom
+    q, qd, u = sc.q, sc.qd, sc.u
+    f = Flow(q, qd, u, sc.tau, sc.ud, sc.qdd, sc.lam, d)
     for i in range(5):
         q[i] = z[IQ + i]
         qd[i] = z[IQD + i]
@@ -422,38 +441,38 @@ def settle(z, cmd, act, p, mu, xs, zs, tan_slope, ist, fst, ws, sc, g):
         moving = 0
     else:
         segment_geometry(ist[S_SEG], mu, xs, zs, tan_slope, g)
-        tau, ud, b = sc[0:2], sc[2:4], sc[11:13]
-        actuator(q, qd, u, cmd, act, p, tau, ud, s_int)
-        if not free_foot_terms(q, qd, tau, p, b, ws):
+        actuator(f, cmd, int(model.opts[O_ACT]), p, s_int)
+        if not free_foot_terms(q, qd, f.tau, p, sc.b, d):
             return -FAIL_SINGULAR
-        vf = sc[37:39]
-        foot_velocity(q, qd, ws[2], vf)
+        vf = sc.vf
+        foot_velocity(q, qd, d.J, vf)
         vt = g[G_NY] * vf[0] - g[G_NX] * vf[1]
         moving = 0 if abs(vt) <= V_STICK else (1 if vt > 0.0 else -1)
-    c = choose_mode(q, qd, u, cmd, act, p, mu, moving, g, ws, sc, s_int)
+    c = choose_mode(f, moving, s_int, cmd, model, sc)
     if c < 0:
         return -FAIL_INCONSISTENT
-    return enter_mode(c, z, p, mu, xs, zs, tan_slope, g, ist, fst)
+    return enter_mode(c, z, model, ist, fst, g)
 
 
 @njit(cache=True, error_model="numpy")
-def plastic_impact(z, p, mu, nx, ny, cone, ws, sc, always_stick=False):
+def plastic_impact(z, nx, ny, cone, model, sc, d, always_stick=False):
     """Fully plastic impact of the foot on a segment of normal n (world frame), with Coulomb
     friction: the impulse that stops the foot if it lies inside the cone (cone: the edges
     e_r, e_l; None-like zeros mean the segment's own cone), else the one on the cone's edge
     that stops the normal motion only (always_stick: the stopping impulse whatever its
     direction, for a foot caught in a concave vertex). Velocities in z are updated in place; returns
     (kinetic energy lost, +-1 the sliding sign or 0 if the foot sticks)."""
-    q, qd = sc[25:30], sc[30:35]
+    p, mu = model.p, model.opts[O_MU]
+    q, qd = sc.q, sc.qd
     for i in range(5):
         q[i] = z[IQ + i]
         qd[i] = z[IQD + i]
     ke0 = kinetic_energy(q, qd, p)
-    tau, b = sc[0:2], sc[11:13]
+    tau, b = sc.tau, sc.b
     tau[0] = tau[1] = 0.0  # W and the Jacobian only; b is not used
-    free_foot_terms(q, qd, tau, p, b, ws)
-    J, B, A = ws[2], ws[3], ws[4]
-    v = sc[37:39]
+    free_foot_terms(q, qd, tau, p, b, d)
+    J, B, A = d.J, d.B, d.A
+    v = sc.vf
     foot_velocity(q, qd, J, v)
     det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     px = -(A[1, 1] * v[0] - A[0, 1] * v[1]) / det

@@ -36,7 +36,13 @@ from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0  # noqa: F401
 from . import loop as _loop
 from .contact import actuator  # noqa: F401 - part of core's interface
 from .events import TD_TOL, contact_force, event_values  # noqa: F401
-from .integrator import dopri_step, error_norm, rhs, rhs_flat, workspace  # noqa: F401
+from .integrator import (  # noqa: F401
+    dopri_step,
+    error_norm,
+    mode_scratch,
+    rhs_flat,
+    workspace,
+)
 from .layout import *  # noqa: F403 - the layouts are part of this module's interface
 from .loop import (  # noqa: F401
     CONTROLLER_SIG,

@@ -55,12 +55,14 @@ from .layout import (
     FLIGHT,
     NEV,
     NZ,
+    O_ACT,
     S_NFEV,
     S_NROOT,
     S_SIGN,
     SLIDE,
     STICK,
     T_INTERVAL,
+    Contact,
 )
 
 _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__,
@@ -76,22 +78,24 @@ def _to_terrain_frame(lam, nx, ny, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def contact_force(z, cmd, act, contact, fst, p, ws):
-    """The contact force at z (world frame) into ws[13], Jc(z) into the dynamics workspace."""
-    tau, ud, qdd, lam = ws[10], ws[11], ws[12], ws[13]
-    q, qd, u = _split(z, ws)
-    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
-    M, L, J, B, A, h, jd, col, _, _ = ws[0]
-    contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY], qdd,
-                     lam, M, L, J, B, A, h, jd, col)  # fmt: skip
+def contact_force(z, contact, model, run, ws):
+    """The contact force at z (world frame) into ws.flow.lam, Jc(z) into the dynamics'
+    scratch."""
+    f, p, fst = ws.flow, model.p, run.fst
+    _split(z, f)
+    actuator(f, run.cmd, int(model.opts[O_ACT]), p, z[T_INTERVAL])
+    contact_dynamics(f, p, Contact(contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY]))
 
 
-@njit(cache=True, error_model="numpy")
-def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_step=False):
-    """Event function values at z. after_step: z was just produced by dopri_step, whose last
-    stage left the contact force and Jc at z in the workspace (saves one dynamics solve)."""
-    q, qd, _ = _split(z, ws)
-    v = ws[14]
+@njit(cache=True, error_model="numpy", _nrt=False)
+def event_values(z, g, contact, model, run, ws, after_step=False):
+    """Event function values at z into g. after_step: z was just produced by dopri_step,
+    whose last stage left the contact force and Jc at z in the workspace (saves one
+    dynamics solve)."""
+    p, fst, f = model.p, run.fst, ws.flow
+    xs, zs, tan = model.ground
+    q, qd, _ = _split(z, f)
+    v = ws.v2
     for i in range(NEV):
         g[i] = 1.0
     if contact == FLIGHT:
@@ -102,13 +106,13 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
         g[EV_APEX] = v[1]
     else:
         if not after_step:
-            contact_force(z, cmd, act, contact, fst, p, ws)
-        lam = ws[13]
+            contact_force(z, contact, model, run, ws)
+        lam = f.lam
         if contact == STICK:
             if jammed(fst[F_ERX], fst[F_ERY]):
                 # a jammed wedge holds any force until the free foot acceleration
                 # b = -W lam clears both segments
-                A = ws[0][4]
+                A = f.dyn.A
                 bx = -(A[0, 0] * lam[0] + A[0, 1] * lam[1])
                 by = -(A[1, 0] * lam[0] + A[1, 1] * lam[1])
                 g[EV_CONE_R] = -min(bx * fst[F_N1X] + by * fst[F_N1Y],
@@ -119,13 +123,13 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
         else:
             nx, ny = fst[F_NX], fst[F_NY]
             g[EV_LO] = lam[0] * nx + lam[1] * ny
-            J = ws[0][2]
+            J = f.dyn.J
             vx = 0.0
             vy = 0.0
             for i in range(5):
                 vx += J[0, i] * qd[i]
                 vy += J[1, i] * qd[i]
-            s = ist[S_SIGN]
+            s = run.ist[S_SIGN]
             g[EV_STOP] = s * (ny * vx - nx * vy)
             foot(q, p, v)
             g[EV_VERTEX] = fst[F_XB] - v[0] if s > 0 else v[0] - fst[F_XA]
@@ -136,15 +140,16 @@ def event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, after_st
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, zs_out, ws,
-            offset=0.0):  # fmt: skip
-    """Illinois root of event `ev` (its value minus `offset`) along the step from z0:
-    returns s with g(s) <= offset, zs_out holding the state there.
+def _locate(z0, h, ev, contact, model, run, zs_out, ws):
+    """Illinois root of event `ev` along the step from z0 (its values at the step's ends in
+    ws.g0, ws.g1): returns s with g(s) <= offset, zs_out holding the state there.
     K[0] still holds the derivative at z0 from the step being searched."""
+    g0v, g1v, g, ist = ws.g0, ws.g1, ws.g, run.ist
+    # touch-down fires at TD_TOL penetration (so it re-arms after a lift-off at zero gap) but
+    # is located where the gap itself vanishes whenever the step started clear of the ground
+    offset = TD_TOL if ev == EV_TD and g0v[ev] > 2.0 * TD_TOL else 0.0
     a, fa = 0.0, g0v[ev] - offset
     b, fb = h, g1v[ev] - offset
-    zerr = ws[3]
-    g = ws[9]
     side = 0
     s_done = -1.0  # the step size whose state zs_out holds
     for _ in range(100):
@@ -153,11 +158,11 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
         s = (a * fb - b * fa) / (fb - fa)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        dopri_step(z0, s, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
+        dopri_step(z0, s, zs_out, contact, model, run, ws, _TRUE)
         s_done = s
         ist[S_NROOT] += 1
         ist[S_NFEV] += 6
-        event_values(zs_out, contact, cmd, act, p, xs, zs, tan, fst, ist, g, ws, _TRUE)
+        event_values(zs_out, g, contact, model, run, ws, _TRUE)
         fs = g[ev] - offset
         if fs <= 0.0:
             b, fb = s, fs
@@ -170,7 +175,7 @@ def _locate(z0, h, ev, g0v, g1v, contact, cmd, act, p, fst, pc, xs, zs, tan, ist
                 fb *= 0.5
             side = 1
     if s_done != b:
-        dopri_step(z0, b, cmd, act, contact, p, fst, pc, zs_out, zerr, ws, _TRUE)
+        dopri_step(z0, b, zs_out, contact, model, run, ws, _TRUE)
         ist[S_NFEV] += 6
     return b
 

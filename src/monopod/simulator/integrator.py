@@ -31,14 +31,16 @@ from .layout import (
     F_DY,
     F_NX,
     F_NY,
+    F_PCX,
+    F_PCY,
     FLIGHT,
     IQ,
     IQD,
     IU,
-    N_CMD,
     NERR,
     NEV,
     NZ,
+    O_ACT,
     SLIDE,
     SLIP,
     STICK,
@@ -49,6 +51,10 @@ from .layout import (
     W_NET_L,
     W_POS_A,
     W_POS_L,
+    Contact,
+    Flow,
+    ModeScratch,
+    Workspace,
 )
 
 _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__file__,
@@ -61,8 +67,12 @@ _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__f
 # its whole subtree once more. A constant argument (a layout index, True) is typed as a
 # literal and compiles the callee once per value: calls pass np.int64(...) or these.
 _TRUE, _FALSE = np.bool_(True), np.bool_(False)
+# The kernels take their arrays in named bundles (layout.Model, Run, Workspace, Flow). numba
+# counts references to every array of a bundle at each call, which in the kernels run many
+# times a step costs more than their arithmetic: those (rhs_flat, dopri_step, event_values,
+# the actuator and the dynamics they call) are compiled with _nrt=False. They allocate
+# nothing and keep no array past the call; the caller owns every array they touch.
 
-# Dormand-Prince 5(4) tableau
 # Dormand-Prince 5(4) tableau
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
 _A = np.array(
@@ -82,23 +92,27 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 
 @njit(cache=True, error_model="numpy")
 def workspace():
-    """Scratch arrays reused through a run (the hot loop allocates nothing):
-    (dynamics workspace, K, z1, zerr, zroot, ytmp, zapex, g0, g1, g, tau, ud, qdd, lam, v2,
-    q, qd, u, mode-selection scratch, candidate geometry, cone). q, qd, u receive copies of
-    the state's parts: slicing z would cost a view and its reference counting on every call."""
-    return (
-        dyn_workspace(), np.empty((7, NZ)), np.empty(NZ), np.empty(NZ), np.empty(NZ),
-        np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
-        np.empty(2), np.empty(2), np.empty(5), np.empty(2), np.empty(2),
-        np.empty(5), np.empty(5), np.empty(2), np.empty(40), np.empty(_contact.N_G),
-        np.zeros(N_CMD),
-    )  # fmt: skip
+    """The integrator's scratch (layout.Workspace), allocated once per run chunk."""
+    flow = Flow(np.empty(5), np.empty(5), np.empty(2), np.empty(2), np.empty(2), np.empty(5),
+                np.empty(2), dyn_workspace())  # fmt: skip
+    return Workspace(flow, np.empty((7, NZ)), np.empty(NZ), np.empty(NZ), np.empty(NZ),
+                     np.empty(NZ), np.empty(NZ), np.empty(NEV), np.empty(NEV), np.empty(NEV),
+                     np.empty(2))  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def mode_scratch():
+    """The jumps' scratch (layout.ModeScratch), allocated once per run chunk."""
+    return ModeScratch(np.empty(5), np.empty(5), np.empty(2), np.empty(5), np.empty(5),
+                       np.empty(2), np.empty(2), np.empty(2), np.empty(5), np.empty(2),
+                       np.empty(2), np.empty(2), np.empty(5), np.empty(2),
+                       np.empty(_contact.N_G), np.zeros(4))  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _split(z, ws):
-    """Copy q, q', u out of the state vector into the workspace; returns them."""
-    q, qd, u = ws[15], ws[16], ws[17]
+def _split(z, f):
+    """Copy q, q', u out of the state vector into the flow's f; returns them."""
+    q, qd, u = f.q, f.qd, f.u
     for i in range(5):
         q[i] = z[IQ + i]
         qd[i] = z[IQD + i]
@@ -107,19 +121,19 @@ def _split(z, ws):
     return q, qd, u
 
 
-@njit(cache=True, error_model="numpy")
-def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L, J, B, A, h,
-             jd, col):  # fmt: skip
-    """State derivative under the held command in the given contact mode (explicit scratch
-    arrays: the hot path)."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def rhs_flat(z, dz, contact, cmd, act, fst, p, f):
+    """State derivative under the held command in the given contact mode into dz; f: the
+    flow's scratch (layout.Flow; the hot path: its few arrays are all it passes)."""
+    q, qd, u = f.q, f.qd, f.u
+    tau, ud, qdd, lam = f.tau, f.ud, f.qdd, f.lam
     for i in range(5):
         q[i] = z[IQ + i]
         qd[i] = z[IQD + i]
     u[0] = z[IU]
     u[1] = z[IU + 1]
-    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
-    ok = contact_dynamics(q, qd, tau, p, contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY],
-                          qdd, lam, M, L, J, B, A, h, jd, col)  # fmt: skip
+    actuator(f, cmd, act, p, z[T_INTERVAL])
+    ok = contact_dynamics(f, p, Contact(contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY]))
     for i in range(5):
         dz[IQ + i] = qd[i]
         dz[IQD + i] = qdd[i]
@@ -136,6 +150,7 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
     dz[E_IMPACT] = 0.0
     dz[T_INTERVAL] = 1.0
     if contact == SLIDE:
+        J = f.dyn.J
         vx = 0.0
         vy = 0.0
         for i in range(5):
@@ -151,29 +166,19 @@ def rhs_flat(z, cmd, act, contact, fst, p, dz, tau, ud, qdd, lam, q, qd, u, M, L
     return ok
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def rhs(z, cmd, act, contact, fst, p, dz, ws):
-    """rhs_flat with the workspace tuple (the tick's first stage, tools, benchmarks)."""
-    M, L, J, B, A, h, jd, col, _, _ = ws[0]
-    return rhs_flat(z, cmd, act, contact, fst, p, dz, ws[10], ws[11], ws[12], ws[13], ws[15],
-                    ws[16], ws[17], M, L, J, B, A, h, jd, col)  # fmt: skip
+@njit(cache=True, error_model="numpy", _nrt=False)
+def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
+    """One Dormand-Prince step of size h from z0 into z1 (error estimate into ws.zerr).
 
-
-@njit(cache=True, error_model="numpy")
-def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=False):
-    """One Dormand-Prince step of size h from z0 into z1 (error estimate into zerr).
-
-    In contact the result is projected onto the active constraint (pin at pc, or the
-    sliding segment's line). k0_ready: K[0] already holds the derivative at z0 (a retry, or
-    first-same-as-last after a step)."""
-    K = ws[1]
-    ytmp = ws[5]
-    tau, ud, qdd, lam, q, qd, u = ws[10], ws[11], ws[12], ws[13], ws[15], ws[16], ws[17]
-    M, L, J, B, A, hh, jd, col, _, _ = ws[0]
+    In contact the result is projected onto the active constraint (pin at the contact
+    point, or the sliding segment's line). k0_ready: K[0] already holds the derivative at z0
+    (a retry, or first-same-as-last after a step)."""
+    K, ytmp, zerr, f = ws.K, ws.ytmp, ws.zerr, ws.flow
+    p, cmd, fst = model.p, run.cmd, run.fst
+    act = int(model.opts[O_ACT])
     ok = True
     if not k0_ready:
-        ok = rhs_flat(z0, cmd, act, contact, fst, p, K[0], tau, ud, qdd, lam, q, qd, u, M, L, J,
-                      B, A, hh, jd, col)  # fmt: skip
+        ok = rhs_flat(z0, K[0], contact, cmd, act, fst, p, f)
     for s in range(1, 7):
         # the accounts (work, dissipation) feed nothing back: only their final sum is needed
         n_states = NZ if s == 6 else NERR
@@ -184,11 +189,7 @@ def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=Fals
             ytmp[i] = z0[i] + h * acc
         if s < 6:  # the stage's time, for the force ramp
             ytmp[T_INTERVAL] = z0[T_INTERVAL] + _C[s] * h
-        ok = (
-            rhs_flat(ytmp, cmd, act, contact, fst, p, K[s], tau, ud, qdd, lam, q, qd, u, M, L,
-                     J, B, A, hh, jd, col)  # fmt: skip
-            and ok
-        )
+        ok = rhs_flat(ytmp, K[s], contact, cmd, act, fst, p, f) and ok
     for i in range(NZ):
         z1[i] = ytmp[i]  # stage 7 is the 5th-order solution (FSAL)
         e = 0.0
@@ -196,11 +197,12 @@ def dopri_step(z0, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, k0_ready=Fals
             e += _E[s] * K[s, i]
         zerr[i] = h * e
     if contact != FLIGHT:
-        q, qd, _ = _split(z1, ws)
+        q, qd, _ = _split(z1, f)
+        pc = fst[F_PCX : F_PCY + 1]
         if contact == STICK:
-            project_to_contact_ws(q, qd, p, pc, ws[0])
+            project_to_contact_ws(q, qd, p, pc, f.dyn)
         else:
-            project_to_line_ws(q, qd, p, pc, fst[F_NX], fst[F_NY], ws[0])
+            project_to_line_ws(q, qd, p, pc, fst[F_NX], fst[F_NY], f.dyn)
         for i in range(5):
             z1[IQ + i] = q[i]
             z1[IQD + i] = qd[i]

@@ -9,6 +9,8 @@ sign s = sign(v_t) along t and feels lambda_t = -mu s lambda_n.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 # contact modes; the controller sees only its phase: 0 flight, 1 stance (stick or slide)
@@ -100,3 +102,42 @@ C_FRIC = 29  # the friction coefficient the contact needs (contact.friction_need
 NCOL = len(COLUMNS)
 assert COLUMNS[C_CONTACT] == "contact" and COLUMNS[C_WPOS] == "Wpos0"
 assert COLUMNS[C_FRIC] == "friction_ratio"
+
+# -- bundles: the named groups of arrays the compiled kernels take (numba types a namedtuple
+# by its fields, so each bundle is one argument, read by name). The model is constant over a
+# run (mjModel's part), the run state changes (mjData's part), the workspace is scratch.
+# the terrain profile the kernels read: breakpoints xs, heights zs, the added slope's tangent
+Ground = namedtuple("Ground", ["xs", "zs", "tan"])
+# what a run holds constant: the robot's parameters p, the options (O_*), the ground
+Model = namedtuple("Model", ["p", "opts", "ground"])
+# the event log: time, kind (K_*), state z and info columns (N_EV_INFO) of each event
+EventLog = namedtuple("EventLog", ["t", "kind", "z", "info"])
+# a run's changing state besides z: integer and float run state (S_*, F_*), the held
+# command (N_CMD), the event log
+Run = namedtuple("Run", ["ist", "fst", "cmd", "ev"])
+# a compiled controller's arrays: its parameters and its memory (flat float64 each)
+Ctrl = namedtuple("Ctrl", ["params", "state"])
+# the contact a flow is in: its mode (FLIGHT, STICK, SLIDE), the sliding segment's normal n
+# and the force direction d = n - mu s t (read in SLIDE only)
+Contact = namedtuple("Contact", ["mode", "nx", "ny", "dx", "dy"])
+# one evaluation of the flow: q, q', u (copies: slicing z would cost a view and its reference
+# counting on every call), the SEA torques and motor velocities, q'', the contact force (world
+# frame), the dynamics' scratch (model.dynamics.DynScratch)
+Flow = namedtuple("Flow", ["q", "qd", "u", "tau", "ud", "qdd", "lam", "dyn"])
+# the integrator's scratch, passed on every step (the hot loop allocates nothing): the flow;
+# the Dormand-Prince stages K, the step's result z1, error zerr and stage state ytmp; the
+# located event's state zroot and the apex's zapex; the event values at the step's start g0,
+# end g1 and at a root-finding trial g; a plane vector v2 (a foot point, a velocity, a force
+# in the terrain frame: each written and read at once)
+Workspace = namedtuple("Workspace", [
+    "flow", "K", "z1", "zerr", "ytmp", "zroot", "zapex", "g0", "g1", "g", "v2",
+])  # fmt: skip
+# the jumps' scratch, passed to the mode switches only (simulator.contact, .transitions):
+# the foot's state (q, q', u) and its state one Euler step along a candidate's flow (q1, qd1,
+# u1), the flow there (tau, ud, qdd, lam), the free foot acceleration b, a foot velocity vf,
+# a copy of q' (worked on, or restored), a contact point pc, the candidate geometry
+# (contact.G_*), a stick cone (e_r, e_l)
+ModeScratch = namedtuple("ModeScratch", [
+    "q", "qd", "u", "q1", "qd1", "u1", "tau", "ud", "qdd", "lam", "b", "vf", "qd_copy", "pc",
+    "geom", "cone",
+])  # fmt: skip

@@ -28,7 +28,6 @@ from .contact import (
     actuator,
 )
 from .events import (
-    TD_TOL,
     _failing,
     _finite,
     _locate,
@@ -37,7 +36,16 @@ from .events import (
     contact_force,
     event_values,
 )
-from .integrator import _FALSE, _TRUE, _split, dopri_step, error_norm, rhs, workspace
+from .integrator import (
+    _FALSE,
+    _TRUE,
+    _split,
+    dopri_step,
+    error_norm,
+    mode_scratch,
+    rhs_flat,
+    workspace,
+)
 from .layout import (
     C_CONTACT,
     C_FRIC,
@@ -58,7 +66,6 @@ from .layout import (
     EV_CONE_R,
     EV_FAIL,
     EV_FIRST_FALL,
-    EV_TD,
     F_H,
     F_LASTA,
     F_LASTL,
@@ -68,8 +75,6 @@ from .layout import (
     F_N2Y,
     F_NX,
     F_NY,
-    F_PCX,
-    F_PCY,
     FAIL_NONE,
     FAIL_NONFINITE,
     FAIL_SINGULAR,
@@ -90,7 +95,6 @@ from .layout import (
     O_HMIN,
     O_LIMA,
     O_LIML,
-    O_MU,
     O_RTOL,
     O_SAT,
     S_CONTACT,
@@ -117,49 +121,47 @@ EV_MARGIN = 64
 MAX_EVENTS_PER_TICK = 16
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _admit_command(z, contact, t_tick, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind,
-                   ev_z, ev_info, ws, g0):  # fmt: skip
+def _admit_command(z, contact, t_tick, model, run, ws, sc):
     """The derivative at the tick's start under the new command (into K[0]: the first
-    stage of the first step) and the events' values there; a command that changes the
-    contact force at once switches to the mode it admits. Returns (contact, ok, switches);
-    contact < 0: the run ended (recorded)."""
-    K = ws[1]
-    ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+    stage of the first step) and the events' values there (ws.g0); a command that changes
+    the contact force at once switches to the mode it admits. Returns (contact, ok,
+    switches); contact < 0: the run ended (recorded)."""
+    K, g0, ist = ws.K, ws.g0, run.ist
+    act = int(model.opts[O_ACT])
+    ok0 = rhs_flat(z, K[0], contact, run.cmd, act, run.fst, model.p, ws.flow)
     ist[S_NFEV] += 1
-    event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
+    event_values(z, g0, contact, model, run, ws, _TRUE)
     n_switch = 0
     while _mode_broken(contact, g0):
         prev = contact
-        contact = _switch(np.int64(EV_CONE_R), z, t_tick, cmd, act, p, mu, xs, zs, tan, ist,
-                          fst, ev_t, ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(EV_CONE_R), z, t_tick, model, run, ws, sc)
         if contact < 0:
             return contact, ok0, n_switch
-        ok0 = rhs(z, cmd, act, contact, fst, p, K[0], ws)
+        ok0 = rhs_flat(z, K[0], contact, run.cmd, act, run.fst, model.p, ws.flow)
         ist[S_NFEV] += 1
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _TRUE)
+        event_values(z, g0, contact, model, run, ws, _TRUE)
         if contact == prev:
             # a force on the mode's boundary that the rates keep in it (the friction demand
             # falls): the boundary's value is <= 0 by round-off only and rises from here
             break
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(np.int64(FAIL_ZENO), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), t_tick, z, run)
             return -1, ok0, n_switch
     return contact, ok0, n_switch
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _accepted_step(z, h, t_now, cmd, act, contact, p, fst, pc, opts, ist, ev_t, ev_kind, ev_z,
-                   ev_info, ws, fsal):  # fmt: skip
-    """One Dormand-Prince step from z into ws[2], shrunk until its error is accepted.
+def _accepted_step(z, h, t_now, contact, model, run, ws, fsal):
+    """One Dormand-Prince step from z into ws.z1, shrunk until its error is accepted.
     Returns (h, err); h < 0: the step failed (recorded)."""
-    z1, zerr = ws[2], ws[3]
+    z1, zerr, ist, opts = ws.z1, ws.zerr, run.ist, model.opts
     while True:
-        ok = dopri_step(z, h, cmd, act, contact, p, fst, pc, z1, zerr, ws, fsal)
+        ok = dopri_step(z, h, z1, contact, model, run, ws, fsal)
         ist[S_NFEV] += 6 if fsal else 7
         fsal = True
         if not ok:
-            _fail(np.int64(FAIL_SINGULAR), t_now, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_SINGULAR), t_now, z, run)
             return -1.0, 0.0
         err = error_norm(z, z1, zerr, opts[O_RTOL], opts[O_ATOL])
         if err <= 1.0 and _finite(z1):
@@ -171,17 +173,17 @@ def _accepted_step(z, h, t_now, cmd, act, contact, p, fst, pc, opts, ist, ev_t, 
         h *= max(0.1, 0.9 * err**-0.2)
         if h < opts[O_HMIN]:
             code = FAIL_NONFINITE if not _finite(z1) else FAIL_STEP
-            _fail(code, t_now, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(code, t_now, z, run)
             return -1.0, 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, ist, ws):
+def _earliest_event(z, h, contact, model, run, ws):
     """The earliest state-changing event within the step of length h from z (its index, -1
     for none, and its time in the step) and the apex's time (-1: none; the apex is only
-    marked, into ws[6]); whether any event function crossed zero (root finding reuses the
-    step's stages)."""
-    zroot, zapex = ws[4], ws[6]
+    marked, into ws.zapex); whether any event function crossed zero (root finding reuses
+    the step's stages). The event values at the step's ends are in ws.g0, ws.g1."""
+    g0, g1 = ws.g0, ws.g1
     ev = -1
     s_ev = h
     s_apex = -1.0
@@ -189,13 +191,8 @@ def _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, is
     for i in range(NEV):
         if g0[i] > 0.0 and g1[i] <= 0.0:
             crossed = True
-            out = zapex if i == EV_APEX else zroot
-            # touch-down fires at TD_TOL penetration (so it re-arms after a lift-off at
-            # zero gap) but is located where the gap itself vanishes whenever the step
-            # started clear of the ground
-            off = TD_TOL if i == EV_TD and g0[i] > 2.0 * TD_TOL else 0.0
-            s = _locate(z, h, i, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, ist,
-                        out, ws, off)  # fmt: skip
+            out = ws.zapex if i == EV_APEX else ws.zroot
+            s = _locate(z, h, i, contact, model, run, out, ws)
             if i == EV_APEX:
                 s_apex = s
             elif ev < 0 or s < s_ev:
@@ -205,37 +202,30 @@ def _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst, pc, xs, zs, tan, is
 
 
 @njit(cache=True, error_model="numpy")
-def advance_interval(
-    z, ist, fst, cmd, t_tick, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws, row
-):
+def advance_interval(z, t_tick, model, run, ws, sc, row):
     """Log the tick's row, then integrate the hybrid system over one control interval with
     the command held: accepted steps, each watched for its mode's events, which are located
-    and switched at."""
-    act = int(opts[O_ACT])
+    and switched at (ws: the integrator's scratch, sc: the jumps')."""
+    opts, ist, fst = model.opts, run.ist, run.fst
     dt = opts[O_DT]
-    mu = opts[O_MU]
-    z1, zerr, zapex = ws[2], ws[3], ws[6]
-    g0, g1 = ws[7], ws[8]
-    pc = fst[F_PCX : F_PCY + 1]
-    K = ws[1]
-    contact, ok0, n_switch = _admit_command(z, ist[S_CONTACT], t_tick, cmd, act, p, mu, xs, zs,
-                                            tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws,
-                                            g0)  # fmt: skip
+    z1, zapex = ws.z1, ws.zapex
+    g0, g1 = ws.g0, ws.g1
+    K = ws.K
+    contact, ok0, n_switch = _admit_command(z, ist[S_CONTACT], t_tick, model, run, ws, sc)
     if contact < 0:
         return
-    log_row(z, contact, cmd, act, t_tick, p, fst, row, ws, _TRUE)
+    log_row(z, contact, t_tick, model, run, row, ws, _TRUE)
     code = _failing(g0)
     if code != FAIL_NONE:
-        _fail(code, t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(code, t_tick, z, run)
         return
     if not ok0:
-        _fail(np.int64(FAIL_SINGULAR), t_tick, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(np.int64(FAIL_SINGULAR), t_tick, z, run)
         return
     t = 0.0
     fsal = True  # K[0] holds the derivative at z (valid while the command and z stand)
     while dt - t > 1e-14:
-        h, err = _accepted_step(z, min(fst[F_H], dt - t), t_tick + t, cmd, act, contact, p,
-                                fst, pc, opts, ist, ev_t, ev_kind, ev_z, ev_info, ws,
+        h, err = _accepted_step(z, min(fst[F_H], dt - t), t_tick + t, contact, model, run, ws,
                                 fsal)  # fmt: skip
         if h < 0.0:
             return
@@ -245,14 +235,13 @@ def advance_interval(
         if h >= dt - t - 1e-14:
             h_next = max(h_next, fst[F_H])  # a step cut by the interval end says little
         fst[F_H] = min(h_next, dt)
-        event_values(z1, contact, cmd, act, p, xs, zs, tan, fst, ist, g1, ws, _TRUE)
-        ev, s_ev, s_apex, crossed = _earliest_event(z, h, g0, g1, contact, cmd, act, p, fst,
-                                                    pc, xs, zs, tan, ist, ws)  # fmt: skip
+        event_values(z1, g1, contact, model, run, ws, _TRUE)
+        ev, s_ev, s_apex, crossed = _earliest_event(z, h, contact, model, run, ws)
         if crossed:
             fsal = False
         if s_apex >= 0.0 and (ev < 0 or s_apex <= s_ev):
-            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                    ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
+            _record(np.int64(K_APEX), t_tick + t + s_apex, zapex, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+                    run)  # fmt: skip
         if ev < 0:
             for i in range(NZ):
                 z[i] = z1[i]
@@ -264,39 +253,39 @@ def advance_interval(
             continue
         fsal = False
         if s_ev > 0.0:
-            dopri_step(z, s_ev, cmd, act, contact, p, fst, pc, z1, zerr, ws, _TRUE)
+            dopri_step(z, s_ev, z1, contact, model, run, ws, _TRUE)
             ist[S_NFEV] += 6
             for i in range(NZ):
                 z[i] = z1[i]
         t += s_ev
         te = t_tick + t
         if ev >= EV_FIRST_FALL:
-            _fail(EV_FAIL[ev], te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(EV_FAIL[ev], te, z, run)
             return
-        contact = _switch(np.int64(ev), z, te, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t,
-                          ev_kind, ev_z, ev_info, ws)  # fmt: skip
+        contact = _switch(np.int64(ev), z, te, model, run, ws, sc)
         if contact < 0:
             return
         n_switch += 1
         if n_switch > MAX_EVENTS_PER_TICK:
-            _fail(np.int64(FAIL_ZENO), te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(np.int64(FAIL_ZENO), te, z, run)
             return
-        event_values(z, contact, cmd, act, p, xs, zs, tan, fst, ist, g0, ws, _FALSE)
+        event_values(z, g0, contact, model, run, ws, _FALSE)
         code = _failing(g0)
         if code != FAIL_NONE:
-            _fail(code, te, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+            _fail(code, te, z, run)
             return
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
+def log_row(z, contact, t, model, run, row, ws, lam_ready=False):
     """One log row at the tick start. lam_ready: event_values just computed the contact
-    force (world frame) into ws[13]."""
-    tau, ud, v = ws[10], ws[11], ws[14]
+    force (world frame) into ws.flow.lam."""
+    p, fst, f = model.p, run.fst, ws.flow
+    tau, ud, v = f.tau, f.ud, ws.v2
     if contact != FLIGHT:
         if not lam_ready:
-            contact_force(z, cmd, act, contact, fst, p, ws)
-        lam = ws[13]
+            contact_force(z, contact, model, run, ws)
+        lam = f.lam
         _to_terrain_frame(lam, fst[F_NX], fst[F_NY], v)
         row[C_LAM] = v[0]
         row[C_LAM + 1] = v[1]
@@ -307,8 +296,8 @@ def log_row(z, contact, cmd, act, t, p, fst, row, ws, lam_ready=False):
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
         row[C_FRIC] = 0.0
-    q, qd, u = _split(z, ws)
-    actuator(q, qd, u, cmd, act, p, tau, ud, z[T_INTERVAL])
+    q, qd, u = _split(z, f)
+    actuator(f, run.cmd, int(model.opts[O_ACT]), p, z[T_INTERVAL])
     row[C_T] = t
     for i in range(5):
         row[C_Q + i] = q[i]
@@ -385,18 +374,18 @@ CONTROLLER_SIG = types.void(
 
 
 @njit(cache=True, error_model="numpy")
-def run_chunk(
-    ctrl, cparams, cstate, z, ist, fst, cmd, k_end, p, xs, zs, tan, opts, log, log_k0, ev_t,
-    ev_kind, ev_z, ev_info,
-):  # fmt: skip
+def run_chunk(ctrl, c, z, k_end, model, run, log, log_k0):
     """Control ticks up to k_end: the controller callback, then one interval of integration.
     Tick k's row goes to log[k - log_k0] (a chunk buffer of a long run, or the whole log).
 
     `ctrl` is a first-class C function (CONTROLLER_SIG), so this loop is compiled once and
-    cached for every controller; it receives copies of q, q', u, never the state itself."""
+    cached for every controller; c (layout.Ctrl) holds its parameters and memory. It
+    receives copies of q, q', u, never the state itself."""
+    opts, ist, cmd, cparams, cstate = model.opts, run.ist, run.cmd, c.params, c.state
     dt = opts[O_DT]
-    cap = ev_t.shape[0]
+    cap = run.ev.t.shape[0]
     ws = workspace()
+    sc = mode_scratch()
     qc = np.empty(5)
     qdc = np.empty(5)
     uc = np.empty(2)
@@ -415,10 +404,7 @@ def run_chunk(
         phase = 0 if ist[S_CONTACT] == FLIGHT else 1  # a foot switch: stance or flight
         ctrl(t, qc.ctypes, qdc.ctypes, uc.ctypes, phase, cparams.ctypes, cparams.size,
              cstate.ctypes, cstate.size, cmd.ctypes)  # fmt: skip
-        apply_command(z, cmd, opts, p, fst)
-        advance_interval(
-            z, ist, fst, cmd, t, p, xs, zs, tan, opts, ev_t, ev_kind, ev_z, ev_info, ws,
-            log[k - log_k0],
-        )
+        apply_command(z, cmd, opts, model.p, run.fst)
+        advance_interval(z, t, model, run, ws, sc, log[k - log_k0])
         ist[S_TICK] = k + 1
     return STATUS_OK

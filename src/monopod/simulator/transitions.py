@@ -55,7 +55,9 @@ from .layout import (
     K_SLIDE,
     K_STICK,
     K_TOUCHDOWN,
+    N_EV_INFO,
     NZ,
+    O_MU,
     S_CONTACT,
     S_FAIL,
     S_NEV,
@@ -72,19 +74,16 @@ _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__f
 
 
 @njit(cache=True, error_model="numpy")
-def _record(kind, t, z, info0, info1, info2, info3, info4, info5, ist, ev_t, ev_kind, ev_z,
-            ev_info):  # fmt: skip
+def _record(kind, t, z, info, run):
+    """Append an event to the run's log: its kind, time, state, info (N_EV_INFO numbers)."""
+    ist, ev = run.ist, run.ev
     n = ist[S_NEV]
-    ev_t[n] = t
-    ev_kind[n] = kind
+    ev.t[n] = t
+    ev.kind[n] = kind
     for i in range(NZ):
-        ev_z[n, i] = z[i]
-    ev_info[n, 0] = info0
-    ev_info[n, 1] = info1
-    ev_info[n, 2] = info2
-    ev_info[n, 3] = info3
-    ev_info[n, 4] = info4
-    ev_info[n, 5] = info5
+        ev.z[n, i] = z[i]
+    for i in range(N_EV_INFO):
+        ev.info[n, i] = info[i]
     ist[S_NEV] = n + 1
 
 
@@ -96,71 +95,77 @@ def _mode_code(ist):
 
 
 @njit(cache=True, error_model="numpy")
-def _record_mode(kind, t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info):
-    _record(kind, t, z, fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], loss, _mode_code(ist),
-            ist, ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
+def _record_mode(kind, t, z, loss, run):
+    fst = run.fst
+    _record(kind, t, z, (fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], loss,
+                         _mode_code(run.ist)), run)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def _fail(code, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info):
-    ist[S_FAIL] = code
-    fst[F_TFAIL] = t
-    _record(np.int64(K_FAIL), t, z, 0.0, 0.0, 0.0, 0.0, float(code), 0.0, ist, ev_t, ev_kind, ev_z,
-            ev_info)  # fmt: skip
+def _fail(code, t, z, run):
+    run.ist[S_FAIL] = code
+    run.fst[F_TFAIL] = t
+    _record(np.int64(K_FAIL), t, z, (0.0, 0.0, 0.0, 0.0, float(code), 0.0), run)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
+def _touchdown(z, t, model, run, ws, sc):
     """Plastic impact with friction where the foot meets the terrain, then the mode the
     contact admits (a touch-and-go if it is flight). Returns the new mode or -1 (failed)."""
+    p, mu = model.p, model.opts[O_MU]
+    xs, zs, tan = model.ground
+    ist, fst = run.ist, run.fst
     q = z[IQ : IQ + 5]
-    f = ws[14]
+    f = ws.v2
     foot(q, p, f)
     seg = segment_of(f[0], xs)
     pcx = f[0]
     pcy = tr.height(f[0], xs, zs, tan)
     # remove the located root's residual gap (positions only)
-    qd_tmp = ws[12]
+    qd_tmp = sc.qd_copy
     for i in range(5):
         qd_tmp[i] = z[IQD + i]
-    pc = ws[13]
+    pc = sc.pc
     pc[0] = pcx
     pc[1] = pcy
-    project_to_contact_ws(q, qd_tmp, p, pc, ws[0])
-    gg = ws[19]
+    d = ws.flow.dyn
+    project_to_contact_ws(q, qd_tmp, p, pc, d)
+    gg = sc.geom
     segment_geometry(seg, mu, xs, zs, tan, gg)
-    cone = ws[20]
+    cone = sc.cone
     cone[:] = 0.0
-    loss, _ = plastic_impact(z, p, mu, gg[G_NX], gg[G_NY], cone, ws[0], ws[18], _FALSE)
+    loss, _ = plastic_impact(z, gg[G_NX], gg[G_NY], cone, model, sc, d, _FALSE)
     z[E_IMPACT] += loss
     ist[S_SEG] = seg
     ist[S_VERTEX] = -1
     ist[S_SIGN] = 0
-    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], gg)
+    mode = settle(z, model, run, sc, d)
     fst[F_PCX] = pcx
     fst[F_PCY] = pcy
     fst[F_NX] = gg[G_NX]
     fst[F_NY] = gg[G_NY]
     if mode < 0:
-        _record(np.int64(K_TOUCHDOWN), t, z, pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0, ist,
-                ev_t, ev_kind, ev_z, ev_info)  # fmt: skip
-        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record(np.int64(K_TOUCHDOWN), t, z, (pcx, pcy, gg[G_NX], gg[G_NY], loss, 0.0), run)
+        _fail(-mode, t, z, run)
         return -1
     if mode == STICK:
         foot(z[IQ : IQ + 5], p, f)
         fst[F_PCX] = f[0]
         fst[F_PCY] = f[1]
-    _record_mode(np.int64(K_TOUCHDOWN), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_TOUCHDOWN), t, z, loss, run)
     if mode == FLIGHT:  # touch-and-go: the impact leaves no compressive force
-        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, run)
     return mode
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info, ws):
+def _vertex(z, t, model, run, sc, d):
     """A sliding foot reaches its segment's end: it flies off a convex vertex, strikes the
     next segment at a concave one (plastic impact with friction; a foot the impulse stops
     is wedged in the vertex), or slides on where the slope does not change."""
+    mu = model.opts[O_MU]
+    xs, zs, tan = model.ground
+    ist, fst = run.ist, run.fst
     s = ist[S_SIGN]
     seg = ist[S_SEG]
     v = seg + 1 if s > 0 else seg
@@ -172,23 +177,23 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
         return SLIDE
     if turn < 0.0:  # convex: the ground falls away under the foot
         ist[S_CONTACT] = FLIGHT
-        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, run)
         return FLIGHT
-    gg = ws[19]
+    gg = sc.geom
     vertex_geometry(v, mu, xs, zs, tan, gg)
     k = G_NAX if s > 0 else G_NBX
-    cone = ws[20]
+    cone = sc.cone
     cone[0], cone[1], cone[2], cone[3] = gg[_contact.G_ERX], gg[_contact.G_ERY], \
         gg[_contact.G_ELX], gg[_contact.G_ELY]
-    qd_save = ws[16]
+    qd_save = sc.qd_copy
     for i in range(5):
         qd_save[i] = z[IQD + i]
-    loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18],
+    loss, sign = plastic_impact(z, gg[k], gg[k + 1], cone, model, sc, d,
                                 _contact.jammed(cone[0], cone[1]))
     if sign != 0 and sign != s:  # the impulse would send it back: it is caught in the vertex
         for i in range(5):
             z[IQD + i] = qd_save[i]
-        loss, sign = plastic_impact(z, p, mu, gg[k], gg[k + 1], cone, ws[0], ws[18], _TRUE)
+        loss, sign = plastic_impact(z, gg[k], gg[k + 1], cone, model, sc, d, _TRUE)
     z[E_IMPACT] += loss
     if sign == 0:
         ist[S_VERTEX] = v
@@ -196,42 +201,40 @@ def _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, e
         ist[S_SEG] = nxt
         ist[S_VERTEX] = -1
         segment_geometry(nxt, mu, xs, zs, tan, gg)
-    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], gg)
+    mode = settle(z, model, run, sc, d)
     if mode < 0:
-        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(-mode, t, z, run)
         return -1
-    _record_mode(np.int64(K_IMPACT), t, z, loss, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(np.int64(K_IMPACT), t, z, loss, run)
     if mode == FLIGHT:
-        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _record_mode(np.int64(K_LIFTOFF), t, z, 0.0, run)
     return mode
 
 
 @njit(cache=True, error_model="numpy")
-def _switch(ev, z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z, ev_info,
-            ws):  # fmt: skip
-    """The transition event `ev` fired at z: the new contact mode, or -1 if the run failed."""
+def _switch(ev, z, t, model, run, ws, sc):
+    """The transition event `ev` fired at z: the new contact mode, or -1 if the run failed.
+    sc: the jumps' scratch (layout.ModeScratch)."""
     if ev == EV_TD:
-        return _touchdown(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z,
-                          ev_info, ws)  # fmt: skip
+        return _touchdown(z, t, model, run, ws, sc)
     if ev == EV_VERTEX:
-        return _vertex(z, t, cmd, act, p, mu, xs, zs, tan, ist, fst, ev_t, ev_kind, ev_z,
-                       ev_info, ws)  # fmt: skip
-    mode = settle(z, cmd, act, p, mu, xs, zs, tan, ist, fst, ws[0], ws[18], ws[19])
+        return _vertex(z, t, model, run, sc, ws.flow.dyn)
+    mode = settle(z, model, run, sc, ws.flow.dyn)
     if mode < 0:
-        _fail(-mode, t, z, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+        _fail(-mode, t, z, run)
         return -1
     kind = K_LIFTOFF if mode == FLIGHT else (K_STICK if mode == STICK else K_SLIDE)
-    _record_mode(kind, t, z, 0.0, ist, fst, ev_t, ev_kind, ev_z, ev_info)
+    _record_mode(kind, t, z, 0.0, run)
     return mode
 
 
-
-
 @njit(cache=True, error_model="numpy")
-def place_stance(z, p, mu, xs, zs, tan, ist, fst):
+def place_stance(z, model, ist, fst):
     """Pin a foot that starts on the terrain where it stands (stick on its segment, or
     wedged in the concave vertex it stands in); the first tick re-chooses the mode if the
     command makes sticking inadmissible."""
+    p, mu = model.p, model.opts[O_MU]
+    xs, zs, tan = model.ground
     f = np.empty(2)
     foot(z[IQ : IQ + 5], p, f)
     seg = segment_of(f[0], xs)
@@ -248,7 +251,7 @@ def place_stance(z, p, mu, xs, zs, tan, ist, fst):
     q = z[IQ : IQ + 5]
     qd = z[IQD : IQD + 5]
     project_to_contact_ws(q, qd, p, pc, ws)
-    _contact.enter_mode(_contact.C_STICK, z, p, mu, xs, zs, tan, g, ist, fst)
+    _contact.enter_mode(_contact.C_STICK, z, model, ist, fst, g)
 
 
 _PTR = types.CPointer(types.float64)
