@@ -15,6 +15,7 @@ Held-command parameters (a row of `cprm`): mode, cmd0, cmd1, velocity0, velocity
 
 from __future__ import annotations
 
+from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
@@ -61,10 +62,24 @@ N_WTS = 8
 STATUS_BAD_ACTION = -2
 
 
+# the batch's constants (one argument): the robot's parameters, the loop's options (layout
+# O_*), control ticks per environment step and per episode, the action's scale, the reward's
+# weights (W_*), the terrain lookahead of the observation (samples, their spacing)
+Env = namedtuple("Env", ["p", "opts", "n_ticks", "n_max", "scale", "wts", "n_look", "dx_look"])
+# every robot's ground, concatenated: robot i's breakpoints are XS[OFF[i]:OFF[i + 1]]
+Grounds = namedtuple("Grounds", ["XS", "ZS", "OFF", "TAN"])
+# the per-robot arrays (row i: robot i): the state z and the episode's start, the run state,
+# the command, the held command's parameters and memory, the log and event log of a step, the
+# outputs (O_*), the observation, the centre of mass's x, its x and the positive work at the
+# step's start, the loop's status, the step's touch-downs and apexes
+Robots = namedtuple("Robots", [
+    "Z", "Z0", "IST", "FST", "CMD", "CPRM", "CST", "LOG", "EVT", "EVK", "EVZ", "EVI", "OUT",
+    "OBS", "XCOM", "XPREV", "WPREV", "status", "n_td",
+])  # fmt: skip
+
+
 @njit(cache=True)
-def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST, FST,
-               CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look, OBS,
-               XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
+def batch_step(ctrl, action, fresh, active, env, gr, r):
     """One environment step of every active robot i: `n_ticks` control ticks (fewer at the
     time limit n_max) of the simulator's loop with its action held, then its observation,
     reward and ending into OBS and OUT (the O_* columns).
@@ -74,17 +89,22 @@ def batch_step(ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cs
     stopped to grow the event buffers. status[i]: run_chunk's status (STATUS_INACTIVE if not
     stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs and apexes
     among the step's events (what the strides' bookkeeping reads)."""
-    for i in range(Z.shape[0]):
-        step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST,
-                 FST, CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look,
-                 OBS, XCOM, XPREV, WPREV, OUT, status, n_td)  # fmt: skip
+    for i in range(r.Z.shape[0]):
+        step_one(i, ctrl, action, fresh, active, env, gr, r)
 
 
 @njit(cache=True)
-def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, cst, Z, IST, FST,
-             CMD, p, XS, ZS, OFF, TAN, opts, LOG, EVT, EVK, EVZ, EVI, n_look, dx_look, OBS,
-             XCOM, XPREV, WPREV, OUT, status, n_td):  # fmt: skip
+def _ground(i, gr):
+    """Robot i's ground (simulator layout.Ground)."""
+    a, b = gr.OFF[i], gr.OFF[i + 1]
+    return core.Ground(gr.XS[a:b], gr.ZS[a:b], gr.TAN[i])
+
+
+@njit(cache=True)
+def step_one(i, ctrl, action, fresh, active, env, gr, r):
     """Robot i's part of `batch_step`."""
+    opts, wts, scale, n_ticks, n_max = env.opts, env.wts, env.scale, env.n_ticks, env.n_max
+    Z, IST, FST, OUT, cprm, status = r.Z, r.IST, r.FST, r.OUT, r.CPRM, r.status
     dt = opts[core.O_DT]
     motor = opts[core.O_ACT] == core.MOTOR
     if not active[i]:
@@ -118,19 +138,20 @@ def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, c
             cprm[i, H_C1] = a1 * scale[1]
     k0 = int(OUT[i, O_K0])
     kend = min(k0 + n_ticks, n_max)
-    a, b = OFF[i], OFF[i + 1]
-    model = core.Model(p, opts, core.Ground(XS[a:b], ZS[a:b], TAN[i]))
-    run = core.Run(IST[i], FST[i], CMD[i], core.EventLog(EVT[i], EVK[i], EVZ[i], EVI[i]))
-    status[i] = core.run_chunk(ctrl, core.Ctrl(cprm[i], cst[i]), Z[i], kend, model, run, LOG[i],
-                               k0)  # fmt: skip
+    model = core.Model(env.p, opts, _ground(i, gr))
+    run = core.Run(IST[i], FST[i], r.CMD[i], core.EventLog(r.EVT[i], r.EVK[i], r.EVZ[i],
+                                                           r.EVI[i]))  # fmt: skip
+    status[i] = core.run_chunk(ctrl, core.Ctrl(cprm[i], r.CST[i]), Z[i], kend, model, run,
+                               r.LOG[i], k0)  # fmt: skip
     n = 0
     for k in range(IST[i, core.S_NEV]):
-        if EVK[i, k] == core.K_TOUCHDOWN or EVK[i, k] == core.K_APEX:
+        if r.EVK[i, k] == core.K_TOUCHDOWN or r.EVK[i, k] == core.K_APEX:
             n += 1
-    n_td[i] = n
+    r.n_td[i] = n
     if status[i] != core.STATUS_OK:
         return  # resumed after the buffers grow
-    observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+    observe_one(i, env, gr, r)
+    XCOM, XPREV, WPREV = r.XCOM, r.XPREV, r.WPREV
     failed = IST[i, core.S_FAIL] != 0
     t1 = FST[i, core.F_TFAIL] if failed else IST[i, core.S_TICK] * dt
     dur = t1 - k0 * dt
@@ -155,13 +176,13 @@ def step_one(i, ctrl, action, fresh, active, n_ticks, n_max, scale, wts, cprm, c
 
 
 @njit(cache=True)
-def observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
+def observe_one(i, env, gr, r):
     """Robot i's observation into OBS[i] (layout in `monopod.envs.hopper`) and its centre of
     mass's x into XCOM[i] (normalized)."""
+    p, n_look, dx_look, OBS = env.p, env.n_look, env.dx_look, r.OBS
     v = np.empty(2)
-    a, b = OFF[i], OFF[i + 1]
-    xs, zs, tan = XS[a:b], ZS[a:b], TAN[i]
-    z = Z[i]
+    xs, zs, tan = _ground(i, gr)
+    z = r.Z[i]
     q = z[core.IQ : core.IQ + 5]
     h_hip = tr.height(z[core.IQ], xs, zs, tan)
     OBS[i, 0] = z[core.IQ + 1] - h_hip
@@ -171,47 +192,47 @@ def observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
         OBS[i, 4 + j] = z[core.IQD + j]
     OBS[i, 9] = z[core.IU]
     OBS[i, 10] = z[core.IU + 1]
-    OBS[i, 11] = 0.0 if IST[i, core.S_CONTACT] == core.FLIGHT else 1.0
+    OBS[i, 11] = 0.0 if r.IST[i, core.S_CONTACT] == core.FLIGHT else 1.0
     if n_look > 0:
         foot(q, p, v)
         for j in range(n_look):
             OBS[i, 12 + j] = tr.height(v[0] + j * dx_look, xs, zs, tan) - h_hip
     com(q, p, v)
-    XCOM[i] = v[0]
+    r.XCOM[i] = v[0]
 
 
 @njit(cache=True)
-def batch_observe(Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM):
+def batch_observe(env, gr, r):
     """The observation of every robot (`observe_one`)."""
-    for i in range(Z.shape[0]):
-        observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
+    for i in range(r.Z.shape[0]):
+        observe_one(i, env, gr, r)
 
 
 @njit(cache=True)
-def reset_one(i, z, dt, Z, Z0, IST, FST, CMD, cprm, OUT, p, XS, ZS, OFF, TAN, n_look, dx_look,
-              OBS, XCOM, XPREV, WPREV):  # fmt: skip
+def reset_one(i, z, env, gr, r):
     """Start robot i from state z in flight: the simulator's run state as `simulate` sets it
     up, its observation; returns the foot's gap above the terrain (a negative gap leaves
     the robot unchanged: the caller refuses the state)."""
     v = np.empty(2)
-    foot(z[core.IQ : core.IQ + 5], p, v)
-    a, b = OFF[i], OFF[i + 1]
-    gap = v[1] - tr.height(v[0], XS[a:b], ZS[a:b], TAN[i])
+    foot(z[core.IQ : core.IQ + 5], env.p, v)
+    xs, zs, tan = _ground(i, gr)
+    gap = v[1] - tr.height(v[0], xs, zs, tan)
     if not gap >= 0.0:
         return gap
+    Z, CMD, cprm, OUT = r.Z, r.CMD, r.CPRM, r.OUT
     for k in range(z.shape[0]):
         Z[i, k] = z[k]
-        Z0[i, k] = z[k]
-    core.reset_run_state(IST[i], FST[i], dt)
+        r.Z0[i, k] = z[k]
+    core.reset_run_state(r.IST[i], r.FST[i], env.opts[core.O_DT])
     for k in range(CMD.shape[1]):
         CMD[i, k] = 0.0
     for k in range(cprm.shape[1]):
         cprm[i, k] = 0.0
     for k in range(O_K0):
         OUT[i, k] = 0.0
-    observe_one(i, Z, IST, p, XS, ZS, OFF, TAN, n_look, dx_look, OBS, XCOM)
-    XPREV[i] = XCOM[i]
-    WPREV[i] = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
+    observe_one(i, env, gr, r)
+    r.XPREV[i] = r.XCOM[i]
+    r.WPREV[i] = Z[i, core.W_POS_A] + Z[i, core.W_POS_L]
     return gap
 
 

@@ -361,10 +361,7 @@ class HopperBatch:
         if self.terrains[i] is not ter:
             self._set_terrain(i, ter)
         with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
-            gap = _k.reset_one(i, z, self.dt, self.Z, self.z0, self.IST, self.FST, self.CMD,
-                               self.CPRM, self.OUT, self.p, self.XS, self.ZS, self.OFF,
-                               self.TAN, self.n_look, self.dx_look, self.OBS, self.XCOM,
-                               self._x_prev, self._w_prev)  # fmt: skip
+            gap = _k.reset_one(i, z, *self._bundles())
         if not gap >= 0.0:
             raise ParameterError("state", z[:5].tolist(),
                                  f"puts the foot {-gap:.3g} l0 below the terrain")
@@ -377,16 +374,22 @@ class HopperBatch:
 
     def observe(self) -> np.ndarray:
         """Every robot's observation, recomputed from its state (OBS)."""
-        _k.batch_observe(self.Z, self.IST, self.p, self.XS, self.ZS, self.OFF, self.TAN,
-                         self.n_look, self.dx_look, self.OBS, self.XCOM)
+        _k.batch_observe(*self._bundles())
         return self.OBS
 
+    def _bundles(self) -> tuple:
+        """The kernels' bundles (Env, Grounds, Robots) over the batch's current arrays (the
+        terrain and event arrays are replaced when they grow)."""
+        env = _k.Env(self.p, self.opts, self.skip, self.n_max, self.scale, self.wts, self.n_look,
+                     self.dx_look)
+        gr = _k.Grounds(self.XS, self.ZS, self.OFF, self.TAN)
+        r = _k.Robots(self.Z, self.z0, self.IST, self.FST, self.CMD, self.CPRM, self.CST,
+                      self.LOG, self.EVT, self.EVK, self.EVZ, self.EVI, self.OUT, self.OBS,
+                      self.XCOM, self._x_prev, self._w_prev, self.status, self.n_td)
+        return env, gr, r
+
     def _kernel(self, fresh: bool, active: np.ndarray) -> None:
-        args = (self.ctrl, self.action, fresh, active, self.skip, self.n_max, self.scale,
-                self.wts, self.CPRM, self.CST, self.Z, self.IST, self.FST, self.CMD, self.p,
-                self.XS, self.ZS, self.OFF, self.TAN, self.opts, self.LOG, self.EVT, self.EVK,
-                self.EVZ, self.EVI, self.n_look, self.dx_look, self.OBS, self.XCOM,
-                self._x_prev, self._w_prev, self.OUT, self.status, self.n_td)
+        args = (self.ctrl, self.action, fresh, active, *self._bundles())
         if self._entry is None:
             with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
                 _k.batch_step(*args)
