@@ -303,11 +303,13 @@ def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
 
 def test_the_terrain_helpers_of_the_perceptive_levers():
     from monopod.control.tuned import (
+        Foothold,
         highest_in,
         predicted_touchdown,
         safe_foothold,
         steepest_in,
     )
+    from monopod.simulator.layout import Ground
 
     xs, zs = np.array([1.0, 1.001, 2.0]), np.array([0.0, 0.1, 0.1])
     assert steepest_in(0.0, 0.9, xs, zs, 0.0) == 0.0
@@ -315,12 +317,13 @@ def test_the_terrain_helpers_of_the_perceptive_levers():
     assert highest_in(0.0, 0.99, xs, zs, 0.0) == 0.0
     assert highest_in(0.0, 1.5, xs, zs, 0.0) == pytest.approx(0.1)
     # safe: unchanged; next to the riser: the nearest point at least the margin away
-    assert safe_foothold(0.5, 0.05, 0.5, 0.0, 1.0, 0.3, 0.0, xs, zs, 0.0) == 0.5
-    x = safe_foothold(0.99, 0.05, 0.5, 0.0, 1.0, 0.3, 0.0, xs, zs, 0.0)
+    rule, ground = Foothold(0.05, 0.5, 0.0, 1.0), Ground(xs, zs, 0.0)
+    assert safe_foothold(0.5, rule, 0.3, 0.0, ground) == 0.5
+    x = safe_foothold(0.99, rule, 0.3, 0.0, ground)
     assert abs(x - 0.95) < 1.0 / 290 or abs(x - 1.051) < 1.0 / 290
-    assert safe_foothold(0.99, 0.05, 0.5, 0.0, 1.0, 0.3, 1.0, xs, zs, 0.0) > 1.0
+    assert safe_foothold(0.99, rule, 0.3, 1.0, ground) > 1.0
     # flat ground: the ballistic fall of the hip to leg * cos(gamma) above the ground
     x0, y0, vx, vy, g, leg = 0.0, 1.2, 0.1, 0.05, 0.1, 1.05
-    xf = predicted_touchdown(x0, y0, vx, vy, g, leg, np.zeros(1), np.zeros(1), 0.0)
+    xf = predicted_touchdown(x0, y0, vx, vy, g, leg, Ground(np.zeros(1), np.zeros(1), 0.0))
     t = vy + math.sqrt(vy * vy + 2.0 * (y0 - leg * math.cos(g)))
     assert xf == pytest.approx(x0 + vx * t + leg * math.sin(g), rel=1e-12)

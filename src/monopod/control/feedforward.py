@@ -242,16 +242,6 @@ def stance_acceleration(q, qd, thdd, qdd):
 
 # -- Python entry points (the kernels called from Python: tests, tools) ---------------------
 @njit(cache=True)
-def _ff_stance(p, q, qd, qdd, M, h, J, jd, f, v1, v2, qt, tau, lam):
-    feedforward_stance(p, q, qd, qdd, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau, lam)
-
-
-@njit(cache=True)
-def _ff_flight(p, q, qd, qdd, M, h, J, jd, f, v1, v2, qt, tau):
-    feedforward_flight(p, q, qd, qdd, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau)
-
-
-@njit(cache=True)
 def _stance_acc(q, qd, thdd, qdd):
     stance_acceleration(q, qd, thdd, qdd)
 
@@ -269,24 +259,19 @@ def inverse_dynamics(params, q, qd, qdd_des, stance: bool) -> tuple[np.ndarray, 
     p = params.array()
     ws = workspace()
     tau, lam = np.empty(2), np.zeros(2)
-    args = (p, _arr(q, 5), _arr(qd, 5), _arr(qdd_des, 5), *ws)
+    args = (p, _arr(q, 5), _arr(qd, 5), _arr(qdd_des, 5), ws)
     if stance:
-        _ff_stance(*args, tau, lam)
+        feedforward_stance(*args, tau, lam)
     else:
-        _ff_flight(*args, tau)
+        feedforward_flight(*args, tau)
     return tau, lam
-
-
-@njit(cache=True)
-def _ff_weighted(p, q, qd, thdd, w, M, h, J, jd, f, v1, v2, qt, tau, lam):
-    stance_weighted(p, q, qd, thdd, w, FFWorkspace(M, h, J, jd, f, v1, v2, qt), tau, lam)
 
 
 def weighted_stance_fit(params, q, qd, thdd_des, weights) -> tuple[np.ndarray, np.ndarray]:
     """(tau, lambda) of `stance_weighted` for `params` (a RobotParams), normalized."""
     tau, lam = np.empty(2), np.empty(2)
-    _ff_weighted(params.array(), _arr(q, 5), _arr(qd, 5), _arr(thdd_des, 3),
-                 _arr(weights, 3), *workspace(), tau, lam)
+    stance_weighted(params.array(), _arr(q, 5), _arr(qd, 5), _arr(thdd_des, 3),
+                    _arr(weights, 3), workspace(), tau, lam)
     return tau, lam
 
 

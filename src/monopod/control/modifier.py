@@ -26,7 +26,8 @@ Raibert's attack angle).
         a = exp(-(s/tau1)^2), b = 1 - exp(-(s/tau2)^2): a(0) = 1, b(0) = 0, a'(0) = b'(0) = 0
         and a(T), b(T) -> 0, 1 with a'(T), b'(T) -> 0 when tau1, tau2 << T (eq. 12).
 
-    soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des)
+    soft_transition(mod, ms, phase, s, opt, des)
+        opt, des: trajectory samples (Sample: q, q', q''), the gait's and the desired (out).
         (eq. 11) q_des = a q~ + b q_opt, the derivatives by the same weighting (the paper's
         choice, `derivatives="weighted"`): q'_des = a q~' + b q'_opt,
         q''_des = a q~'' + b q''_opt; or as the exact derivatives of eq. 11
@@ -72,6 +73,7 @@ the foot starts up with a stated acceleration kappa g:
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -81,6 +83,9 @@ from ..errors import ParameterError, check_range
 from .layout import Layout
 
 _jitcache.guard(__file__)
+
+# one sample of a trajectory: q, q', q'' (5 each)
+Sample = namedtuple("Sample", ["q", "qd", "qdd"])
 
 MOD = Layout("modifier", [
     ("t_flight", 1), ("t_stance", 1), ("restart", 1), ("soft", 1),
@@ -166,8 +171,11 @@ def anchor_transition(mod, ms, s, q, qd, q_ref, qd_ref):
 
 
 @njit(cache=True)
-def soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des):
-    """Eqs. 11, 13: the desired trajectory blended from the transition state to the gait."""
+def soft_transition(mod, ms, phase, s, opt, des):
+    """Eqs. 11, 13: the desired trajectory (des, a Sample) blended from the transition state
+    to the gait's sample opt."""
+    q_opt, qd_opt, qdd_opt = opt
+    q_des, qd_des, qdd_des = des
     o1 = M_T1F if phase == 0 else M_T1S
     o2 = M_T2F if phase == 0 else M_T2S
     exact = mod[M_EXACT] > 0.0
@@ -314,11 +322,6 @@ def _anchor(mod, ms, s, q, qd, q_ref, qd_ref):
 
 
 @njit(cache=True)
-def _soft(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des):
-    soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des)
-
-
-@njit(cache=True)
 def _weights(s, tau1, tau2, out):
     a, b = soft_weights(s, tau1, tau2)
     out[0] = a
@@ -345,7 +348,7 @@ def anchor(mod, ms, s, q, qd, q_ref, qd_ref) -> None:
 
 def blend(mod, ms, phase, s, q_opt, qd_opt, qdd_opt):
     """`soft_transition` from Python: (q_des, q'_des, q''_des)."""
-    out = [np.empty(5) for _ in range(3)]
-    _soft(mod, ms, int(phase), float(s), *(np.asarray(a, float) for a in (q_opt, qd_opt,
-                                                                          qdd_opt)), *out)
+    out = Sample(np.empty(5), np.empty(5), np.empty(5))
+    opt = Sample(*(np.asarray(a, float) for a in (q_opt, qd_opt, qdd_opt)))
+    soft_transition(mod, ms, int(phase), float(s), opt, out)
     return tuple(out)

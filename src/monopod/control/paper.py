@@ -67,6 +67,7 @@ from .modifier import (
     MS,
     MS_CMDPREV,
     RAIBERT_PITCH,
+    Sample,
     anchor_transition,
     command_continuity,
     modifier_clock,
@@ -163,7 +164,8 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     if new:
         anchor_transition(mod, ms, s, q, qd, q_opt, qd_opt)
     if mod[M_SOFT] > 0.0:
-        soft_transition(mod, ms, phase, s, q_opt, qd_opt, qdd_opt, q_des, qd_des, qdd_des)
+        soft_transition(mod, ms, phase, s, Sample(q_opt, qd_opt, qdd_opt),
+                        Sample(q_des, qd_des, qdd_des))
     else:
         for i in range(5):
             q_des[i] = q_opt[i]

@@ -42,6 +42,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections import namedtuple
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,7 @@ from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
 from ..simulator.controller import FORCE_MODES, CompiledController
+from ..simulator.layout import Ground
 from . import feedback as _fb
 from . import feedforward as _ff
 from . import modifier as _mod
@@ -134,9 +136,11 @@ def highest_in(a, b, xs, zs, tan_slope):
 
 
 @njit(cache=True)
-def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
-    """Where the foot meets the ground if the hip falls ballistically (g = 1) with the leg
-    held at the absolute angle gamma and length leg: a fixed point of the fall time."""
+def predicted_touchdown(x, y, vx, vy, gamma, leg, ground):
+    """Where the foot meets the ground (a simulator layout.Ground) if the hip falls
+    ballistically (g = 1) with the leg held at the absolute angle gamma and length leg: a
+    fixed point of the fall time."""
+    xs, zs, tan_slope = ground
     sg = math.sin(gamma)
     cg = math.cos(gamma)
     xf = x + leg * sg
@@ -149,12 +153,19 @@ def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
     return xf
 
 
+# what makes a foothold safe (`foothold_badness`), in l0: the half-width of the ground that
+# must be nowhere steeper than tan_max, the distance ahead that must rise at most rise_max
+Foothold = namedtuple("Foothold", ["margin", "tan_max", "ahead", "rise_max"])
+
+
 @njit(cache=True)
-def foothold_badness(x, margin, tan_max, ahead, rise_max, xs, zs, tan_slope):
-    """How unsafe a foothold at x is: 0 where the ground within +-margin is nowhere steeper
-    than tan_max and the ground within `ahead` in front rises at most rise_max above it,
-    else the larger excess (of the steepest slope over tan_max, of the rise over rise_max
-    in l0)."""
+def foothold_badness(x, rule, ground):
+    """How unsafe a foothold at x is under the rule (a Foothold): 0 where the ground within
+    +-margin is nowhere steeper than tan_max and the ground within `ahead` in front rises at
+    most rise_max above it, else the larger excess (of the steepest slope over tan_max, of
+    the rise over rise_max in l0)."""
+    margin, tan_max, ahead, rise_max = rule
+    xs, zs, tan_slope = ground
     bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope) - tan_max, 0.0)
     if ahead > 0.0:
         rise = highest_in(x, x + ahead, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
@@ -163,12 +174,13 @@ def foothold_badness(x, margin, tan_max, ahead, rise_max, xs, zs, tan_slope):
 
 
 @njit(cache=True)
-def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, tan_slope):
+def safe_foothold(x0, rule, reach, prefer, ground):
     """The foothold nearest x0 within reach (1 mm steps of the reference robot's 0.29 m
-    leg: 1/290 l0) that `foothold_badness` finds safe, searched first on the side `prefer`
-    (+1 ahead, -1 behind, 0 both alike); where none is, the least unsafe candidate."""
+    leg: 1/290 l0) that `foothold_badness` finds safe under the rule, searched first on the
+    side `prefer` (+1 ahead, -1 behind, 0 both alike); where none is, the least unsafe
+    candidate."""
     best = x0
-    best_s = foothold_badness(x0, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+    best_s = foothold_badness(x0, rule, ground)
     if best_s <= 0.0:
         return x0
     d = 1.0 / 290.0
@@ -181,7 +193,7 @@ def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, t
                 if prefer != 0.0 and (sgn == first) != (rnd == 0):
                     continue
                 xc = x0 + sgn * k * d
-                b = foothold_badness(xc, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+                b = foothold_badness(xc, rule, ground)
                 if b <= 0.0:
                     return xc
                 if b < best_s:
@@ -337,10 +349,11 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if phase == 0 and prm[P_FHM] > 0.0:
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         leg = prm[P_LTD]
-        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, xs, zs, tan)
+        ground = Ground(xs, zs, tan)
+        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
         side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
-        xt = safe_foothold(xp, prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
-                           prm[P_FHREACH], side, xs, zs, tan)
+        rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE])
+        xt = safe_foothold(xp, rule, prm[P_FHREACH], side, ground)
         if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
             st[S_FHT] = 1.0 if xt > xp else -1.0
         da = (xt - xp) / (leg * math.cos(g_star))
