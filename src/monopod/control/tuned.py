@@ -59,6 +59,7 @@ from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
+from ..simulator import layout as _sim_layout
 from ..simulator.controller import FORCE_MODES, CompiledController
 from ..simulator.layout import Ground
 from . import feedback as _fb
@@ -71,7 +72,7 @@ from .layout import Layout
 from .paper import PaperConfig, paper_controller, paper_step
 
 _jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__,
-                _ter.__file__,
+                _ter.__file__, _sim_layout.__file__,
                 *(m.__file__ for m in (_fb, _ff, _mod, _reg, _trj)))
 
 CONTROLLERS = ("paper", "tuned")

@@ -335,7 +335,7 @@ def _margin_rate(c, f, moving, s_int, m0, cmd, model, sc):
     u1[0] = u[0] + RATE_STEP * ud[0]
     u1[1] = u[1] + RATE_STEP * ud[1]
     # the ramp moves on with the flow
-    f1 = Flow(q1, qd1, u1, f.tau, ud, qdd, f.lam, f.dyn)
+    f1 = Flow(q1, qd1, u1, f.tau, f.ud, f.qdd, f.lam, f.dyn)
     m1 = _margin(c, f1, moving, s_int + RATE_STEP, cmd, model, sc)
     return (m1 - m0) / RATE_STEP
 
