@@ -62,6 +62,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections import namedtuple
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -78,7 +79,9 @@ from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
+from ..simulator import layout as _sim_layout
 from ..simulator.controller import FORCE_MODES, CompiledController
+from ..simulator.layout import Ground
 from . import feedback as _fb
 from . import feedforward as _ff
 from . import modifier as _mod
@@ -89,7 +92,7 @@ from .layout import Layout
 from .paper import PaperConfig, paper_controller, paper_step
 
 _jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__,
-                _ter.__file__,
+                _ter.__file__, _sim_layout.__file__,
                 *(m.__file__ for m in (_fb, _ff, _mod, _reg, _trj)))
 
 CONTROLLERS = ("paper", "tuned")
@@ -159,9 +162,11 @@ def highest_in(a, b, xs, zs, tan_slope):
 
 
 @njit(cache=True)
-def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
-    """Where the foot meets the ground if the hip falls ballistically (g = 1) with the leg
-    held at the absolute angle gamma and length leg: a fixed point of the fall time."""
+def predicted_touchdown(x, y, vx, vy, gamma, leg, ground):
+    """Where the foot meets the ground (a simulator layout.Ground) if the hip falls
+    ballistically (g = 1) with the leg held at the absolute angle gamma and length leg: a
+    fixed point of the fall time."""
+    xs, zs, tan_slope = ground
     sg = math.sin(gamma)
     cg = math.cos(gamma)
     xf = x + leg * sg
@@ -174,6 +179,11 @@ def predicted_touchdown(x, y, vx, vy, gamma, leg, xs, zs, tan_slope):
     return xf
 
 
+# what makes a foothold safe (`foothold_badness`), in l0: the half-width of the ground that
+# must be nowhere steeper than tan_max, the distance ahead that must rise at most rise_max
+Foothold = namedtuple("Foothold", ["margin", "tan_max", "ahead", "rise_max"])
+
+
 @njit(cache=True)
 def fall_time(y, vy, y_low):
     """The time the hip falling ballistically (g = 1) from height y at rate vy takes to come
@@ -184,10 +194,18 @@ def fall_time(y, vy, y_low):
     return max(vy + math.sqrt(disc), 0.0)
 
 
+# the perceptive swing's situation (`swing_shortening`), in l0 and normalized time: the
+# foot's x, the hip's height and vertical rate, the leg's absolute angle and the length the
+# law asks, the touch-down's x and the time left to it; and its rule: the clearance, the
+# look-ahead time, the fade-out time and the shortest leg
+SwingPlan = namedtuple("SwingPlan", ["xf", "yhip", "vy", "th", "l_des", "xp", "t_rem"])
+SwingRule = namedtuple("SwingRule", ["clear", "look", "restore", "l_min"])
+
+
 @njit(cache=True)
-def swing_shortening(xf, yhip, vy, th, l_des, xp, t_rem, clear, look, restore, l_min,
-                     xs, zs, tan_slope):
-    """The leg length offset (<= 0) of the perceptive swing: the foot at x xf under the hip
+def swing_shortening(plan, rule, ground):
+    """The leg length offset (<= 0) of the perceptive swing (a SwingPlan under a SwingRule
+    on the Ground): the foot at x xf under the hip
     at height yhip (rate vy), the leg at absolute angle th with the law's length l_des; where
     the ground between the foot and the touch-down xp rises above the ground under the foot
     and the foot planned `look` ahead (the hip's ballistic fall, the leg as it is asked)
@@ -195,6 +213,9 @@ def swing_shortening(xf, yhip, vy, th, l_des, xp, t_rem, clear, look, restore, l
     no shorter than l_min), faded out linearly over the last `restore` of the remaining
     fall t_rem. Once the foot is over the highest ground (past the riser) it is 0: the leg
     extends onto the tread."""
+    xf, yhip, vy, th, l_des, xp, t_rem = plan
+    clear, look, restore, l_min = rule
+    xs, zs, tan_slope = ground
     a, b = (xf, xp) if xp >= xf else (xp, xf)
     h_obs = highest_in(a, b, xs, zs, tan_slope)
     if h_obs <= _ter.height(xf, xs, zs, tan_slope):  # nothing rises ahead of the foot
@@ -210,12 +231,13 @@ def swing_shortening(xf, yhip, vy, th, l_des, xp, t_rem, clear, look, restore, l
     return w * dl
 
 
-@njit(cache=True)
-def foothold_badness(x, margin, tan_max, ahead, rise_max, xs, zs, tan_slope):
-    """How unsafe a foothold at x is: 0 where the ground within +-margin is nowhere steeper
-    than tan_max and the ground within `ahead` in front rises at most rise_max above it,
-    else the larger excess (of the steepest slope over tan_max, of the rise over rise_max
-    in l0)."""
+def foothold_badness(x, rule, ground):
+    """How unsafe a foothold at x is under the rule (a Foothold): 0 where the ground within
+    +-margin is nowhere steeper than tan_max and the ground within `ahead` in front rises at
+    most rise_max above it, else the larger excess (of the steepest slope over tan_max, of
+    the rise over rise_max in l0)."""
+    margin, tan_max, ahead, rise_max = rule
+    xs, zs, tan_slope = ground
     bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope) - tan_max, 0.0)
     if ahead > 0.0:
         rise = highest_in(x, x + ahead, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
@@ -224,12 +246,13 @@ def foothold_badness(x, margin, tan_max, ahead, rise_max, xs, zs, tan_slope):
 
 
 @njit(cache=True)
-def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, tan_slope):
+def safe_foothold(x0, rule, reach, prefer, ground):
     """The foothold nearest x0 within reach (1 mm steps of the reference robot's 0.29 m
-    leg: 1/290 l0) that `foothold_badness` finds safe, searched first on the side `prefer`
-    (+1 ahead, -1 behind, 0 both alike); where none is, the least unsafe candidate."""
+    leg: 1/290 l0) that `foothold_badness` finds safe under the rule, searched first on the
+    side `prefer` (+1 ahead, -1 behind, 0 both alike); where none is, the least unsafe
+    candidate."""
     best = x0
-    best_s = foothold_badness(x0, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+    best_s = foothold_badness(x0, rule, ground)
     if best_s <= 0.0:
         return x0
     d = 1.0 / 290.0
@@ -242,7 +265,7 @@ def safe_foothold(x0, margin, tan_max, ahead, rise_max, reach, prefer, xs, zs, t
                 if prefer != 0.0 and (sgn == first) != (rnd == 0):
                     continue
                 xc = x0 + sgn * k * d
-                b = foothold_badness(xc, margin, tan_max, ahead, rise_max, xs, zs, tan_slope)
+                b = foothold_badness(xc, rule, ground)
                 if b <= 0.0:
                     return xc
                 if b < best_s:
@@ -426,10 +449,11 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if phase == 0 and prm[P_FHM] > 0.0:
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         leg = prm[P_LTD]
-        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, xs, zs, tan)
+        ground = Ground(xs, zs, tan)
+        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
         side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
-        xt = safe_foothold(xp, prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
-                           prm[P_FHREACH], side, xs, zs, tan)
+        rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE])
+        xt = safe_foothold(xp, rule, prm[P_FHREACH], side, ground)
         if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
             st[S_FHT] = 1.0 if xt > xp else -1.0
         da = (xt - xp) / (leg * math.cos(g_star))
@@ -455,9 +479,10 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         t_rem = fall_time(qf[1], qdf[1], st[S_YGND] + leg * math.cos(g_star))
         xp = qf[0] + qdf[0] * t_rem + leg * math.sin(g_star)
         foot(qf, p, xy)
-        dl = swing_shortening(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
-                              t_rem, prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST],
-                              prm[P_SWLMIN], xs, zs, tan)
+        plan = SwingPlan(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
+                         t_rem)
+        rule = SwingRule(prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST], prm[P_SWLMIN])
+        dl = swing_shortening(plan, rule, ground)
         st[S_SWDL] = dl
         e0 = prm[P_KPF + 1] * dl
         e1 = prm[P_KPF + 3] * dl
