@@ -231,6 +231,7 @@ def swing_shortening(plan, rule, ground):
     return w * dl
 
 
+@njit(cache=True)
 def foothold_badness(x, rule, ground):
     """How unsafe a foothold at x is under the rule (a Foothold): 0 where the ground within
     +-margin is nowhere steeper than tan_max and the ground within `ahead` in front rises at
