@@ -418,6 +418,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     xs = prm[TP_SIZE + nip:TP_SIZE + nip + nt]
     zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
     tan = prm[P_TERTAN]
+    ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
     if phase == 0 and (prm[P_HOLD] > 0.0 or prm[P_CLR] > 0.0) and st[S_TLO] == st[S_TLO]:
         s = t - st[S_TLO]
         foot(qf, p, xy)
@@ -450,7 +451,6 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if phase == 0 and prm[P_FHM] > 0.0:
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         leg = prm[P_LTD]
-        ground = Ground(xs, zs, tan)
         xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
         side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
         rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE])
