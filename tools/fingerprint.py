@@ -39,7 +39,8 @@ def raibert_flat() -> str:
 
 def scenario(n: int, join: str) -> str:
     """60 s of Table I's scenario n on rough ground, sigma 1 cm, seed 3."""
-    from monopod.control.scenarios import make_terrain, run_scenario
+    from monopod.scenarios import run_scenario
+    from monopod.terrain_spec import make_terrain
 
     ter = make_terrain("rough", sigma_cm=1.0, seed=3, join=join)
     return _result(run_scenario(n, terrain=ter, duration_s=60.0).result)
