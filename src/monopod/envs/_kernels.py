@@ -33,6 +33,10 @@ _jitcache.guard(__file__, core.__file__, *_jitcache.GUARDS[str(Path(core.__file_
 
 H_MODE, H_C0, H_C1, H_V0, H_V1, H_T0 = range(6)
 N_HELD = 6
+# the observation's columns (their names: batch.OBS_NAMES): the hip's height above the
+# terrain, pitch, hip angle and leg length (q[2:5]), q', the motor positions u, the contact
+# phase, then the terrain lookahead's samples
+OB_HEIGHT, OB_Q, OB_QD, OB_U, OB_PHASE, OB_LOOK = 0, 1, 4, 9, 11, 12
 STATUS_INACTIVE = -1
 
 
@@ -185,18 +189,18 @@ def observe_one(i, env, gr, r):
     z = r.Z[i]
     q = z[core.IQ : core.IQ + 5]
     h_hip = tr.height(z[core.IQ], xs, zs, tan)
-    OBS[i, 0] = z[core.IQ + 1] - h_hip
+    OBS[i, OB_HEIGHT] = z[core.IQ + 1] - h_hip
     for j in range(3):
-        OBS[i, 1 + j] = z[core.IQ + 2 + j]
+        OBS[i, OB_Q + j] = z[core.IQ + 2 + j]
     for j in range(5):
-        OBS[i, 4 + j] = z[core.IQD + j]
-    OBS[i, 9] = z[core.IU]
-    OBS[i, 10] = z[core.IU + 1]
-    OBS[i, 11] = 0.0 if r.IST[i, core.S_CONTACT] == core.FLIGHT else 1.0
+        OBS[i, OB_QD + j] = z[core.IQD + j]
+    OBS[i, OB_U] = z[core.IU]
+    OBS[i, OB_U + 1] = z[core.IU + 1]
+    OBS[i, OB_PHASE] = 0.0 if r.IST[i, core.S_CONTACT] == core.FLIGHT else 1.0
     if n_look > 0:
         foot(q, p, v)
         for j in range(n_look):
-            OBS[i, 12 + j] = tr.height(v[0] + j * dx_look, xs, zs, tan) - h_hip
+            OBS[i, OB_LOOK + j] = tr.height(v[0] + j * dx_look, xs, zs, tan) - h_hip
     com(q, p, v)
     r.XCOM[i] = v[0]
 

@@ -31,6 +31,7 @@ OBS_NAMES = ("hip height above the terrain [l0]", "pitch phi [rad]", "hip angle 
              "alpha' [rad/sqrt(l0/g)]", "l' [sqrt(g l0)]", "hip motor position u_alpha [rad]",
              "leg motor position u_l [l0]", "contact phase (0 flight, 1 stance)")
 N_OBS_STATE = len(OBS_NAMES)
+assert N_OBS_STATE == _k.OB_LOOK  # the kernels' observation layout
 # motor-level action range: the joint's working range plus the spring deflection at which
 # the actuator's limit effort is reached (hip +-45 deg, leg +-0.5 l0, the fall limits)
 MOTOR_JOINT_RANGE = (math.pi / 4.0, 0.5)
@@ -471,8 +472,8 @@ class HopperBatch:
         self.apex_seen[i] = seen
         for k in starts:
             prev = self.last_td[i]
-            rec = np.array([t[k], info[k, 0], z[k, core.W_POS_A], z[k, core.W_POS_L],
-                            z[k, core.SLIP], info[k, 4]])
+            rec = np.array([t[k], info[k, core.I_PCX], z[k, core.W_POS_A], z[k, core.W_POS_L],
+                            z[k, core.SLIP], info[k, core.I_LOSS]])
             if np.isfinite(prev[0]):
                 dur = rec[0] - prev[0]
                 dist = rec[1] - prev[1]

@@ -83,7 +83,8 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
     cone_deg = 90.0 if mu is None or not math.isfinite(mu) else math.degrees(math.atan(mu))
     kind, t_ev = res.ev_kind, res.ev_t
     td = np.flatnonzero(kind == core.K_TOUCHDOWN)
-    slopes = np.array([_slope_deg(res.ev_info[k, 2], res.ev_info[k, 3]) for k in td])
+    slopes = np.array([_slope_deg(res.ev_info[k, core.I_NX], res.ev_info[k, core.I_NY])
+                       for k in td])
     outside = np.abs(slopes) > cone_deg
     # touch-down time errors of the stride-starting touch-downs
     starts = stride_touchdowns(kind, t_ev)
@@ -134,7 +135,7 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
             a_t = bounds[j]
             b_t = bounds[j + 1]
             if k_td is not None:
-                s_on = _slope_deg(res.ev_info[k_td, 2], res.ev_info[k_td, 3])
+                s_on = _slope_deg(res.ev_info[k_td, core.I_NX], res.ev_info[k_td, core.I_NY])
             else:
                 s_on = math.nan
             sl = (kind == core.K_SLIDE) & (t_ev >= a_t) & (t_ev < b_t)
@@ -153,7 +154,7 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
         before = td[t_ev[td] <= t_f]
         last = before[-1] if before.size else None
         if last is not None:
-            s_last = _slope_deg(res.ev_info[last, 2], res.ev_info[last, 3])
+            s_last = _slope_deg(res.ev_info[last, core.I_NX], res.ev_info[last, core.I_NY])
             rec.update(last_slope_deg=s_last, last_outside_cone=bool(abs(s_last) > cone_deg),
                        last_landing_before_s=float((t_f - t_ev[last]) * ts))
         else:

@@ -103,14 +103,14 @@ def mlp_forward(net, x, out):
 def observe(q, qd, u, phase, xs, zs, tan, obs):
     """The environment's observation (`envs._kernels.observe_one`, no terrain lookahead)
     from what a control law receives, with the terrain it carries."""
-    obs[0] = q[1] - tr.height(q[0], xs, zs, tan)
+    obs[_ek.OB_HEIGHT] = q[1] - tr.height(q[0], xs, zs, tan)
     for j in range(3):
-        obs[1 + j] = q[2 + j]
+        obs[_ek.OB_Q + j] = q[2 + j]
     for j in range(5):
-        obs[4 + j] = qd[j]
-    obs[9] = u[0]
-    obs[10] = u[1]
-    obs[11] = 0.0 if phase == 0 else 1.0
+        obs[_ek.OB_QD + j] = qd[j]
+    obs[_ek.OB_U] = u[0]
+    obs[_ek.OB_U + 1] = u[1]
+    obs[_ek.OB_PHASE] = 0.0 if phase == 0 else 1.0
 
 
 @njit(cache=True)
@@ -126,7 +126,7 @@ def learned_step(t, q, qd, u, phase, prm, state, cmd):
         xs = prm[t0 + 1:t0 + 1 + n]
         zs = prm[t0 + 1 + n:t0 + 1 + 2 * n]
         n_look = int(prm[L_NLOOK])
-        obs = np.empty(12 + n_look)
+        obs = np.empty(_ek.OB_LOOK + n_look)
         observe(q, qd, u, phase, xs, zs, tan, obs)
         if n_look > 0:  # as envs._kernels.observe_one
             v = np.empty(2)
@@ -135,7 +135,7 @@ def learned_step(t, q, qd, u, phase, prm, state, cmd):
             h_hip = tr.height(q[0], xs, zs, tan)
             dx = prm[L_DXLOOK]
             for j in range(n_look):
-                obs[12 + j] = tr.height(v[0] + j * dx, xs, zs, tan) - h_hip
+                obs[_ek.OB_LOOK + j] = tr.height(v[0] + j * dx, xs, zs, tan) - h_hip
         act = np.empty(2)
         mlp_forward(net, obs, act)
         state[LS_CMD] = act[0] * prm[L_SCALE0]

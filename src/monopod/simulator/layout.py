@@ -74,6 +74,7 @@ EV_FAIL = np.array([0, 0, 0, 0, 0, 0, 0, FAIL_LOW, FAIL_PITCH, FAIL_SHORT, FAIL_
 
 # event info columns: contact point x, y, normal x, y, impact loss (or failure code), and the
 # contact mode after the event (0 flight, 1 stick, +-2 slide forward / backward)
+I_PCX, I_PCY, I_NX, I_NY, I_LOSS, I_MODE = range(6)
 N_EV_INFO = 6
 
 # log columns (one row per control tick, at the tick's start)

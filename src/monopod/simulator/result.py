@@ -300,7 +300,7 @@ class SimulationResult:
         n = max(td.size - 1, 0)
         a, b = td[:-1], td[1:]
         dur = self.ev_t[b] - self.ev_t[a]
-        dist = self.ev_info[b, 0] - self.ev_info[a, 0]
+        dist = self.ev_info[b, core.I_PCX] - self.ev_info[a, core.I_PCX]
         wpos = (
             self.ev_z[b][:, [core.W_POS_A, core.W_POS_L]]
             - self.ev_z[a][:, [core.W_POS_A, core.W_POS_L]]
@@ -316,7 +316,7 @@ class SimulationResult:
             "speed": speed,
             "positive_work": w,
             "positive_work_joint": wpos.reshape(n, 2),
-            "impact_loss": self.ev_info[a, 4],
+            "impact_loss": self.ev_info[a, core.I_LOSS],
             "slip": self.ev_z[b][:, core.SLIP] - self.ev_z[a][:, core.SLIP],
             "cot": cot,
         }
@@ -391,7 +391,7 @@ class SimulationResult:
         """The slope of the ground face under every touch-down [deg], from the contact normal
         the event recorded (positive rising in +x; at a vertex, the bisector's)."""
         td = self.ev_kind == core.K_TOUCHDOWN
-        nx, ny = self.ev_info[td, 2], self.ev_info[td, 3]
+        nx, ny = self.ev_info[td, core.I_NX], self.ev_info[td, core.I_NY]
         return np.degrees(np.arctan2(-nx, ny))
 
     def landings_outside_cone_pct(self) -> float | None:
