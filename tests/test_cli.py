@@ -75,7 +75,7 @@ def test_simulate_replays_a_library_gait_open_loop(tmp_path, capsys):
     assert main(["simulate", "--controller", "gait", "--gait-speed", "14.5", "--duration", "0.6",
                  "--no-plot", "--out", str(out)]) == 0
     r = SimulationResult.load(out / "result.npz")
-    assert r.meta["controller"]["mode"] == "motor"
+    assert r.meta["controller"]["actuation"] == "motor"
     # the first stride (touch-down to touch-down) is the library gait's: its period to 1e-4 s
     # and its speed to 0.05 cm/s (measured: 5e-6 s and 0.003 cm/s at 1 kHz)
     g = load_library_gait(14.5)

@@ -185,10 +185,10 @@ def test_inputs_named_as_typed_and_files_described_as_they_are(argv, needle, tmp
 def test_one_list_of_actuation_names_and_one_gait_speed_rule():
     from monopod.control.paper import ACTUATIONS
     from monopod.scenarios import nearest_library_speed, tracked_gait_speed
-    from monopod.simulator.controller import MODES
+    from monopod.simulator import controller
 
-    assert ACTUATIONS is MODES
-    assert tuple(_action(_sub("scenario"), "--actuation").choices) == MODES
+    assert ACTUATIONS is controller.ACTUATIONS
+    assert tuple(_action(_sub("scenario"), "--actuation").choices) == ACTUATIONS
     assert tracked_gait_speed(4, 9.0) == 9.0  # 1-4: the speed names the gait
     assert tracked_gait_speed(5, 9.3) == nearest_library_speed(9.3)  # 5: the nearest gait
     assert tracked_gait_speed(5, 9.3, 20.0) == 20.0 and tracked_gait_speed(3, None) is None

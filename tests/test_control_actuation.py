@@ -50,7 +50,7 @@ def test_each_tick_delivers_the_decided_force(actuation):
     # force loop holds it (force) or the motor velocity that produces it is held (motor);
     # the ramp starts each tick from the last tick's decision and reaches this one's at its end
     run = run_scenario(5, duration_s=3.0, friction=1.0, actuation=actuation)
-    assert run.controller.mode == actuation
+    assert run.controller.actuation == actuation
     assert run.summary["controller"]["actuation"] == actuation
     d = run.decisions()
     if actuation == "force-ramp":

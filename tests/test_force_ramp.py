@@ -79,14 +79,14 @@ def test_the_logged_torque_is_the_last_command_one_interval_late():
                  duration=n / RATE_HZ / p.units.time_s, initial_state=s0)
     np.testing.assert_allclose(r.tau[0], cmds[0], atol=1e-15)  # no ramp into the first tick
     np.testing.assert_allclose(r.tau[1:n], cmds[:n - 1], atol=1e-15)
-    assert r.meta["controller"]["mode"] == "force-ramp"
+    assert r.meta["controller"]["actuation"] == "force-ramp"
 
 
 def test_the_energy_account_closes_under_the_ramp_through_impacts():
     p = RobotParams.reference()
     m = Monopod(p)
     s0 = State.apex(1.2, 0.05)
-    ctl = dataclasses.replace(raibert_hopper(), mode="force-ramp")
+    ctl = dataclasses.replace(raibert_hopper(), actuation="force-ramp")
     r = simulate(p, terrain.Flat(), ctl, duration_s=4.0, initial_state=s0, rtol=1e-11,
                  atol=1e-12)
     assert not r.failed and r.event_times("touchdown").size >= 3
@@ -101,7 +101,7 @@ def test_the_ramp_needs_damping_like_the_held_force():
     from monopod.errors import ParameterError
 
     p = RobotParams.reference().replace(damping_ratio_leg=0.0)
-    ctl = dataclasses.replace(raibert_hopper(), mode="force-ramp")
+    ctl = dataclasses.replace(raibert_hopper(), actuation="force-ramp")
     with pytest.raises(ParameterError, match="damping_ratio"):
         simulate(p, terrain.Flat(), ctl, duration_s=0.1)
 

@@ -192,7 +192,7 @@ def test_closed_loop_controller_restarts_fresh():
             leg = 15.0 * (1.0 - q[4]) + (0.3 if phase == 1 and memory["ticks"] > 0 else 0.0)
             return (hip, leg)
 
-        return PythonController(law, mode="force", name="test pd")
+        return PythonController(law, actuation="force", name="test pd")
 
     sec = ApexSection(p, include_motors=True)
     r0 = np.array([1.2, 0, 0, 1.0, 0.02, 0, 0, 0, 0, 0])

@@ -126,7 +126,7 @@ def test_summary_of_a_gait_replay_names_the_gait(tmp_path, capsys):
                  "0.3", "--no-plot", "--out", str(out)]) == 0
     ctl = json.loads((out / "summary.json").read_text())["run"]["controller"]
     assert ctl["name"] == "gait replay" and ctl["gait_speed_cm_s"] == pytest.approx(3.2)
-    assert ctl["mode"] == "motor" and "t_start_s" in ctl
+    assert ctl["actuation"] == "motor" and "t_start_s" in ctl
 
 
 def test_friction_ratio_reductions_work_without_nan_handling():

@@ -66,7 +66,7 @@ _CONTROLLER_SI = {
 
 
 def controller_si(info: dict, units: Units) -> dict[str, Any]:
-    """A controller's name, mode and settings with the known normalized ones in SI."""
+    """A controller's name, actuation and settings with the known normalized ones in SI."""
     out: dict[str, Any] = {}
     for k, v in info.items():
         if k in _CONTROLLER_SI and isinstance(v, (int, float)) and not isinstance(v, bool):

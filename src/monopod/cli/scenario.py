@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..io import check_output_dir
-from ..simulator.controller import MODES as ACTUATIONS
+from ..simulator.controller import ACTUATIONS
 from . import options
 from ._args import UsageError, int_type, range_type, remove_stale, terrain_spec_from_args
 

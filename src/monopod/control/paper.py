@@ -40,7 +40,7 @@ from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity
 from ..model.dynamics import sea_motor_velocity_for_torque
 from ..params import N_P, RobotParams
-from ..simulator.controller import MODES as _MODES
+from ..simulator.controller import ACTUATIONS as _ACTUATIONS
 from ..simulator.controller import CompiledController
 from . import feedback as _fb
 from . import feedforward as _ff
@@ -210,7 +210,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     st[S_UREG] = u_reg
 
 
-ACTUATIONS = _MODES  # the simulator's command modes: one list of the actuation names
+ACTUATIONS = _ACTUATIONS  # the simulator's actuations: one list of their names
 CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": INTERPOLATIONS,
                   "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
                   "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}

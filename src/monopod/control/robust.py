@@ -33,7 +33,7 @@ from numba import njit
 
 from ..errors import ParameterError, check_range
 from ..params import N_P, RobotParams
-from ..simulator.controller import FORCE_MODES, CompiledController
+from ..simulator.controller import FORCE_ACTUATIONS, CompiledController
 
 MAX_DELAY_TICKS = 1000
 MISMATCH_RANGE = (0.5, 1.5)
@@ -193,9 +193,9 @@ def robust_controller(controller: CompiledController, *, noise_std=(0.0,) * 10, 
         raise ParameterError("controller", controller, "must be a CompiledController")
     k = Knobs(noise_std=tuple(noise_std), noise_seed=seed, delay_ticks=delay_ticks,
               saturation=saturation)
-    if saturation is not None and controller.mode not in FORCE_MODES:
+    if saturation is not None and controller.actuation not in FORCE_ACTUATIONS:
         raise ParameterError("saturation", saturation, "applies to force-level controllers "
-                             f"(this one commands at {controller.mode} level)")
+                             f"(this one commands at {controller.actuation} level)")
     lim = np.asarray(RobotParams.reference().tau_limits if limits is None else limits, float)
     head = np.zeros(H_SIZE)
     head[H_NIP] = controller.params.size
@@ -210,7 +210,7 @@ def robust_controller(controller: CompiledController, *, noise_std=(0.0,) * 10, 
     info["robustness"] = {"noise_std": list(k.noise_std), "noise_seed": k.noise_seed,
                           "delay_ticks": k.delay_ticks, "saturation": saturation,
                           "limits": lim.tolist(), "inner": controller.name}
-    return CompiledController(_wrapper_step(controller.step), params, state, controller.mode,
+    return CompiledController(_wrapper_step(controller.step), params, state, controller.actuation,
                               f"{controller.name} (robustness wrapper)", info)
 
 
@@ -249,5 +249,5 @@ def with_model(controller: CompiledController, model: RobotParams) -> CompiledCo
     d.pop("units")
     info["model"] = d
     info["model_physics_hash"] = model.physics_hash()
-    return CompiledController(controller.step, params, controller.state.copy(), controller.mode,
-                              controller.name, info)
+    return CompiledController(controller.step, params, controller.state.copy(),
+                              controller.actuation, controller.name, info)

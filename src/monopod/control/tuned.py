@@ -80,7 +80,7 @@ from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
 from ..params import N_P, RobotParams
 from ..simulator import layout as _sim_layout
-from ..simulator.controller import FORCE_MODES, CompiledController
+from ..simulator.controller import FORCE_ACTUATIONS, CompiledController
 from ..simulator.layout import Ground
 from . import feedback as _fb
 from . import feedforward as _ff
@@ -610,7 +610,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     `terrain`: the map the foothold lever reads (needed when that lever is on)."""
     from ..gaits.floquet import gait_apex
 
-    if config.actuation not in FORCE_MODES and (levers.thrust_n_per_cm or levers.retract_deg_s
+    if config.actuation not in FORCE_ACTUATIONS and (levers.thrust_n_per_cm or levers.retract_deg_s
                                                  or levers.retract_late_deg_s
                                                  or levers.liftoff_hold_ms
                                                  or levers.foothold_margin_cm
@@ -618,7 +618,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                                                  or levers.swing_clear_cm):
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
                              "lift-off, foothold and swing levers "
-                             f"add torques: need a force-level actuation {list(FORCE_MODES)}")
+                             f"add torques: need a force-level actuation {list(FORCE_ACTUATIONS)}")
     mu = None
     if levers.raibert_scale != 1.0:
         base = (_paper.default_raibert_mu(gait) if config.raibert_mu is None
@@ -698,7 +698,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     info = dict(inner.info)
     info["tuned"] = {"levers": asdict(levers), "levers_on": levers.levers_on(),
                      "h_nom": h_nom, "t_fall": t_fall}
-    return CompiledController(tuned_step, params, state, inner.mode, name, info)
+    return CompiledController(tuned_step, params, state, inner.actuation, name, info)
 
 
 # -- the law's decisions, recovered from a result --------------------------------------------

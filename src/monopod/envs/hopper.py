@@ -293,7 +293,7 @@ class MonopodHopperEnv(gym.Env):
         mu = cfg.derived["mu"]
         meta = {
             "monopod_version": __version__,
-            "controller": {"name": "gymnasium", "mode": cfg.action_mode,
+            "controller": {"name": "gymnasium", "actuation": cfg.action_mode,
                            "env": "monopod/Hopper-v0", "frame_skip": cfg.frame_skip},
             "control_rate_hz": 1000.0, "log_rate_hz": 1000.0, "log_decimation": 1, "dt": dt,
             "duration": cfg.derived["n_max"] * dt,

@@ -142,14 +142,14 @@ class ApexReturn:
     events: list  # (kind, t) of the run up to the return
 
 
-def _controller_mode(ctrl) -> str:
-    from ..simulator.controller import MODES
+def _controller_actuation(ctrl) -> str:
+    from ..simulator.controller import ACTUATIONS
 
-    mode = getattr(ctrl, "mode", None)
-    if mode not in MODES:
+    actuation = getattr(ctrl, "actuation", None)
+    if actuation not in ACTUATIONS:
         raise ParameterError("controller_factory", ctrl,
                              "must return a CompiledController or PythonController")
-    return mode
+    return actuation
 
 
 def apex_return(
@@ -176,7 +176,7 @@ def apex_return(
     z0 = section.full(z_apex)
     ctrl = controller_factory() if controller_factory is not None else None
     if ctrl is not None:
-        _controller_mode(ctrl)
+        _controller_actuation(ctrl)
     res = simulate(
         params, terrain, ctrl, duration=duration,
         initial_state=State(q=tuple(z0[:5]), qd=tuple(z0[5:10]), u=tuple(z0[10:12])),
@@ -410,7 +410,7 @@ def gait_floquet(
     factory = controller_factory or replay_factory(gait, duration=duration,
                                                    control_rate_hz=control_rate_hz)
     if include_motors is None:
-        include_motors = _controller_mode(factory()) != "motor"
+        include_motors = _controller_actuation(factory()) != "motor"
     section = gait_section(gait, include_motors=include_motors)
     params = gait.robot_params
     kw = dict(section=section, duration=duration, control_rate_hz=control_rate_hz,

@@ -53,7 +53,7 @@ def replay_controller(gait: Gait, duration: float, *, t_start: float = 0.0,
     dt = 1.0 / control_rate_hz / params.units.time_s
     table = motor_command_table(gait, t_start, duration, dt, midpoint=midpoint)
     flat = np.concatenate([[dt, table.shape[0]], table.ravel()])
-    return CompiledController(_table_step, flat, np.zeros(1), mode="motor",
+    return CompiledController(_table_step, flat, np.zeros(1), actuation="motor",
                               name="gait replay", info={"t_start": t_start,
                                                         "midpoint_velocity": midpoint})
 

@@ -173,7 +173,7 @@ def _actuation(controller, params: RobotParams, state: State):
         raise ParameterError(
             "controller", controller, "must be a CompiledController, a PythonController or None"
         )
-    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.mode, core.MOTOR)
+    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.actuation, core.MOTOR)
     if act != core.MOTOR and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
         raise ParameterError(
             "damping_ratio_hip/leg",
@@ -342,7 +342,8 @@ def _run_meta(controller, rate, mem, log, dt, T, n_ticks, ist, fst, saturate, mu
     failed = int(ist[core.S_FAIL])
     return {
         "monopod_version": __version__,
-        "controller": {"name": controller.name, "mode": controller.mode, **controller.info},
+        "controller": {"name": controller.name, "actuation": controller.actuation,
+                       **controller.info},
         "control_rate_hz": rate,
         "log_rate_hz": mem.log_rate_hz,
         "log_decimation": log.decim,

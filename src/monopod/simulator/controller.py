@@ -4,12 +4,12 @@ A controller sees, at each control tick, the time, joint and body state q, q', t
 positions u and the contact phase (0 flight, 1 stance): the paper's only "sensor" besides
 encoders. It answers with a command held until the next tick:
 
-- force level (``mode="force"``): cmd[0:2] = commanded joint torque/force; the ideal SEA
+- force level (``actuation="force"``): cmd[0:2] = commanded joint torque/force; the ideal SEA
   force loop drives the motors so that the actuators deliver exactly that (needs b > 0);
-- force level, ramped (``mode="force-ramp"``): the same loop, with its reference running
+- force level, ramped (``actuation="force-ramp"``): the same loop, with its reference running
   linearly from the last command to this one over the interval (one interval of delay;
   the delivered torque is continuous, as from an inner loop faster than the control rate);
-- motor level (``mode="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
+- motor level (``actuation="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
   velocities u' held over the tick (open-loop replay of a gait).
 
 `CompiledController` runs inside the compiled simulation loop (no Python call per tick or
@@ -27,14 +27,14 @@ from numba import carray, cfunc, njit
 from ..errors import ParameterError
 from .core import CONTROLLER_SIG
 
-MODES = ("force", "force-ramp", "motor")
-FORCE_MODES = ("force", "force-ramp")  # the command is a torque, whatever the hold
+ACTUATIONS = ("force", "force-ramp", "motor")  # what a controller's command is
+FORCE_ACTUATIONS = ("force", "force-ramp")  # the command is a torque, whatever the hold
 
 
-def _check_mode(mode: str) -> str:
-    if mode not in MODES:
-        raise ParameterError("mode", mode, f"must be one of {MODES}")
-    return mode
+def _check_actuation(actuation: str) -> str:
+    if actuation not in ACTUATIONS:
+        raise ParameterError("actuation", actuation, f"must be one of {ACTUATIONS}")
+    return actuation
 
 
 @dataclass
@@ -48,12 +48,12 @@ class CompiledController:
     step: Callable
     params: np.ndarray
     state: np.ndarray
-    mode: str = "force"
+    actuation: str = "force"
     name: str = "compiled"
     info: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _check_mode(self.mode)
+        _check_actuation(self.actuation)
         self.params = np.ascontiguousarray(self.params, dtype=np.float64)
         self.state = np.ascontiguousarray(self.state, dtype=np.float64)
         if self.params.ndim != 1 or self.state.ndim != 1:
@@ -69,12 +69,12 @@ class PythonController:
     """A Python callable `fn(t, q, qd, u, phase) -> cmd` (2 torques, or 4 motor values)."""
 
     fn: Callable
-    mode: str = "force"
+    actuation: str = "force"
     name: str = "python"
     info: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _check_mode(self.mode)
+        _check_actuation(self.actuation)
 
 
 @njit(cache=True)
