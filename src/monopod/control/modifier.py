@@ -2,18 +2,18 @@
 and continuation of the desired trajectory, and the flight laws (arc-shaped foot path,
 Raibert's attack angle).
 
-    modifier_clock(mod, ms, t, phase) -> tau, s, new
+    modifier_clock(mod, ms, t, phase) -> t_stride, s, new
         inputs t, the contact phase (0 flight, 1 stance: the only contact "sensor");
         memory ms (the last phase, the detected transition time t0); outputs the stride
-        time tau at which the gait is read, the time s = t - t0 since the transition and
+        time t_stride at which the gait is read, the time s = t - t0 since the transition and
         whether this tick starts a phase. Restart: after each detected transition the
-        desired trajectory restarts at the nominal start of the new phase (tau = 0 at a
+        desired trajectory restarts at the nominal start of the new phase (t_stride = 0 at a
         lift-off, T_f at a touch-down), whenever it happens. Continuation: a phase that
-        lasts longer than nominal runs on into the next phase's samples (tau is periodic
-        stride time, so tau > T_f in flight reads the stance samples). Without restart
-        (scenarios 2, 3) tau runs with the clock from its start value.
+        lasts longer than nominal runs on into the next phase's samples (t_stride is periodic
+        stride time, so t_stride > T_f in flight reads the stance samples). Without restart
+        (scenarios 2, 3) t_stride runs with the clock from its start value.
 
-    overrun(mod, phase, tau) -> tau_read, hold
+    overrun(mod, phase, t_stride) -> t_read, hold
         a flight that lasts longer than nominal: with `continuation="next-phase"` (the
         paper's) the gait is read on into the stance samples; with "hold" the flight's last
         sample (the touch-down configuration) is held at rest, the leg reaching for lower
@@ -95,13 +95,13 @@ MOD = Layout("modifier", [
     ("exact", 1), ("deviation", 1), ("hold", 1),
 ])
 MS = Layout("modifier_state", [
-    ("phase", 1), ("t0", 1), ("tau0", 1), ("q0", 5), ("qd0", 5), ("transitions", 1),
+    ("phase", 1), ("t0", 1), ("t_stride0", 1), ("q0", 5), ("qd0", 5), ("transitions", 1),
     ("cmd0", 2), ("cmd_prev", 2),
 ])
 (M_TF, M_TS, M_RESTART, M_SOFT, M_T1F, M_T2F, M_T1S, M_T2S, M_RAIBERT, M_RAIBERT_MU, M_PSI,
  M_PITCH_MEAS, M_T_START, M_CONT, M_MEMCMD0, M_GAMMA0, M_EXACT, M_DEVIATION,
  M_HOLD) = (MOD.fields[f][0] for f in MOD.fields)
-(MS_PHASE, MS_T0, MS_TAU0, MS_Q0, MS_QD0, MS_NTR, MS_CMD0,
+(MS_PHASE, MS_T0, MS_TSTRIDE0, MS_Q0, MS_QD0, MS_NTR, MS_CMD0,
  MS_CMDPREV) = (MS.fields[f][0] for f in MS.fields)
 NO_PHASE = -1.0  # memory before the first tick
 RAIBERT_PITCH = ("measured", "desired")
@@ -120,7 +120,7 @@ def soft_weights(s, tau1, tau2):
 
 @njit(cache=True)
 def modifier_clock(mod, ms, t, phase):
-    """Detect a phase transition; return (tau, s, new phase this tick)."""
+    """Detect a phase transition; return (t_stride, s, new phase this tick)."""
     new = ms[MS_PHASE] != phase
     if new:
         first = ms[MS_PHASE] == NO_PHASE
@@ -128,12 +128,12 @@ def modifier_clock(mod, ms, t, phase):
         if first:
             # started mid-phase (e.g. at a flight apex): the clock starts at t_start, as
             # if the phase had begun on time, s0 ago (the memory is anchored accordingly)
-            tau = mod[M_T_START]
-            s0 = tau if phase == 0 else tau - mod[M_TF]
+            t_stride = mod[M_T_START]
+            s0 = t_stride if phase == 0 else t_stride - mod[M_TF]
             if s0 < 0.0:
                 s0 = 0.0
             ms[MS_T0] = t - s0
-            ms[MS_TAU0] = tau - s0
+            ms[MS_TSTRIDE0] = t_stride - s0
             ms[MS_CMD0] = mod[M_MEMCMD0]
             ms[MS_CMD0 + 1] = mod[M_MEMCMD0 + 1]
         else:
@@ -142,19 +142,19 @@ def modifier_clock(mod, ms, t, phase):
             ms[MS_NTR] += 1.0
             ms[MS_T0] = t
             if mod[M_RESTART] > 0.0:
-                ms[MS_TAU0] = 0.0 if phase == 0 else mod[M_TF]
+                ms[MS_TSTRIDE0] = 0.0 if phase == 0 else mod[M_TF]
     s = t - ms[MS_T0]
     if mod[M_RESTART] > 0.0:
-        return ms[MS_TAU0] + s, s, new
+        return ms[MS_TSTRIDE0] + s, s, new
     return mod[M_T_START] + t, s, new
 
 
 @njit(cache=True)
-def overrun(mod, phase, tau):
+def overrun(mod, phase, t_stride):
     """(stride time to read, hold at rest) for a flight past its nominal end."""
-    if phase == 0 and mod[M_HOLD] > 0.0 and mod[M_RESTART] > 0.0 and tau >= mod[M_TF]:
+    if phase == 0 and mod[M_HOLD] > 0.0 and mod[M_RESTART] > 0.0 and t_stride >= mod[M_TF]:
         return mod[M_TF] * (1.0 - 1e-12), True
-    return tau, False
+    return t_stride, False
 
 
 @njit(cache=True)
@@ -310,8 +310,8 @@ def modifier_state() -> np.ndarray:
 # -- the kernels called from Python ---------------------------------------------------------
 @njit(cache=True)
 def _clock(mod, ms, t, phase, out):
-    tau, s, new = modifier_clock(mod, ms, t, phase)
-    out[0] = tau
+    t_stride, s, new = modifier_clock(mod, ms, t, phase)
+    out[0] = t_stride
     out[1] = s
     out[2] = 1.0 if new else 0.0
 

@@ -97,11 +97,11 @@ ST = Layout("paper_controller_state", [
     ("stride_t", 1), ("stride_x", 1), ("touchdowns", 1),
     ("q_opt", 5), ("qd_opt", 5), ("qdd_opt", 5),
     ("q_des", 5), ("qd_des", 5), ("qdd_des", 5), ("thdd", 3), ("qacc", 5),
-    ("tau_ff", 2), ("tau_fb", 2), ("lam", 2), ("v2", 2), ("tau", 1), ("u_reg", 1),
+    ("tau_ff", 2), ("tau_fb", 2), ("lam", 2), ("v2", 2), ("t_stride", 1), ("u_reg", 1),
     ("v_stride", 1), ("ud", 2), ("apex", 2),
 ])
 (S_MS, S_RS, S_WS, S_STRT, S_STRX, S_NTD, S_QOPT, S_QDOPT, S_QDDOPT, S_QDES, S_QDDES,
- S_QDDDES, S_THDD, S_QACC, S_TFF, S_TFB, S_LAM, S_V2, S_TAU, S_UREG,
+ S_QDDDES, S_THDD, S_QACC, S_TFF, S_TFB, S_LAM, S_V2, S_TSTRIDE, S_UREG,
  S_VSTR, S_UD, S_APEX) = (ST.fields[f][0] for f in ST.fields)
 
 
@@ -151,9 +151,9 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
         st[S_APEX] = st[S_APEX + 1] = 0.0
     u_reg = rs[RS_U]
     # 2.-3. modifier clock and trajectory source
-    tau, s, new = modifier_clock(mod, ms, t, phase)
-    tau_read, hold = overrun(mod, phase, tau)
-    trajectory_sample(trj, tau_read, q_opt, qd_opt, qdd_opt)
+    t_stride, s, new = modifier_clock(mod, ms, t, phase)
+    t_read, hold = overrun(mod, phase, t_stride)
+    trajectory_sample(trj, t_read, q_opt, qd_opt, qdd_opt)
     if hold:
         for i in range(5):
             qd_opt[i] = 0.0
@@ -206,7 +206,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     else:
         cmd[2] = 0.0
         cmd[3] = 0.0
-    st[S_TAU] = tau
+    st[S_TSTRIDE] = t_stride
     st[S_UREG] = u_reg
 
 
@@ -411,7 +411,7 @@ def _replay(ctrl_params, st, t, q, qd, u, phase, out):
         out[k, 18] = st[S_TFB + 1]
         out[k, 19] = st[S_LAM]
         out[k, 20] = st[S_LAM + 1]
-        out[k, 21] = st[S_TAU]
+        out[k, 21] = st[S_TSTRIDE]
         out[k, 22] = st[S_UREG]
         out[k, 23] = st[S_VSTR]
         out[k, 24] = st[S_MS + MS_CMDPREV]  # the torque/force decided (either actuation)

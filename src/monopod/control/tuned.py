@@ -718,7 +718,7 @@ def _replay_tuned(prm, st, t, q, qd, u, phase, out):
         out[k, 18] = st[base + _paper.S_TFB + 1]
         out[k, 19] = st[base + _paper.S_LAM]
         out[k, 20] = st[base + _paper.S_LAM + 1]
-        out[k, 21] = st[base + _paper.S_TAU]
+        out[k, 21] = st[base + _paper.S_TSTRIDE]
         out[k, 22] = st[base + _paper.S_UREG]
         out[k, 23] = st[base + _paper.S_VSTR]
         out[k, 24] = cmd[0]
