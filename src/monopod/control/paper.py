@@ -396,32 +396,46 @@ def paper_controller(gait, config: PaperConfig | None = None, *, t_start: float 
 
 
 # -- the law's decisions, recovered from a result -------------------------------------------
+# the decisions a replay records per tick (`replay_decisions`): declared once, read by name
+DEC = Layout("paper_decisions", [
+    ("q_des", 5), ("qd_des", 5), ("qdd_des", 5), ("tau_ff", 2), ("tau_fb", 2), ("lam", 2),
+    ("stride_time", 1), ("u", 1), ("v_stride", 1), ("cmd", 2),
+])
+(D_QDES, D_QDDES, D_QDDDES, D_TFF, D_TFB, D_LAM, D_TSTRIDE, D_U, D_VSTR, D_CMD) = (
+    DEC.fields[f][0] for f in DEC.fields)
+
+
+@njit(cache=True)
+def record_decisions(st, cmd, row):
+    """The law's decisions of this tick (its state st, at offset 0, and the command cmd)
+    into one row of the DEC layout."""
+    for i in range(5):
+        row[D_QDES + i] = st[S_QDES + i]
+        row[D_QDDES + i] = st[S_QDDES + i]
+        row[D_QDDDES + i] = st[S_QDDDES + i]
+    for i in range(2):
+        row[D_TFF + i] = st[S_TFF + i]
+        row[D_TFB + i] = st[S_TFB + i]
+        row[D_LAM + i] = st[S_LAM + i]
+        row[D_CMD + i] = cmd[i]
+    row[D_TSTRIDE] = st[S_TSTRIDE]
+    row[D_U] = st[S_UREG]
+    row[D_VSTR] = st[S_VSTR]
+
+
 @njit(cache=True)
 def _replay(ctrl_params, st, t, q, qd, u, phase, out):
     cmd = np.empty(4)
     for k in range(t.shape[0]):
         paper_step(t[k], q[k], qd[k], u[k], phase[k], ctrl_params, st, cmd)
-        for i in range(5):
-            out[k, i] = st[S_QDES + i]
-            out[k, 5 + i] = st[S_QDDES + i]
-            out[k, 10 + i] = st[S_QDDDES + i]
-        out[k, 15] = st[S_TFF]
-        out[k, 16] = st[S_TFF + 1]
-        out[k, 17] = st[S_TFB]
-        out[k, 18] = st[S_TFB + 1]
-        out[k, 19] = st[S_LAM]
-        out[k, 20] = st[S_LAM + 1]
-        out[k, 21] = st[S_TSTRIDE]
-        out[k, 22] = st[S_UREG]
-        out[k, 23] = st[S_VSTR]
-        out[k, 24] = st[S_MS + MS_CMDPREV]  # the torque/force decided (either actuation)
-        out[k, 25] = st[S_MS + MS_CMDPREV + 1]
+        # the torque/force decided (either actuation): the modifier's memory of it
+        record_decisions(st, st[S_MS + MS_CMDPREV:S_MS + MS_CMDPREV + 2], out[k])
 
 
-DECISIONS = (["q_des" + str(i) for i in range(5)] + ["qd_des" + str(i) for i in range(5)]
-             + ["qdd_des" + str(i) for i in range(5)]
-             + ["tau_ff0", "tau_ff1", "tau_fb0", "tau_fb1", "lam_x", "lam_y", "stride_time",
-                "u", "v_stride", "cmd0", "cmd1"])
+def decisions_of(layout: Layout, out: np.ndarray) -> dict[str, np.ndarray]:
+    """The columns of a replay's rows by name (a field of one entry as a 1-D array)."""
+    return {name: out[:, layout.slice(name)] if size > 1 else out[:, off]
+            for name, (off, size) in layout.fields.items()}
 
 
 def phase_seen(result) -> np.ndarray:
@@ -454,14 +468,9 @@ def replay_decisions(controller: CompiledController, result) -> dict[str, np.nda
     qd_des, qdd_des, tau_ff (N, 2), tau_fb, lam (expected contact force, world), stride_time,
     u, v_stride and cmd (N, 2; equals the logged tau unless saturated)."""
     n = result.t.shape[0]
-    out = np.zeros((n, len(DECISIONS)))
+    out = np.zeros((n, DEC.size))
     st = controller.state.copy()
     _replay(controller.params, st, np.ascontiguousarray(result.t),
             np.ascontiguousarray(result.q), np.ascontiguousarray(result.qd),
             np.ascontiguousarray(result.u), phase_seen(result), out)
-    return {
-        "q_des": out[:, 0:5], "qd_des": out[:, 5:10], "qdd_des": out[:, 10:15],
-        "tau_ff": out[:, 15:17], "tau_fb": out[:, 17:19], "lam": out[:, 19:21],
-        "stride_time": out[:, 21], "u": out[:, 22], "v_stride": out[:, 23],
-        "cmd": out[:, 24:26], "state": st,
-    }
+    return {**decisions_of(DEC, out), "state": st}

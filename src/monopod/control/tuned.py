@@ -702,47 +702,35 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
 
 
 # -- the law's decisions, recovered from a result --------------------------------------------
+# a replay's rows (`replay_tuned`): the paper law's decisions, then the levers'
+DEC_TUNED = Layout("tuned_decisions", [(f, s) for f, (_, s) in _paper.DEC.fields.items()]
+                   + [("lever_cmd", 2), ("h_err", 1)])
+D_LEVER, D_HERR = DEC_TUNED.lever_cmd, DEC_TUNED.h_err
+
+
 @njit(cache=True)
 def _replay_tuned(prm, st, t, q, qd, u, phase, out):
     cmd = np.empty(4)
-    base = TS_SIZE
+    inner = st[TS_SIZE:]
     for k in range(t.shape[0]):
         tuned_step(t[k], q[k], qd[k], u[k], phase[k], prm, st, cmd)
-        for i in range(5):
-            out[k, i] = st[base + _paper.S_QDES + i]
-            out[k, 5 + i] = st[base + _paper.S_QDDES + i]
-            out[k, 10 + i] = st[base + _paper.S_QDDDES + i]
-        out[k, 15] = st[base + _paper.S_TFF]
-        out[k, 16] = st[base + _paper.S_TFF + 1]
-        out[k, 17] = st[base + _paper.S_TFB]
-        out[k, 18] = st[base + _paper.S_TFB + 1]
-        out[k, 19] = st[base + _paper.S_LAM]
-        out[k, 20] = st[base + _paper.S_LAM + 1]
-        out[k, 21] = st[base + _paper.S_TSTRIDE]
-        out[k, 22] = st[base + _paper.S_UREG]
-        out[k, 23] = st[base + _paper.S_VSTR]
-        out[k, 24] = cmd[0]
-        out[k, 25] = cmd[1]
-        out[k, 26] = st[S_EXTRA]
-        out[k, 27] = st[S_EXTRA + 1]
-        out[k, 28] = st[S_HERR]
+        row = out[k]
+        _paper.record_decisions(inner, cmd, row)
+        row[D_LEVER] = st[S_EXTRA]
+        row[D_LEVER + 1] = st[S_EXTRA + 1]
+        row[D_HERR] = st[S_HERR]
 
 
 def replay_tuned(controller: CompiledController, result) -> dict[str, np.ndarray]:
     """`paper.replay_decisions` for the tuned controller, plus the levers' added torque and
     force (``lever_cmd``, (N, 2)) and the apex-height error it acts on (``h_err``)."""
     n = result.t.shape[0]
-    out = np.zeros((n, 29))
+    out = np.zeros((n, DEC_TUNED.size))
     st = controller.state.copy()
     _replay_tuned(controller.params, st, np.ascontiguousarray(result.t),
                   np.ascontiguousarray(result.q), np.ascontiguousarray(result.qd),
                   np.ascontiguousarray(result.u), _paper.phase_seen(result), out)
-    return {
-        "q_des": out[:, 0:5], "qd_des": out[:, 5:10], "qdd_des": out[:, 10:15],
-        "tau_ff": out[:, 15:17], "tau_fb": out[:, 17:19], "lam": out[:, 19:21],
-        "stride_time": out[:, 21], "u": out[:, 22], "v_stride": out[:, 23],
-        "cmd": out[:, 24:26], "lever_cmd": out[:, 26:28], "h_err": out[:, 28], "state": st,
-    }
+    return {**_paper.decisions_of(DEC_TUNED, out), "state": st}
 
 
 # -- the tuned file ---------------------------------------------------------------------------
