@@ -221,6 +221,59 @@ def test_switching_points_below_the_well_posed_mu_have_one_rising_candidate():
     assert chosen["sliding lambda=0"] == {contact.C_SLIDE_A, contact.C_SLIDE_B, contact.C_FLIGHT}
 
 
+def _margins(q, qd, tau, mu, th, mv=0):
+    """Every admissible candidate's margin at (q, q') under the torques tau, on a plane of
+    slope angle th through the foot, and the selection's choice."""
+    xs = zs = np.zeros(1)
+    opts = np.zeros(core.N_OPTS)  # force level
+    opts[core.O_MU] = mu
+    model = core.Model(P.array(), opts, core.Ground(xs, zs, 0.0))
+    sc, d = core.mode_scratch(), core.workspace().flow.dyn
+    g = sc.geom
+    contact.segment_geometry(0, mu, xs, zs, math.tan(th), g)
+    q, qd = np.asarray(q, float), np.asarray(qd, float)
+    cmd = np.array([tau[0], tau[1], 0.0, 0.0])
+    f = core.Flow(q, qd, np.zeros(2), sc.tau, sc.ud, sc.qdd, sc.lam, d)
+    m = np.full(4, -np.inf)
+    for c in range(4):
+        sgn = (0, g[contact.G_SA], g[contact.G_SB], 0)[c]
+        if (c == contact.C_STICK and mv) or (mv and sgn and sgn != mv):
+            continue
+        m[c] = contact._margin(c, f, mv != 0, 0.0, cmd, model, sc)
+    return m, contact.choose_mode(f, mv, 0.0, cmd, model, sc)
+
+
+def test_a_free_motion_that_clears_the_ground_is_flight_even_where_a_contact_is_consistent():
+    """Below the well-posed mu* a separating free motion leaves every contact candidate a
+    smaller margin (the plain argmax would pick flight too: 2000 random states at mu 0.3, 1
+    and 2); above it (mu = 10, a state found by such a search) sticking is consistent
+    beside flight, with the larger margin, and the selection still takes flight: no force
+    where none is needed."""
+    rng = np.random.default_rng(0)
+    n_flight = 0
+    for _ in range(2000):
+        q = np.array([0.0, 1.0, rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6),
+                      rng.uniform(0.6, 1.3)])  # fmt: skip
+        J = M.contact_jacobian(q)
+        th = rng.uniform(-0.8, 0.8)
+        v = rng.normal(0, 0.7, 5)
+        v -= np.linalg.pinv(J) @ (J @ v)  # the foot at rest on the plane
+        tau = rng.normal(0, 1.0, 2)
+        for mu in (0.3, 1.0, 2.0):
+            m, got = _margins(q, v, tau, mu, th)
+            if m[contact.C_FLIGHT] > contact.MARGIN_TOL:
+                n_flight += 1
+                assert np.argmax(m) == contact.C_FLIGHT == got, (mu, m)
+    assert n_flight > 1000
+    q = [0.0, 1.0, -0.28463880270369507, 0.23664580457299056, 0.8962894754154911]
+    qd = [-0.7507261951091735, -0.4569776424766056, 0.49857606295007373, 0.31359287124677293,
+          -0.4924672299569085]  # fmt: skip
+    m, got = _margins(q, qd, [0.5147377005677587, 0.475912523588532], 10.0,
+                      -0.6107279321122084)
+    assert m[contact.C_STICK] > m[contact.C_FLIGHT] > contact.MARGIN_TOL
+    assert got == contact.C_FLIGHT
+
+
 def _slide_rhs_independent(mu, nrm, u):
     """Sliding on a plane of normal n by a dense 6x6 solve of M q'' - Jc^T d lam_n = S^T tau - h,
     n^T (Jc q'' + Jc' q') = 0, from docs/contact.md's equations with Monopod's public API."""
