@@ -494,82 +494,9 @@ class SimulationResult:
     @classmethod
     def load(cls, path) -> SimulationResult:
         path = Path(path)
-        expected = f"a {FORMAT} .npz file written by `monopod simulate`"
-        if not path.is_file():
-            raise ParameterError("result", str(path),
-                                 f"must be {expected}; this path is {describe_file(path)}")
-        try:
-            with np.load(path, allow_pickle=False) as d:
-                if not hasattr(d, "files"):
-                    raise ValueError("a bare array")
-                arrays = {k: d[k] for k in d.files}
-        except Exception:  # numpy's own message (allow_pickle advice) would mislead here
-            raise ParameterError("result", str(path),
-                                 f"must be {expected}; this file is {describe_file(path)}"
-                                 ) from None
-        if "meta" not in arrays:
-            held = ", ".join(sorted(arrays)[:6]) or "nothing"
-            raise ParameterError("result", str(path), f"must be {expected}; this .npz archive "
-                                 f"is not one (no 'meta' entry; it holds {held})")
-        try:
-            meta = json.loads(str(arrays.pop("meta")))
-        except ValueError:
-            raise ParameterError("meta", "<unparsable>", "must be a JSON object") from None
-        if not isinstance(meta, dict):
-            raise ParameterError("meta", type(meta).__name__, "must be a JSON object")
-        if meta.get("format") != FORMAT:
-            what = ("a monopod gait file (load it with monopod.gaits.load_gait, or "
-                    "`monopod gait show`)" if meta.get("format") == "monopod-gait"
-                    else f"of format {meta.get('format')!r}")
-            raise ParameterError("format", meta.get("format"),
-                                 f"must be {FORMAT!r} (a result written by `monopod "
-                                 f"simulate`): {path} is {what}, not a result")
-        if meta.get("version") not in READABLE_VERSIONS:
-            raise ParameterError("version", meta.get("version"),
-                                 f"must be one of {list(READABLE_VERSIONS)}")
-        if meta["version"] == 2:
-            for key in ("ev_z", "final_state"):
-                a = arrays.get(key)
-                if a is not None and a.ndim in (1, 2) and a.shape[-1] == core.NZ - 1:
-                    arrays[key] = np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)
-            meta = {**meta, "version": 3, "state_layout": list(STATE_LAYOUT)}
-        if meta["version"] == 3:
-            log = arrays.get("log")
-            if log is not None and log.ndim == 2 and log.shape[1] == core.NCOL - 1:
-                fr = _friction_ratio(log[:, core.C_LAM : core.C_LAM + 2], log[:, core.C_PHASE])
-                arrays["log"] = np.concatenate([log, fr[:, None]], axis=1)
-            meta = {**meta, "version": VERSION, "columns": list(COLUMNS)}
-        for key in ("params", "terrain", "end_time", "failure_code"):
-            if key not in meta:
-                raise ParameterError(f"meta.{key}", None, "must be present")
-        missing = {"log", "ev_t", "ev_kind", "ev_z", "ev_info", "final_state"} - set(arrays)
-        if missing:
-            raise ParameterError("arrays", sorted(missing), "are missing from the result file")
-        n_ev = arrays["ev_t"].shape[0] if arrays["ev_t"].ndim == 1 else -1
-        shapes = {
-            "log": (arrays["log"].shape[0] if arrays["log"].ndim == 2 else -1, core.NCOL),
-            "ev_t": (n_ev,), "ev_kind": (n_ev,), "ev_z": (n_ev, core.NZ),
-            "ev_info": (n_ev, core.N_EV_INFO),
-            "final_state": (core.NZ,),
-        }
-        for key, want in shapes.items():
-            a = arrays[key]
-            if a.shape != want or -1 in want or a.dtype.kind not in "fi":
-                raise ParameterError(key, a.shape, f"must be a numeric array of shape {want}")
-        if not set(np.unique(arrays["ev_kind"])) <= set(EVENT_NAMES):
-            raise ParameterError("ev_kind", sorted(set(np.unique(arrays["ev_kind"]))),
-                                 f"must hold event codes {sorted(EVENT_NAMES)}")
-        if meta["failure_code"] not in FAILURES:
-            raise ParameterError("meta.failure_code", meta["failure_code"],
-                                 f"must be one of {sorted(FAILURES)}")
-        for key, build in (("params", RobotParams.from_dict), ("terrain", terrain_mod.from_dict)):
-            try:
-                build(meta[key])
-            except ParameterError:
-                raise
-            except (TypeError, ValueError, AttributeError) as e:
-                raise ParameterError(f"meta.{key}", "<invalid>", f"must describe a {key} ({e})"
-                                     ) from None
+        arrays, meta = _read_result_file(path)
+        meta = _upgraded(meta, arrays)
+        _check_contents(meta, arrays)
         return cls(
             log=arrays["log"],
             ev_t=arrays["ev_t"],
@@ -588,3 +515,95 @@ class SimulationResult:
             a.nbytes
             for a in (self.log, self.ev_t, self.ev_kind, self.ev_z, self.ev_info, self.final_state)
         )
+
+
+def _read_result_file(path: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and the meta of a result file, or one error saying what the file is."""
+    expected = f"a {FORMAT} .npz file written by `monopod simulate`"
+    if not path.is_file():
+        raise ParameterError("result", str(path),
+                             f"must be {expected}; this path is {describe_file(path)}")
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            if not hasattr(d, "files"):
+                raise ValueError("a bare array")
+            arrays = {k: d[k] for k in d.files}
+    except Exception:  # numpy's own message (allow_pickle advice) would mislead here
+        raise ParameterError("result", str(path),
+                             f"must be {expected}; this file is {describe_file(path)}"
+                             ) from None
+    if "meta" not in arrays:
+        held = ", ".join(sorted(arrays)[:6]) or "nothing"
+        raise ParameterError("result", str(path), f"must be {expected}; this .npz archive "
+                             f"is not one (no 'meta' entry; it holds {held})")
+    try:
+        meta = json.loads(str(arrays.pop("meta")))
+    except ValueError:
+        raise ParameterError("meta", "<unparsable>", "must be a JSON object") from None
+    if not isinstance(meta, dict):
+        raise ParameterError("meta", type(meta).__name__, "must be a JSON object")
+    if meta.get("format") != FORMAT:
+        what = ("a monopod gait file (load it with monopod.gaits.load_gait, or "
+                "`monopod gait show`)" if meta.get("format") == "monopod-gait"
+                else f"of format {meta.get('format')!r}")
+        raise ParameterError("format", meta.get("format"),
+                             f"must be {FORMAT!r} (a result written by `monopod "
+                             f"simulate`): {path} is {what}, not a result")
+    return arrays, meta
+
+
+def _upgraded(meta: dict, arrays: dict[str, np.ndarray]) -> dict:
+    """The meta of a file of an older readable version, its arrays brought to this one's
+    layout in place (version 2: a state one entry shorter; 3: a log without the
+    friction-ratio column)."""
+    if meta.get("version") not in READABLE_VERSIONS:
+        raise ParameterError("version", meta.get("version"),
+                             f"must be one of {list(READABLE_VERSIONS)}")
+    if meta["version"] == 2:
+        for key in ("ev_z", "final_state"):
+            a = arrays.get(key)
+            if a is not None and a.ndim in (1, 2) and a.shape[-1] == core.NZ - 1:
+                arrays[key] = np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)
+        meta = {**meta, "version": 3, "state_layout": list(STATE_LAYOUT)}
+    if meta["version"] == 3:
+        log = arrays.get("log")
+        if log is not None and log.ndim == 2 and log.shape[1] == core.NCOL - 1:
+            fr = _friction_ratio(log[:, core.C_LAM : core.C_LAM + 2], log[:, core.C_PHASE])
+            arrays["log"] = np.concatenate([log, fr[:, None]], axis=1)
+        meta = {**meta, "version": VERSION, "columns": list(COLUMNS)}
+    return meta
+
+
+def _check_contents(meta: dict, arrays: dict[str, np.ndarray]) -> None:
+    """Every entry a result needs, of the shape and kind it must have."""
+    for key in ("params", "terrain", "end_time", "failure_code"):
+        if key not in meta:
+            raise ParameterError(f"meta.{key}", None, "must be present")
+    missing = {"log", "ev_t", "ev_kind", "ev_z", "ev_info", "final_state"} - set(arrays)
+    if missing:
+        raise ParameterError("arrays", sorted(missing), "are missing from the result file")
+    n_ev = arrays["ev_t"].shape[0] if arrays["ev_t"].ndim == 1 else -1
+    shapes = {
+        "log": (arrays["log"].shape[0] if arrays["log"].ndim == 2 else -1, core.NCOL),
+        "ev_t": (n_ev,), "ev_kind": (n_ev,), "ev_z": (n_ev, core.NZ),
+        "ev_info": (n_ev, core.N_EV_INFO),
+        "final_state": (core.NZ,),
+    }
+    for key, want in shapes.items():
+        a = arrays[key]
+        if a.shape != want or -1 in want or a.dtype.kind not in "fi":
+            raise ParameterError(key, a.shape, f"must be a numeric array of shape {want}")
+    if not set(np.unique(arrays["ev_kind"])) <= set(EVENT_NAMES):
+        raise ParameterError("ev_kind", sorted(set(np.unique(arrays["ev_kind"]))),
+                             f"must hold event codes {sorted(EVENT_NAMES)}")
+    if meta["failure_code"] not in FAILURES:
+        raise ParameterError("meta.failure_code", meta["failure_code"],
+                             f"must be one of {sorted(FAILURES)}")
+    for key, build in (("params", RobotParams.from_dict), ("terrain", terrain_mod.from_dict)):
+        try:
+            build(meta[key])
+        except ParameterError:
+            raise
+        except (TypeError, ValueError, AttributeError) as e:
+            raise ParameterError(f"meta.{key}", "<invalid>", f"must describe a {key} ({e})"
+                                 ) from None
