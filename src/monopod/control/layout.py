@@ -58,6 +58,12 @@ class Layout:
             a[sl] = np.asarray(v, dtype=float).ravel()
         return a
 
+    def columns(self, a: np.ndarray) -> dict[str, np.ndarray]:
+        """The columns of rows of this layout (N, size) by name: (N,) for a field of one
+        entry, (N, k) for one of k."""
+        return {f: a[:, off] if size == 1 else a[:, off:off + size]
+                for f, (off, size) in self.fields.items()}
+
     def unpack(self, a: np.ndarray) -> dict[str, np.ndarray | float]:
         out: dict[str, np.ndarray | float] = {}
         for fname, (off, size) in self.fields.items():

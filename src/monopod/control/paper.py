@@ -432,12 +432,6 @@ def _replay(ctrl_params, st, t, q, qd, u, phase, out):
         record_decisions(st, st[S_MS + MS_CMDPREV:S_MS + MS_CMDPREV + 2], out[k])
 
 
-def decisions_of(layout: Layout, out: np.ndarray) -> dict[str, np.ndarray]:
-    """The columns of a replay's rows by name (a field of one entry as a 1-D array)."""
-    return {name: out[:, layout.slice(name)] if size > 1 else out[:, off]
-            for name, (off, size) in layout.fields.items()}
-
-
 def phase_seen(result) -> np.ndarray:
     """The contact phase the controller saw at each tick: the phase after every event
     strictly before the tick. (The logged phase is the one after the tick's command took
@@ -473,4 +467,4 @@ def replay_decisions(controller: CompiledController, result) -> dict[str, np.nda
     _replay(controller.params, st, np.ascontiguousarray(result.t),
             np.ascontiguousarray(result.q), np.ascontiguousarray(result.qd),
             np.ascontiguousarray(result.u), phase_seen(result), out)
-    return {**decisions_of(DEC, out), "state": st}
+    return {**DEC.columns(out), "state": st}

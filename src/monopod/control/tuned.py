@@ -730,7 +730,7 @@ def replay_tuned(controller: CompiledController, result) -> dict[str, np.ndarray
     _replay_tuned(controller.params, st, np.ascontiguousarray(result.t),
                   np.ascontiguousarray(result.q), np.ascontiguousarray(result.qd),
                   np.ascontiguousarray(result.u), _paper.phase_seen(result), out)
-    return {**_paper.decisions_of(DEC_TUNED, out), "state": st}
+    return {**DEC_TUNED.columns(out), "state": st}
 
 
 # -- the tuned file ---------------------------------------------------------------------------
