@@ -4,7 +4,8 @@ section 8): each named lever set of `CONFIGS` on each scenario:sigma cell, rough
 reproduce`'s rule (no fall, on average at least half the desired speed). Rows are appended
 to OUT (JSON lines; a killed study resumes) and the summary is printed from all its rows.
 A set named NAME@CONST=value;... runs NAME with module constants of `control.tuned`
-overridden (e.g. hand+swing1@SWING_LEG_MIN=0.75).
+overridden (e.g. hand+swing1@SWING_LEG_MIN=0.75); NAME|lever=value;... with levers of
+`TunedConfig` changed (e.g. hand+swing1|touchdown_clock=map).
 
     JOIN=steps python tools/swing_pick.py paper,hand+swing1 4:3,5:1.5 10..29 60 OUT.jsonl
 """
@@ -44,15 +45,22 @@ def one(task):
     from monopod.scenarios import run_scenario
     from monopod.terrain_spec import TerrainSpec
 
-    base = name
-    if "@" in name:
-        base, over = name.split("@")
+    base, extra = name, {}
+    if "|" in base:  # NAME|lever=value;lever=value: the named set with levers changed
+        base, levers = base.split("|")
+        for kv in levers.split(";"):
+            k, v = kv.split("=")
+            extra[k] = v if k in ("thrust_from", "touchdown_clock") else float(v)
+    if "@" in base:
+        base, over = base.split("@")
         for kv in over.split(";"):
             k, v = kv.split("=")
             setattr(tuned_mod, k, float(v))
     ter = TerrainSpec("rough", sigma_cm=sig, seed=seed,
                       join=os.environ.get("JOIN", "steps")).build()
     kw = CONFIGS[base]
+    if extra:
+        kw = dict(kw or {}, **extra)
     t0 = time.time()
     if kw is None:
         run = run_scenario(n, terrain=ter, duration_s=dur)
@@ -83,7 +91,7 @@ def main() -> int:
                 done.add((d["name"], d["n"], d["sigma"], d["seed"], d["dur"]))
     tasks = [(nm, int(n), s, sd, dur) for nm in names for (n, s) in cells for sd in seeds
              if (nm, int(n), s, sd, dur) not in done]
-    with Pool(2) as pool, open(out, "a") as f:
+    with Pool(int(os.environ.get("WORKERS", "2"))) as pool, open(out, "a") as f:
         for d in pool.imap_unordered(one, tasks):
             f.write(json.dumps(d) + "\n")
             f.flush()
