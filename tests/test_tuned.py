@@ -450,3 +450,34 @@ def test_the_swing_helper_shortens_only_below_a_rise_ahead():
     assert dl(0.9, 1.05, 1.2, t_rem=0.4, restore=0.8) == pytest.approx(-0.035)
     assert fall_time(1.0, 0.0, 0.5) == pytest.approx(1.0)
     assert fall_time(1.0, 0.0, 1.5) == 0.0
+
+
+def test_the_perceptive_reach_meets_a_lower_tread_with_the_hip_high():
+    """A 6 cm step down at 7 cm, before the second touch-down: the paper's foot falls on
+    into the pit and lands late with the hip low; with the reach read from the map (6 cm)
+    the leg extends over the pit after the apex, the foot lands sooner and the hip is
+    higher at that touch-down by most of the drop. Off (0 cm) it is the paper's law bit for
+    bit; a reach beyond its range is refused, naming the field."""
+    ter = _Profile([7.0, 7.01], [0.0, -6.0])
+    cm = RobotParams.reference().units.factor("length_cm")
+
+    def first_in_pit(run):
+        r = run.result
+        for e in r.events("touchdown"):
+            if e["info"][0] * cm > 7.01:
+                k = int(np.searchsorted(r.t * r.params.units.time_s, e["t_s"]))
+                return e["t_s"], r.q[k, 1] * cm
+        raise AssertionError("no touch-down in the pit")
+
+    paper = run_scenario(5, terrain=ter, duration_s=1.0)
+    reach = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                         tuned=TunedConfig(reach_cm=6.0))
+    (t_p, y_p), (t_r, y_r) = first_in_pit(paper), first_in_pit(reach)
+    assert t_r < t_p - 0.01, (t_p, t_r)
+    assert y_r > y_p + 3.0, (y_p, y_r)
+    off = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                       tuned=TunedConfig(reach_cm=0.0))
+    assert np.array_equal(off.result.log, paper.result.log)
+    with pytest.raises(ParameterError, match="reach_cm"):
+        TunedConfig(reach_cm=-1.0)
+    assert TunedConfig(reach_cm=6.0).levers_on() == ["reach_cm"]

@@ -49,7 +49,11 @@ clearance, the flight's leg length reference is shortened (down to `SWING_LEG_MI
 inside the failure rule's 0.5) so the foot clears it. Once the foot is over the highest
 ground the shortening ends and the leg extends onto the tread at the gait's touch-down
 length; it also fades out over the last `SWING_RESTORE_MS` before the gait's touch-down
-time (0: off, the paper's swing bit for bit).
+time (0: off, the paper's swing bit for bit). ``reach_cm``, the reach: after the apex, where
+the tread under the predicted touch-down (the hip's ballistic fall, the leg at eq. 16's
+angle) lies below the last foothold's level, the flight's leg length reference is extended
+by that drop (at most ``reach_cm``), so the foot meets a lower tread with the hip as high
+as on the level it left instead of falling on into the pit.
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -102,11 +106,6 @@ LIFTOFF_AHEAD_CM, LIFTOFF_HOLD_MAX_MS, LIFTOFF_RELEASE_MS = 2.0, 100.0, 20.0
 # the perceptive swing height: how far ahead the planned foot is read (about the flight PD's
 # lag), the fade-out before the gait's touch-down time, the shortest leg it asks for [l0]
 SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
-# the touch-down clock: how it predicts the touch-down (off: the paper's clock), and the
-# slowest and fastest rate at which it lets the flight's trajectory clock run
-TOUCHDOWN_CLOCKS = ("off", "blind", "map")
-CLOCK_RATE_MIN, CLOCK_RATE_MAX = 0.5, 2.0
-THRUST_FROM = ("takeoff", "landing", "map")
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -119,14 +118,12 @@ TP = Layout("tuned_params", [
     ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
-    ("tdc", 1), ("tdc_min", 1), ("tdc_max", 1), ("thr_land", 1), ("stride", 1),
     ("reach", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
- P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_TDC, P_TDCMIN, P_TDCMAX,
- P_THRLAND, P_STRIDE, P_REACH) = (
+ P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -360,11 +357,6 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_YGND] = q[1] - prm[P_YAPEX0]
             st[S_T0] = t
     st[S_INIT] = 1.0
-    nt = int(prm[P_NTER])  # the terrain map the perceptive levers read (empty: none)
-    xs = prm[TP_SIZE + nip:TP_SIZE + nip + nt]
-    zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
-    tan = prm[P_TERTAN]
-    ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
         if st[S_PREV] == 1.0:  # a lift-off: where the foot leaves the ground
@@ -383,53 +375,28 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_APEXSEEN] = 1.0
             st[S_AFTER] = 1.0
     elif st[S_PREV] == 0.0:  # a touch-down
-        foot(qf, p, xy)
-        if prm[P_THRLAND] > 0.0:  # the apex against the ground it lands on
-            st[S_YFOOT] = xy[1]
         if st[S_APEXSEEN] > 0.0 and st[S_YFOOT] == st[S_YFOOT]:  # (NaN: no foothold yet)
             st[S_HERR] = prm[P_HNOM] - (st[S_YAPEX] - st[S_YFOOT])
-            if prm[P_THRLAND] > 1.0:  # and the highest ground of the next stride, ahead
-                hi = highest_in(xy[0], xy[0] + prm[P_STRIDE], xs, zs, tan)
-                st[S_HERR] += hi - xy[1]
         st[S_APEXSEEN] = 0.0
         st[S_AFTER] = 0.0
         st[S_HIT] = 0.0
+        foot(qf, p, xy)
         st[S_YFOOT] = xy[1]
         st[S_YGND] = xy[1]
         st[S_FHT] = math.nan
     st[S_PREV] = float(phase)
-    # 3. the touch-down clock: after the apex the flight's trajectory clock runs at the rate
-    #    that brings it to the gait's touch-down when the foot is predicted to land (the
-    #    hip's ballistic fall, the leg at Raibert's angle and the touch-down length; on the
-    #    last foothold's level, or on the map), so the leg meets a higher or lower tread in
-    #    the gait's touch-down configuration; the soft transitions keep their own time
-    if prm[P_TDC] > 0.0 and phase == 0 and st[S_AFTER] > 0.0:
-        k0 = _paper.S_MS + _mod.MS_TSTRIDE0  # the modifier's memory in the law's state
-        t_stride = ist[k0] + (t - ist[_paper.S_MS + _mod.MS_T0])
-        left = ip[_paper.C_MOD + _mod.M_TF] - t_stride
-        if ist[_paper.S_MS + _mod.MS_PHASE] == 0.0 and left > 0.0:
-            g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
-            leg = prm[P_LTD] + st[S_REACH]  # (the reach lever's extension, last tick)
-            y_low = st[S_YGND]
-            if prm[P_TDC] > 1.0:
-                xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
-                y_low = _ter.height(xp, xs, zs, tan)
-            t_rem = fall_time(qf[1], qdf[1], y_low + leg * math.cos(g_star))
-            rate = left / t_rem if t_rem > 0.0 else prm[P_TDCMAX]
-            rate = min(max(rate, prm[P_TDCMIN]), prm[P_TDCMAX])
-            ist[k0] += (rate - 1.0) * prm[P_DT]
-    # 4. the paper's law, unchanged
+    # 3. the paper's law, unchanged
     paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
     st[S_EXTRA] = 0.0
     st[S_EXTRA + 1] = 0.0
-    # 5. thrust: the push-off's leg force raised by the last flight's apex-height error
+    # 4. thrust: the push-off's leg force raised by the last flight's apex-height error
     if phase == 1 and prm[P_THRK] != 0.0 and qdf[4] > 0.0:
         d = prm[P_THRK] * st[S_HERR]
         lim = prm[P_THRMAX]
         d = min(max(d, -lim), lim)
         cmd[1] += d
         st[S_EXTRA + 1] = d
-    # 6. retraction: the hip reference after the apex, through zero at the nominal touch-down
+    # 5. retraction: the hip reference after the apex, through zero at the nominal touch-down
     if phase == 0 and (prm[P_RETR] != 0.0 or prm[P_RETRL] != 0.0) and st[S_AFTER] > 0.0:
         w = prm[P_RETR]
         tf = prm[P_TFALL]
@@ -448,11 +415,16 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] = e0
         st[S_EXTRA + 1] += e1
-    # 7. lift-off clearance: early in the flight the hip holds the foot above the point it
+    # 6. lift-off clearance: early in the flight the hip holds the foot above the point it
     #    left (its ground speed cancelled) while the leg shortens, so a riser just ahead of
     #    the foothold is not struck: for the hold time, and with the terrain map until the
     #    foot is the clearance above the highest ground just ahead (at most hold_max);
     #    then released linearly
+    nt = int(prm[P_NTER])  # the terrain map the perceptive levers read (empty: none)
+    xs = prm[TP_SIZE + nip:TP_SIZE + nip + nt]
+    zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
+    tan = prm[P_TERTAN]
+    ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
     if phase == 0 and (prm[P_HOLD] > 0.0 or prm[P_CLR] > 0.0) and st[S_TLO] == st[S_TLO]:
         s = t - st[S_TLO]
         foot(qf, p, xy)
@@ -477,7 +449,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             cmd[1] += e1
             st[S_EXTRA] += e0
             st[S_EXTRA + 1] += e1
-    # 8. foothold by perception: through the flight the touch-down the law is heading for is
+    # 7. foothold by perception: through the flight the touch-down the law is heading for is
     #    predicted on the terrain map and, where the ground within the margin there is
     #    steeper than allowed (a riser, a face outside the friction cone), the hip reference
     #    turns to the nearest safe foothold (faded in; the side, ahead or behind, is kept
@@ -501,7 +473,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] += e0
         st[S_EXTRA + 1] += e1
-    # 9. the perceptive swing height: where the ground between the foot and the touch-down
+    # 8. the perceptive swing height: where the ground between the foot and the touch-down
     #    rises above the ground under it and the foot the law plans would pass below it plus
     #    the clearance, the flight's leg length reference is shortened (through the flight
     #    PD, as the lift-off lever's). The touch-down is the gait's (the hip's ballistic
@@ -525,11 +497,11 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] += e1
         st[S_EXTRA] += e0
         st[S_EXTRA + 1] += e1
-    # 10. the perceptive reach: after the apex, where the tread under the predicted
-    #     touch-down lies below the last foothold's level, the leg extends by that drop
-    #     (at most the reach), so the foot meets the lower tread with the hip as high as a
-    #     landing on the level it left; the stance's blend then takes the leg back to the
-    #     gait's length
+    # 9. the perceptive reach: after the apex, where the tread under the predicted
+    #    touch-down lies below the last foothold's level, the leg extends by that drop (at
+    #    most the reach), so the foot meets the lower tread with the hip as high as a
+    #    landing on the level it left; the stance's blend then takes the leg back to the
+    #    gait's length
     if phase == 0 and prm[P_REACH] > 0.0 and st[S_AFTER] > 0.0:
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         c = math.cos(g_star)
@@ -571,8 +543,6 @@ class TunedConfig:
     est_impact_cm_s: float = 0.0
     thrust_n_per_cm: float = 0.0
     thrust_max_n: float = 20.0
-    thrust_from: str = "takeoff"
-    touchdown_clock: str = "off"
     retract_deg_s: float = 0.0
     retract_late_deg_s: float = 0.0
     raibert_scale: float = 1.0
@@ -604,12 +574,6 @@ class TunedConfig:
         check_range("est_impact_cm_s", self.est_impact_cm_s, 0.0, 200.0, unit="cm/s")
         check_range("thrust_n_per_cm", self.thrust_n_per_cm, -100.0, 100.0, unit="N/cm")
         check_range("thrust_max_n", self.thrust_max_n, 0.0, 242.0, unit="N")
-        if self.thrust_from not in THRUST_FROM:
-            raise ParameterError("thrust_from", self.thrust_from,
-                                 f"must be one of {list(THRUST_FROM)}")
-        if self.touchdown_clock not in TOUCHDOWN_CLOCKS:
-            raise ParameterError("touchdown_clock", self.touchdown_clock,
-                                 f"must be one of {list(TOUCHDOWN_CLOCKS)}")
         check_range("retract_deg_s", self.retract_deg_s, -500.0, 500.0, unit="deg/s")
         check_range("retract_late_deg_s", self.retract_late_deg_s, -500.0, 500.0,
                     unit="deg/s")
@@ -644,7 +608,6 @@ class TunedConfig:
               and f.name not in ("est_alpha", "est_beta", "est_accel_g", "est_sensor_cm",
                                  "est_sensor_deg", "est_impact_cm_s", "thrust_max_n")
               and not (f.name == "est_kalman" and not self.estimator)
-              and not (f.name == "thrust_from" and not self.thrust_n_per_cm)
               and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)]
         return on
 
@@ -653,8 +616,7 @@ LEVERS = {
     "bandwidth": ("stance_settle", "flight_settle"),
     "estimator": ("estimator", "est_alpha", "est_beta", "est_kalman", "est_accel_g",
                   "est_sensor_cm", "est_sensor_deg", "est_impact_cm_s"),
-    "thrust": ("thrust_n_per_cm", "thrust_max_n", "thrust_from"),
-    "clock": ("touchdown_clock",),
+    "thrust": ("thrust_n_per_cm", "thrust_max_n"),
     "retraction": ("retract_deg_s", "retract_late_deg_s"),
     "raibert": ("raibert_scale",),
     "transitions": ("tau_fraction",),
@@ -686,9 +648,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                                                  or levers.liftoff_hold_ms
                                                  or levers.foothold_margin_cm
                                                  or levers.liftoff_clear_cm
-                                                 or levers.swing_clear_cm):
+                                                 or levers.swing_clear_cm
+                                                 or levers.reach_cm):
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
-                             "lift-off, foothold and swing levers "
+                             "lift-off, foothold, swing and reach levers "
                              f"add torques: need a force-level actuation {list(FORCE_ACTUATIONS)}")
     mu = None
     if levers.raibert_scale != 1.0:
@@ -738,18 +701,12 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_CLRAHEAD] = LIFTOFF_AHEAD_CM / cm
     head[P_HOLDMAX] = LIFTOFF_HOLD_MAX_MS * 1e-3 / u.time_s
     head[P_RELEASE] = max(levers.liftoff_hold_ms, LIFTOFF_RELEASE_MS) * 1e-3 / u.time_s
-    head[P_THRLAND] = float(THRUST_FROM.index(levers.thrust_from))
-    head[P_STRIDE] = abs(gait.distance)
-    head[P_TDC] = float(TOUCHDOWN_CLOCKS.index(levers.touchdown_clock))
-    head[P_TDCMIN], head[P_TDCMAX] = CLOCK_RATE_MIN, CLOCK_RATE_MAX
-    head[P_LTD] = float(gait.phases["flight"].q[-1, 4])  # the gait's touch-down leg length
     xs = zs = np.zeros(0)
     if (levers.foothold_margin_cm or levers.liftoff_clear_cm or levers.swing_clear_cm
-            or levers.touchdown_clock == "map" or levers.thrust_from == "map"
             or levers.reach_cm):
         if terrain is None:
             raise ParameterError("terrain", None, "the foothold, lift-off clearance, swing "
-                                 "and map clock levers read the terrain map: pass the run's "
+                                 "and reach levers read the terrain map: pass the run's "
                                  "terrain")
         xs, zs, tan = terrain.arrays()
         xs, zs = np.asarray(xs, float), np.asarray(zs, float)
@@ -759,6 +716,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_FHRISE] = levers.foothold_rise_cm / cm
         head[P_NTER] = xs.size
         head[P_TERTAN] = tan
+        head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
         head[P_SWCLR] = levers.swing_clear_cm / cm
         head[P_REACH] = levers.reach_cm / cm
         head[P_SWLOOK] = SWING_LOOK_MS * 1e-3 / u.time_s

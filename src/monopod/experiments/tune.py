@@ -68,6 +68,7 @@ PERCEPTIVE_SPACE = (
     Dim("foothold_slope_deg", 10.0, 50.0),
     Dim("foothold_rise_cm", 0.5, 10.0),
     Dim("swing_clear_cm", 0.0, 3.0),
+    Dim("reach_cm", 0.0, 8.0),
 )
 
 
