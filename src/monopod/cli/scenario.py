@@ -217,8 +217,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="paper: Table I's law as published (the default); tuned: the same "
                     "law inside the tuned levers (scenarios 4, 5; docs/rough-ground.md)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
-                    help="--controller tuned: the levers from this `monopod tune` file "
-                    "(default: the packaged tuning result, or $MONOPOD_TUNED_FILE)")
+                    help="--controller tuned: the levers from this `monopod tune` file, or "
+                    "a packaged one by name: tuned (the blind CMA-ES preset, the default, "
+                    "or $MONOPOD_TUNED_FILE), reach (the perceptive reach alone)")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers instead of a run "
                     "(scenarios 4, 5; flat; no run options, nothing written) (default off)")

@@ -774,8 +774,14 @@ def replay_tuned(controller: CompiledController, result) -> dict[str, np.ndarray
 TUNED_SCENARIOS = (4, 5)
 
 
-def packaged_tuned_path() -> Path:
-    return Path(__file__).resolve().parent.parent / "data" / "tuned" / "tuned.json"
+def packaged_tuned_path(name: str = "tuned") -> Path:
+    """A tuned file shipped with the package (`PACKAGED_TUNED`)."""
+    return Path(__file__).resolve().parent.parent / "data" / "tuned" / f"{name}.json"
+
+
+# the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
+# preset, and the perceptive reach alone (docs/rough-ground.md sections 3 and 10)
+PACKAGED_TUNED = ("tuned", "reach")
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
@@ -858,8 +864,9 @@ def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
 
 
 def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> TunedConfig:
-    """The tuned preset's levers for `scenario` (4 or 5): from `path`, else the file named
-    by $MONOPOD_TUNED_FILE, else the packaged tuning result."""
+    """The tuned preset's levers for `scenario` (4 or 5): from `path` (a file, or the name
+    of a packaged one, `PACKAGED_TUNED`), else the file named by $MONOPOD_TUNED_FILE, else
+    the packaged tuning result."""
     if scenario not in TUNED_SCENARIOS:
         raise ParameterError("scenario", scenario, f"must be one of {list(TUNED_SCENARIOS)} "
                              "for the tuned controller")
@@ -867,4 +874,6 @@ def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> Tu
         TUNED_ENV if os.environ.get(TUNED_ENV) else "tuned file")
     if path is None:
         path = os.environ.get(TUNED_ENV) or packaged_tuned_path()
+    if str(path) in PACKAGED_TUNED:  # a packaged file by name
+        path = packaged_tuned_path(str(path))
     return load_tuned(path, option=option)[0][scenario]
