@@ -2,7 +2,9 @@
 
 The environment drives the simulator's own compiled loop (`simulator.core.run_chunk`): per
 environment step, every robot of a batch advances `n_ticks` control ticks of 1 ms with the
-action held, in one compiled call for the whole batch. The controller the loop calls is
+action held, in one compiled call for the whole batch. The batch step calls the loop through
+its address (`chunk`, a `core.KernelAddress`), so that its compile does not optimize the
+whole simulator again, and the loop's code is the one `simulate` compiled and cached. The controller the loop calls is
 `held_command`, whose parameters the kernel sets from the action at the start of the step:
 
 - force level (mode 0): cmd = (hip torque, leg force), constant over the step;
@@ -83,7 +85,7 @@ Robots = namedtuple("Robots", [
 
 
 @njit(cache=True)
-def batch_step(ctrl, action, fresh, active, env, gr, r):
+def batch_step(ctrl, chunk, action, fresh, active, env, gr, r):
     """One environment step of every active robot i: `n_ticks` control ticks (fewer at the
     time limit n_max) of the simulator's loop with its action held, then its observation,
     reward and ending into OBS and OUT (the O_* columns).
@@ -94,7 +96,7 @@ def batch_step(ctrl, action, fresh, active, env, gr, r):
     stepped, STATUS_BAD_ACTION for a non-finite action); n_td[i]: touch-downs and apexes
     among the step's events (what the strides' bookkeeping reads)."""
     for i in range(r.Z.shape[0]):
-        step_one(i, ctrl, action, fresh, active, env, gr, r)
+        step_one(i, ctrl, chunk, action, fresh, active, env, gr, r)
 
 
 @njit(cache=True)
@@ -104,8 +106,18 @@ def _ground(i, gr):
     return core.Ground(gr.XS[a:b], gr.ZS[a:b], gr.TAN[i])
 
 
+@njit(cache=True, inline="always")
+def chunk_bundles(i, env, gr, r):
+    """Robot i's bundles for the simulator's loop (run_chunk's c, model, run); from Python
+    too, where `core.KernelAddress` takes the loop's argument types from them."""
+    model = core.Model(env.p, env.opts, _ground(i, gr))
+    run = core.Run(r.IST[i], r.FST[i], r.CMD[i], core.EventLog(r.EVT[i], r.EVK[i], r.EVZ[i],
+                                                               r.EVI[i]))  # fmt: skip
+    return core.Ctrl(r.CPRM[i], r.CST[i]), model, run
+
+
 @njit(cache=True)
-def step_one(i, ctrl, action, fresh, active, env, gr, r):
+def step_one(i, ctrl, chunk, action, fresh, active, env, gr, r):
     """Robot i's part of `batch_step`."""
     opts, wts, scale, n_ticks, n_max = env.opts, env.wts, env.scale, env.n_ticks, env.n_max
     Z, IST, FST, OUT, cprm, status = r.Z, r.IST, r.FST, r.OUT, r.CPRM, r.status
@@ -142,11 +154,8 @@ def step_one(i, ctrl, action, fresh, active, env, gr, r):
             cprm[i, H_C1] = a1 * scale[1]
     k0 = int(OUT[i, O_K0])
     kend = min(k0 + n_ticks, n_max)
-    model = core.Model(env.p, opts, _ground(i, gr))
-    run = core.Run(IST[i], FST[i], r.CMD[i], core.EventLog(r.EVT[i], r.EVK[i], r.EVZ[i],
-                                                           r.EVI[i]))  # fmt: skip
-    status[i] = core.run_chunk(ctrl, core.Ctrl(cprm[i], r.CST[i]), Z[i], kend, model, run,
-                               r.LOG[i], k0)  # fmt: skip
+    c, model, run = chunk_bundles(i, env, gr, r)
+    status[i] = chunk(ctrl, c, Z[i], kend, model, run, r.LOG[i], k0)
     n = 0
     for k in range(IST[i, core.S_NEV]):
         if r.EVK[i, k] == core.K_TOUCHDOWN or r.EVK[i, k] == core.K_APEX:

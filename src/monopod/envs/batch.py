@@ -299,6 +299,7 @@ class HopperBatch:
                              cfg.energy_cost_weight, cfg.healthy_reward, u.time_s,
                              d["speed_cm"], u.energy_J])
         self._entry = None
+        self._chunk = None
 
     def _check_memory(self, cap: int) -> None:
         """Refuse a batch whose arrays would not fit in 80 % of the available memory."""
@@ -390,16 +391,20 @@ class HopperBatch:
         return env, gr, r
 
     def _kernel(self, fresh: bool, active: np.ndarray) -> None:
-        args = (self.ctrl, self.action, fresh, active, *self._bundles())
+        bundles = self._bundles()
         if self._entry is None:
             with _compiling.phase("the environment's numba kernels"):  # said, if it compiles
-                _k.batch_step(*args)
+                if self._chunk is None:  # the loop for robot 0's argument types (all alike)
+                    c, model, run = _k.chunk_bundles.py_func(0, *bundles)
+                    self._chunk = core.KernelAddress(core.run_chunk, self.ctrl, c, self.Z[0],
+                                                     0, model, run, self.LOG[0], 0)
+                _k.batch_step(self.ctrl, self._chunk, self.action, fresh, active, *bundles)
             # later calls skip the dispatcher's type resolution (~10 us per call; the
             # argument types never change)
             sigs = list(_k.batch_step.overloads.values())
             self._entry = sigs[0].entry_point if len(sigs) == 1 else None
         else:
-            self._entry(*args)
+            self._entry(self.ctrl, self._chunk, self.action, fresh, active, *bundles)
 
     def step(self, action: np.ndarray, active: np.ndarray | None = None):
         """One environment step of every running robot (or of those in `active`):

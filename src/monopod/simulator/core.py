@@ -47,6 +47,7 @@ from .layout import *  # noqa: F403 - the layouts are part of this module's inte
 from .loop import (  # noqa: F401
     CONTROLLER_SIG,
     EV_MARGIN,
+    KernelAddress,
     MAX_EVENTS_PER_TICK,
     STATUS_GROW,
     STATUS_OK,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
+from numba import njit, typeof, types
 
 from .. import _jitcache
 from .. import params as _params
@@ -408,3 +408,26 @@ def run_chunk(ctrl, c, z, k_end, model, run, log, log_k0):
         advance_interval(z, t, model, run, ws, sc, log[k - log_k0])
         ist[S_TICK] = k + 1
     return STATUS_OK
+
+
+class KernelAddress(types.WrapperAddressProtocol):
+    """A compiled kernel passed to another as an argument, by its address (a first-class
+    function, like the controller callback): `KernelAddress(kernel, *args)` compiles `kernel`
+    for the types of `args` (or loads it from numba's cache) and holds its C entry point.
+
+    A kernel that calls another directly links the callee's code into its own and optimizes
+    and emits it again (compile time, issue 19); called through its address, the callee is
+    compiled once, and the same code serves `simulate` and the environment's batch step."""
+
+    def __init__(self, kernel, *args):
+        argtypes = tuple(typeof(a) for a in args)
+        kernel.compile(argtypes)
+        cres = kernel.overloads[argtypes]
+        self._sig = cres.signature
+        self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
+
+    def __wrapper_address__(self):
+        return self._address
+
+    def signature(self):
+        return self._sig
