@@ -201,11 +201,12 @@ def _earliest_event(z, h, contact, model, run, ws):
     return ev, s_ev, s_apex, crossed
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance_interval(z, t_tick, model, run, ws, sc, row):
     """Log the tick's row, then integrate the hybrid system over one control interval with
     the command held: accepted steps, each watched for its mode's events, which are located
-    and switched at (ws: the integrator's scratch, sc: the jumps')."""
+    and switched at (ws: the integrator's scratch, sc: the jumps'). Inlined into run_chunk,
+    its one caller: a library of its own would be optimized and emitted twice."""
     opts, ist, fst = model.opts, run.ist, run.fst
     dt = opts[O_DT]
     z1, zapex = ws.z1, ws.zapex
