@@ -4,8 +4,9 @@ The environment drives the simulator's own compiled loop (`simulator.core.run_ch
 environment step, every robot of a batch advances `n_ticks` control ticks of 1 ms with the
 action held, in one compiled call for the whole batch. The batch step calls the loop through
 its address (`chunk`, a `core.KernelAddress`), so that its compile does not optimize the
-whole simulator again, and the loop's code is the one `simulate` compiled and cached. The controller the loop calls is
-`held_command`, whose parameters the kernel sets from the action at the start of the step:
+whole simulator again, and the loop's code is the one `simulate` compiled and cached. The
+controller the loop calls is `held_command`, whose parameters the kernel sets from the
+action at the start of the step:
 
 - force level (mode 0): cmd = (hip torque, leg force), constant over the step;
 - motor level (mode 1): the motor positions ramp linearly from where they stand at the step's
@@ -25,6 +26,7 @@ from numba import njit
 
 from .. import _jitcache
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model._generated import com, foot
 from ..simulator import core
@@ -42,7 +44,7 @@ OB_HEIGHT, OB_Q, OB_QD, OB_U, OB_PHASE, OB_LOOK = 0, 1, 4, 9, 11, 12
 STATUS_INACTIVE = -1
 
 
-@njit(cache=True)
+@inner_njit(cache=True)
 def held_command(t, q, qd, u, phase, prm, state, cmd):
     """The action held over an environment step (module docstring)."""
     if prm[H_MODE] == 0.0:
@@ -116,7 +118,7 @@ def chunk_bundles(i, env, gr, r):
     return core.Ctrl(r.CPRM[i], r.CST[i]), model, run
 
 
-@njit(cache=True)
+@inner_njit(cache=True)
 def step_one(i, ctrl, chunk, action, fresh, active, env, gr, r):
     """Robot i's part of `batch_step`."""
     opts, wts, scale, n_ticks, n_max = env.opts, env.wts, env.scale, env.n_ticks, env.n_max
@@ -188,7 +190,7 @@ def step_one(i, ctrl, chunk, action, fresh, active, env, gr, r):
     WPREV[i] = w
 
 
-@njit(cache=True)
+@inner_njit(cache=True)
 def observe_one(i, env, gr, r):
     """Robot i's observation into OBS[i] (layout in `monopod.envs.hopper`) and its centre of
     mass's x into XCOM[i] (normalized)."""

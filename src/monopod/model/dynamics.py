@@ -13,6 +13,7 @@ from numba import njit
 
 from .. import _jitcache
 from .. import params as _params
+from .._inner import inner_njit
 from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 from ._generated import (
     contact_jacobian,
@@ -34,7 +35,7 @@ DynScratch = namedtuple("DynScratch", ["M", "L", "J", "B", "A", "h", "jd", "col"
 # nothing and keep no array; see simulator.integrator)
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def factor_mass(M, F):
     """Factor the mass matrix by its structure M = [[m I2, C], [C^T, D]] (the hip carries
     the floating base, so the translational block is m_tot I2): a Schur complement onto the
@@ -76,7 +77,7 @@ def factor_mass(M, F):
     return M[0, 0] > 0.0 and s11 > 0.0 and d2 > 0.0 and d3 > 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def solve_mass(F, b, x):
     """Solve M x = b with F from factor_mass (x may alias b)."""
     im = F[0]
@@ -104,7 +105,7 @@ def sea_torque(q, qd, u, ud, p, out):
     out[1] = p[P_KL] * (p[P_L0] + u[1] - q[4]) + p[P_BL] * (ud[1] - qd[4])
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def sea_motor_velocity_for_torque(q, qd, u, tau, p, out):
     """Ideal SEA force loop: the motor velocity that makes the actuator deliver tau (b > 0)."""
     out[0] = qd[3] + (tau[0] - p[P_KA] * (p[P_ALPHA0] + u[0] - q[3])) / p[P_BA]
@@ -117,7 +118,7 @@ def spring_energies(q, u, p, out):
     out[1] = 0.5 * p[P_KL] * (p[P_L0] + u[1] - q[4]) ** 2
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def workspace():
     """The DynScratch of the kernels here, allocated once per run instead of per call."""
     return DynScratch(
@@ -134,14 +135,14 @@ def workspace():
     )
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _constraint_terms(q, p, L, J, B, A, col):
     """With L the factor_mass factor of M(q): J = Jc(q), B = M^-1 Jc^T, A = Jc M^-1 Jc^T."""
     contact_jacobian(q, p, J)
     _schur(L, J, B, A, col)
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _schur(L, J, B, A, col):
     """B = M^-1 J^T and A = J M^-1 J^T from the factor L of M (factor_mass)."""
     for c in range(2):
@@ -158,14 +159,14 @@ def _schur(L, J, B, A, col):
             A[r, c] = s
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _solve2(A, r0, r1, out):
     det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     out[0] = (A[1, 1] * r0 - A[0, 1] * r1) / det
     out[1] = (-A[1, 0] * r0 + A[0, 0] * r1) / det
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def _free_foot_acceleration(q, qd, tau, p, qdd, b, d):
     """q'' at zero contact force (into qdd) and the foot's acceleration then,
     b = Jc q'' + Jc' q' (into b); M, its factor L, Jc and Jc' q' are left in the scratch d."""
@@ -186,7 +187,7 @@ def _free_foot_acceleration(q, qd, tau, p, qdd, b, d):
     return True
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, d):
     """q'' (and contact force lam, world frame) of M q'' + h = S^T tau + Jc^T lam.
 
@@ -216,7 +217,7 @@ def forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, d):
     return True
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def forward_dynamics_slide_flat(q, qd, tau, p, nd, qdd, lam, d):
     """q'' and contact force of a foot sliding on a straight segment of unit normal n
     (nd = (nx, ny, dx, dy): n and the force direction d).
@@ -245,7 +246,7 @@ def forward_dynamics_slide_flat(q, qd, tau, p, nd, qdd, lam, d):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def free_foot_terms(q, qd, tau, p, b, ws):
     """The foot's acceleration at zero contact force, b = Jc M^-1 (S^T tau - h) + Jc' q'
     (world frame, into b), with W = Jc M^-1 Jc^T left in ws's A and M^-1 Jc^T in its B.
@@ -261,7 +262,7 @@ def forward_dynamics(q, qd, tau, p, stance, qdd, lam):
     return forward_dynamics_flat(q, qd, tau, p, stance, qdd, lam, workspace())
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def contact_projection_ws(q, qd, p, qd_out, impulse, ws):
     """Plastic impact map qd+ = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) qd and its impulse
     (world frame, on the foot). qd_out may alias qd."""
@@ -283,7 +284,7 @@ def contact_projection(q, qd, p, qd_out, impulse):
     contact_projection_ws(q, qd, p, qd_out, impulse, workspace())
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def project_to_contact_ws(q, qd, p, pc, ws):
     """Put the foot back on the contact point pc with zero velocity (Gauss-Newton in the
     mass metric), removing the integrator's drift off the stance constraint in place.
@@ -312,7 +313,7 @@ def project_to_contact_ws(q, qd, p, pc, ws):
         qd[i] -= B[i, 0] * y[0] + B[i, 1] * y[1]
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def project_to_line_ws(q, qd, p, pc, nx, ny, ws):
     """Put the foot back on the line through pc of unit normal n with zero normal velocity
     (the sliding constraint; Gauss-Newton in the mass metric, as project_to_contact_ws)."""
@@ -338,6 +339,6 @@ def project_to_line_ws(q, qd, p, pc, nx, ny, ws):
         qd[i] -= (B[i, 0] * nx + B[i, 1] * ny) * c
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def project_to_contact(q, qd, p, pc):
     project_to_contact_ws(q, qd, p, pc, workspace())

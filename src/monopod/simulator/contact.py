@@ -34,6 +34,7 @@ from numba import njit
 from .. import _jitcache
 from .. import params as _params
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import foot, kinetic_energy
@@ -129,7 +130,7 @@ def segment_normal(i, xs, zs, tan_slope, out):
     out[1] = 1.0 / r
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def concave_vertex_at(x, xs, zs, tan_slope):
     """The breakpoint v (between segments v-1 and v) that a foot at x stands in, if it is a
     concave vertex (within 1e-12 l0 of it), else -1."""
@@ -172,7 +173,7 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def segment_geometry(i, mu, xs, zs, tan_slope, g):
     """Candidates on the plain segment i: slide forward (A) or backward (B), the segment's
     stick cone (edges n +- mu t; mu = inf: the half plane, edges +-t), lift-off normal n."""
@@ -191,7 +192,7 @@ def segment_geometry(i, mu, xs, zs, tan_slope, g):
     g[G_NX], g[G_NY] = nx, ny
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def vertex_geometry(v, mu, xs, zs, tan_slope, g):
     """Candidates of a foot wedged in the concave vertex v (between segments L = v-1 and
     R = v): slide out forward along R (A) or backward along L (B); the stick cone spanned by
@@ -215,7 +216,7 @@ def vertex_geometry(v, mu, xs, zs, tan_slope, g):
     g[G_N1X], g[G_N1Y], g[G_N2X], g[G_N2Y] = lx, ly, rx, ry
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def friction_need(lx, ly, n1x, n1y, n2x, n2y, lt, ln):
     """The least friction coefficient whose cone, the one that applies, holds the contact
     force (lx, ly) (world frame). On one face (n1 == n2; lt, ln: the force in its frame):
@@ -238,7 +239,7 @@ def friction_need(lx, ly, n1x, n1y, n2x, n2y, lt, ln):
 
 
 # -- flows --------------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def actuator(f, cmd, act, p, s):
     """Joint torques and motor velocities of the SEAs (into f.tau, f.ud) under the command at
     f's (q, q', u) (f: a layout.Flow), at the time s into the control interval (the state's
@@ -269,7 +270,7 @@ def contact_dynamics(f, p, c):
 
 
 # -- mode selection -----------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _margin(c, f, moving, s_int, cmd, model, sc):
     """Margin of candidate c (of the contact sc.geom) at the flow f's (q, q', u) and the time
     s_int into the interval: the least of its admissibility inequalities."""
@@ -305,7 +306,7 @@ def _margin(c, f, moving, s_int, cmd, model, sc):
     return min(ln, s * (tx * ax + ty * ay))
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _margin_rate(c, f, moving, s_int, m0, cmd, model, sc):
     """d(margin)/dt along candidate c's own flow (one Euler step of RATE_STEP) from f's
     state."""
@@ -340,7 +341,7 @@ def _margin_rate(c, f, moving, s_int, m0, cmd, model, sc):
     return (m1 - m0) / RATE_STEP
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def choose_mode(f, moving_sign, s_int, cmd, model, sc):
     """The admissible candidate (C_STICK, C_SLIDE_A, C_SLIDE_B, C_FLIGHT) of the contact
     described by sc.geom at the flow f's (q, q', u), or -1 if none is (an inconsistent
@@ -376,7 +377,7 @@ def choose_mode(f, moving_sign, s_int, cmd, model, sc):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def foot_velocity(q, qd, J, out):
     out[0] = 0.0
     out[1] = 0.0
@@ -385,7 +386,7 @@ def foot_velocity(q, qd, J, out):
         out[1] += J[1, i] * qd[i]
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def enter_mode(c, z, model, ist, fst, g):
     """Set the run state for candidate c of the contact g; returns the contact mode."""
     p, mu, xs = model.p, model.opts[O_MU], model.ground.xs
@@ -416,7 +417,7 @@ def enter_mode(c, z, model, ist, fst, g):
     return SLIDE
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def settle(z, model, run, sc, d):
     """Choose and enter the mode a foot on the terrain takes now (after a touch-down impact,
     a transition, or a new command): the contact is the current segment, or the concave
@@ -454,7 +455,7 @@ def settle(z, model, run, sc, d):
     return enter_mode(c, z, model, ist, fst, g)
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def plastic_impact(z, nx, ny, cone, model, sc, d, always_stick=False):
     """Fully plastic impact of the foot on a segment of normal n (world frame), with Coulomb
     friction: the impulse that stops the foot if it lies inside the cone (cone: the edges

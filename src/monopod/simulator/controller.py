@@ -22,8 +22,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import carray, cfunc, njit
+from numba import carray, cfunc
 
+from .._inner import inner_njit
 from ..errors import ParameterError
 from .core import CONTROLLER_SIG
 
@@ -77,7 +78,7 @@ class PythonController:
         _check_actuation(self.actuation)
 
 
-@njit(cache=True)
+@inner_njit(cache=True)
 def _hold_motors(t, q, qd, u, phase, params, state, cmd):
     cmd[0] = params[0]
     cmd[1] = params[1]
@@ -85,7 +86,7 @@ def _hold_motors(t, q, qd, u, phase, params, state, cmd):
     cmd[3] = 0.0
 
 
-@njit(cache=True)
+@inner_njit(cache=True)
 def _external(t, q, qd, u, phase, params, state, cmd):
     for i in range(4):
         cmd[i] = params[i]

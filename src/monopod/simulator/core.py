@@ -47,10 +47,10 @@ from .layout import *  # noqa: F403 - the layouts are part of this module's inte
 from .loop import (  # noqa: F401
     CONTROLLER_SIG,
     EV_MARGIN,
-    KernelAddress,
     MAX_EVENTS_PER_TICK,
     STATUS_GROW,
     STATUS_OK,
+    KernelAddress,
     advance_interval,
     apply_command,
     log_row,

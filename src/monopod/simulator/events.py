@@ -11,6 +11,7 @@ from numba import njit
 from .. import _jitcache
 from .. import params as _params
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import com_velocity, foot
@@ -87,7 +88,7 @@ def contact_force(z, contact, model, run, ws):
     contact_dynamics(f, p, Contact(contact, fst[F_NX], fst[F_NY], fst[F_DX], fst[F_DY]))
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def event_values(z, g, contact, model, run, ws, after_step=False):
     """Event function values at z into g. after_step: z was just produced by dopri_step,
     whose last stage left the contact force and Jc at z in the workspace (saves one

@@ -9,6 +9,7 @@ from numba import njit
 from .. import _jitcache
 from .. import params as _params
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model.dynamics import (
@@ -90,7 +91,7 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def workspace():
     """The integrator's scratch (layout.Workspace), allocated once per run chunk."""
     flow = Flow(np.empty(5), np.empty(5), np.empty(2), np.empty(2), np.empty(2), np.empty(5),
@@ -100,7 +101,7 @@ def workspace():
                      np.empty(2))  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def mode_scratch():
     """The jumps' scratch (layout.ModeScratch), allocated once per run chunk."""
     return ModeScratch(np.empty(5), np.empty(5), np.empty(2), np.empty(5), np.empty(5),
@@ -121,7 +122,7 @@ def _split(z, f):
     return q, qd, u
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def rhs_flat(z, dz, contact, cmd, act, fst, p, f):
     """State derivative under the held command in the given contact mode into dz; f: the
     flow's scratch (layout.Flow; the hot path: its few arrays are all it passes)."""
@@ -166,7 +167,7 @@ def rhs_flat(z, dz, contact, cmd, act, fst, p, f):
     return ok
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
 def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
     """One Dormand-Prince step of size h from z0 into z1 (error estimate into ws.zerr).
 

@@ -10,6 +10,7 @@ from numba import njit, types
 from .. import _jitcache
 from .. import params as _params
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import foot
@@ -73,7 +74,7 @@ _jitcache.guard(__file__, tr.__file__, _gen.__file__, _dyn.__file__, _params.__f
 
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _record(kind, t, z, info, run):
     """Append an event to the run's log: its kind, time, state, info (N_EV_INFO numbers)."""
     ist, ev = run.ist, run.ev
@@ -94,14 +95,14 @@ def _mode_code(ist):
     return 2.0 * ist[S_SIGN] if c == SLIDE else float(c)
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _record_mode(kind, t, z, loss, run):
     fst = run.fst
     _record(kind, t, z, (fst[F_PCX], fst[F_PCY], fst[F_NX], fst[F_NY], loss,
                          _mode_code(run.ist)), run)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _fail(code, t, z, run):
     run.ist[S_FAIL] = code
     run.fst[F_TFAIL] = t
@@ -211,7 +212,7 @@ def _vertex(z, t, model, run, sc, d):
     return mode
 
 
-@njit(cache=True, error_model="numpy")
+@inner_njit(cache=True, error_model="numpy")
 def _switch(ev, z, t, model, run, ws, sc):
     """The transition event `ev` fired at z: the new contact mode, or -1 if the run failed.
     sc: the jumps' scratch (layout.ModeScratch)."""
