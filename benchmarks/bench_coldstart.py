@@ -1,6 +1,7 @@
 """Benchmark: cold start, as a user meets it right after `pip install`.
 
     python benchmarks/bench_coldstart.py [--repeat 1] [--duration 150] [--skip-env]
+        [--skip-scenario]
 
 Each repetition gives every job an empty numba cache of its own (a fresh temporary
 NUMBA_CACHE_DIR, so nothing from this tree's __pycache__ or an earlier run is used) and
@@ -102,6 +103,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=150.0,
                     help="scenario 5's simulated time [s] (default 150, the README's job)")
     ap.add_argument("--skip-env", action="store_true", help="skip the Gymnasium step")
+    ap.add_argument("--skip-scenario", action="store_true", help="skip the main job")
     a = ap.parse_args(argv)
     print(f"cold start, {os.cpu_count()} cores, python {sys.version.split()[0]}, "
           f"load {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
@@ -109,8 +111,11 @@ def main(argv=None) -> int:
     for k in range(a.repeat):
         with tempfile.TemporaryDirectory(prefix="monopod-coldstart-") as tmp:
             tmp = Path(tmp)
-            cold, warm = scenario(tmp, a.duration)
-            rows = {"scenario 5 rough 0.5 cm, cold": cold, "scenario 5 rough 0.5 cm, warm": warm}
+            rows = {}
+            if not a.skip_scenario:
+                cold, warm = scenario(tmp, a.duration)
+                rows = {"scenario 5 rough 0.5 cm, cold": cold,
+                        "scenario 5 rough 0.5 cm, warm": warm}
             if not a.skip_env:
                 rows["first Gymnasium step, cold"] = first_env_step(tmp)
         print(f"repetition {k + 1}:")
