@@ -50,6 +50,7 @@ from .loop import (  # noqa: F401
     MAX_EVENTS_PER_TICK,
     STATUS_GROW,
     STATUS_OK,
+    KernelAddress,
     advance_interval,
     apply_command,
     log_row,
