@@ -304,6 +304,19 @@ def _kalman_correct(q, qf, qdf, cov, prm, dt, impact):
 
 
 @njit(cache=True)
+def flight_pd_offset(prm, st, cmd, w, da, dad, dl):
+    """A lever's offset of the flight references (the hip angle da, its rate dad, the leg
+    length dl) answered by the flight PD's gains, weighted by w: added to the command and to
+    the levers' record."""
+    e0 = w * (prm[P_KPF] * da + prm[P_KDF] * dad + prm[P_KPF + 1] * dl)
+    e1 = w * (prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad + prm[P_KPF + 3] * dl)
+    cmd[0] += e0
+    cmd[1] += e1
+    st[S_EXTRA] += e0
+    st[S_EXTRA + 1] += e1
+
+
+@njit(cache=True)
 def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     """One tick of the tuned controller: observer, stride memory, the paper's law, levers."""
     nip = int(prm[P_NIN])
@@ -442,13 +455,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             vfx = qdf[0] + qdf[4] * math.sin(th) + lc * (qdf[2] + qdf[3])
             da = -(xy[0] - st[S_XLO]) / lc + qf[3] - ist[_paper.S_QDES + 3]
             dad = -vfx / lc + qdf[3] - ist[_paper.S_QDDES + 3]
-            dl = -prm[P_LIFT]
-            e0 = w * (prm[P_KPF] * da + prm[P_KDF] * dad + prm[P_KPF + 1] * dl)
-            e1 = w * (prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad + prm[P_KPF + 3] * dl)
-            cmd[0] += e0
-            cmd[1] += e1
-            st[S_EXTRA] += e0
-            st[S_EXTRA + 1] += e1
+            flight_pd_offset(prm, st, cmd, w, da, dad, -prm[P_LIFT])
     # 7. foothold by perception: through the flight the touch-down the law is heading for is
     #    predicted on the terrain map and, where the ground within the margin there is
     #    steeper than allowed (a riser, a face outside the friction cone), the hip reference
@@ -491,12 +498,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         rule = SwingRule(prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST], prm[P_SWLMIN])
         dl = swing_shortening(plan, rule, ground)
         st[S_SWDL] = dl
-        e0 = prm[P_KPF + 1] * dl
-        e1 = prm[P_KPF + 3] * dl
-        cmd[0] += e0
-        cmd[1] += e1
-        st[S_EXTRA] += e0
-        st[S_EXTRA + 1] += e1
+        flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
     # 9. the perceptive reach: after the apex, where the tread under the predicted
     #    touch-down lies below the last foothold's level, the leg extends by that drop (at
     #    most the reach), so the foot meets the lower tread with the hip as high as a
@@ -513,12 +515,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         w = min(1.0, s / (0.5 * prm[P_TFALL]))  # faded in over the first half of the fall
         dl = w * want
         st[S_REACH] = dl
-        e0 = prm[P_KPF + 1] * dl
-        e1 = prm[P_KPF + 3] * dl
-        cmd[0] += e0
-        cmd[1] += e1
-        st[S_EXTRA] += e0
-        st[S_EXTRA + 1] += e1
+        flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
     elif phase == 1:
         st[S_REACH] = 0.0
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
