@@ -20,7 +20,8 @@ from multiprocessing import Pool
 
 import numpy as np
 
-HAND = dict(foothold_margin_cm=0.3, foothold_reach_cm=1.5, liftoff_clear_cm=0.5)
+HAND = dict(foothold_margin_cm=0.3, foothold_reach_cm=1.5, foothold_slope_deg=30.0,
+            liftoff_clear_cm=0.5)
 CONFIGS = {
     "paper": None,
     "swing0.5": dict(swing_clear_cm=0.5),
@@ -31,7 +32,8 @@ CONFIGS = {
     "hand+swing1": dict(HAND, swing_clear_cm=1.0),
     "hand+swing1.5": dict(HAND, swing_clear_cm=1.5),
     "hand+swing2": dict(HAND, swing_clear_cm=2.0),
-    "fh+swing1": dict(foothold_margin_cm=0.3, foothold_reach_cm=1.5, swing_clear_cm=1.0),
+    "fh+swing1": dict(foothold_margin_cm=0.3, foothold_reach_cm=1.5, foothold_slope_deg=30.0,
+                      swing_clear_cm=1.0),
     "lo+swing1": dict(liftoff_clear_cm=0.5, swing_clear_cm=1.0),
     "hand_lc1+swing1": dict(HAND, liftoff_clear_cm=1.0, swing_clear_cm=1.0),
 }

@@ -219,7 +219,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers from this `monopod tune` file, or "
                     "a packaged one by name: tuned (the blind CMA-ES preset, the default, "
-                    "or $MONOPOD_TUNED_FILE), reach (the perceptive reach alone)")
+                    "or $MONOPOD_TUNED_FILE), reach (the perceptive reach alone), perceptive "
+                    "(every perceptive lever, picked by hand)")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers instead of a run "
                     "(scenarios 4, 5; flat; no run options, nothing written) (default off)")

@@ -549,7 +549,7 @@ class TunedConfig:
     liftoff_lift_cm: float = 0.0
     liftoff_clear_cm: float = 0.0
     foothold_margin_cm: float = 0.0
-    foothold_slope_deg: float = 30.0
+    foothold_slope_deg: float = 45.0  # the mu = 1 friction cone's half-angle
     foothold_reach_cm: float = 2.0
     foothold_rise_cm: float = 5.0
     swing_clear_cm: float = 0.0
@@ -777,8 +777,9 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
-# preset, and the perceptive reach alone (docs/rough-ground.md sections 3 and 10)
-PACKAGED_TUNED = ("tuned", "reach")
+# preset, the perceptive reach alone, and every perceptive lever picked by hand
+# (docs/rough-ground.md sections 3 and 10)
+PACKAGED_TUNED = ("tuned", "reach", "perceptive")
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
