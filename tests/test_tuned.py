@@ -317,11 +317,14 @@ def test_the_terrain_helpers_of_the_perceptive_levers():
     assert highest_in(0.0, 0.99, xs, zs, 0.0) == 0.0
     assert highest_in(0.0, 1.5, xs, zs, 0.0) == pytest.approx(0.1)
     # safe: unchanged; next to the riser: the nearest point at least the margin away
-    rule, ground = Foothold(0.05, 0.5, 0.0, 1.0), Ground(xs, zs, 0.0)
+    assert steepest_in(0.9, 1.1, xs, zs, 0.0, 0.2) == 0.0  # a riser lower than 0.2
+    rule, ground = Foothold(0.05, 0.5, 0.0, 1.0, 0.0), Ground(xs, zs, 0.0)
     assert safe_foothold(0.5, rule, 0.3, 0.0, ground) == 0.5
     x = safe_foothold(0.99, rule, 0.3, 0.0, ground)
     assert abs(x - 0.95) < 1.0 / 290 or abs(x - 1.051) < 1.0 / 290
     assert safe_foothold(0.99, rule, 0.3, 1.0, ground) > 1.0
+    # a riser lower than the rule's step is no reason to move
+    assert safe_foothold(0.99, rule._replace(min_step=0.2), 0.3, 0.0, ground) == 0.99
     # flat ground: the ballistic fall of the hip to leg * cos(gamma) above the ground
     x0, y0, vx, vy, g, leg = 0.0, 1.2, 0.1, 0.05, 0.1, 1.05
     xf = predicted_touchdown(x0, y0, vx, vy, g, leg, Ground(np.zeros(1), np.zeros(1), 0.0))

@@ -118,12 +118,12 @@ TP = Layout("tuned_params", [
     ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
-    ("reach", 1),
+    ("reach", 1), ("fh_step", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
- P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH) = (
+ P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -142,12 +142,16 @@ TS_SIZE = TS.size
 
 
 @njit(cache=True)
-def steepest_in(a, b, xs, zs, tan_slope):
-    """The largest |dz/dx| of the terrain profile over [a, b]."""
+def steepest_in(a, b, xs, zs, tan_slope, min_rise=0.0):
+    """The largest |dz/dx| of the terrain profile over [a, b], of the faces that rise or
+    fall at least min_rise (a riser lower than that does not count)."""
     if xs.shape[0] == 1:
         return abs(tan_slope)
     worst = 0.0
+    n = xs.shape[0]
     for i in range(_ter._locate(xs, a), _ter._locate(xs, b) + 1):
+        if 0 <= i < n - 1 and abs(zs[i + 1] - zs[i]) < min_rise:
+            continue
         s = abs(tan_slope + _ter._segment_slope(i, xs, zs))
         if s > worst:
             worst = s
@@ -187,7 +191,7 @@ def predicted_touchdown(x, y, vx, vy, gamma, leg, ground):
 
 # what makes a foothold safe (`foothold_badness`), in l0: the half-width of the ground that
 # must be nowhere steeper than tan_max, the distance ahead that must rise at most rise_max
-Foothold = namedtuple("Foothold", ["margin", "tan_max", "ahead", "rise_max"])
+Foothold = namedtuple("Foothold", ["margin", "tan_max", "ahead", "rise_max", "min_step"])
 
 
 @njit(cache=True)
@@ -243,9 +247,9 @@ def foothold_badness(x, rule, ground):
     +-margin is nowhere steeper than tan_max and the ground within `ahead` in front rises at
     most rise_max above it, else the larger excess (of the steepest slope over tan_max, of
     the rise over rise_max in l0)."""
-    margin, tan_max, ahead, rise_max = rule
+    margin, tan_max, ahead, rise_max, min_step = rule
     xs, zs, tan_slope = ground
-    bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope) - tan_max, 0.0)
+    bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope, min_step) - tan_max, 0.0)
     if ahead > 0.0:
         rise = highest_in(x, x + ahead, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
         bad = max(bad, rise - rise_max)
@@ -466,7 +470,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         leg = prm[P_LTD]
         xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
         side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
-        rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE])
+        rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
+                        prm[P_FHSTEP])
         xt = safe_foothold(xp, rule, prm[P_FHREACH], side, ground)
         if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
             st[S_FHT] = 1.0 if xt > xp else -1.0
@@ -552,6 +557,7 @@ class TunedConfig:
     foothold_slope_deg: float = 45.0  # the mu = 1 friction cone's half-angle
     foothold_reach_cm: float = 2.0
     foothold_rise_cm: float = 5.0
+    foothold_step_cm: float = 0.0
     swing_clear_cm: float = 0.0
     reach_cm: float = 0.0
 
@@ -582,6 +588,7 @@ class TunedConfig:
         check_range("foothold_slope_deg", self.foothold_slope_deg, 0.0, 80.0, unit="deg")
         check_range("foothold_rise_cm", self.foothold_rise_cm, 0.0, 20.0, unit="cm")
         check_range("foothold_reach_cm", self.foothold_reach_cm, 0.0, 5.0, unit="cm")
+        check_range("foothold_step_cm", self.foothold_step_cm, 0.0, 5.0, unit="cm")
         check_range("swing_clear_cm", self.swing_clear_cm, 0.0, 10.0, unit="cm")
         check_range("reach_cm", self.reach_cm, 0.0, 10.0, unit="cm")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
@@ -620,7 +627,7 @@ LEVERS = {
     "gait": ("gait_family",),
     "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm", "liftoff_clear_cm"),
     "foothold": ("foothold_margin_cm", "foothold_slope_deg", "foothold_reach_cm",
-                 "foothold_rise_cm"),
+                 "foothold_rise_cm", "foothold_step_cm"),
     "swing": ("swing_clear_cm",),
     "reach": ("reach_cm",),
 }
@@ -711,6 +718,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_FHTAN] = math.tan(math.radians(levers.foothold_slope_deg))
         head[P_FHREACH] = levers.foothold_reach_cm / cm
         head[P_FHRISE] = levers.foothold_rise_cm / cm
+        head[P_FHSTEP] = levers.foothold_step_cm / cm
         head[P_NTER] = xs.size
         head[P_TERTAN] = tan
         head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
