@@ -484,3 +484,16 @@ def test_the_perceptive_reach_meets_a_lower_tread_with_the_hip_high():
     with pytest.raises(ParameterError, match="reach_cm"):
         TunedConfig(reach_cm=-1.0)
     assert TunedConfig(reach_cm=6.0).levers_on() == ["reach_cm"]
+
+
+def test_the_packaged_tuned_files_load_by_name_and_a_wrong_name_lists_them():
+    from monopod.control.tuned import PACKAGED_TUNED, tuned_preset
+
+    assert tuned_preset("reach", scenario=4).levers_on() == ["reach_cm"]
+    perceptive = tuned_preset("perceptive", scenario=5)
+    assert perceptive.reach_cm > 0 and perceptive.foothold_margin_cm > 0
+    assert perceptive.foothold_slope_deg == 45.0  # the mu = 1 cone
+    for name in PACKAGED_TUNED:
+        tuned_preset(name, scenario=4)
+    with pytest.raises(ParameterError, match="perceptive"):
+        tuned_preset("no-such-file", scenario=4)

@@ -845,8 +845,9 @@ def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
     one ParameterError naming the field."""
     p = Path(path)
     if not p.is_file():
-        raise ParameterError(option, str(p), "must be a tuned-controller file "
-                             "(`monopod tune` writes one)")
+        raise ParameterError(option, str(p), "must be a tuned-controller file (`monopod "
+                             "tune` writes one) or the name of a packaged one "
+                             f"{list(PACKAGED_TUNED)}")
     try:
         doc = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
