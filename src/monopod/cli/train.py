@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..terrain_spec import JOINS
 from ._args import int_type, range_type
 
 
@@ -22,7 +23,7 @@ def cmd_train(a) -> int:
                       minutes=a.minutes, num_envs=a.num_envs, residual_scale=a.residual_scale,
                       speed_cm_s=a.speed, friction=a.friction, max_episode_s=a.episode_s,
                       sigma_max_cm=a.sigma_max_cm, slope_max_deg=a.slope_max_deg,
-                      n_levels=0 if a.no_curriculum else a.levels,
+                      n_levels=0 if a.no_curriculum else a.levels, join=a.join,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
                       gamma=a.gamma, lookahead=a.lookahead,
@@ -64,6 +65,7 @@ def _command(a) -> str:
                    ("--log-std-init", a.log_std_init)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
+    parts.append(f"--join {a.join}")
     if a.no_curriculum:
         parts.append("--no-curriculum")
     parts.append(f"--out {a.out}")
@@ -110,6 +112,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=10.0, help="curriculum's top slope [deg] (default 10)")
     sp.add_argument("--levels", type=int_type("--levels", 1, 1000), default=20,
                     help="curriculum levels (default 20)")
+    sp.add_argument("--join", choices=list(JOINS), default="linear",
+                    help="how the curriculum's rough grounds join their samples: linear "
+                    "(straight segments) or steps (level treads, 1 mm risers) (default linear)")
     sp.add_argument("--healthy-reward", type=range_type("--healthy-reward", 0, 1e3, "1/s"),
                     default=1.0, help="reward per second up (default 1, the environment's)")
     sp.add_argument("--energy-cost", dest="energy_cost_weight",

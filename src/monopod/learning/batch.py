@@ -3,6 +3,8 @@ call per step), with the terrain curriculum, the residual law and same-step auto
 
 - mode "plain": the action is the environment's (force level: hip torque and leg force
   over the robot's limits), held over `frame_skip` ticks;
+- `join` ("linear" or "steps", monopod.terrain_spec's): how the curriculum's rough grounds
+  join their samples (steps: level treads with 1 mm risers);
 - mode "residual": each robot runs the paper's scenario-5 law at every 1 ms tick inside
   the compiled loop (`_laws.residual_command`), and the action, over `residual_scale`
   times the limits, is added to its command, held over the step. A zero action is the
@@ -25,6 +27,8 @@ from .. import terrain as terrain_mod
 from ..envs import _kernels as _k
 from ..envs.batch import HopperBatch, HopperConfig, _Sum
 from ..errors import ParameterError, check_range
+from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
+from ..terrain_spec import TerrainSpec
 from .curriculum import Curriculum
 from .policy import MODES, OBS_SIZE
 
@@ -43,13 +47,14 @@ class TrainingBatch:
     def __init__(self, num_envs: int, *, mode: str = "residual", residual_scale: float = 0.25,
                  curriculum: Curriculum | None = None, seed: int = 0,
                  obs_mean=None, obs_std=None, lookahead: int = 0,
-                 lookahead_spacing_cm: float = 2.9, **env_kw) -> None:
+                 lookahead_spacing_cm: float = 2.9, join: str = "linear", **env_kw) -> None:
         if mode not in MODES:
             raise ParameterError("mode", mode, f"must be one of {MODES}")
         check_range("residual_scale", residual_scale, 0.0, 1.0, lo_open=True)
         env_kw.setdefault("frame_skip", 10)
         if env_kw.get("action_mode", "force") != "force":
             raise ParameterError("action_mode", env_kw["action_mode"], "must be 'force'")
+        self.join = TERRAIN_OPTIONS["join"].check(join, "join")
         for k in ("sigma_cm", "slope_deg", "seed", "terrain_lookahead", "lookahead_spacing_cm"):
             if k in env_kw:
                 raise ParameterError(k, env_kw[k], "is set by the curriculum; leave it out")
@@ -89,13 +94,12 @@ class TrainingBatch:
 
     # -- episodes -----------------------------------------------------------------------------
     def _terrain(self, sigma_cm: float, slope_deg: float, seed: int) -> terrain_mod.Terrain:
-        cm = self.cfg.derived["cm"]
         parts = []
         if slope_deg:
             parts.append(terrain_mod.Slope(slope_deg))
-        if sigma_cm > 0:
-            parts.append(terrain_mod.Rough(sigma=sigma_cm / cm, spacing=self.cfg.spacing_cm / cm,
-                                           seed=seed))
+        if sigma_cm > 0:  # the one terrain specification's rough ground, with `join`
+            parts.append(TerrainSpec("rough", sigma_cm=sigma_cm, spacing_cm=self.cfg.spacing_cm,
+                                     seed=seed, join=self.join).build(self.cfg.params))
         if not parts:
             return self._terrains.setdefault("flat", terrain_mod.Flat())
         return parts[0] if len(parts) == 1 else _Sum(tuple(parts))

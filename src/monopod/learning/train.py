@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MonopodError, ParameterError, check_range
+from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from .curriculum import Curriculum
 from .policy import FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
 
@@ -47,7 +48,7 @@ LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "epi
 _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "speed_cm_s",
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
-                   "sigma_max_cm", "slope_max_deg", "n_levels")
+                   "sigma_max_cm", "slope_max_deg", "n_levels", "join")
 
 
 def require_training_extra() -> None:
@@ -88,6 +89,7 @@ class TrainConfig:
     sigma_max_cm: float = 5.0
     slope_max_deg: float = 10.0
     n_levels: int = 20
+    join: str = "linear"  # the curriculum's rough grounds: "linear" or "steps" (terrain_spec)
     curriculum_window: int = 32
     learning_rate: float = 3e-4
     n_steps: int = 256
@@ -133,6 +135,7 @@ class TrainConfig:
         object.__setattr__(self, "hidden", tuple(int(w) for w in h))
         Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
                    n_levels=self.n_levels, window=self.curriculum_window)  # checks them
+        TERRAIN_OPTIONS["join"].check(self.join, "join")
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
@@ -234,7 +237,8 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
             "residual_scale": cfg.residual_scale if cfg.mode == "residual" else 1.0,
             "physics_hash": hc.params.physics_hash(), "algorithm": cfg.algorithm,
             "seed": cfg.seed, "command": cfg.command, "hidden": list(cfg.hidden),
-            "friction": cfg.friction, "max_episode_s": cfg.max_episode_s, **meta_extra}
+            "friction": cfg.friction, "max_episode_s": cfg.max_episode_s, "join": cfg.join,
+            **meta_extra}
     return LearnedPolicy(net, meta)
 
 
@@ -345,7 +349,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                        max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip,
                        healthy_reward=cfg.healthy_reward,
                        energy_cost_weight=cfg.energy_cost_weight, lookahead=cfg.lookahead,
-                       lookahead_spacing_cm=cfg.lookahead_spacing_cm)
+                       lookahead_spacing_cm=cfg.lookahead_spacing_cm, join=cfg.join)
     venv = _vec_env(tb)
     if prev:
         model = (PPO if cfg.algorithm == "ppo" else SAC).load(str(ckpt), env=venv,
