@@ -28,7 +28,7 @@ from monopod.learning.policy import load_policy  # noqa: E402
 from monopod.learning.train import TrainConfig, read_log, train  # noqa: E402
 
 SMOKE = dict(num_envs=4, n_steps=128, batch_size=256, n_epochs=2, max_episode_s=2.0,
-             n_levels=4, curriculum_window=2, checkpoint_every=512)
+             n_levels=4, curriculum_window=2, checkpoint_every=512, join="steps")
 
 
 def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
@@ -41,12 +41,14 @@ def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
     assert [r["steps"] for r in rows] == [512.0, 1024.0]
     pol = load_policy(out / "policy.npz")
     assert pol.mode == "residual" and pol.meta["steps"] == res.steps and pol.meta["seed"] == 3
+    assert pol.meta["join"] == "steps"  # the curriculum's grounds' join, in the policy
 
     # the exported network is the trained policy's deterministic action
     from stable_baselines3 import PPO
 
     model = PPO.load(str(out / "checkpoint.zip"), device="cpu")
     st = json.loads((out / "state.json").read_text())
+    assert st["config"]["join"] == "steps"
     mean, std = np.array(st["obs_mean"]), np.array(st["obs_std"])
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -61,6 +63,10 @@ def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
     with pytest.raises(ParameterError) as e:
         train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, mode="plain", **SMOKE))
     assert e.value.field == "mode"
+    with pytest.raises(ParameterError) as e:  # another join: other grounds, refused
+        train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True,
+                          **{**SMOKE, "join": "linear"}))
+    assert e.value.field == "join" and "must match the training being resumed" in str(e.value)
 
     # resume (as after a kill): continues from the checkpoint to the larger budget
     res2 = train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, **SMOKE))
@@ -84,3 +90,7 @@ def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
     assert pol.mode == "plain" and pol.meta["algorithm"] == "sac"
     assert pol.net[1] == 1.0  # the squashed (tanh) mean of SAC's actor
     assert "monopod train --algorithm sac" in pol.meta["command"]
+    assert pol.meta["join"] == "linear" and "--join linear" in pol.meta["command"]
+    assert main(["train", "--join", "steps", "--no-curriculum", "--steps", "1000", "--out",
+                 str(tmp_path / "moot")]) == 2  # a join without rough ground: refused
+    assert "join" in capsys.readouterr().err and not (tmp_path / "moot").exists()

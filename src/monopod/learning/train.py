@@ -136,6 +136,9 @@ class TrainConfig:
         Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
                    n_levels=self.n_levels, window=self.curriculum_window)  # checks them
         TERRAIN_OPTIONS["join"].check(self.join, "join")
+        if self.join != "linear" and not (self.n_levels and self.sigma_max_cm):
+            raise ParameterError("join", self.join, "has no effect without rough ground (no "
+                                 "curriculum, or sigma_max_cm 0); leave it out")
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
