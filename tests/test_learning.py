@@ -196,6 +196,45 @@ def test_training_batch_zero_residual_follows_the_paper_policy():
     np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
 
 
+def test_training_batch_draws_its_rough_grounds_with_the_join():
+    """join="steps": the curriculum's ground is the steps join of the very samples the linear
+    join draws (same batch seed): level treads from each sample to 1 mm before the next,
+    where the linear join slopes from sample to sample."""
+    from monopod.learning.batch import TrainingBatch
+
+    grounds = {}
+    for join in ("linear", "steps"):
+        tb = TrainingBatch(1, mode="plain", seed=4, join=join,
+                           curriculum=Curriculum(slope_max_deg=0.0, level=10))
+        tb.reset()
+        grounds[join] = tb.b.terrains[0]
+        assert grounds[join].join == join and 1.25 <= tb.ground[0, 0] <= 2.5
+    lin, st = grounds["linear"], grounds["steps"]
+    xs, zs = lin.samples()
+    np.testing.assert_array_equal(st.samples()[0], xs)
+    np.testing.assert_array_equal(st.samples()[1], zs)
+    mid = 0.5 * (xs[:-1] + xs[1:])  # halfway along each tread
+    np.testing.assert_allclose([st.height(x) for x in mid], zs[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.diff(st.zs)[0::2], 0.0)  # every tread level
+    assert np.abs(np.diff(lin.zs)).min() > 0.0
+    np.testing.assert_allclose(np.diff(st.xs)[1::2], 0.1 / 29.0, rtol=1e-9)  # 1 mm in l0
+    with pytest.raises(ParameterError) as e:
+        TrainingBatch(1, mode="plain", join="bumpy")
+    assert e.value.field == "join"
+
+
+def test_train_config_join_needs_rough_ground():
+    from monopod.learning.train import TrainConfig
+
+    assert TrainConfig(steps=1000).join == "linear"
+    assert TrainConfig(steps=1000, join="steps").stored()["join"] == "steps"
+    for kw in ({"join": "bumpy"}, {"join": "steps", "n_levels": 0},
+               {"join": "steps", "sigma_max_cm": 0.0}):
+        with pytest.raises(ParameterError) as e:
+            TrainConfig(steps=1000, **kw)
+        assert e.value.field == "join"
+
+
 def test_curriculum_rises_with_survival_and_falls_without():
     c = Curriculum(sigma_max_cm=4.0, n_levels=4, window=4)
     rng = np.random.default_rng(0)
@@ -261,6 +300,46 @@ def test_compare_tables_count_runs_on_unseen_seeds():
     with pytest.raises(ParameterError) as e:
         survival_sweep({"paper": "paper"}, [1.0], [TRAIN_SEED_MIN])
     assert e.value.field == "seeds"
+
+
+def test_compare_on_both_joins_and_beside_a_stored_result(tmp_path, capsys):
+    """--join linear,steps: a survival table per join, each run on the ground of its join
+    (the same seeds); --with: an earlier result's controllers kept as measured, not rerun,
+    and refused when its settings differ."""
+    from monopod.learning.compare import compare, tables
+    from monopod.learning.compare import main as compare_main
+
+    res = compare({"paper": "paper"}, sigmas=(4.06,), n_seeds=2, duration_s=3.0,
+                  flat_s=0.5, joins=("linear", "steps"), log=lambda s: None)
+    by = {(r["join"], r["seed"]): r for r in res["rough"]}
+    assert set(by) == {(j, s) for j in ("linear", "steps") for s in (0, 1)}
+    assert res["joins"] == ["linear", "steps"]
+    # the joins are different grounds: the paper's law meets them differently
+    assert [by["linear", s]["failure_time_s"] for s in (0, 1)] != [
+        by["steps", s]["failure_time_s"] for s in (0, 1)]
+    md = tables(res)
+    assert "(linear join)" in md and "(steps join, 1 mm risers)" in md
+    for j in ("linear", "steps"):
+        head = md.index("(steps join" if j == "steps" else "(linear join)")
+        row = next(line for line in md[head:].splitlines() if line.startswith("| 4.06 |"))
+        ok = sum(not by[j, s]["fell"] for s in (0, 1))
+        assert row.startswith(f"| 4.06 | {ok}/2")
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps(res))
+    both = compare({"paper": "paper", "zero": _zero_residual()}, sigmas=(4.06,), n_seeds=2,
+                   duration_s=3.0, flat_s=0.5, joins=("linear", "steps"), stored=res,
+                   log=lambda s: None)
+    paper = [r for r in both["rough"] if r["controller"] == "paper"]
+    assert paper == res["rough"]  # kept, not rerun
+    zero = {(r["join"], r["seed"]): r for r in both["rough"] if r["controller"] == "zero"}
+    assert {k: r["fell"] for k, r in zero.items()} == {k: r["fell"] for k, r in by.items()}
+    assert [r["controller"] for r in both["flat"]] == ["paper", "zero"]
+    with pytest.raises(ParameterError) as e:
+        compare({"paper": "paper"}, sigmas=(4.06,), n_seeds=2, duration_s=3.0, flat_s=0.5,
+                joins=("steps",), stored=res, log=lambda s: None)
+    assert e.value.field == "joins"
+    assert compare_main(["--out", str(tmp_path / "o"), "--join", "linear,bumpy"]) == 2
+    assert "join" in capsys.readouterr().err
 
 
 def test_compare_measures_slopes_and_speed_tracking():

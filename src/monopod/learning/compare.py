@@ -3,13 +3,17 @@ per stride and speed on flat ground, wall time per simulated second, and with --
 --speeds the slopes survived and the speeds tracked (docs/learning.md).
 
     python -m monopod.learning.compare --out runs/compare [--seeds 10 --duration 20]
+        [--join linear,steps] [--with runs/earlier/compare.json]
         [--slopes -10 -5 5 10 --speeds 3 9 20 25 --noise 0.05 0.1 --delays 2 5]
 
 Every run is `run_scenario(5, ...)` (the paper's controller) or `run_learned` (a policy
-file in the 1 kHz loop), at `simulate`'s rtol 1e-9 and mu = 1, rough ground with the
-linear join, from scenario 5's start. Terrain seeds 0..n-1: below the training grounds'
-seeds (`curriculum.TRAIN_SEED_MIN`), never seen in training. Writes OUT/compare.json (every
-run) and OUT/compare.md (the tables), and prints the tables.
+file in the 1 kHz loop), at `simulate`'s rtol 1e-9 and mu = 1, from scenario 5's start;
+rough ground with each join of `--join` (linear, steps or both: one survival table per
+join). Terrain seeds 0..n-1: below the training grounds' seeds
+(`curriculum.TRAIN_SEED_MIN`), never seen in training. `--with FILE` takes the controllers
+of an earlier compare.json as they were measured (not rerun; its settings must be this
+run's) and adds this run's beside them. Writes OUT/compare.json (every run) and
+OUT/compare.md (the tables), and prints the tables.
 """
 
 from __future__ import annotations
@@ -23,7 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ParameterError
+from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from .policy import LearnedPolicy, load_policy, shipped_policy_path
+
+# what an earlier result given to `compare(stored=...)` must share with this run
+_SHARED = ("sigmas_cm", "n_seeds", "duration_s", "flat_s", "friction", "joins", "slopes_deg",
+           "speeds_cm_s", "noises", "delays", "noise_seeds")
 
 
 def _flat(name, ctl, duration_s, friction):
@@ -75,13 +85,33 @@ TRACK_TOL = 0.05  # a speed is tracked when the steady speed is within 5 % of th
 def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 10,
             duration_s: float = 20.0, flat_s: float = 60.0, friction: float = 1.0,
             slopes=(), speeds=(), noises=(), delays=(), noise_seeds: int = 3,
-            log=print) -> dict:
+            joins=("linear",), stored: dict | None = None, log=print) -> dict:
     """Run the comparison (module docstring); returns {"flat": [...], "rough": [...],
-    "slopes": [...], "speeds": [...]} (slopes: one run per angle, deterministic, of
-    duration_s; speeds: flat ground, flat_s, the steady speed against the desired one)."""
+    "slopes": [...], "speeds": [...]} (rough: every join of `joins`, each row naming its
+    join; slopes: one run per angle, deterministic, of duration_s; speeds: flat ground,
+    flat_s, the steady speed against the desired one). `stored`: an earlier result whose
+    controllers are kept as measured and not rerun (a name of `controllers` it holds is
+    skipped); its settings must be these (one ParameterError naming the first that is not)."""
     from .. import terrain as terrain_mod
     from .evaluate import survival_sweep
 
+    joins = [TERRAIN_OPTIONS["join"].check(j, "join") for j in joins]
+    if not joins or len(set(joins)) != len(joins):
+        raise ParameterError("join", joins, "must name each join once, at least one")
+    settings = {"sigmas_cm": [float(x) for x in sigmas], "n_seeds": n_seeds,
+                "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
+                "joins": joins, "slopes_deg": [float(x) for x in slopes],
+                "speeds_cm_s": [float(x) for x in speeds],
+                "noises": [float(x) for x in noises], "delays": [int(x) for x in delays],
+                "noise_seeds": noise_seeds}
+    if stored is not None:
+        for k in _SHARED:
+            have = stored.get(k, ["linear"] if k == "joins" else None)
+            if have != settings[k]:
+                raise ParameterError(k, settings[k], f"must be the stored result's ({have!r}) "
+                                     "to stand beside it")
+        controllers = {k: v for k, v in controllers.items()
+                       if k not in stored["policies"]}
     pols = {k: (v if isinstance(v, LearnedPolicy) or v == "paper" else load_policy(v))
             for k, v in controllers.items()}
     flat = []
@@ -89,8 +119,10 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
         r = _flat(name, ctl, flat_s, friction)
         flat.append(r)
         log(f"flat {name}: {r}")
-    rough = survival_sweep(pols, sigmas, range(n_seeds), duration_s=duration_s,
-                           friction=friction, on_run=lambda row: log(f"rough {row}"))
+    rough = [row for j in joins
+             for row in survival_sweep(pols, sigmas, range(n_seeds), duration_s=duration_s,
+                                       friction=friction, join=j,
+                                       on_run=lambda row: log(f"rough {row}"))]
     slope_rows, speed_rows = [], []
     for name, ctl in pols.items():
         for deg in slopes:
@@ -121,32 +153,41 @@ def compare(controllers: dict, *, sigmas=(1.0, 2.0, 3.0, 4.06), n_seeds: int = 1
                                 "seed": 0, "fell": s["fell"],
                                 "failure_time_s": s["failure_time_s"]})
             log(f"delay {robust_rows[-1]}")
-    return {"flat": flat, "rough": rough, "slopes": slope_rows, "speeds": speed_rows,
-            "robust": robust_rows,
-            "sigmas_cm": list(sigmas), "n_seeds": n_seeds,
-            "duration_s": duration_s, "flat_s": flat_s, "friction": friction,
-            "policies": {k: (v.meta if isinstance(v, LearnedPolicy) else "scenario 5")
-                         for k, v in pols.items()}}
+    res = {"flat": flat, "rough": rough, "slopes": slope_rows, "speeds": speed_rows,
+           "robust": robust_rows, **settings,
+           "policies": {k: (v.meta if isinstance(v, LearnedPolicy) else "scenario 5")
+                        for k, v in pols.items()}}
+    if stored is not None:  # the stored controllers first, as they were measured
+        for k in ("flat", "rough", "slopes", "speeds", "robust"):
+            res[k] = [dict(r, join=r.get("join", "linear")) if k == "rough" else r
+                      for r in stored.get(k, [])] + res[k]
+        res["policies"] = {**stored["policies"], **res["policies"]}
+    return res
 
 
 def tables(res: dict) -> str:
     """The comparison as markdown tables."""
     names = [r["controller"] for r in res["flat"]]
     n = res["n_seeds"]
-    lines = [f"Survival of {res['duration_s']:g} s on rough ground (linear join), mu = "
-             f"{res['friction']:g}, terrain seeds 0-{n - 1} (runs without a fall / {n}; mean "
-             "time of the falls):", "",
-             "| sigma [cm] | " + " | ".join(names) + " |",
-             "|---|" + "---|" * len(names)]
-    for sig in res["sigmas_cm"]:
-        cells = []
-        for name in names:
-            rows = [r for r in res["rough"] if r["controller"] == name and r["sigma_cm"] == sig]
-            ok = sum(not r["fell"] for r in rows)
-            tf = [r["failure_time_s"] for r in rows if r["fell"]]
-            cells.append(f"{ok}/{len(rows)}" + (f" ({np.mean(tf):.1f} s)" if tf else ""))
-        lines.append(f"| {sig:g} | " + " | ".join(cells) + " |")
-    lines += ["", f"Flat ground, {res['flat_s']:g} s at 14.5 cm/s desired (second half):", "",
+    lines = []
+    for join in res.get("joins", ["linear"]):
+        what = "steps join, 1 mm risers" if join == "steps" else "linear join"
+        lines += [f"Survival of {res['duration_s']:g} s on rough ground ({what}), mu = "
+                  f"{res['friction']:g}, terrain seeds 0-{n - 1} (runs without a fall / {n}; "
+                  "mean time of the falls):", "",
+                  "| sigma [cm] | " + " | ".join(names) + " |",
+                  "|---|" + "---|" * len(names)]
+        for sig in res["sigmas_cm"]:
+            cells = []
+            for name in names:
+                rows = [r for r in res["rough"] if r["controller"] == name
+                        and r["sigma_cm"] == sig and r.get("join", "linear") == join]
+                ok = sum(not r["fell"] for r in rows)
+                tf = [r["failure_time_s"] for r in rows if r["fell"]]
+                cells.append(f"{ok}/{len(rows)}" + (f" ({np.mean(tf):.1f} s)" if tf else ""))
+            lines.append(f"| {sig:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += [f"Flat ground, {res['flat_s']:g} s at 14.5 cm/s desired (second half):", "",
               "| controller | fell | steady speed [cm/s] | energy per stride [J] | vs the "
               "tracked gait's optimum | wall time per simulated s [s] |",
               "|---|---|---|---|---|---|"]
@@ -227,6 +268,12 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=20.0, help="rough runs [s] (default 20)")
     ap.add_argument("--flat", type=float, default=60.0, help="flat run [s] (default 60)")
     ap.add_argument("--sigmas", type=float, nargs="+", default=[1.0, 2.0, 3.0, 4.06])
+    ap.add_argument("--join", default="linear", metavar="JOIN[,JOIN]",
+                    help="rough ground's joins, comma-separated: linear, steps or both "
+                    "(default linear)")
+    ap.add_argument("--with", dest="stored", default=None, metavar="COMPARE_JSON",
+                    help="an earlier compare.json: its controllers stand beside this run's "
+                    "as measured, not rerun (same settings)")
     ap.add_argument("--slopes", type=float, nargs="*", default=[],
                     help="slopes [deg] to run each controller on (one run each)")
     ap.add_argument("--speeds", type=float, nargs="*", default=[],
@@ -248,13 +295,21 @@ def main(argv=None) -> int:
         ctl["learned residual"] = str(shipped_policy_path("residual"))
         ctl["learned plain"] = str(shipped_policy_path("plain"))
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    res = compare(ctl, sigmas=a.sigmas, n_seeds=a.seeds, duration_s=a.duration,
-                  flat_s=a.flat, slopes=a.slopes, speeds=a.speeds, noises=a.noise,
-                  delays=a.delays, noise_seeds=a.noise_seeds,
-                  log=lambda s: print(s, file=sys.stderr, flush=True))
-    res["wall_s"] = time.perf_counter() - t0
+    stored = None
+    try:
+        if a.stored:
+            stored = json.loads(Path(a.stored).read_text())
+        out.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        res = compare(ctl, sigmas=a.sigmas, n_seeds=a.seeds, duration_s=a.duration,
+                      flat_s=a.flat, slopes=a.slopes, speeds=a.speeds, noises=a.noise,
+                      delays=a.delays, noise_seeds=a.noise_seeds,
+                      joins=[j.strip() for j in a.join.split(",")], stored=stored,
+                      log=lambda s: print(s, file=sys.stderr, flush=True))
+    except (OSError, ValueError, KeyError) as e:  # ParameterError is a ValueError
+        print(f"{ap.prog}: error: {e}", file=sys.stderr)
+        return 2
+    res["wall_s"] = time.perf_counter() - t0 + (stored or {}).get("wall_s", 0.0)
     (out / "compare.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     md = tables(res)
     (out / "compare.md").write_text(md)

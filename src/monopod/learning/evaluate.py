@@ -94,10 +94,12 @@ def _check_seeds(seeds) -> list[int]:
 
 
 def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 30.0,
-                   friction: float = 1.0, rtol: float = 1e-9, on_run=None) -> list[dict]:
+                   friction: float = 1.0, rtol: float = 1e-9, join: str = "linear",
+                   on_run=None) -> list[dict]:
     """For each controller (name -> "paper" or a policy / policy file), sigma [cm] and seed:
-    one run on rough ground (linear join); returns rows (controller, sigma_cm, seed, fell,
-    failure_time_s, failure, wall_s, energy_per_stride_J)."""
+    one run on rough ground joined by `join` ("linear" or "steps", 1 mm risers); returns
+    rows (controller, join, sigma_cm, seed, fell, failure_time_s, failure, wall_s,
+    energy_per_stride_J)."""
     from ..scenarios import run_scenario
     from ..terrain_spec import make_terrain
 
@@ -108,8 +110,8 @@ def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 3
     for name, pol in pols.items():
         for sig in sigmas_cm:
             for seed in seeds:
-                ter = (make_terrain("rough", sigma_cm=float(sig), seed=seed) if sig > 0
-                       else terrain_mod.Flat())
+                ter = (make_terrain("rough", sigma_cm=float(sig), seed=seed, join=join)
+                       if sig > 0 else terrain_mod.Flat())
                 if not isinstance(pol, LearnedPolicy):
                     run = run_scenario(5, terrain=ter, duration_s=duration_s,
                                        friction=friction, rtol=rtol, log_rate_hz=10.0)
@@ -117,7 +119,7 @@ def survival_sweep(controllers: dict, sigmas_cm, seeds, *, duration_s: float = 3
                     run = run_learned(pol, terrain=ter, duration_s=duration_s,
                                       friction=friction, rtol=rtol, log_rate_hz=10.0)
                 s = run.summary
-                row = {"controller": name, "sigma_cm": float(sig), "seed": seed,
+                row = {"controller": name, "join": join, "sigma_cm": float(sig), "seed": seed,
                        "fell": bool(s["fell"]), "failure_time_s": s.get("failure_time_s"),
                        "failure": s["failure"], "wall_s": s["wall_s"],
                        "energy_per_stride_J": s["energy_per_stride_J"]}
