@@ -129,6 +129,22 @@ def test_shipped_policies_load_and_are_small():
         assert pol.meta["steps"] > 0
 
 
+def test_the_steps_policy_is_packaged_and_climbs_stepped_ground():
+    """hopper_plain_steps.npz (trained with --join steps, docs/learning.md): its meta says so,
+    and it hops 10 s of stepped ground of sigma 1.5 cm (evaluation seed 0), where the shipped
+    plain policy, trained on the linear join, fell on every seed over 150 s."""
+    from monopod.learning.evaluate import run_learned
+    from monopod.terrain_spec import make_terrain
+
+    path = shipped_policy_path("plain").with_name("hopper_plain_steps.npz")
+    assert path.stat().st_size < 2_000_000
+    pol = load_policy(path)
+    assert (pol.mode, pol.meta["join"], pol.lookahead) == ("plain", "steps", 8)
+    assert "--join steps" in pol.meta["command"]
+    ter = make_terrain("rough", sigma_cm=1.5, seed=0, join="steps")
+    assert not run_learned(pol, terrain=ter, duration_s=10.0).summary["fell"]
+
+
 def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):
     out = tmp_path / "run"
     rc = main(["scenario", "5", "--controller", "learned", "--duration", "1.0", "--no-plot",
