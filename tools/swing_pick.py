@@ -52,7 +52,10 @@ def one(task):
         base, levers = base.split("|")
         for kv in levers.split(";"):
             k, v = kv.split("=")
-            extra[k] = v if k in ("thrust_from", "touchdown_clock") else float(v)
+            try:
+                extra[k] = float(v)
+            except ValueError:  # a lever that takes a name (gait_family)
+                extra[k] = v
     if "@" in base:
         base, over = base.split("@")
         for kv in over.split(";"):

@@ -83,7 +83,9 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
     s = run.summary
     outcome = (f"FELL at {s['failure_time_s']:.2f} s ({s['failure']})" if s["fell"]
                else f"no fall in {s['duration_s']:.0f} s")
-    fig.suptitle(f"scenario {s['scenario']} ({s['scenario_feature']}) on {s['terrain']}: "
+    kind = s.get("controller_kind", "paper")
+    ctl = "" if kind == "paper" else f", controller {kind}"  # the paper's law unless named
+    fig.suptitle(f"scenario {s['scenario']} ({s['scenario_feature']}) on {s['terrain']}{ctl}: "
                  f"{outcome}; gait {s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s "
                  "(grey: stance)", fontsize=10)
     fig.tight_layout()
