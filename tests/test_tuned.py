@@ -497,3 +497,54 @@ def test_the_packaged_tuned_files_load_by_name_and_a_wrong_name_lists_them():
         tuned_preset(name, scenario=4)
     with pytest.raises(ParameterError, match="perceptive"):
         tuned_preset("no-such-file", scenario=4)
+
+
+def test_the_pitch_first_stance_fit_servos_the_attitude_within_one_stance(monkeypatch):
+    """The body kicked 8 deg nose-down at the start (the gait's apex): with eq. 8's fit the
+    first stance leaves most of the error at its lift-off (a pitch demand is met through the
+    leg's absolute angle); with the stance fit weighted pitch and leg length first (the
+    `stance_weights` lever) the hip torque servos the body to the law's reference within
+    that stance. Weights that are not three positive numbers are refused, naming the field;
+    the lever survives the tuned file's round trip."""
+    from dataclasses import replace as dreplace
+
+    import monopod.scenarios.run as run_mod
+
+    start = run_mod.initial_state
+
+    def kicked(gait, ter):
+        s = start(gait, ter)
+        q = list(s.q)
+        q[2] += math.radians(8.0)
+        return dreplace(s, q=tuple(q))
+
+    monkeypatch.setattr(run_mod, "initial_state", kicked)
+
+    def pitch_error_at_first_liftoff(lev):
+        run = run_scenario(5, duration_s=0.6, controller="tuned", tuned=lev)
+        k = int(np.flatnonzero(np.diff(run.result.phase) == -1)[0]) + 1
+        return math.degrees(run.result.q[k, 2] - run.decisions()["q_des"][k, 2])
+
+    eq8 = pitch_error_at_first_liftoff(TunedConfig())
+    first = pitch_error_at_first_liftoff(TunedConfig(stance_weights=(1.0, 0.01, 100.0),
+                                                     raibert_scale=0.6))
+    assert eq8 > 4.0, eq8
+    assert abs(first) < 0.5, first
+    for bad in ((1.0, 2.0), (1.0, 0.0, 1.0), (1.0, math.nan, 1.0), "abc"):
+        with pytest.raises(ParameterError, match="stance_weights"):
+            TunedConfig(stance_weights=bad)
+    lev = TunedConfig(stance_weights=[1, 0.01, 100])
+    assert lev.stance_weights == (1.0, 0.01, 100.0) and lev.levers_on() == ["stance_weights"]
+
+
+def test_the_stance_weights_lever_round_trips_in_a_tuned_file(tmp_path):
+    from monopod.control.tuned import load_tuned, save_tuned
+
+    lev = TunedConfig(stance_weights=(1.0, 0.01, 100.0), raibert_scale=0.6)
+    path = save_tuned(tmp_path / "t.json", {4: lev, 5: lev})
+    assert load_tuned(path)[0][5] == lev
+    doc = json.loads(path.read_text())
+    doc["scenarios"]["4"]["stance_weights"] = "heavy"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ParameterError, match=r"scenarios\.4\.stance_weights"):
+        load_tuned(path)

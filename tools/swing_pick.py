@@ -53,7 +53,8 @@ def one(task):
         for kv in levers.split(";"):
             k, v = kv.split("=")
             try:
-                extra[k] = float(v)
+                extra[k] = (tuple(float(x) for x in v.split(",")) if "," in v
+                            else float(v))  # (a list: stance_weights=1,0.01,100)
             except ValueError:  # a lever that takes a name (gait_family)
                 extra[k] = v
     if "@" in base:

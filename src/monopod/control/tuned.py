@@ -31,6 +31,12 @@ controller interface, and every departure from the paper is one named, switchabl
   the foot backwards at this rate, through zero at the gait's nominal touch-down time, so
   a late landing (lower ground) comes steeper and an early one flatter; applied as the
   flight PD's answer to that reference offset, faded in over the first half of the fall;
+* ``stance_weights``: the stance's inverse dynamics as the weighted fit of the accelerations
+  of (phi, alpha, l) (`PaperConfig.stance_weights`) instead of eq. 8's fit of the
+  generalized forces, which meets a pitch demand through the leg's absolute angle: with the
+  pitch and the leg length first and the hip angle last, e.g. (1, 0.01, 100), the hip torque
+  servos the body's attitude (Raibert's stance) and the leg's sweep is left to the foot
+  placement (which then asks for a smaller ``raibert_scale``);
 * ``raibert_scale``: the attack-angle coefficient of eq. 16 times this;
 * ``tau_fraction``: the soft transitions' width (eqs. 11-14; paper 1/3);
 * ``gait_family``: the tracked gait (more clearance or a higher apex where the ground asks
@@ -560,8 +566,17 @@ class TunedConfig:
     foothold_step_cm: float = 0.0
     swing_clear_cm: float = 0.0
     reach_cm: float = 0.0
+    stance_weights: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.stance_weights is not None:
+            w = self.stance_weights
+            if (isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3
+                    or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                           or not math.isfinite(x) or x <= 0.0 for x in w)):
+                raise ParameterError("stance_weights", w, "must be three positive finite "
+                                     "weights (phi, alpha, l), or None for eq. 8's fit")
+            object.__setattr__(self, "stance_weights", tuple(float(x) for x in w))
         check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
         check_range("flight_settle", self.flight_settle, 0.0, 1.0, lo_open=True)
         if not isinstance(self.estimator, bool):
@@ -630,6 +645,7 @@ LEVERS = {
                  "foothold_rise_cm", "foothold_step_cm"),
     "swing": ("swing_clear_cm",),
     "reach": ("reach_cm",),
+    "stance_fit": ("stance_weights",),
 }
 
 
@@ -665,7 +681,9 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     cfg = config.replace(stance_settle=levers.stance_settle,
                          flight_settle=levers.flight_settle,
                          tau_fraction=levers.tau_fraction,
-                         **({} if mu is None else {"raibert_mu": mu}))
+                         **({} if mu is None else {"raibert_mu": mu}),
+                         **({} if levers.stance_weights is None
+                            else {"stance_weights": levers.stance_weights}))
     inner = paper_controller(gait, cfg, name=name)
     p: RobotParams = gait.robot_params
     u = p.units
@@ -829,6 +847,10 @@ def _levers_of(lev: Any, where: str, p: Path) -> TunedConfig:
         elif k == "gait_family":
             if v is not None and not isinstance(v, str):
                 raise ParameterError(f"{where}.{k}", v, f"must be a family name or null ({p})")
+        elif k == "stance_weights":
+            if v is not None and not isinstance(v, list):
+                raise ParameterError(f"{where}.{k}", v, f"must be a list of three weights or "
+                                     f"null ({p})")
         elif isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ParameterError(f"{where}.{k}", v, f"must be a number ({p})")
         kw[k] = v
