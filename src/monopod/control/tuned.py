@@ -805,7 +805,7 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 # the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
 # preset, the perceptive reach alone, and every perceptive lever picked by hand
 # (docs/rough-ground.md sections 3 and 10)
-PACKAGED_TUNED = ("tuned", "reach", "perceptive")
+PACKAGED_TUNED = ("tuned", "reach", "perceptive", "attitude")
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
