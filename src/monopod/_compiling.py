@@ -9,7 +9,8 @@ it:
 
 - a line on stderr when a compile has run for `NOTICE_AFTER_S`, then the elapsed time while
   it runs (updated in place on a terminal, a line every `PROGRESS_EVERY_S` elsewhere), then
-  ``compiled in N s``;
+  ``compiled in N s``; the first such line of a process names `monopod compile`, which fills
+  the cache ahead of time (`monopod.precompile`);
 - `phase(what)` groups the compiles of a block (a simulation's warm-up, an environment's
   first reset) into one notice naming `what`, and returns their total;
 - `compile_seconds()` is the process's total, so a run's wall time can be reported without
@@ -32,6 +33,8 @@ NOTICE_AFTER_S = 1.0  # a cache load never gets here; the smallest compile barel
 PROGRESS_EVERY_S = 15.0  # off a terminal: one elapsed-time line this often
 DEFAULT_WHAT = "the numba kernels"
 HINT = "first run after installing or updating monopod; cached on disk afterwards"
+# said with the first notice of a process: the command that compiles everything at once
+AHEAD = "`monopod compile` compiles every kernel ahead of time"
 
 
 @dataclass
@@ -56,6 +59,7 @@ class _Tracker:
         # `cli._feedback.slow_notice`); a compile runs in the thread that called the kernel
         self.local = threading.local()
         self.notice: _Notice | None = None
+        self.hinted = False  # AHEAD said in this process
 
     @property
     def phases(self) -> list[tuple[str, PhaseTimes]]:
@@ -130,7 +134,9 @@ class _Notice:
             if self.done.is_set():
                 return
             self.shown = True
-            self._print(f"monopod: compiling {self.what} ({HINT}) ...")
+            hint = HINT if _TRACKER.hinted else f"{HINT}; {AHEAD}"
+            _TRACKER.hinted = True
+            self._print(f"monopod: compiling {self.what} ({hint}) ...")
         every = 1.0 if self.tty else PROGRESS_EVERY_S
         while not self.done.wait(every):
             with _TRACKER.lock:

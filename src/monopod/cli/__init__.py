@@ -41,6 +41,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".falls",
     ".tune",
     ".train",
+    ".compile",
 )
 
 

@@ -20,8 +20,8 @@ from ._args import stderr_is_tty
 
 NOTICE_AFTER_S = 2.0  # a warm start loads the cached kernels well within this
 PROGRESS_EVERY_S = _compiling.PROGRESS_EVERY_S  # off a terminal, an elapsed-time line as often
-COMPILE_MESSAGE = ("compiling the simulator's numba kernels (first run after installing or "
-                   "updating monopod; cached on disk afterwards)")
+COMPILE_MESSAGE = (f"compiling the simulator's numba kernels ({_compiling.HINT}; "
+                   f"{_compiling.AHEAD})")
 
 
 @contextmanager
