@@ -74,7 +74,7 @@ def run(a: argparse.Namespace) -> int:
         lead = "\r" if tty else ""
         if r.skipped:
             verdict = f"skipped: {r.skipped}"
-        elif r.compile_s >= CACHED_BELOW_S:
+        elif r.compiles and r.compile_s >= CACHED_BELOW_S:
             verdict = (f"compiled in {r.compile_s:.1f} s ({r.wall_s:.1f} s wall, "
                        f"{r.cpu_s:.1f} s CPU)")
         else:
