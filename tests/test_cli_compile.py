@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,33 @@ def test_a_bad_part_is_one_line_naming_the_option(capsys):
                                "'everything'")
     assert "scenario" in lines[0] and "env" in lines[0]
     assert len(lines) == 2 and "--help" in lines[1]
+
+
+def test_a_bad_job_count_is_one_line_naming_the_option(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["compile", "--jobs", "3"])
+    assert e.value.code == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "monopod compile: error: argument --jobs: 3 is outside [1, 2]"
+    assert len(lines) == 2
+
+
+def test_the_second_process_compiles_the_laws_without_the_loop(monkeypatch):
+    """`laws_alone` (the helper process of --jobs 2) compiles each part's control law, through
+    its scenario's own code path, and simulates nothing."""
+    from monopod import simulator
+    from monopod.control.paper import paper_step
+    from monopod.control.tuned import tuned_step
+    from monopod.simulator import controller
+
+    monkeypatch.setattr(simulator, "simulate", simulator.simulate)  # put back afterwards
+    monkeypatch.setattr(controller, "_CALLBACKS", {})
+    t0 = time.perf_counter()
+    precompile.laws_alone(["scenario", "tuned"])
+    assert time.perf_counter() - t0 < 60.0
+    steps = {getattr(s, "__name__", "") for s in controller._CALLBACKS}
+    assert paper_step in controller._CALLBACKS and tuned_step in controller._CALLBACKS, steps
+    assert len(controller._CALLBACKS) >= 3, steps  # and scenario 1's open-loop replay
 
 
 def _fake_part(monkeypatch):

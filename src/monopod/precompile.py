@@ -15,10 +15,19 @@ The parts share the simulator's loop (compiled by whichever runs first); what ea
 - ``env``: the Gymnasium environment's batch kernels (needs the ``envs`` extra);
 - ``tuned``: the tuned law (``--controller tuned``, ``monopod tune``);
 - ``simulate``: `monopod simulate`'s laws (Raibert's, the passive one, the gait replay).
+
+On two cores (`compile_parallel`, `monopod compile --jobs 2`, the default) a second process
+compiles the big control laws (the paper's, the tuned one: 10-20 s) on their own while this
+one compiles the loop with Raibert's small law; the parts then find both in the cache. The
+laws do not depend on the loop (it calls them through a C callback), so nothing is compiled
+differently, only at the same time.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -69,6 +78,62 @@ def _simulate() -> None:
         _warm_up(p, ter, ctl, state, a)
 
 
+def _loop() -> None:
+    """The simulator's loop alone, with Raibert's small law (`monopod simulate`'s)."""
+    from .cli import build_parser
+    from .cli._args import params_from_args, terrain_from_args
+    from .cli.simulate import _controller_and_state, _warm_up
+
+    a = build_parser().parse_args(["simulate", "--duration", f"{TICKS_S:g}"])
+    p = params_from_args(a)
+    ter = terrain_from_args(a, p)
+    ctl, state = _controller_and_state(a, p, ter, None)
+    _warm_up(p, ter, ctl, state, a)
+
+
+class _LawCompiled(Exception):
+    pass
+
+
+def laws_alone(names: list[str]) -> None:
+    """The control laws of parts `names` (scenario, tuned) compiled into the cache without
+    the loop: each part's own scenario runs up to the simulation, which here only compiles
+    the law's C callback (and with it the law) and stops. Run in a helper process."""
+    from . import simulator
+    from .scenarios import run_scenario
+    from .simulator.controller import CompiledController, controller_callback
+
+    def compile_law(p, ter, ctl, **kw):
+        if isinstance(ctl, CompiledController):
+            controller_callback(ctl.step)
+        raise _LawCompiled
+
+    simulator.simulate = compile_law  # this process simulates nothing
+    runs = {"scenario": [dict(n=n) for n in (5, 4, 3, 2, 1)],
+            "tuned": [dict(n=5, controller="tuned")]}
+    ter = _rough()
+    for name in names:
+        for kw in runs.get(name, ()):
+            try:
+                run_scenario(kw.pop("n"), terrain=ter, duration_s=TICKS_S, **kw)
+            except _LawCompiled:
+                pass
+
+
+LAW_PARTS = ("scenario", "tuned")  # the parts whose laws a second process can compile
+
+
+def start_laws(names: list[str]) -> subprocess.Popen | None:
+    """A helper process compiling the laws of `names` (None: no part has a big law)."""
+    laws = [n for n in names if n in LAW_PARTS]
+    if not laws:
+        return None
+    env = {**os.environ, "MONOPOD_COMPILE_NOTICE": "0"}
+    code = f"from monopod.precompile import laws_alone; laws_alone({laws!r})"
+    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
 def _env() -> str | None:
     try:
         import gymnasium as gym
@@ -94,6 +159,9 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("tuned", "the tuned law (--controller tuned, monopod tune)", _tuned),
     Part("simulate", "monopod simulate's laws (raibert, passive, gait)", _simulate),
 )}
+# compiled first when a second process compiles the laws meanwhile
+LOOP = Part("loop", "the simulator's loop (a second process compiles the laws meanwhile)",
+            _loop)
 
 
 @dataclass
@@ -110,7 +178,7 @@ def compile_part(name: str) -> PartResult:
     """Run part `name` (compiling what the cache lacks) and say what it took."""
     from . import _compiling
 
-    part = PARTS[name]
+    part = LOOP if name == "loop" else PARTS[name]
     t0, c0 = time.perf_counter(), time.process_time()
     with _compiling.phase(part.what, announce=False) as ph:
         skipped = part.run()
