@@ -115,7 +115,7 @@ def ahead(tmp: Path, duration: float, with_scenario: bool) -> dict[str, dict]:
 
 
 def _row(name: str, r: dict, extra: str = "") -> str:
-    return (f"  {name:<36} wall {r['wall_s']:7.1f} s  cpu {r['cpu_s']:7.1f} s  compile "
+    return (f"  {name:<38} wall {r['wall_s']:7.1f} s  cpu {r['cpu_s']:7.1f} s  compile "
             f"{r['compile_s']:6.1f} s{extra}  load {r['load'][0]:.2f}->{r['load'][1]:.2f}")
 
 
