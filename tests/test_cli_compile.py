@@ -130,3 +130,13 @@ def test_the_environment_after_compile_compiles_nothing(tmp_path):
     assert r.returncode == 0, r.stderr
     assert float(r.stdout.split()[-1]) < 0.5, r.stderr  # the held command's C callback only
     assert "monopod: compiling" not in r.stderr
+
+
+def test_with_the_jit_off_there_is_nothing_to_compile(monkeypatch, capsys):
+    from numba.core import config
+
+    monkeypatch.setattr(config, "DISABLE_JIT", True)
+    monkeypatch.setattr(precompile, "compile_part", None)  # would fail if called
+    assert main(["compile"]) == 0
+    assert capsys.readouterr().err == ("monopod compile: numba's JIT is off "
+                                       "(NUMBA_DISABLE_JIT=1): nothing to compile\n")

@@ -10,6 +10,7 @@ second), so running it again is harmless.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import threading
 import time
@@ -38,8 +39,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     sp.add_argument("--jobs", type=int_type("--jobs", 1, 2), default=2, metavar="N",
                     help="processes: 2 (the default) compiles the big control laws (the "
                     "paper's, the tuned one: about 20 s of CPU) in a second process beside "
-                    "the loop, which on two free cores saves about that much wall time; 1 "
-                    "compiles everything in this one")
+                    "the loop, which on two free cores saves about that much wall time (on "
+                    "one core it is 1); 1 compiles everything in this one")
     sp.set_defaults(func=run)
     return sp
 
@@ -69,6 +70,14 @@ def _ticking(fn, tty: bool):
         th.join()
 
 
+def _cores() -> int:
+    """The cores this process may run on (a second process on one core only competes)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def _verdict(r) -> str:
     if r.skipped:
         return f"skipped: {r.skipped}"
@@ -80,13 +89,18 @@ def _verdict(r) -> str:
 def run(a: argparse.Namespace) -> int:
     import resource
 
+    from numba.core import config
+
     from ..precompile import LAW_PARTS, LOOP, PARTS, cache_location, compile_part, start_laws
 
+    if config.DISABLE_JIT:
+        _say("monopod compile: numba's JIT is off (NUMBA_DISABLE_JIT=1): nothing to compile")
+        return 0
     names = list(dict.fromkeys(a.part)) if a.part else list(PARTS)
     tty = stderr_is_tty()
     t0, c0 = time.perf_counter(), time.process_time()
     ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    helper = start_laws(names) if a.jobs > 1 else None
+    helper = start_laws(names) if min(a.jobs, _cores()) > 1 else None
     # with a helper: the loop first (with a small law), the laws' parts last, after it
     plan = (["loop"] if helper else []) + [n for n in names if not helper or n not in LAW_PARTS]
     plan += [n for n in names if helper and n in LAW_PARTS]
