@@ -14,7 +14,8 @@ The parts share the simulator's loop (compiled by whichever runs first); what ea
 - ``scenario``: the paper's law (Table I's scenarios 1-5, the README's main job);
 - ``env``: the Gymnasium environment's batch kernels (needs the ``envs`` extra);
 - ``tuned``: the tuned law (``--controller tuned``, ``monopod tune``);
-- ``simulate``: `monopod simulate`'s laws (Raibert's, the passive one, the gait replay).
+- ``simulate``: `monopod simulate`'s laws (Raibert's, the passive one, the gait replay);
+- ``learned``: the shipped policy's forward pass (``--controller learned``).
 
 On two cores (`compile_parallel`, `monopod compile --jobs 2`, the default) a second process
 compiles the big control laws (the paper's, the tuned one: 10-20 s) on their own while this
@@ -76,6 +77,13 @@ def _simulate() -> None:
         gait = _load_gait(a, p) if controller == "gait" else None
         ctl, state = _controller_and_state(a, p, ter, gait)
         _warm_up(p, ter, ctl, state, a)
+
+
+def _learned() -> None:
+    from .learning.evaluate import run_learned
+    from .learning.policy import load_policy
+
+    run_learned(load_policy(None), terrain=_rough(), duration_s=TICKS_S)
 
 
 def _loop() -> None:
@@ -158,6 +166,7 @@ PARTS: dict[str, Part] = {p.name: p for p in (
     Part("env", "the Gymnasium environment (monopod/Hopper-v0, its vector form)", _env),
     Part("tuned", "the tuned law (--controller tuned, monopod tune)", _tuned),
     Part("simulate", "monopod simulate's laws (raibert, passive, gait)", _simulate),
+    Part("learned", "the shipped policy (--controller learned)", _learned),
 )}
 # compiled first when a second process compiles the laws meanwhile
 LOOP = Part("loop", "the simulator's loop (a second process compiles the laws meanwhile)",
