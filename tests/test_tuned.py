@@ -548,3 +548,14 @@ def test_the_stance_weights_lever_round_trips_in_a_tuned_file(tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(ParameterError, match=r"scenarios\.4\.stance_weights"):
         load_tuned(path)
+
+
+def test_a_sweep_takes_the_stance_weights_as_text_or_none():
+    from monopod.experiments.space import check_value
+
+    assert check_value("tuned.stance_weights", "1,0.1,100") == (1.0, 0.1, 100.0)
+    assert check_value("tuned.stance_weights", None) is None
+    assert check_value("tuned.stance_weights", "none") is None
+    for bad in ("1,x,3", "1,2", "1,0,1"):
+        with pytest.raises(ParameterError, match="tuned.stance_weights"):
+            check_value("tuned.stance_weights", bad)

@@ -232,6 +232,16 @@ def _check_tuned(name: str, value: Any) -> Any:
             raise ParameterError(name, value, "must be true or false")
     elif key == "gait_family":
         v = None if value is None or str(value).lower() in ("none", "off") else str(value)
+    elif key == "stance_weights":  # None (eq. 8), "w_phi,w_alpha,w_l" or three numbers
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "off")):
+            v = None
+        else:
+            parts = value.split(",") if isinstance(value, str) else value
+            try:
+                v = tuple(float(x) for x in parts)
+            except (TypeError, ValueError):
+                raise ParameterError(name, value, "must be three weights w_phi,w_alpha,w_l "
+                                     "or none") from None
     else:
         try:
             v = float(value)
