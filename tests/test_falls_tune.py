@@ -123,3 +123,19 @@ def test_bad_input_is_one_line_naming_the_field_before_any_work(argv, needle, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
     assert not (tmp_path / "o" / "runs").exists()
+
+
+def test_an_ablation_runs_only_the_cells_its_sigmas_name(tmp_path):
+    """--sigma-cm naming scenario 5's steps cell alone: the ablation runs that cell and the
+    flat ground, and its table has that one rough column (no cell it was not given)."""
+    from monopod.control.tuned import tuned_preset
+    from monopod.experiments.tune import ablation, ablation_table
+
+    levers = {sc: tuned_preset("attitude", sc) for sc in (4, 5)}
+    sigma = {(5, "steps"): 1.0}
+    res = ablation(tmp_path, levers, seeds=[5000], joins=["linear", "steps"], sigma=sigma,
+                   duration_s=0.3, flat_duration_s=0.3, workers=1, progress=False,
+                   ends_only=True)
+    assert [sorted(r["rough_ok"]) for r in res] == [["5/steps"]] * len(res)
+    table = ablation_table(res, ["linear", "steps"], sigma)
+    assert "scen. 5, steps, sigma 1 cm" in table and "linear" not in table.splitlines()[0]

@@ -119,6 +119,8 @@ def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[
     pts = []
     for sc in scenarios:
         for j in joins:
+            if (sc, j) not in sigma:  # a cell --sigma-cm does not name is not run
+                continue
             for s in seeds:
                 pts.append(dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s, join=j,
                                 duration_s=duration_s,
@@ -472,6 +474,8 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
             k = 0
             for sc in (4, 5):
                 for j in joins:
+                    if (sc, j) not in sigma:
+                        continue
                     rr = rows[k:k + len(seeds)]
                     k += len(seeds)
                     cells[f"{sc}/{j}"] = sum(survives(r) for r in rr)
@@ -497,7 +501,7 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
 
 def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
                    sigma: dict[tuple[int, str], float]) -> str:
-    cols = [(sc, j) for sc in (4, 5) for j in joins]
+    cols = [(sc, j) for sc in (4, 5) for j in joins if (sc, j) in sigma]
     noise = bool(res and res[0].get("n_noise"))
     head = "| levers | " + " | ".join(
         f"scen. {sc}, {j}, sigma {sigma[(sc, j)]:g} cm" for sc, j in cols) + (
