@@ -562,3 +562,32 @@ def test_a_sweep_takes_the_stance_weights_as_text_or_none():
     for bad in ("1,x,3", "1,2", "1,0,1"):
         with pytest.raises(ParameterError, match="tuned.stance_weights"):
             check_value("tuned.stance_weights", bad)
+
+
+def test_an_environment_policy_with_map_levers_reads_each_episodes_ground():
+    """The packaged attitude file (perceptive levers) as an environment policy on the steps
+    join: each episode's ground reaches the levers, so 3 s through the environment are the
+    direct run on that ground tick for tick; a second episode on other ground rebuilds the
+    levers' map (and the direct run on the new ground is met again)."""
+    gym = pytest.importorskip("gymnasium")
+    import monopod.envs  # noqa: F401 - registers the environment
+    from monopod.control.tuned import tuned_preset
+    from monopod.envs.policies import tuned_policy
+
+    lev = tuned_preset("attitude", scenario=5)
+    env = gym.make("monopod/Hopper-v0", frame_skip=1, record=True, reset_noise_scale=0.0,
+                   rtol=1e-9, sigma_cm=1.0, join="steps")
+    pol = tuned_policy(env, tuned=lev)
+    for seed in (3, 4):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(3000):
+            obs, _, term, trunc, _ = env.step(pol(obs))
+            if term or trunc:
+                break
+        u = env.unwrapped
+        mine = u.result()
+        ref = run_scenario(5, terrain=u.terrain, duration_s=3.0, speed_cm_s=14.5,
+                           friction=1.0, controller="tuned", tuned=lev).result
+        assert not mine.failed and mine.q.shape == ref.q.shape
+        assert np.abs(mine.q - ref.q).max() < 1e-9, seed
+    assert lev.reads_terrain_map and not TunedConfig().reads_terrain_map

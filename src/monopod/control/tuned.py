@@ -42,24 +42,24 @@ controller interface, and every departure from the paper is one named, switchabl
 * ``gait_family``: the tracked gait (more clearance or a higher apex where the ground asks
   for it; None: the scenario's).
 
-The perceptive levers read the run's terrain map (`terrain.arrays()`; the environment's
-policies carry none and refuse them): ``liftoff_*`` (the foot held over its foothold after a
-lift-off, until it clears the ground just ahead), ``foothold_*`` (the touch-down moved off
-risers and steep faces), and ``swing_clear_cm``, the swing height: through the flight the
-highest ground between the foot and the gait's touch-down point (the hip's ballistic fall
-to the touch-down length above the last foothold's level, the leg at eq. 16's angle: a
-higher tread is met within that span) is read from the map (`highest_in`) and, where it
-rises above the ground under the foot and the foot the law plans (the hip's fall
-`SWING_LOOK_MS` ahead, the law's leg length reference) would pass below it plus the
-clearance, the flight's leg length reference is shortened (down to `SWING_LEG_MIN` l0,
-inside the failure rule's 0.5) so the foot clears it. Once the foot is over the highest
-ground the shortening ends and the leg extends onto the tread at the gait's touch-down
-length; it also fades out over the last `SWING_RESTORE_MS` before the gait's touch-down
-time (0: off, the paper's swing bit for bit). ``reach_cm``, the reach: after the apex, where
-the tread under the predicted touch-down (the hip's ballistic fall, the leg at eq. 16's
-angle) lies below the last foothold's level, the flight's leg length reference is extended
-by that drop (at most ``reach_cm``), so the foot meets a lower tread with the hip as high
-as on the level it left instead of falling on into the pit.
+The perceptive levers read the run's terrain map (`terrain.arrays()`; an environment policy
+reads each episode's ground, `envs.policies.tuned_policy`): ``liftoff_*`` (the foot held
+over its foothold after a lift-off, until it clears the ground just ahead), ``foothold_*``
+(the touch-down moved off risers and steep faces), and ``swing_clear_cm``, the swing
+height: through the flight the highest ground between the foot and the gait's touch-down
+point (the hip's ballistic fall to the touch-down length above the last foothold's level,
+the leg at eq. 16's angle: a higher tread is met within that span) is read from the map
+(`highest_in`) and, where it rises above the ground under the foot and the foot the law
+plans (the hip's fall `SWING_LOOK_MS` ahead, the law's leg length reference) would pass
+below it plus the clearance, the flight's leg length reference is shortened (down to
+`SWING_LEG_MIN` l0, inside the failure rule's 0.5) so the foot clears it. Once the foot is
+over the highest ground the shortening ends and the leg extends onto the tread at the
+gait's touch-down length; it also fades out over the last `SWING_RESTORE_MS` before the
+gait's touch-down time (0: off, the paper's swing bit for bit). ``reach_cm``, the reach:
+after the apex, where the tread under the predicted touch-down (the hip's ballistic fall,
+the leg at eq. 16's angle) lies below the last foothold's level, the flight's leg length
+reference is extended by that drop (at most ``reach_cm``), so the foot meets a lower tread
+with the hip as high as on the level it left instead of falling on into the pit.
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -620,6 +620,12 @@ class TunedConfig:
         d.update(kw)
         return TunedConfig(**d)
 
+    @property
+    def reads_terrain_map(self) -> bool:
+        """Whether a perceptive lever is on (the controller then needs the run's terrain)."""
+        return bool(self.foothold_margin_cm or self.liftoff_clear_cm or self.swing_clear_cm
+                    or self.reach_cm)
+
     def levers_on(self) -> list[str]:
         """The levers that depart from the paper (names of the fields off their default)."""
         base = TunedConfig()
@@ -724,8 +730,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_HOLDMAX] = LIFTOFF_HOLD_MAX_MS * 1e-3 / u.time_s
     head[P_RELEASE] = max(levers.liftoff_hold_ms, LIFTOFF_RELEASE_MS) * 1e-3 / u.time_s
     xs = zs = np.zeros(0)
-    if (levers.foothold_margin_cm or levers.liftoff_clear_cm or levers.swing_clear_cm
-            or levers.reach_cm):
+    if levers.reads_terrain_map:
         if terrain is None:
             raise ParameterError("terrain", None, "the foothold, lift-off clearance, swing "
                                  "and reach levers read the terrain map: pass the run's "

@@ -20,7 +20,9 @@ control rate exactly as in `simulate`; at frame_skip N they are the same law at 
   observation leaves out on purpose: the body's x (the regulator measures each stride's
   distance) and the episode's time (the modifier's clock), from `env.unwrapped`.
   `paper_policy(env, controller="tuned")` (or `tuned_policy(env)`) wraps the same law
-  in the tuned controller's levers (`monopod.control.tuned`);
+  in the tuned controller's levers (`monopod.control.tuned`); levers that read the terrain
+  map (the perceptive ones, e.g. `tuned_preset("attitude", 5)`) are given each episode's
+  ground when the episode starts;
 - `raibert_policy(env)`: Raibert's thrust, foot placement and attitude servo
   (`monopod.control.raibert`) from the observation alone.
 
@@ -85,6 +87,7 @@ class PaperPolicy(_CompiledPolicy):
     """Scenario 5 through the environment (module docstring)."""
 
     def __init__(self, env, controller: str = "paper", tuned=None, **overrides) -> None:
+        from .. import terrain as terrain_mod
         from ..scenarios import build_controller, check_controller, scenario
 
         u = _base(env)
@@ -98,10 +101,24 @@ class PaperPolicy(_CompiledPolicy):
 
             tuned = tuned_preset(scenario=5)
         rate = 1.0 / (cfg.derived["dt"] * cfg.params.units.time_s) / cfg.frame_skip
-        ctl = build_controller(scenario(5), gait, duration=duration, desired_speed=v_des,
-                               controller=controller, tuned=tuned, control_rate_hz=rate,
-                               **overrides)
-        super().__init__(env, ctl)
+
+        def build(ground):
+            return build_controller(scenario(5), gait, duration=duration, desired_speed=v_des,
+                                    controller=controller, tuned=tuned, control_rate_hz=rate,
+                                    terrain=ground, **overrides)
+
+        # levers that read the terrain map get each episode's ground at its first step
+        # (before the first reset, a flat one: the policy is checked and compiled at once)
+        self._build = build if (tuned is not None and tuned.reads_terrain_map) else None
+        super().__init__(env, build(u.terrain if self._build and u.terrain is not None
+                                    else terrain_mod.Flat()))
+
+    def reset(self) -> None:
+        if self._build is not None and self.env.terrain is not None:
+            self.controller = self._build(self.env.terrain)
+            self._step = self.controller.step
+            self._params = self.controller.params
+        super().reset()
 
     def _inputs(self, obs):
         z = self.env.batch.Z[0]
