@@ -591,3 +591,13 @@ def test_an_environment_policy_with_map_levers_reads_each_episodes_ground():
         assert not mine.failed and mine.q.shape == ref.q.shape
         assert np.abs(mine.q - ref.q).max() < 1e-9, seed
     assert lev.reads_terrain_map and not TunedConfig().reads_terrain_map
+
+
+def test_the_file_format_document_names_every_lever():
+    from dataclasses import fields
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "file-formats.md").read_text()
+    section = doc.split("## Tuned controller file", 1)[1].split("\n## ", 1)[0]
+    missing = [f.name for f in fields(TunedConfig) if f.name not in section]
+    assert not missing, f"docs/file-formats.md does not name the levers {missing}"
