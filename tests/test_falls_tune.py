@@ -107,6 +107,8 @@ def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
     (["scenario", "5", "--controller", "tuned", "--tuned-file", "absent.json"],
      "--tuned-file"),
     (["falls", "--join", "bumpy"], "--join"),
+    (["falls", "--tuned-file", "attitude"], "--controller tuned"),
+    (["falls", "--controller", "tuned", "--tuned-file", "absent.json"], "--tuned-file"),
     (["tune", "--seeds", "5000..5003"], "training seeds"),
     (["tune", "--ablation", "absent.json"], "--ablation"),
     (["tune", "--ablation", "PKG", "--seeds", "0..3"], "evaluation seeds"),
@@ -139,3 +141,20 @@ def test_an_ablation_runs_only_the_cells_its_sigmas_name(tmp_path):
     assert [sorted(r["rough_ok"]) for r in res] == [["5/steps"]] * len(res)
     table = ablation_table(res, ["linear", "steps"], sigma)
     assert "scen. 5, steps, sigma 1 cm" in table and "linear" not in table.splitlines()[0]
+
+
+def test_a_fall_study_of_the_tuned_controller_keys_its_runs_by_the_levers(tmp_path):
+    """Two tuned files in one study folder are two sets of runs (resuming with another file
+    runs again), each with its own levers."""
+    from monopod.control.tuned import tuned_preset
+
+    kw = dict(scenarios=(5,), seeds=[0], duration_s=1.0, progress=False,
+              controller="tuned", sigma_cm={5: 1.0}, joins=("steps",))
+    a = fall_study(tmp_path, tuned={5: tuned_preset("reach", 5)}, **kw)
+    b = fall_study(tmp_path, tuned={5: tuned_preset("attitude", 5)}, **kw)
+    assert a[0]["key"] != b[0]["key"]
+    lines = (tmp_path / "falls.jsonl").read_text().splitlines()
+    assert len(lines) == 2
+    again = fall_study(tmp_path, tuned={5: tuned_preset("reach", 5)}, **kw)
+    assert again[0]["key"] == a[0]["key"]
+    assert len((tmp_path / "falls.jsonl").read_text().splitlines()) == 2

@@ -47,9 +47,20 @@ def cmd_falls(a) -> int:
                              f"of --scenarios {a.scenarios}")
     sig = a.sigma_cm * len(a.scenarios) if len(a.sigma_cm) == 1 else a.sigma_cm
     mu = None if a.friction == float("inf") else a.friction
+    tuned = None
+    if a.controller != "tuned":
+        if a.tuned_file is not None:
+            from ..errors import ParameterError
+
+            raise ParameterError("--tuned-file", a.tuned_file, "applies to --controller tuned")
+    else:
+        from ..control.tuned import tuned_preset
+
+        tuned = {sc: tuned_preset(a.tuned_file, scenario=sc) for sc in a.scenarios}
     recs = fall_study(a.out, scenarios=a.scenarios, joins=a.join, seeds=a.seeds,
                       sigma_cm=dict(zip(a.scenarios, sig, strict=True)), mu=mu,
-                      duration_s=a.duration, controller=a.controller, progress=a.progress)
+                      duration_s=a.duration, controller=a.controller, tuned=tuned,
+                      progress=a.progress)
     cmd = "monopod falls " + " ".join(shlex.quote(x) for x in sys.argv[2:])
     text = (f"Measured {datetime.now(UTC).strftime('%Y-%m-%d')} by `{cmd}` "
             f"(seeds {a.seeds[0]}..{a.seeds[-1]}, "
@@ -84,6 +95,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=range_type("--duration", 0.0, 1e5, "s", lo_open=True),
                     default=150.0, help="simulated time per run [s] (default 150)")
     sp.add_argument("--controller", choices=["paper", "tuned"], default="paper")
+    sp.add_argument("--tuned-file", default=None, metavar="PATH",
+                    help="--controller tuned: the levers' file, or a packaged one by name "
+                    "(tuned, reach, perceptive, attitude; default the tuned preset)")
     sp.add_argument("--out", default="runs/falls", help="output folder")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     sp.set_defaults(func=_with_default_sigma)

@@ -176,17 +176,26 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
     return rec
 
 
-def _key(sc: int, join: str, sigma: float, seed: int, mu: float | None, controller: str) -> str:
-    return json.dumps([sc, join, round(sigma, 6), seed, mu if mu is None or math.isfinite(mu)
-                       else "inf", controller])
+def _key(sc: int, join: str, sigma: float, seed: int, mu: float | None, controller: str,
+         levers: Any = None) -> str:
+    k = [sc, join, round(sigma, 6), seed, mu if mu is None or math.isfinite(mu) else "inf",
+         controller]
+    if levers is not None:  # the tuned controller's levers: another file is another run
+        from dataclasses import asdict
+
+        k.append(asdict(levers))
+    return json.dumps(k, sort_keys=True)
 
 
 def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
                joins: Sequence[str] = ("linear",), seeds: Iterable[int] = range(10),
                sigma_cm: dict[int, float] | None = None, mu: float | None = 1.0,
                duration_s: float = 150.0, controller: str = "paper",
+               tuned: dict[int, Any] | None = None,
                progress: bool | None = None) -> list[dict[str, Any]]:
-    """Run the grid, appending to OUT/falls.jsonl (resumes); every record of the grid."""
+    """Run the grid, appending to OUT/falls.jsonl (resumes); every record of the grid.
+    tuned: the tuned controller's levers per scenario (`control.tuned.TunedConfig`; default
+    the tuned preset)."""
     from ..scenarios import check_controller, run_scenario
 
     sig = dict(PAPER_SIGMA_CM)
@@ -196,6 +205,13 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
         check_controller(controller, sc)
         if sc not in sig:
             raise ParameterError("scenario", sc, "must be 4 or 5 (rough ground)")
+    if controller == "tuned":
+        from ..control.tuned import tuned_preset
+
+        tuned = {sc: (tuned or {}).get(sc) or tuned_preset(scenario=sc) for sc in scenarios}
+    elif tuned:
+        raise ParameterError("tuned", "levers", "apply to controller 'tuned'")
+    lev = tuned or {}
     for j in joins:
         rough_terrain(1.0, 0, j)  # the join, checked before any run
     out = Path(out)
@@ -210,7 +226,7 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
                 continue  # a line cut by a kill: run again
             done[r["key"]] = r
     grid = [(sc, j, sig[sc], s) for sc in scenarios for j in joins for s in seeds]
-    todo = [g for g in grid if _key(*g, mu, controller) not in done]
+    todo = [g for g in grid if _key(*g, mu, controller, lev.get(g[0])) not in done]
     bar = None
     if progress or (progress is None and sys.stderr.isatty()):
         from tqdm import tqdm
@@ -222,9 +238,9 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
             t0 = time.perf_counter()
             run = run_scenario(sc, terrain=rough_terrain(sg, s, j), duration_s=duration_s,
                                friction=math.inf if mu is None else mu,
-                               controller=controller)
+                               controller=controller, tuned=lev.get(sc))
             rec = analyse_run(run, mu)
-            rec.update(key=_key(sc, j, sg, s, mu, controller), scenario=sc, join=j,
+            rec.update(key=_key(sc, j, sg, s, mu, controller, lev.get(sc)), scenario=sc, join=j,
                        sigma_cm=sg, seed=s, mu=mu if mu is None or math.isfinite(mu) else None,
                        controller=controller, duration_s=duration_s,
                        wall_s=time.perf_counter() - t0)
@@ -236,7 +252,7 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
     finally:
         if bar is not None:
             bar.close()
-    return [done[_key(*g, mu, controller)] for g in grid]
+    return [done[_key(*g, mu, controller, lev.get(g[0]))] for g in grid]
 
 
 def _f(v, fmt: str = "%.1f") -> str:
