@@ -285,7 +285,7 @@ class MonopodHopperEnv(gym.Env):
         else:
             ev = [np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, core.NZ)),
                   np.zeros((0, core.N_EV_INFO))]
-        red = TickLog(log.shape[0], 1, cfg.params.tau_limits)
+        red = TickLog(log.shape[0], 1, cfg.params.tau_limits, cfg.params.array())
         red.rows = log
         red.collect(0, log.shape[0])
         fail = int(b.IST[0, core.S_FAIL])

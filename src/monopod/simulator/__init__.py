@@ -284,7 +284,7 @@ def simulate(
     mem = plan_memory(T * units.time_s, rate, log_rate, max_memory_mb=max_memory_mb,
                       other_bytes=controller.params.nbytes + controller.state.nbytes
                       if isinstance(controller, CompiledController) else 0)
-    log = TickLog(n_ticks, round(rate / mem.log_rate_hz), params.tau_limits)
+    log = TickLog(n_ticks, round(rate / mem.log_rate_hz), params.tau_limits, p)
     ev = _Events()
     cmd = np.zeros(core.N_CMD)
 

@@ -53,6 +53,7 @@ from .loop import (  # noqa: F401
     KernelAddress,
     advance_interval,
     apply_command,
+    log_energies,
     log_row,
     reset_run_state,
     run_chunk,

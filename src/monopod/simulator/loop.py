@@ -278,14 +278,21 @@ def advance_interval(z, t_tick, model, run, ws, sc, row):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def log_row(z, contact, t, model, run, row, ws, lam_ready=False):
-    """One log row at the tick start. lam_ready: event_values just computed the contact
-    force (world frame) into ws.flow.lam."""
+def log_row(z, contact, t, model, run, row, ws, flow_ready=False):
+    """One log row at the tick start, without its energy columns (C_KE, C_PE, C_SE: filled
+    for the stored rows only, after the chunk, by `log_energies`). flow_ready: the flow's
+    last evaluation was the derivative at z in this contact (the tick's first stage), which
+    left the joint torques, motor velocities and, in contact, the contact force (world
+    frame) in ws.flow."""
     p, fst, f = model.p, run.fst, ws.flow
     tau, ud, v = f.tau, f.ud, ws.v2
-    if contact != FLIGHT:
-        if not lam_ready:
+    if not flow_ready:
+        if contact != FLIGHT:
             contact_force(z, contact, model, run, ws)
+        else:
+            _split(z, f)
+            actuator(f, run.cmd, int(model.opts[O_ACT]), p, z[T_INTERVAL])
+    if contact != FLIGHT:
         lam = f.lam
         _to_terrain_frame(lam, fst[F_NX], fst[F_NY], v)
         row[C_LAM] = v[0]
@@ -297,14 +304,12 @@ def log_row(z, contact, t, model, run, row, ws, lam_ready=False):
         row[C_LAM] = 0.0
         row[C_LAM + 1] = 0.0
         row[C_FRIC] = 0.0
-    q, qd, u = _split(z, f)
-    actuator(f, run.cmd, int(model.opts[O_ACT]), p, z[T_INTERVAL])
     row[C_T] = t
     for i in range(5):
-        row[C_Q + i] = q[i]
-        row[C_QD + i] = qd[i]
+        row[C_Q + i] = z[IQ + i]
+        row[C_QD + i] = z[IQD + i]
     for i in range(2):
-        row[C_U + i] = u[i]
+        row[C_U + i] = z[IU + i]
         row[C_UD + i] = ud[i]
         row[C_TAU + i] = tau[i]
         row[C_P + i] = tau[i] * ud[i]
@@ -312,11 +317,28 @@ def log_row(z, contact, t, model, run, row, ws, lam_ready=False):
     row[C_WPOS + 1] = z[W_POS_L]
     row[C_PHASE] = 0.0 if contact == FLIGHT else 1.0
     row[C_CONTACT] = contact
-    row[C_KE] = kinetic_energy(q, qd, p)
-    row[C_PE] = potential_energy(q, p)
-    spring_energies(q, u, p, v)
-    row[C_SE] = v[0]
-    row[C_SE + 1] = v[1]
+
+
+@njit(cache=True, error_model="numpy")
+def log_energies(rows, p):
+    """The energy columns (kinetic, potential, the two springs') of log rows written by
+    log_row, from their q, q', u: computed once per stored row after the run's chunk rather
+    than at every tick (the same functions of the same values: the same bits)."""
+    q = np.empty(5)
+    qd = np.empty(5)
+    u = np.empty(2)
+    v = np.empty(2)
+    for k in range(rows.shape[0]):
+        for i in range(5):
+            q[i] = rows[k, C_Q + i]
+            qd[i] = rows[k, C_QD + i]
+        u[0] = rows[k, C_U]
+        u[1] = rows[k, C_U + 1]
+        rows[k, C_KE] = kinetic_energy(q, qd, p)
+        rows[k, C_PE] = potential_energy(q, p)
+        spring_energies(q, u, p, v)
+        rows[k, C_SE] = v[0]
+        rows[k, C_SE + 1] = v[1]
 
 
 @njit(cache=True, error_model="numpy", inline="always")

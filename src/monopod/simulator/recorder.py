@@ -190,8 +190,10 @@ def friction_ratio(lam: np.ndarray, phase: np.ndarray) -> np.ndarray:
 class TickLog:
     """Rows of every `decim`-th tick of an `n_ticks` run, and reductions over every tick."""
 
-    def __init__(self, n_ticks: int, decim: int, tau_limits: np.ndarray) -> None:
+    def __init__(self, n_ticks: int, decim: int, tau_limits: np.ndarray,
+                 p: np.ndarray) -> None:
         self.n_ticks = n_ticks
+        self.p = np.asarray(p, dtype=np.float64)
         self.decim = decim
         self.rows = np.zeros((-(-n_ticks // decim), core.NCOL))
         self.n_rows = 0
@@ -212,16 +214,20 @@ class TickLog:
         return self._buf, k0
 
     def collect(self, k0: int, k1: int) -> None:
-        """Fold ticks k0 <= k < k1 (just written) into the reductions; keep the stored ones."""
+        """Fold ticks k0 <= k < k1 (just written) into the reductions; keep the stored ones,
+        their energy columns filled (`core.log_energies`: only for the rows kept)."""
         if k1 <= k0:
             return
         if self.decim == 1:
             chunk = self.rows[k0:k1]
+            core.log_energies(chunk, self.p)
         else:
             chunk = self._buf[: k1 - k0]
             first = -(-k0 // self.decim) * self.decim  # first stored tick >= k0
             keep = chunk[first - k0 :: self.decim]
-            self.rows[self.n_rows : self.n_rows + keep.shape[0]] = keep
+            stored = self.rows[self.n_rows : self.n_rows + keep.shape[0]]
+            stored[:] = keep
+            core.log_energies(stored, self.p)
         self.n_rows = -(-k1 // self.decim)
         tau = np.abs(chunk[:, core.C_TAU : core.C_TAU + 2])
         np.maximum(self.tau_abs_max, tau.max(axis=0), out=self.tau_abs_max)
