@@ -2,7 +2,8 @@
 
     cd /work/main && PYTHONPATH=src /work/venv/bin/python benchmarks/bench_simulator.py
 
-Rows (each timed best of --repeat, after a warm-up that compiles everything):
+Rows (after a warm-up that compiles everything; --repeat windows in which every row runs once,
+in turn, each row's best window reported beside the 1-min load of each window):
 - monopod, rtol 1e-9 / atol 1e-10 (default): adaptive Dormand-Prince, exact event location,
   plastic impacts, hard point-foot contact, controller compiled into the loop at 1 kHz;
 - monopod, rtol 1e-6 / atol 1e-7 (looser): the accuracy/speed trade-off;
@@ -12,7 +13,10 @@ Rows (each timed best of --repeat, after a warm-up that compiles everything):
 - MuJoCo stepping only: the recorded 1 kHz torque sequence replayed open loop by
   mujoco.rollout (loop in C, full state stored at every 0.5 ms step); MuJoCo is
   deterministic, so it retraces the closed-loop run. This is MuJoCo's physics cost alone, the
-  strict reference for the ratio.
+  strict reference for the ratio;
+- the paper controller (issue 19's second figure): scenario 5's 150 s main job (rough ground
+  sigma 0.5 cm, seed 0, mu 1) at rtol 1e-9, printed against its 0.7 s target
+  (`--no-paper` leaves it out; benchmarks/bench_controller.py has its other rows).
 
 RTF (real-time factor) = simulated physical time / wall time. Runs that fall are still timed;
 their RTF is per simulated second. Touch-downs in MuJoCo are contact onsets after at least
@@ -68,8 +72,27 @@ def best_of(fn, n):
     return best, out, loads
 
 
+def interleaved(fns, n):
+    """Each of fns timed n times, taking turns (window r runs every fn once, in order), so a
+    change of the machine's load falls on every row alike: per fn (best wall time, result of
+    its last call, load averages seen)."""
+    best = [np.inf] * len(fns)
+    outs = [None] * len(fns)
+    loads = [[] for _ in fns]
+    for _ in range(n):
+        for i, fn in enumerate(fns):
+            loads[i].append(os.getloadavg()[0])
+            t0 = time.perf_counter()
+            outs[i] = fn()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return list(zip(best, outs, loads, strict=True))
+
+
 def source_id() -> str:
-    root = HERE.parent
+    """The tree of the monopod this run imported (PYTHONPATH decides), its HEAD and core."""
+    import monopod
+
+    root = Path(monopod.__file__).resolve().parents[2]
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root,
                               capture_output=True, text=True, check=True).stdout.strip()
@@ -77,7 +100,7 @@ def source_id() -> str:
         head = "?"
     core = root / "src" / "monopod" / "simulator" / "core.py"
     h = hashlib.sha256(core.read_bytes()).hexdigest()[:10] if core.exists() else "?"
-    return f"git HEAD {head}, simulator/core.py sha256 {h} (working tree)"
+    return f"{root}: git HEAD {head}, simulator/core.py sha256 {h} (working tree)"
 
 
 def cpu_model() -> str:
@@ -288,6 +311,8 @@ def main(argv=None) -> int:
     ap.add_argument("--debounce-ms", type=float, default=10.0,
                     help="min flight before a MuJoCo contact onset counts as a touch-down")
     ap.add_argument("--no-profile", action="store_true", help="skip the simulator profile")
+    ap.add_argument("--no-paper", action="store_true",
+                    help="skip the paper controller's 150 s episode (scenario 5, rtol 1e-9)")
     ap.add_argument("--speed", type=float, default=0.1, help="Raibert target speed [sqrt(g l0)]")
     a = ap.parse_args(argv)
 
@@ -320,29 +345,37 @@ def main(argv=None) -> int:
     run_mujoco(m, d, params, ckw, state, 500)
     print(f"warm-up (first call, includes numba compilation/cache load): {t_compile:.2f} s")
 
-    rows = []
-    # monopod --------------------------------------------------------------------------------
-    for label, rtol, atol in [("monopod rtol 1e-9 atol 1e-10 (default)", 1e-9, 1e-10),
-                              ("monopod rtol 1e-6 atol 1e-7", 1e-6, 1e-7)]:
-        wall, r, loads = best_of(
-            lambda rtol=rtol, atol=atol: run_ours(params, ckw, state, rtol, atol), a.repeat)
-        st = ours_stats(r, params)
-        rows.append((label, wall, st, loads))
-
-    # MuJoCo closed loop ----------------------------------------------------------------------
-    wall, (log, tds, fell), loads = best_of(
-        lambda: run_mujoco(m, d, params, ckw, state, n_ticks), a.repeat)
+    # every row once per window, the windows taking turns (--repeat of them; best of each)
+    sub = int(round(1.0 / CONTROL_HZ / MJ_DT_S))
+    log, _, _ = run_mujoco(m, d, params, ckw, state, n_ticks)
     final_q = d.qpos.copy()
+    ctrl_seq = log[:, 11:13].copy()  # the closed loop's torques, replayed by the bare stepping
+    mjm.replay(m, d, log[0, 1:6], np.array(state.qd, float), ctrl_seq[:10], sub)  # warm-up
+    fns = [
+        lambda: run_ours(params, ckw, state, 1e-9, 1e-10),
+        lambda: run_ours(params, ckw, state, 1e-6, 1e-7),
+        lambda: run_mujoco(m, d, params, ckw, state, n_ticks),
+        lambda: mjm.replay(m, d, np.array(state.q, float), np.array(state.qd, float),
+                           ctrl_seq, sub),
+    ]
+    if not a.no_paper:
+        from monopod.scenarios import run_scenario
+        from monopod.terrain_spec import make_terrain
+
+        main_job = make_terrain("rough", sigma_cm=0.5, seed=0)
+        run_scenario(5, terrain=main_job, duration_s=1.0, friction=1.0)  # warm-up
+        fns.append(lambda: run_scenario(5, terrain=main_job, duration_s=DURATION_S,
+                                        friction=1.0, rtol=1e-9))
+    timed = interleaved(fns, a.repeat)
+    rows = []
+    for label, (wall, r, loads) in zip(
+            ["monopod rtol 1e-9 atol 1e-10 (default)", "monopod rtol 1e-6 atol 1e-7"],
+            timed[:2], strict=True):
+        rows.append((label, wall, ours_stats(r, params), loads))
+    wall, (log, tds, fell), loads = timed[2]
     st = mujoco_stats(log, fell, params, debounce, final_q[0])
     rows.append(("MuJoCo 0.5 ms, closed loop (Python, 1 kHz)", wall, st, loads))
-
-    # MuJoCo stepping only (replay in C) -----------------------------------------------------------
-    ctrl = log[:, 11:13].copy()
-    sub = int(round(1.0 / CONTROL_HZ / MJ_DT_S))
-    mjm.replay(m, d, log[0, 1:6], np.array(state.qd, float), ctrl[:10], sub)  # warm-up
-    wall_r, states, loads_r = best_of(
-        lambda: mjm.replay(m, d, np.array(state.q, float), np.array(state.qd, float), ctrl, sub),
-        a.repeat)
+    wall_r, states, loads_r = timed[3]
     same = bool(np.array_equal(states[-1, 1:6], final_q))
     st_r = dict(st)
     st_r["mb"] = states.nbytes / 1e6
@@ -376,6 +409,19 @@ def main(argv=None) -> int:
     print(f"  default tol vs MuJoCo closed loop   : {w_def / w_mjc:.2f}")
     print(f"  rtol 1e-6   vs MuJoCo stepping only : {w_loose / w_mjs:.2f}")
     print(f"  rtol 1e-6   vs MuJoCo closed loop   : {w_loose / w_mjc:.2f}")
+    print(f"issue 19's hot loop: default tolerance / MuJoCo's bare stepping {w_def / w_mjs:.2f} "
+          f"(target <= 0.6, moonshot 0.5)")
+    if not a.no_paper:
+        wall_p, run_p, loads_p = timed[4]
+        sp = run_p.summary
+        per150 = wall_p * DURATION_S / max(sp["duration_s"], 1e-9)
+        out = (f"fell {sp['failure']}" if sp["fell"] else
+               f"{sp['strides']} strides, {sp['steady_speed_cm_s']:.3f} cm/s, "
+               f"{sp['steady_energy_per_stride_J']:.4f} J/stride")
+        print(f"issue 19's paper controller: scenario 5, 150 s on rough ground sigma 0.5 cm "
+              f"(seed 0, mu 1), rtol 1e-9: {per150:.3f} s per episode = {per150 / 0.7:.2f} x "
+              f"the 0.7 s target ({out}; load per window "
+              + " ".join(f"{x:.2f}" for x in loads_p) + ")")
     res_mb = rows[0][2]["mb"]
     from monopod.simulator.core import NCOL as core_ncol
     print(f"memory: monopod 150 s result at 1 kHz = {res_mb:.1f} MB "

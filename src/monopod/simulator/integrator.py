@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -17,7 +19,7 @@ from ..model.dynamics import (
     project_to_line_ws,
 )
 from ..model.dynamics import workspace as dyn_workspace
-from ..params import P_BA, P_BL
+from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 from . import contact as _contact
 from . import layout as _layout
 from .contact import (
@@ -35,9 +37,11 @@ from .layout import (
     F_PCX,
     F_PCY,
     FLIGHT,
+    FORCE_RAMP,
     IQ,
     IQD,
     IU,
+    MOTOR,
     NERR,
     NEV,
     NZ,
@@ -167,16 +171,105 @@ def rhs_flat(z, dz, contact, cmd, act, fst, p, f):
     return ok
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _deflection(d0, tau0, slope, k, b, t0, s):
+    """The SEA spring's deflection d = rest + u - q_j at the interval time t0 + s under the
+    ideal force loop, exactly: d' = (tau(t) - k d) / b with tau = tau0 + slope t (a held
+    force: slope 0), d(t0) = d0. Its particular solution is tau(t) / k - slope b / k^2."""
+    c = slope * b / (k * k)
+    return ((tau0 + slope * (t0 + s)) / k - c
+            + (d0 - (tau0 + slope * t0) / k + c) * math.exp(-(k / b) * s))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _deflection_work(d0, tau0, slope, k, b, t0, h):
+    """Over the step of length h from the interval time t0, exactly (the flow of
+    `_deflection`): the motor's work on the spring-damper, int tau d' dt, and the damper's
+    dissipation, int b d'^2 dt, with d' = slope / k - (k / b) B exp(-(k / b) s)."""
+    lam = k / b
+    x = lam * h
+    om = -math.expm1(-x)  # 1 - exp(-x)
+    om2 = -math.expm1(-2.0 * x)
+    big_b = d0 - (tau0 + slope * t0) / k + slope * b / (k * k)
+    alpha = tau0 + slope * t0
+    r = slope / k
+    # 1 - exp(-x) (1 + x), by its series where it would cancel
+    if x < 1e-3:
+        om1 = x * x * (0.5 - x / 3.0 + x * x / 8.0)
+    else:
+        om1 = om - x * math.exp(-x)
+    work = r * (alpha * h + 0.5 * slope * h * h) - big_b * (alpha * om + slope * om1 / lam)
+    damp = b * (r * r * h - 2.0 * r * big_b * om) + 0.5 * k * big_b * big_b * om2
+    return work, damp
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _exact_motors(z0, y, s, cmd, act, p):
+    """Force level: the motor positions of the stage state y (at s into the step from z0)
+    from its joint coordinates and the spring deflections' exact flow (the force loop's
+    relaxation, rate k/b: what capped the step under the 1 kHz tick at rtol 1e-9)."""
+    t0 = z0[T_INTERVAL]
+    ramp = act == FORCE_RAMP
+    for j in range(2):
+        if j == 0:
+            k, b, rest = p[P_KA], p[P_BA], p[P_ALPHA0]
+        else:
+            k, b, rest = p[P_KL], p[P_BL], p[P_L0]
+        slope = cmd[2 + j] if ramp else 0.0
+        d0 = rest + z0[IU + j] - z0[IQ + 3 + j]
+        y[IU + j] = y[IQ + 3 + j] + _deflection(d0, cmd[j], slope, k, b, t0, s) - rest
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _exact_accounts(z0, h, z1, K, cmd, act, p):
+    """Force level: the parts of the motor work and the damper dissipation that the spring
+    deflections' relaxation carries, integrated exactly over the step in place of the
+    stages' quadrature (its error, systematic at a 1 ms step, would drift the energy
+    account); the positive work too where the motor power keeps its sign over the step."""
+    t0 = z0[T_INTERVAL]
+    ramp = act == FORCE_RAMP
+    dq = 0.0
+    dex = 0.0
+    for j in range(2):
+        if j == 0:
+            k, b, rest = p[P_KA], p[P_BA], p[P_ALPHA0]
+        else:
+            k, b, rest = p[P_KL], p[P_BL], p[P_L0]
+        slope = cmd[2 + j] if ramp else 0.0
+        d0 = rest + z0[IU + j] - z0[IQ + 3 + j]
+        work, damp = _deflection_work(d0, cmd[j], slope, k, b, t0, h)
+        wq = 0.0
+        same_sign = True
+        for s in range(6):
+            dd = K[s, IU + j] - K[s, IQ + 3 + j]  # d' at the stage: u' - q_j'
+            tau = cmd[j] + slope * (t0 + _C[s] * h)
+            wq += _A[6, s] * tau * dd
+            dq += _A[6, s] * b * dd * dd
+            if not K[s, W_NET_A + j] > 0.0:
+                same_sign = False
+        corr = work - h * wq
+        z1[W_NET_A + j] += corr
+        if same_sign:
+            z1[W_POS_A + j] += corr
+        dex += damp
+    z1[D_DAMP] += dex - h * dq
+
+
 @inner_njit(cache=True, error_model="numpy", _nrt=False)
 def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
     """One Dormand-Prince step of size h from z0 into z1 (error estimate into ws.zerr).
 
-    In contact the result is projected onto the active constraint (pin at the contact
-    point, or the sliding segment's line). k0_ready: K[0] already holds the derivative at z0
-    (a retry, or first-same-as-last after a step)."""
+    At force level the motor positions follow the spring deflections' exact flow (a linear
+    relaxation that the joint coordinates do not feel: the joints see the commanded force),
+    at every stage and at the step's end, and leave the error control; the accounts
+    integrate the motor power and damping at those exact stage values. In contact the
+    result is projected onto the active constraint (pin at the contact point, or the
+    sliding segment's line). k0_ready: K[0] already holds the derivative at z0 (a retry,
+    or first-same-as-last after a step)."""
     K, ytmp, zerr, f = ws.K, ws.ytmp, ws.zerr, ws.flow
     p, cmd, fst = model.p, run.cmd, run.fst
     act = int(model.opts[O_ACT])
+    exact_u = act != MOTOR
     ok = True
     if not k0_ready:
         ok = rhs_flat(z0, K[0], contact, cmd, act, fst, p, f)
@@ -190,6 +283,8 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
             ytmp[i] = z0[i] + h * acc
         if s < 6:  # the stage's time, for the force ramp
             ytmp[T_INTERVAL] = z0[T_INTERVAL] + _C[s] * h
+        if exact_u:
+            _exact_motors(z0, ytmp, _C[s] * h, cmd, act, p)
         ok = rhs_flat(ytmp, K[s], contact, cmd, act, fst, p, f) and ok
     for i in range(NZ):
         z1[i] = ytmp[i]  # stage 7 is the 5th-order solution (FSAL)
@@ -197,6 +292,10 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
         for s in range(7):
             e += _E[s] * K[s, i]
         zerr[i] = h * e
+    if exact_u:
+        zerr[IU] = 0.0
+        zerr[IU + 1] = 0.0
+        _exact_accounts(z0, h, z1, K, cmd, act, p)
     if contact != FLIGHT:
         q, qd, _ = _split(z1, f)
         pc = fst[F_PCX : F_PCY + 1]
@@ -207,6 +306,8 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
         for i in range(5):
             z1[IQ + i] = q[i]
             z1[IQD + i] = qd[i]
+        if exact_u:  # the deflection stays the exact one
+            _exact_motors(z0, z1, h, cmd, act, p)
     return ok
 
 
