@@ -172,56 +172,76 @@ def rhs_flat(z, dz, contact, cmd, act, fst, p, f):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _deflection(d0, tau0, slope, k, b, t0, s):
-    """The SEA spring's deflection d = rest + u - q_j at the interval time t0 + s under the
-    ideal force loop, exactly: d' = (tau(t) - k d) / b with tau = tau0 + slope t (a held
-    force: slope 0), d(t0) = d0. Its particular solution is tau(t) / k - slope b / k^2."""
-    c = slope * b / (k * k)
-    return ((tau0 + slope * (t0 + s)) / k - c
-            + (d0 - (tau0 + slope * t0) / k + c) * math.exp(-(k / b) * s))
+def _decays(h, p):
+    """exp(-(k / b) c h) of each spring at the distinct stage times c h of a step (c = 1/5,
+    3/10, 4/5, 8/9, 1; _STAGE_DECAY maps a stage to its entry): five exponentials per
+    spring and step."""
+    la = p[P_KA] / p[P_BA] * h
+    ll = p[P_KL] / p[P_BL] * h
+    ea = (math.exp(-la * 0.2), math.exp(-la * 0.3), math.exp(-la * 0.8),
+          math.exp(-la * (8.0 / 9.0)), math.exp(-la))  # fmt: skip
+    el = (math.exp(-ll * 0.2), math.exp(-ll * 0.3), math.exp(-ll * 0.8),
+          math.exp(-ll * (8.0 / 9.0)), math.exp(-ll))  # fmt: skip
+    return ea, el
+
+
+_STAGE_DECAY = (4, 0, 1, 2, 3, 4, 4)  # stage s -> its entry of _decays (stage 0 unused)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _deflection_work(d0, tau0, slope, k, b, t0, h):
+def _deflection(d0, tau0, slope, k, b, t0, s, decay):
+    """The SEA spring's deflection d = rest + u - q_j at the interval time t0 + s under the
+    ideal force loop, exactly: d' = (tau(t) - k d) / b with tau = tau0 + slope t (a held
+    force: slope 0), d(t0) = d0; decay = exp(-(k / b) s). Its particular solution is
+    tau(t) / k - slope b / k^2."""
+    c = slope * b / (k * k)
+    return (tau0 + slope * (t0 + s)) / k - c + (d0 - (tau0 + slope * t0) / k + c) * decay
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _deflection_work(d0, tau0, slope, k, b, t0, h, decay):
     """Over the step of length h from the interval time t0, exactly (the flow of
-    `_deflection`): the motor's work on the spring-damper, int tau d' dt, and the damper's
-    dissipation, int b d'^2 dt, with d' = slope / k - (k / b) B exp(-(k / b) s)."""
+    `_deflection`; decay = exp(-(k / b) h)): the motor's work on the spring-damper,
+    int tau d' dt, and the damper's dissipation, int b d'^2 dt, with
+    d' = slope / k - (k / b) B exp(-(k / b) s)."""
     lam = k / b
     x = lam * h
-    om = -math.expm1(-x)  # 1 - exp(-x)
-    om2 = -math.expm1(-2.0 * x)
+    if x < 1e-3:  # a short step (root finding): without the cancellations
+        om = -math.expm1(-x)  # 1 - exp(-x)
+        om2 = -math.expm1(-2.0 * x)  # 1 - exp(-2 x)
+        om1 = x * x * (0.5 - x / 3.0 + x * x / 8.0)  # 1 - exp(-x) (1 + x)
+    else:
+        om = 1.0 - decay
+        om2 = om * (1.0 + decay)
+        om1 = om - x * decay
     big_b = d0 - (tau0 + slope * t0) / k + slope * b / (k * k)
     alpha = tau0 + slope * t0
     r = slope / k
-    # 1 - exp(-x) (1 + x), by its series where it would cancel
-    if x < 1e-3:
-        om1 = x * x * (0.5 - x / 3.0 + x * x / 8.0)
-    else:
-        om1 = om - x * math.exp(-x)
     work = r * (alpha * h + 0.5 * slope * h * h) - big_b * (alpha * om + slope * om1 / lam)
     damp = b * (r * r * h - 2.0 * r * big_b * om) + 0.5 * k * big_b * big_b * om2
     return work, damp
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _exact_motors(z0, y, s, cmd, act, p):
-    """Force level: the motor positions of the stage state y (at s into the step from z0)
-    from its joint coordinates and the spring deflections' exact flow (the force loop's
-    relaxation, rate k/b: what capped the step under the 1 kHz tick at rtol 1e-9)."""
+def _exact_motors(z0, y, s, i_decay, ea, el, cmd, act, p):
+    """Force level: the motor positions of the stage state y (at s into the step from z0;
+    ea[i_decay], el[i_decay] its decays) from its joint coordinates and the spring
+    deflections' exact flow (the force loop's relaxation, rate k/b: what capped the step
+    under the 1 kHz tick at rtol 1e-9)."""
     t0 = z0[T_INTERVAL]
     ramp = act == FORCE_RAMP
     for j in range(2):
         if j == 0:
-            k, b, rest = p[P_KA], p[P_BA], p[P_ALPHA0]
+            k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[i_decay]
         else:
-            k, b, rest = p[P_KL], p[P_BL], p[P_L0]
+            k, b, rest, e = p[P_KL], p[P_BL], p[P_L0], el[i_decay]
         slope = cmd[2 + j] if ramp else 0.0
         d0 = rest + z0[IU + j] - z0[IQ + 3 + j]
-        y[IU + j] = y[IQ + 3 + j] + _deflection(d0, cmd[j], slope, k, b, t0, s) - rest
+        y[IU + j] = y[IQ + 3 + j] + _deflection(d0, cmd[j], slope, k, b, t0, s, e) - rest
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _exact_accounts(z0, h, z1, K, cmd, act, p):
+def _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p):
     """Force level: the parts of the motor work and the damper dissipation that the spring
     deflections' relaxation carries, integrated exactly over the step in place of the
     stages' quadrature (its error, systematic at a 1 ms step, would drift the energy
@@ -232,12 +252,12 @@ def _exact_accounts(z0, h, z1, K, cmd, act, p):
     dex = 0.0
     for j in range(2):
         if j == 0:
-            k, b, rest = p[P_KA], p[P_BA], p[P_ALPHA0]
+            k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[4]
         else:
-            k, b, rest = p[P_KL], p[P_BL], p[P_L0]
+            k, b, rest, e = p[P_KL], p[P_BL], p[P_L0], el[4]
         slope = cmd[2 + j] if ramp else 0.0
         d0 = rest + z0[IU + j] - z0[IQ + 3 + j]
-        work, damp = _deflection_work(d0, cmd[j], slope, k, b, t0, h)
+        work, damp = _deflection_work(d0, cmd[j], slope, k, b, t0, h, e)
         wq = 0.0
         same_sign = True
         for s in range(6):
@@ -270,6 +290,7 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
     p, cmd, fst = model.p, run.cmd, run.fst
     act = int(model.opts[O_ACT])
     exact_u = act != MOTOR
+    ea, el = _decays(h, p) if exact_u else ((1.0,) * 5, (1.0,) * 5)
     ok = True
     if not k0_ready:
         ok = rhs_flat(z0, K[0], contact, cmd, act, fst, p, f)
@@ -284,7 +305,7 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
         if s < 6:  # the stage's time, for the force ramp
             ytmp[T_INTERVAL] = z0[T_INTERVAL] + _C[s] * h
         if exact_u:
-            _exact_motors(z0, ytmp, _C[s] * h, cmd, act, p)
+            _exact_motors(z0, ytmp, _C[s] * h, _STAGE_DECAY[s], ea, el, cmd, act, p)
         ok = rhs_flat(ytmp, K[s], contact, cmd, act, fst, p, f) and ok
     for i in range(NZ):
         z1[i] = ytmp[i]  # stage 7 is the 5th-order solution (FSAL)
@@ -295,7 +316,7 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
     if exact_u:
         zerr[IU] = 0.0
         zerr[IU + 1] = 0.0
-        _exact_accounts(z0, h, z1, K, cmd, act, p)
+        _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p)
     if contact != FLIGHT:
         q, qd, _ = _split(z1, f)
         pc = fst[F_PCX : F_PCY + 1]
@@ -307,7 +328,7 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
             z1[IQ + i] = q[i]
             z1[IQD + i] = qd[i]
         if exact_u:  # the deflection stays the exact one
-            _exact_motors(z0, z1, h, cmd, act, p)
+            _exact_motors(z0, z1, h, np.int64(4), ea, el, cmd, act, p)
     return ok
 
 
