@@ -494,7 +494,7 @@ def test_the_packaged_tuned_files_load_by_name_and_a_wrong_name_lists_them():
     assert perceptive.reach_cm > 0 and perceptive.foothold_margin_cm > 0
     assert perceptive.foothold_slope_deg == 45.0  # the mu = 1 cone
     attitude = tuned_preset("attitude", scenario=5)
-    assert attitude.stance_weights == (1.0, 0.1, 100.0) and attitude.raibert_scale < 1.0
+    assert attitude.stance_weights == (1.0, 1.0, 100.0) and attitude.raibert_scale < 1.0
     assert tuned_preset("attitude", scenario=4) == tuned_preset("perceptive", scenario=4)
     for name in PACKAGED_TUNED:
         tuned_preset(name, scenario=4)

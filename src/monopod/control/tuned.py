@@ -34,7 +34,7 @@ controller interface, and every departure from the paper is one named, switchabl
 * ``stance_weights``: the stance's inverse dynamics as the weighted fit of the accelerations
   of (phi, alpha, l) (`PaperConfig.stance_weights`) instead of eq. 8's fit of the
   generalized forces, which meets a pitch demand through the leg's absolute angle: with the
-  pitch and the leg length first and the hip angle last, e.g. (1, 0.01, 100), the hip torque
+  pitch and the leg length first, e.g. (1, 1, 100) or (1, 0.01, 100), the hip torque
   servos the body's attitude (Raibert's stance) and the leg's sweep is left to the foot
   placement (which then asks for a smaller ``raibert_scale``);
 * ``raibert_scale``: the attack-angle coefficient of eq. 16 times this;
