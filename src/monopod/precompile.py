@@ -55,13 +55,15 @@ def _scenario() -> None:
 
     ter = _rough()
     for n in (5, 4, 3, 2, 1):  # the main job's first; the others add their laws' callbacks
-        run_scenario(n, terrain=ter, duration_s=TICKS_S)
+        run = run_scenario(n, terrain=ter, duration_s=TICKS_S)
+        if n == 5:
+            run.decisions()  # the law replayed for the plot's references (`scenario_plot`)
 
 
 def _tuned() -> None:
     from .scenarios import run_scenario
 
-    run_scenario(5, terrain=_rough(), duration_s=TICKS_S, controller="tuned")
+    run_scenario(5, terrain=_rough(), duration_s=TICKS_S, controller="tuned").decisions()
 
 
 def _simulate() -> None:
@@ -199,7 +201,6 @@ def cache_location() -> str:
     """Where numba caches the kernels, for a person: NUMBA_CACHE_DIR when set, else the
     package's ``__pycache__`` folders (or numba's user-wide cache directory where those
     cannot be written), as numba's own locator answers for the simulator's loop."""
-    import os
     from pathlib import Path
 
     from ._jitcache import cache_dir

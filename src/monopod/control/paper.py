@@ -27,6 +27,7 @@ a result's logged ticks to recover them, since the law sees exactly the logged s
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -325,6 +326,19 @@ def regulator_scales(v_des: float) -> dict[str, float]:
     return {"e_scale": e, "ce_scale": e, "du_scale": e / (4.0 * PLANT_GAIN)}
 
 
+def check_stance_weights(w) -> tuple[float, float, float] | None:
+    """The stance fit's weights (phi, alpha, l) as a tuple of three positive finite numbers,
+    or None (eq. 8's fit); anything else is a ParameterError naming `stance_weights`."""
+    if w is None:
+        return None
+    if (isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3
+            or any(isinstance(x, bool) or not isinstance(x, (int, float, np.floating))
+                   or not math.isfinite(x) or x <= 0.0 for x in w)):
+        raise ParameterError("stance_weights", w, "must be three positive finite weights "
+                             "(phi, alpha, l), or None for eq. 8's fit")
+    return tuple(float(x) for x in w)
+
+
 def paper_controller(gait, config: PaperConfig | None = None, *, t_start: float | None = None,
                      name: str = "paper") -> CompiledController:
     """The paper's controller tracking `gait`, configured by `config` (see `PaperConfig`).
@@ -335,12 +349,7 @@ def paper_controller(gait, config: PaperConfig | None = None, *, t_start: float 
     cfg = config or PaperConfig()
     if cfg.actuation not in ACTUATIONS:
         raise ParameterError("actuation", cfg.actuation, f"must be one of {list(ACTUATIONS)}")
-    if cfg.stance_weights is not None:
-        w = np.asarray(cfg.stance_weights, dtype=float)
-        if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
-            raise ParameterError("stance_weights", cfg.stance_weights,
-                                 "must be three positive finite weights (phi, alpha, l), "
-                                 "or None for eq. 8's fit")
+    check_stance_weights(cfg.stance_weights)
     if not (cfg.ff_stance or cfg.fb_stance):
         raise ParameterError("config", cfg, "needs the stance feed-forward or feedback")
     if cfg.fb_stance and not cfg.ff_stance:

@@ -99,7 +99,7 @@ from . import paper as _paper
 from . import regulator as _reg
 from . import trajectory as _trj
 from .layout import Layout
-from .paper import PaperConfig, paper_controller, paper_step
+from .paper import PaperConfig, check_stance_weights, paper_controller, paper_step
 
 _jitcache.guard(__file__, _paper.__file__, _gen.__file__, _params.__file__, _dyn.__file__,
                 _ter.__file__, _sim_layout.__file__,
@@ -569,14 +569,7 @@ class TunedConfig:
     stance_weights: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        if self.stance_weights is not None:
-            w = self.stance_weights
-            if (isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 3
-                    or any(isinstance(x, bool) or not isinstance(x, (int, float))
-                           or not math.isfinite(x) or x <= 0.0 for x in w)):
-                raise ParameterError("stance_weights", w, "must be three positive finite "
-                                     "weights (phi, alpha, l), or None for eq. 8's fit")
-            object.__setattr__(self, "stance_weights", tuple(float(x) for x in w))
+        object.__setattr__(self, "stance_weights", check_stance_weights(self.stance_weights))
         check_range("stance_settle", self.stance_settle, 0.0, 1.0, lo_open=True)
         check_range("flight_settle", self.flight_settle, 0.0, 1.0, lo_open=True)
         if not isinstance(self.estimator, bool):

@@ -110,8 +110,7 @@ class PaperPolicy(_CompiledPolicy):
         # levers that read the terrain map get each episode's ground at its first step
         # (before the first reset, a flat one: the policy is checked and compiled at once)
         self._build = build if (tuned is not None and tuned.reads_terrain_map) else None
-        super().__init__(env, build(u.terrain if self._build and u.terrain is not None
-                                    else terrain_mod.Flat()))
+        super().__init__(env, build(terrain_mod.Flat() if u.terrain is None else u.terrain))
 
     def reset(self) -> None:
         if self._build is not None and self.env.terrain is not None:

@@ -112,19 +112,22 @@ def check_seeds(seeds: Sequence[int], *, train: bool, option: str = "--seeds") -
     return seeds
 
 
+def named_cells(scenarios: Sequence[int], joins: Sequence[str],
+                sigma: dict[tuple[int, str], float]) -> list[tuple[int, str]]:
+    """The (scenario, join) cells that `sigma` names, in the order runs and tables take
+    them (a cell --sigma-cm does not name is not run)."""
+    return [(sc, j) for sc in scenarios for j in joins if (sc, j) in sigma]
+
+
 def rough_points(base: dict[str, Any], *, seeds: Sequence[int], joins: Sequence[str],
                  sigma: dict[tuple[int, str], float], duration_s: float,
                  mu: float | None = 1.0, scenarios: Sequence[int] = (4, 5)
                  ) -> list[dict[str, Any]]:
     pts = []
-    for sc in scenarios:
-        for j in joins:
-            if (sc, j) not in sigma:  # a cell --sigma-cm does not name is not run
-                continue
-            for s in seeds:
-                pts.append(dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s, join=j,
-                                duration_s=duration_s,
-                                friction_mu=math.inf if mu is None else mu))
+    for sc, j in named_cells(scenarios, joins, sigma):
+        for s in seeds:
+            pts.append(dict(base, scenario=sc, sigma_cm=sigma[(sc, j)], seed=s, join=j,
+                            duration_s=duration_s, friction_mu=math.inf if mu is None else mu))
     return pts
 
 
@@ -472,13 +475,10 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
             rows = ev.run(pts)
             cells = {}
             k = 0
-            for sc in (4, 5):
-                for j in joins:
-                    if (sc, j) not in sigma:
-                        continue
-                    rr = rows[k:k + len(seeds)]
-                    k += len(seeds)
-                    cells[f"{sc}/{j}"] = sum(survives(r) for r in rr)
+            for sc, j in named_cells((4, 5), joins, sigma):
+                rr = rows[k:k + len(seeds)]
+                k += len(seeds)
+                cells[f"{sc}/{j}"] = sum(survives(r) for r in rr)
             f5, f4 = rows[-2], rows[-1]
             noisy = rows[k:k + len(noise_seeds)]
             res.append({"name": name, "noise_ok": sum(survives(r) for r in noisy),
@@ -501,7 +501,7 @@ def ablation(out: str | Path, tuned: dict[int, Any], *, seeds: Sequence[int],
 
 def ablation_table(res: list[dict[str, Any]], joins: Sequence[str],
                    sigma: dict[tuple[int, str], float]) -> str:
-    cols = [(sc, j) for sc in (4, 5) for j in joins if (sc, j) in sigma]
+    cols = named_cells((4, 5), joins, sigma)
     noise = bool(res and res[0].get("n_noise"))
     head = "| levers | " + " | ".join(
         f"scen. {sc}, {j}, sigma {sigma[(sc, j)]:g} cm" for sc, j in cols) + (
