@@ -349,7 +349,9 @@ def choose_mode(f, moving_sign, s_int, cmd, model, sc):
     foot can only slide on or fly."""
     g = sc.geom
     mu = model.opts[O_MU]
-    m = np.full(4, -INF)
+    m = sc.margin  # scratch: the loop that calls this runs without reference counting
+    for c in range(4):
+        m[c] = -INF
     for c in range(4):
         if c == C_STICK and moving_sign != 0:
             continue
@@ -393,10 +395,7 @@ def enter_mode(c, z, model, ist, fst, g):
     if c == C_FLIGHT:
         ist[S_CONTACT] = FLIGHT
         return FLIGHT
-    f = np.empty(2)
-    foot(z[IQ : IQ + 5], p, f)
-    fst[F_PCX] = f[0]
-    fst[F_PCY] = f[1]
+    foot(z[IQ : IQ + 5], p, fst[F_PCX : F_PCY + 1])  # the contact point
     if c == C_STICK:
         ist[S_CONTACT] = STICK
         fst[F_NX], fst[F_NY] = g[G_NX], g[G_NY]

@@ -111,7 +111,7 @@ def mode_scratch():
     return ModeScratch(np.empty(5), np.empty(5), np.empty(2), np.empty(5), np.empty(5),
                        np.empty(2), np.empty(2), np.empty(2), np.empty(5), np.empty(2),
                        np.empty(2), np.empty(2), np.empty(5), np.empty(2),
-                       np.empty(_contact.N_G), np.zeros(4))  # fmt: skip
+                       np.empty(_contact.N_G), np.zeros(4), np.empty(4))  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", inline="always")

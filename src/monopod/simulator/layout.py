@@ -137,8 +137,8 @@ Workspace = namedtuple("Workspace", [
 # the foot's state (q, q', u) and its state one Euler step along a candidate's flow (q1, qd1,
 # u1), the flow there (tau, ud, qdd, lam), the free foot acceleration b, a foot velocity vf,
 # a copy of q' (worked on, or restored), a contact point pc, the candidate geometry
-# (contact.G_*), a stick cone (e_r, e_l)
+# (contact.G_*), a stick cone (e_r, e_l), the four candidates' margins (contact.choose_mode)
 ModeScratch = namedtuple("ModeScratch", [
     "q", "qd", "u", "q1", "qd1", "u1", "tau", "ud", "qdd", "lam", "b", "vf", "qd_copy", "pc",
-    "geom", "cone",
+    "geom", "cone", "margin",
 ])  # fmt: skip

@@ -12,6 +12,7 @@ from numba import njit, typeof, types
 from .. import _jitcache
 from .. import params as _params
 from .. import terrain as tr
+from .._inner import inner_njit
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import kinetic_energy, potential_energy
@@ -403,15 +404,21 @@ def run_chunk(ctrl, c, z, k_end, model, run, log, log_k0):
 
     `ctrl` is a first-class C function (CONTROLLER_SIG), so this loop is compiled once and
     cached for every controller; c (layout.Ctrl) holds its parameters and memory. It
-    receives copies of q, q', u, never the state itself."""
+    receives copies of q, q', u, never the state itself. The scratch is allocated here,
+    once per chunk; the ticks run in `_ticks`."""
+    return _ticks(ctrl, c, z, k_end, model, run, log, log_k0, workspace(), mode_scratch(),
+                  np.empty(5), np.empty(5), np.empty(2))  # fmt: skip
+
+
+@inner_njit(cache=True, error_model="numpy", _nrt=False)
+def _ticks(ctrl, c, z, k_end, model, run, log, log_k0, ws, sc, qc, qdc, uc):
+    """run_chunk's ticks. Compiled without reference counting: every array here belongs to
+    the caller, and the bundles' arrays read at each tick (the loop and the kernels inlined
+    into it read dozens a tick) cost an atomic increment and decrement each, measured at
+    about a third of a Raibert tick (`perf`: NRT_incref / NRT_decref, 35 % of the loop)."""
     opts, ist, cmd, cparams, cstate = model.opts, run.ist, run.cmd, c.params, c.state
     dt = opts[O_DT]
     cap = run.ev.t.shape[0]
-    ws = workspace()
-    sc = mode_scratch()
-    qc = np.empty(5)
-    qdc = np.empty(5)
-    uc = np.empty(2)
     while ist[S_TICK] < k_end:
         if ist[S_FAIL] != FAIL_NONE:
             return STATUS_OK
