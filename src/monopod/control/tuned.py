@@ -64,7 +64,8 @@ with the hip as high as on the level it left instead of falling on into the pit.
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
 line naming the field); the ``tuned`` preset loads the packaged one
-(``monopod/data/tuned/tuned.json``) or the file named by ``MONOPOD_TUNED_FILE``.
+(``monopod/data/tuned/attitude.json``, `DEFAULT_TUNED`) or the file named by
+``MONOPOD_TUNED_FILE``.
 """
 
 from __future__ import annotations
@@ -801,9 +802,12 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
-# preset, the perceptive reach alone, and every perceptive lever picked by hand
-# (docs/rough-ground.md sections 3 and 10)
+# preset, the perceptive reach alone, every perceptive lever picked by hand, and those with
+# the stance's attitude first (docs/rough-ground.md sections 3, 10 and 11)
 PACKAGED_TUNED = ("tuned", "reach", "perceptive", "attitude")
+# what `--controller tuned` runs without a file named: the packaged file that holds rough
+# ground best on the evaluation seeds (docs/rough-ground.md section 11)
+DEFAULT_TUNED = "attitude"
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
@@ -893,14 +897,14 @@ def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
 def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> TunedConfig:
     """The tuned preset's levers for `scenario` (4 or 5): from `path` (a file, or the name
     of a packaged one, `PACKAGED_TUNED`), else the file named by $MONOPOD_TUNED_FILE, else
-    the packaged tuning result."""
+    the packaged `DEFAULT_TUNED`."""
     if scenario not in TUNED_SCENARIOS:
         raise ParameterError("scenario", scenario, f"must be one of {list(TUNED_SCENARIOS)} "
                              "for the tuned controller")
     option = "--tuned-file" if path is not None else (
         TUNED_ENV if os.environ.get(TUNED_ENV) else "tuned file")
     if path is None:
-        path = os.environ.get(TUNED_ENV) or packaged_tuned_path()
+        path = os.environ.get(TUNED_ENV) or packaged_tuned_path(DEFAULT_TUNED)
     if str(path) in PACKAGED_TUNED:  # a packaged file by name
         path = packaged_tuned_path(str(path))
     return load_tuned(path, option=option)[0][scenario]
