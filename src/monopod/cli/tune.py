@@ -88,7 +88,7 @@ def cmd_tune(a) -> int:
                      seeds=tuple(a.seeds or range(0, 20)), duration_s=a.duration,
                      flat_duration_s=a.flat_duration, joins=tuple(a.join),
                      sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers,
-                     perception=a.perception)
+                     perception=a.perception, sigma0=a.step)
     start = None
     if a.start is not None:
         from ..control.tuned import load_tuned
@@ -139,6 +139,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=1.0, help="weight of the flat-ground energy excess in the cost")
     sp.add_argument("--workers", type=int_type("--workers", 1, 256), default=1,
                     help="dask worker processes (default 1)")
+    sp.add_argument("--step", type=range_type("--step", 0.0, 1.0, lo_open=True), default=0.25,
+                    help="CMA-ES's initial step size, as a fraction of each lever's range "
+                    "(default 0.25; smaller refines around --start)")
     sp.add_argument("--perception", action="store_true",
                     help="also search the perceptive levers (the foothold, the lift-off "
                     "clearance and the swing height: the controller reads the terrain map)")
