@@ -158,3 +158,16 @@ def test_a_fall_study_of_the_tuned_controller_keys_its_runs_by_the_levers(tmp_pa
     again = fall_study(tmp_path, tuned={5: tuned_preset("reach", 5)}, **kw)
     assert again[0]["key"] == a[0]["key"]
     assert len((tmp_path / "falls.jsonl").read_text().splitlines()) == 2
+
+
+def test_the_tune_step_option_sets_the_searchs_initial_step(tmp_path):
+    import json
+
+    from monopod.cli import main
+
+    out = tmp_path / "t"
+    assert main(["tune", "--out", str(out), "--generations", "1", "--popsize", "2",
+                 "--seeds", "0..0", "--duration", "0.2", "--flat-duration", "0.2",
+                 "--step", "0.05", "--no-progress"]) == 0
+    state = json.loads((out / "tune_state.json").read_text())
+    assert state["settings"]["sigma0"] == 0.05
