@@ -171,3 +171,6 @@ def test_the_tune_step_option_sets_the_searchs_initial_step(tmp_path):
                  "--step", "0.05", "--no-progress"]) == 0
     state = json.loads((out / "tune_state.json").read_text())
     assert state["settings"]["sigma0"] == 0.05
+    # the file says how it was made: the exact command
+    prov = json.loads((out / "tuned.json").read_text())["provenance"]
+    assert prov["command"].startswith("monopod tune ") and "--step 0.05" in prov["command"]

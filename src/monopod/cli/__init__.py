@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import shlex
 import sys
 
 from ..errors import MonopodError
@@ -63,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     a, extra = ap.parse_known_args(argv)
+    # the command as typed, for the files that record how they were made
+    a.command_line = " ".join(["monopod"] + [shlex.quote(x) for x in
+                                             (sys.argv[1:] if argv is None else argv)])
     prog = " ".join(["monopod", a.command] + ([a.gait_command] if a.command == "gait" else []))
     if extra:  # argparse would report these from the top level, away from the subcommand
         ap.exit(2, f"{prog}: error: unrecognized arguments: {' '.join(extra)}\n"

@@ -9,8 +9,6 @@ Markdown tables of `experiments.falls.fall_tables`.
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -61,7 +59,7 @@ def cmd_falls(a) -> int:
                       sigma_cm=dict(zip(a.scenarios, sig, strict=True)), mu=mu,
                       duration_s=a.duration, controller=a.controller, tuned=tuned,
                       progress=a.progress)
-    cmd = "monopod falls " + " ".join(shlex.quote(x) for x in sys.argv[2:])
+    cmd = a.command_line
     text = (f"Measured {datetime.now(UTC).strftime('%Y-%m-%d')} by `{cmd}` "
             f"(seeds {a.seeds[0]}..{a.seeds[-1]}, "
             + ("training seeds" if max(a.seeds) < 200 else "evaluation seeds"

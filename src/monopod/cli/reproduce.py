@@ -5,7 +5,6 @@ of Figs. 3-5 and robustness thresholds, into a study folder; then the report, wh
 from __future__ import annotations
 
 import argparse
-import sys
 
 from ._args import int_type
 
@@ -21,7 +20,7 @@ def cmd_reproduce(a) -> int:
                          "workers); leave it out")
     out = a.out or ("runs/reproduce-quick" if a.quick else "runs/reproduce")
     check_sweep_dir(out)
-    command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod reproduce"
+    command = a.command_line
     from dataclasses import replace
 
     from ..experiments.reproduce import Settings

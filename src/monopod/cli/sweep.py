@@ -120,7 +120,7 @@ def cmd_sweep(a) -> int:
     check_terrain_options_apply(grid, fixed, points)
     check_sweep_dir(a.out)
     preflight(points)
-    command = " ".join(["monopod"] + sys.argv[1:]) if sys.argv else "monopod sweep"
+    command = a.command_line
     study = run_sweep(grid, a.out, fixed=fixed, workers=a.workers, scheduler=a.scheduler,
                       keep_logs=a.keep_logs, progress=a.progress, command=command,
                       title=a.title)

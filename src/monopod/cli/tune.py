@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
-import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -52,7 +50,7 @@ def cmd_tune(a) -> int:
             raise ParameterError("--join", j, f"must be one of {list(JOINS)}")
     sigma = a.sigma_cm or [(sc, j, {(4, "linear"): 1.5, (5, "linear"): 1.0}.get(
         (sc, j), {4: 4.06, 5: 2.32}[sc])) for sc in (4, 5) for j in a.join]
-    cmd = "monopod tune " + " ".join(shlex.quote(x) for x in sys.argv[2:])
+    cmd = a.command_line
     if a.ablation:
         from ..control.tuned import load_tuned
         from ..experiments.tune import check_seeds
@@ -95,7 +93,8 @@ def cmd_tune(a) -> int:
 
         start, _ = load_tuned(a.start, option="--start")
     t0 = time.perf_counter()
-    state = tune(a.out, s, start=start, progress=a.progress)
+    state = tune(a.out, s, start=start, progress=a.progress,
+                 command=cmd)
     print(f"monopod tune: {len(state['generations'])} generations, training seeds "
           f"{s.seeds[0]}..{s.seeds[-1]}; wall {time.perf_counter() - t0:.0f} s this session, "
           f"{state['wall_s']:.0f} s in all")

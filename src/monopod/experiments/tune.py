@@ -280,7 +280,8 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | None = None,
-         progress: bool | None = None, echo=None) -> dict[str, Any]:
+         progress: bool | None = None, echo=None, command: str = "monopod tune"
+         ) -> dict[str, Any]:
     """Run (or resume) the CMA-ES tuning into OUT: one search per scenario (4 and 5: their
     gaits differ threefold in speed, so each has its own levers), both evaluated in the
     same batches. Returns the state (each scenario's best candidate, its score, every
@@ -386,7 +387,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
                 pickle.dump(es, f)
             _write_json(state_path, state)
             _save_best(out / "tuned.json", state, settings, settings_doc, cma.__version__,
-                       save_tuned, TunedConfig)
+                       save_tuned, TunedConfig, command)
             say(f"monopod tune: generation {g + 1}/{settings.generations}: " + "; ".join(
                 f"scenario {sc} best {state['best'][sc]['cost']:+.3f} (survived "
                 f"{state['best'][sc]['survived_fraction']:.3f}, flat energy "
@@ -396,10 +397,11 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
     return state
 
 
-def _save_best(path: Path, state, settings, settings_doc, cma_version, save_tuned, cfg_cls):
+def _save_best(path: Path, state, settings, settings_doc, cma_version, save_tuned, cfg_cls,
+               command):
     best = state["best"]
     save_tuned(path, {int(sc): cfg_cls(**b["levers"]) for sc, b in best.items()}, provenance={
-        "command": "monopod tune", "optimizer": f"CMA-ES (cma {cma_version}), one search per "
+        "command": command, "optimizer": f"CMA-ES (cma {cma_version}), one search per "
         "scenario", "generations_done": len(state["generations"]), "settings": settings_doc,
         "training_seeds": list(settings.seeds), "wall_s": state["wall_s"],
         "best": {sc: {k: b[k] for k in ("cost", "survived_fraction", "survived_runs",
