@@ -95,7 +95,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--controller", choices=["paper", "tuned"], default="paper")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers' file, or a packaged one by name "
-                    "(attitude, the default; tuned, reach, perceptive)")
+                    "(attitude-cma, the default; attitude, tuned, reach, perceptive)")
     sp.add_argument("--out", default="runs/falls", help="output folder")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     sp.set_defaults(func=_with_default_sigma)
