@@ -59,6 +59,7 @@ def run(a: argparse.Namespace) -> int:
                if p.name in REPORT_FILES and p.stat().st_mtime >= t0 - 1.0]
     remove_stale(page.parent, REPORT_FILES, written)
     names = sorted(p.name for p in page.parent.iterdir() if p.name in REPORT_FILES)
-    print(f"wrote {page} ({', '.join(n for n in names if n != 'report.html')} beside it); "
-          f"open it in a browser: file://{page.resolve()}")
+    others = [n for n in names if n != "report.html"]
+    print(f"wrote {page}" + (f" ({', '.join(others)} beside it)" if others else "")
+          + f"; open it in a browser: file://{page.resolve()}")
     return 0
