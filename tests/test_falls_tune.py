@@ -86,9 +86,15 @@ def test_a_tuning_of_two_generations_writes_a_file_that_loads(tmp_path):
     again = tune(tmp_path, s, progress=False)
     assert again["best"] == state["best"]
     assert len(list((tmp_path / "runs").rglob("*.parquet"))) == n_rows
-    with pytest.raises(ParameterError, match="--out"):
-        tune(tmp_path, TuneSettings(generations=3, popsize=2, seeds=(0, 1, 2, 3),
-                                    duration_s=5.0, flat_duration_s=5.0), progress=False)
+    with pytest.raises(ParameterError, match="--out"):  # other settings: refused
+        tune(tmp_path, TuneSettings(generations=2, popsize=2, seeds=(0, 1, 2, 3),
+                                    duration_s=6.0, flat_duration_s=5.0), progress=False)
+    # a larger budget extends it: the two generations stand, a third is added
+    more = tune(tmp_path, TuneSettings(generations=3, popsize=2, seeds=(0, 1, 2, 3),
+                                       duration_s=5.0, flat_duration_s=5.0), progress=False)
+    assert json.dumps(more["generations"][:2]) == json.dumps(state["generations"])  # (NaN)
+    assert len(more["generations"]) == 3
+    assert load_tuned(tmp_path / "tuned.json")[1]["provenance"]["generations_done"] == 3
     with pytest.raises(ParameterError, match="training seeds"):
         TuneSettings(seeds=(5000,)).check()
     state_file = json.loads((tmp_path / "tune_state.json").read_text())

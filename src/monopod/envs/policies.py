@@ -146,8 +146,8 @@ class RaibertPolicy(_CompiledPolicy):
 def paper_policy(env, controller: str = "paper", tuned=None, **overrides) -> PaperPolicy:
     """Table I's scenario 5 as a policy of `env` (overrides: `PaperConfig` fields);
     controller="tuned": the same law inside the tuned levers (`tuned`: a
-    `control.tuned.TunedConfig`, default the tuned preset (`tuned.DEFAULT_TUNED`); its gait family, if it names one,
-    is not applied: the environment's gait is tracked)."""
+    `control.tuned.TunedConfig`, default the tuned preset, `tuned.DEFAULT_TUNED`; its gait
+    family, if it names one, is not applied: the environment's gait is tracked)."""
     return PaperPolicy(env, controller=controller, tuned=tuned, **overrides)
 
 

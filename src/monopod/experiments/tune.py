@@ -312,10 +312,16 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
         except (json.JSONDecodeError, OSError, pickle.UnpicklingError, EOFError) as exc:
             raise ParameterError("--out", str(out), f"holds a damaged tuning state ({exc}); "
                                  "remove the folder or choose another") from None
-        if state.get("settings") != settings_doc or state.get("base") != base_doc:
+        # the budget (generations) may grow and the workers change: neither moves a result
+        free = ("generations", "workers")
+        old_doc = {k: v for k, v in (state.get("settings") or {}).items() if k not in free}
+        if old_doc != {k: v for k, v in settings_doc.items() if k not in free} \
+                or state.get("base") != base_doc:
             raise ParameterError("--out", str(out), "holds a tuning of other settings "
                                  f"({state.get('settings')}); repeat its command to resume "
-                                 "it, or choose another folder")
+                                 "it (a larger --generations extends it), or choose another "
+                                 "folder")
+        state["settings"] = settings_doc
         if state.get("space") != [asdict(d) for d in space]:
             raise ParameterError("--out", str(out), "holds a tuning of another lever space "
                                  f"({[d['name'] for d in state.get('space') or []]}); choose "

@@ -564,7 +564,8 @@ def render_html(study: Study, figs: dict[str, Path], anim: dict | None, *,
             sec += [f"<h2>{e(caps[name].split(':')[0])}</h2>",
                     _figure(name, figs[name], caps[name])]
     if study.rough_grid:
-        sec += ["<h2>Rough ground: the paper's, the tuned and the learned controller, both joins</h2>", _rough_grid(study)]
+        sec += ["<h2>Rough ground: the paper's, the tuned and the learned controller, both "
+                "joins</h2>", _rough_grid(study)]
     if study.robustness is not None:
         sec += ["<h2>Robustness</h2>", _robustness(study)]
     if anim is not None:
