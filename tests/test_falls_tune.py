@@ -180,3 +180,18 @@ def test_the_tune_step_option_sets_the_searchs_initial_step(tmp_path):
     # the file says how it was made: the exact command
     prov = json.loads((out / "tuned.json").read_text())["provenance"]
     assert prov["command"].startswith("monopod tune ") and "--step 0.05" in prov["command"]
+
+
+def test_a_tuning_started_at_stance_weights_resumes(tmp_path):
+    """The start's levers are stored as JSON (the stance weights' tuple a list): resuming
+    compares them as stored, not as the tuple (which refused every such resume)."""
+    pytest.importorskip("cma")
+    from monopod.control.tuned import TunedConfig
+    from monopod.experiments.tune import TuneSettings, tune
+
+    s = TuneSettings(generations=1, popsize=2, seeds=(0,), duration_s=0.3,
+                     flat_duration_s=0.3)
+    start = {4: TunedConfig(), 5: TunedConfig(stance_weights=(1.0, 1.0, 100.0))}
+    first = tune(tmp_path, s, start=start, progress=False)
+    again = tune(tmp_path, s, start=start, progress=False)
+    assert json.dumps(again["best"]) == json.dumps(first["best"])

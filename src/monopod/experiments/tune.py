@@ -300,7 +300,8 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
     out.mkdir(parents=True, exist_ok=True)
     state_path, cma_path = out / "tune_state.json", out / "cma.pkl"
     settings_doc = json.loads(json.dumps(asdict(settings)))
-    base_doc = {sc: asdict(b) for sc, b in bases.items()}
+    # (as stored: JSON turns the stance weights' tuple into a list)
+    base_doc = json.loads(json.dumps({sc: asdict(b) for sc, b in bases.items()}))
     scs = [str(sc) for sc in TUNED_SCENARIOS]
     space = space_of(settings.perception)
     state: dict[str, Any]
