@@ -601,3 +601,19 @@ def test_the_file_format_document_names_every_lever():
     section = doc.split("## Tuned controller file", 1)[1].split("\n## ", 1)[0]
     missing = [f.name for f in fields(TunedConfig) if f.name not in section]
     assert not missing, f"docs/file-formats.md does not name the levers {missing}"
+
+
+def test_without_a_file_the_tuned_controller_runs_the_default_file_and_says_so(
+        capsys, tmp_path, monkeypatch):
+    from monopod.cli import main
+    from monopod.control.tuned import DEFAULT_TUNED, PACKAGED_TUNED, TUNED_ENV, tuned_source
+
+    monkeypatch.delenv(TUNED_ENV, raising=False)
+    assert DEFAULT_TUNED in PACKAGED_TUNED and tuned_source() == DEFAULT_TUNED
+    assert tuned_preset(scenario=5) == tuned_preset(DEFAULT_TUNED, 5)
+    assert tuned_preset(scenario=4) == tuned_preset(DEFAULT_TUNED, 4)
+    assert main(["scenario", "5", "--controller", "tuned", "--duration", "0.2", "--out",
+                 str(tmp_path / "o"), "--no-plot"]) == 0
+    assert f"controller tuned (file {DEFAULT_TUNED}; levers: " in capsys.readouterr().out
+    monkeypatch.setenv(TUNED_ENV, "reach")
+    assert tuned_source() == "reach" and tuned_source("attitude") == "attitude"

@@ -121,9 +121,12 @@ def cmd_scenario(a) -> int:
         plot_scenario(run, out / "plot.png")
     stale = remove_stale(out, ("result.npz", "summary.json", "plot.png"),
                          ["result.npz", "summary.json"] + ([] if a.no_plot else ["plot.png"]))
+    from ..control.tuned import tuned_source
+
     print(f"monopod scenario {a.n} ({sc.feature}) on {run.summary['terrain']}, "
           f"friction mu = {a.friction:g}, controller {a.controller}"
-          + (f" (levers: {', '.join(tuned.levers_on()) or 'none'})" if tuned else ""))
+          + (f" (file {tuned_source(a.tuned_file)}; levers: "
+             f"{', '.join(tuned.levers_on()) or 'none'})" if tuned else ""))
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
           + ("" if a.no_plot else f", {out / 'plot.png'}")

@@ -895,6 +895,14 @@ def load_tuned(path: str | os.PathLike, *, robot: RobotParams | None = None,
     return out, doc
 
 
+def tuned_source(path: str | os.PathLike | None = None) -> str:
+    """Which file `tuned_preset(path)` reads, as a person would name it: `path`, else
+    $MONOPOD_TUNED_FILE, else the packaged `DEFAULT_TUNED` (by name)."""
+    if path is not None:
+        return str(path)
+    return os.environ.get(TUNED_ENV) or DEFAULT_TUNED
+
+
 def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> TunedConfig:
     """The tuned preset's levers for `scenario` (4 or 5): from `path` (a file, or the name
     of a packaged one, `PACKAGED_TUNED`), else the file named by $MONOPOD_TUNED_FILE, else
