@@ -203,6 +203,12 @@ def test_the_report_shows_the_rough_grid(study, tmp_path):
     assert "pinned foot" in table and "mu = 1" in table
     import html
 
+    from monopod.control.tuned import tuned_source
+
+    # which tuned file the tuned rows ran: recorded in the study and said above the table
+    assert json.loads((out / "study.json").read_text())["tuned_file"] == tuned_source()
+    assert f"the file {html.escape(tuned_source())}." in page[page.rindex("<p>", 0, i):i]
+
     for c in json.loads((out / "rough_grid.json").read_text()):
         c["friction_mu"] = math.inf if c["friction_mu"] == "inf" else c["friction_mu"]
         assert html.escape(grid_cell_text(c)) in table

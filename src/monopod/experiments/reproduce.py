@@ -531,11 +531,15 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
                 + list(rep.robust.values()) + list(rep.grid.values()))
     notes = drv.notes + [n for srch in searches for n in srch.notes] + [
         v for srch in searches for v in srch.bisection.violations]
+    from ..control.tuned import tuned_source
+
     study = write_study(
         out, kind="reproduce", title="Reproduction of Table I and Figs. 3-5"
         + (" (QUICK smoke version)" if s.quick else ""), command=command, grid={},
         fixed={}, manifest=manifest, quick=s.quick, rules=rep.rules(),
         extra={"settings": asdict(s), "runs_this_session": drv.n_runs, "notes": notes,
+               # the tuned controller's file (its levers are in every run's row as well)
+               "tuned_file": tuned_source(),
                "searches": {srch.name: srch.bisection.result().to_dict()
                             for srch in searches}})
     if t1 is not None:

@@ -347,7 +347,9 @@ def _rough_grid(study: Study) -> str:
             "share of the evaluation seeds " + (f"{seeds[0]}-{seeds[-1]} " if seeds else "")
             + "survive (never used by the tuning), with the share of landings on faces "
             "steeper than the friction cone there, and where the bisection's bracket failed "
-            "the survivors and the falls by cause.</p>")
+            "the survivors and the falls by cause."
+            + (f" The tuned controller's levers: the file {html.escape(tf)}."
+               if (tf := study.info.get("tuned_file")) else "") + "</p>")
     return note + _table(head, rows, cls="compact", id_="rough-grid")
 
 
