@@ -93,8 +93,7 @@ def cmd_tune(a) -> int:
 
         start, _ = load_tuned(a.start, option="--start")
     t0 = time.perf_counter()
-    state = tune(a.out, s, start=start, progress=a.progress,
-                 command=cmd)
+    state = tune(a.out, s, start=start, progress=a.progress, command=cmd)
     print(f"monopod tune: {len(state['generations'])} generations, training seeds "
           f"{s.seeds[0]}..{s.seeds[-1]}; wall {time.perf_counter() - t0:.0f} s this session, "
           f"{state['wall_s']:.0f} s in all")

@@ -63,9 +63,8 @@ with the hip as high as on the level it left instead of falling on into the pit.
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
-line naming the field); the ``tuned`` preset loads the packaged one
-(``monopod/data/tuned/attitude.json``, `DEFAULT_TUNED`) or the file named by
-``MONOPOD_TUNED_FILE``.
+line naming the field); the tuned preset loads the file named by ``MONOPOD_TUNED_FILE``,
+else the packaged `DEFAULT_TUNED` (``monopod/data/tuned/``; `tuned_source` says which).
 """
 
 from __future__ import annotations
@@ -912,8 +911,7 @@ def tuned_preset(path: str | os.PathLike | None = None, scenario: int = 5) -> Tu
                              "for the tuned controller")
     option = "--tuned-file" if path is not None else (
         TUNED_ENV if os.environ.get(TUNED_ENV) else "tuned file")
-    if path is None:
-        path = os.environ.get(TUNED_ENV) or packaged_tuned_path(DEFAULT_TUNED)
+    path = tuned_source(path)
     if str(path) in PACKAGED_TUNED:  # a packaged file by name
         path = packaged_tuned_path(str(path))
     return load_tuned(path, option=option)[0][scenario]
