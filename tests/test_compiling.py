@@ -42,6 +42,21 @@ def test_a_compile_is_announced_with_its_duration_and_counted(capsys, monkeypatc
     assert ph.compiles == 0 and ph.compile_s == 0.0 and capsys.readouterr().err == ""
 
 
+def test_a_phase_that_waits_after_a_short_compile_says_nothing(capsys, monkeypatch):
+    """The notice counts compiling time, not the phase's wall time: a short compile and then
+    a second and more of other work (loading cached kernels, the run itself) is no notice
+    (it printed "compiled ... in 0.0 s" after `monopod compile`)."""
+    k = _fresh_kernel()
+    t0 = time.perf_counter()
+    with _compiling.phase("the test's kernels") as ph:
+        k(np.ones(3))
+        assert ph.compiles == 1
+        short = time.perf_counter() - t0
+        time.sleep(_compiling.NOTICE_AFTER_S + 0.3)
+    assert short < _compiling.NOTICE_AFTER_S  # (else the test says nothing)
+    assert capsys.readouterr().err == ""
+
+
 def test_a_compile_outside_any_phase_is_announced_too(capsys, monkeypatch):
     monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
     _fresh_kernel()(np.ones(2))

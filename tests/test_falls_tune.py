@@ -195,3 +195,31 @@ def test_a_tuning_started_at_stance_weights_resumes(tmp_path):
     first = tune(tmp_path, s, start=start, progress=False)
     again = tune(tmp_path, s, start=start, progress=False)
     assert json.dumps(again["best"]) == json.dumps(first["best"])
+
+
+def test_a_tuning_of_one_scenario_runs_only_it_and_keeps_the_others_start(tmp_path):
+    """--scenarios 5: only scenario 5's candidates are run; the file's scenario 4 is the
+    start's levers, and its provenance says so."""
+    pytest.importorskip("cma")
+    import pyarrow.parquet as pq
+
+    from monopod.control.tuned import TunedConfig, load_tuned
+    from monopod.experiments.tune import TuneSettings, tune
+
+    start4 = TunedConfig(stance_settle=0.3)
+    s = TuneSettings(generations=1, popsize=2, seeds=(0, 1), duration_s=0.3,
+                     flat_duration_s=0.3, scenarios=(5,),
+                     sigma=((5, "linear", 1.0),))
+    state = tune(tmp_path, s, start={4: start4}, progress=False)
+    assert set(state["best"]) == {"5"}
+    rows = [r for f in (tmp_path / "runs").rglob("*.parquet")
+            for r in pq.read_table(f).to_pylist()]
+    assert rows and {r["scenario"] for r in rows} == {5}
+    levers, doc = load_tuned(tmp_path / "tuned.json")
+    assert levers[4] == start4
+    assert levers[5] == TunedConfig(**state["best"]["5"]["levers"])
+    assert "scenario 4 not searched" in doc["provenance"]["optimizer"]
+    with pytest.raises(ParameterError, match="scenario 5"):  # a searched cell needs a sigma
+        TuneSettings(scenarios=(4, 5), sigma=((4, "linear", 1.0),)).check()
+    with pytest.raises(ParameterError, match="scenarios"):
+        TuneSettings(scenarios=(3,)).check()

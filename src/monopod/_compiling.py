@@ -127,9 +127,23 @@ class _Notice:
         except (OSError, ValueError):  # a closed stream: the notice is not worth a failure
             pass
 
+    def compiling_s(self) -> float:
+        """The notice's compile time so far: its finished compiles and the running one (a
+        phase's wall time also holds cache loads and the work between compiles, which are
+        not worth a notice). Called with the tracker's lock held."""
+        running = time.perf_counter() - _TRACKER.t_top if _TRACKER.depth > 0 else 0.0
+        return self.compile_s + running
+
     def _watch(self) -> None:
-        if self.done.wait(NOTICE_AFTER_S) or self.quiet:
+        if self.quiet:
             return
+        while True:  # the notice once the compiling itself has lasted NOTICE_AFTER_S
+            with _TRACKER.lock:
+                wait = NOTICE_AFTER_S - self.compiling_s()
+            if wait <= 0.0:
+                break
+            if self.done.wait(max(wait, 0.05)):
+                return
         with _TRACKER.lock:
             if self.done.is_set():
                 return
@@ -142,7 +156,7 @@ class _Notice:
             with _TRACKER.lock:
                 if self.done.is_set():
                     return
-                el = time.perf_counter() - self.t0
+                el = self.compiling_s()
                 if self.tty:
                     self._print(f"\r  {el:4.0f} s", end="")
                 else:

@@ -49,7 +49,7 @@ def cmd_tune(a) -> int:
 
             raise ParameterError("--join", j, f"must be one of {list(JOINS)}")
     sigma = a.sigma_cm or [(sc, j, {(4, "linear"): 1.5, (5, "linear"): 1.0}.get(
-        (sc, j), {4: 4.06, 5: 2.32}[sc])) for sc in (4, 5) for j in a.join]
+        (sc, j), {4: 4.06, 5: 2.32}[sc])) for sc in a.scenarios for j in a.join]
     cmd = a.command_line
     if a.ablation:
         from ..control.tuned import load_tuned
@@ -86,7 +86,7 @@ def cmd_tune(a) -> int:
                      seeds=tuple(a.seeds or range(0, 20)), duration_s=a.duration,
                      flat_duration_s=a.flat_duration, joins=tuple(a.join),
                      sigma=tuple(sigma), energy_weight=a.energy_weight, workers=a.workers,
-                     perception=a.perception, sigma0=a.step)
+                     perception=a.perception, sigma0=a.step, scenarios=tuple(a.scenarios))
     start = None
     if a.start is not None:
         from ..control.tuned import load_tuned
@@ -125,6 +125,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "--ablation: evaluation >= 5000 (default 5000..5019)")
     sp.add_argument("--join", type=lambda s: [t.strip() for t in s.split(",") if t.strip()],
                     default=["linear"], help="rough ground's joins, e.g. linear,steps")
+    sp.add_argument("--scenarios", type=_list(int_type("--scenarios", 4, 5), "--scenarios"),
+                    default=[4, 5], help="the scenarios searched, e.g. 5 (default 4,5; "
+                    "another keeps --start's levers in the file)")
     sp.add_argument("--sigma-cm", type=_sigmas, default=None,
                     help="sigma per scenario and join, e.g. 4:linear=1.5,5:linear=1,"
                     "4:steps=4.06,5:steps=2.32 (default those)")

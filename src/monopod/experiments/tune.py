@@ -243,6 +243,7 @@ class TuneSettings:
     cma_seed: int = 1
     workers: int = 1
     perception: bool = False  # also search PERCEPTIVE_SPACE
+    scenarios: tuple[int, ...] = (4, 5)  # the scenarios searched (another keeps its start)
 
     def sigma_map(self) -> dict[tuple[int, str], float]:
         return {(sc, j): s for sc, j, s in self.sigma}
@@ -260,8 +261,12 @@ class TuneSettings:
         check_range("flat_duration_s", self.flat_duration_s, 0.0, 1e4, lo_open=True, unit="s")
         check_range("energy_weight", self.energy_weight, 0.0, 100.0)
         check_range("sigma0", self.sigma0, 0.0, 1.0, lo_open=True)
+        if not self.scenarios or len(set(self.scenarios)) != len(self.scenarios) or any(
+                sc not in (4, 5) for sc in self.scenarios):
+            raise ParameterError("scenarios", list(self.scenarios), "must name 4, 5 or both, "
+                                 "each once")
         sm = self.sigma_map()
-        for sc in (4, 5):
+        for sc in self.scenarios:
             for j in self.joins:
                 if (sc, j) not in sm:
                     raise ParameterError("sigma", j, f"needs a sigma for scenario {sc} on the "
@@ -302,7 +307,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
     settings_doc = json.loads(json.dumps(asdict(settings)))
     # (as stored: JSON turns the stance weights' tuple into a list)
     base_doc = json.loads(json.dumps({sc: asdict(b) for sc, b in bases.items()}))
-    scs = [str(sc) for sc in TUNED_SCENARIOS]
+    scs = [str(sc) for sc in TUNED_SCENARIOS if sc in settings.scenarios]
     space = space_of(settings.perception)
     state: dict[str, Any]
     if state_path.is_file():
@@ -316,6 +321,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
         # the budget (generations) may grow and the workers change: neither moves a result
         free = ("generations", "workers")
         old_doc = {k: v for k, v in (state.get("settings") or {}).items() if k not in free}
+        old_doc.setdefault("scenarios", [4, 5])  # (a tuning from before the option: both)
         if old_doc != {k: v for k, v in settings_doc.items() if k not in free} \
                 or state.get("base") != base_doc:
             raise ParameterError("--out", str(out), "holds a tuning of other settings "
@@ -394,7 +400,7 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
                 pickle.dump(es, f)
             _write_json(state_path, state)
             _save_best(out / "tuned.json", state, settings, settings_doc, cma.__version__,
-                       save_tuned, TunedConfig, command)
+                       save_tuned, TunedConfig, command, bases)
             say(f"monopod tune: generation {g + 1}/{settings.generations}: " + "; ".join(
                 f"scenario {sc} best {state['best'][sc]['cost']:+.3f} (survived "
                 f"{state['best'][sc]['survived_fraction']:.3f}, flat energy "
@@ -405,11 +411,16 @@ def tune(out: str | Path, settings: TuneSettings, *, start: dict[int, Any] | Non
 
 
 def _save_best(path: Path, state, settings, settings_doc, cma_version, save_tuned, cfg_cls,
-               command):
+               command, bases):
     best = state["best"]
-    save_tuned(path, {int(sc): cfg_cls(**b["levers"]) for sc, b in best.items()}, provenance={
+    levers = {int(sc): b for sc, b in bases.items()}  # a scenario not searched: its start
+    levers.update({int(sc): cfg_cls(**b["levers"]) for sc, b in best.items()})
+    kept = sorted(set(levers) - {int(sc) for sc in best})
+    save_tuned(path, levers, provenance={
         "command": command, "optimizer": f"CMA-ES (cma {cma_version}), one search per "
-        "scenario", "generations_done": len(state["generations"]), "settings": settings_doc,
+        "scenario" + "".join(f"; scenario {sc} not searched: its start's levers"
+                             for sc in kept),
+        "generations_done": len(state["generations"]), "settings": settings_doc,
         "training_seeds": list(settings.seeds), "wall_s": state["wall_s"],
         "best": {sc: {k: b[k] for k in ("cost", "survived_fraction", "survived_runs",
                                           "rough_runs", "flat_energy_vs_gait", "generation")}
