@@ -75,6 +75,40 @@ def test_zero_residual_is_the_paper_controller_tick_for_tick():
     assert np.array_equal(a.result.tau, b.result.tau)
 
 
+def test_zero_residual_on_the_tuned_law_is_the_tuned_controller_tick_for_tick(tmp_path):
+    """A residual policy on the tuned law (meta base "tuned", its levers recorded) with a
+    zero action runs `--controller tuned` exactly, the map-reading levers on the run's own
+    ground; the file keeps the levers through a save and a load."""
+    from dataclasses import asdict
+
+    from monopod.control.tuned import tuned_preset
+    from monopod.learning.evaluate import run_learned
+    from monopod.scenarios import run_scenario
+    from monopod.terrain_spec import make_terrain
+
+    lev = tuned_preset(scenario=5)
+    zero = _zero_residual()
+    pol = LearnedPolicy(zero.net, dict(_meta(), base="tuned", tuned_levers=asdict(lev)))
+    back = load_policy(pol.save(tmp_path / "t.npz"))
+    assert back.base == "tuned" and back.tuned == lev
+    ter = make_terrain("rough", sigma_cm=1.5, seed=3, join="steps")
+    a = run_learned(back, terrain=ter, duration_s=1.5)
+    b = run_scenario(5, terrain=ter, duration_s=1.5, controller="tuned", tuned=lev)
+    assert a.result.q.shape == b.result.q.shape
+    assert np.array_equal(a.result.q, b.result.q)
+    assert np.array_equal(a.result.tau, b.result.tau)
+    c = run_learned(zero, terrain=ter, duration_s=1.5)  # (the paper's law: another run)
+    assert not np.array_equal(c.result.q[-1], a.result.q[-1])
+    for kw, field in ((dict(base="learned"), "meta.base"),
+                      (dict(base="tuned"), "meta.tuned_levers"),
+                      (dict(base="tuned", tuned_levers={"stance_settle": 9.0}),
+                       "meta.tuned_levers.stance_settle"),
+                      (dict(base="tuned", mode="plain", tuned_levers={}), "meta.base")):
+        with pytest.raises(ParameterError) as ei:
+            LearnedPolicy(zero.net, dict(_meta(), **kw))
+        assert ei.value.field == field
+
+
 def test_policy_file_roundtrip_and_refusals(tmp_path):
     pol = _zero_residual()
     p = pol.save(tmp_path / "p.npz")
@@ -210,6 +244,45 @@ def test_training_batch_zero_residual_follows_the_paper_policy():
         for _ in range(10):
             obs, *_ = env.step(pol(obs))
     np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
+
+
+def test_training_batch_zero_residual_on_the_tuned_law_follows_the_tuned_policy(monkeypatch):
+    """base="tuned": each robot runs the tuned law (here the default file's, whose levers read
+    the terrain map) with its own ground's map; a zero action is the tuned controller of the
+    environment on that ground, step for step."""
+    gym = pytest.importorskip("gymnasium")
+    import monopod.envs  # noqa: F401
+    from monopod.control.tuned import tuned_preset
+    from monopod.envs.policies import tuned_policy
+    from monopod.learning.batch import TrainingBatch
+
+    lev = tuned_preset(scenario=5)
+    assert lev.reads_terrain_map
+    cur = Curriculum(slope_max_deg=0.0, level=6)
+    monkeypatch.setattr(cur, "draw", lambda rng: (1.5, 0.0, TRAIN_SEED_MIN + 7))
+    tb = TrainingBatch(1, mode="residual", base="tuned", tuned=lev, reset_noise_scale=0.0,
+                       join="steps", curriculum=cur)
+    tb.reset()
+    env = gym.make("monopod/Hopper-v0", frame_skip=1, reset_noise_scale=0.0, sigma_cm=1.5,
+                   seed=TRAIN_SEED_MIN + 7, join="steps")
+    pol = tuned_policy(env, tuned=lev)
+    obs, _ = env.reset(seed=0)
+    pol.reset()
+    for _ in range(60):
+        tb.step(np.zeros((1, 2)))
+        for _ in range(10):
+            obs, *_ = env.step(pol(obs))
+    np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
+    # the paper's law under the residual is another controller: it parts from the tuned one
+    tp = TrainingBatch(1, mode="residual", reset_noise_scale=0.0, join="steps", curriculum=cur)
+    tp.reset()
+    for _ in range(60):
+        tp.step(np.zeros((1, 2)))
+    assert np.abs(tp.b.OBS[0] - obs).max() > 1e-3
+    with pytest.raises(ParameterError, match="base"):
+        TrainingBatch(1, mode="plain", base="tuned", tuned=lev)
+    with pytest.raises(ParameterError, match="tuned"):
+        TrainingBatch(1, mode="residual", base="tuned")
 
 
 def test_training_batch_draws_its_rough_grounds_with_the_join():

@@ -94,3 +94,29 @@ def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
     assert main(["train", "--join", "steps", "--no-curriculum", "--steps", "1000", "--out",
                  str(tmp_path / "moot")]) == 2  # a join without rough ground: refused
     assert "join" in capsys.readouterr().err and not (tmp_path / "moot").exists()
+
+
+def test_a_residual_on_the_tuned_law_trains_records_its_levers_and_resumes(tmp_path, capsys):
+    """--base tuned: the policy corrects the tuned law (the default file's scenario-5
+    levers, recorded whole in the policy and the state); a resume under another tuned file
+    is refused; a plain policy on the tuned law is refused before any work."""
+    from dataclasses import asdict
+
+    from monopod.control.tuned import DEFAULT_TUNED, tuned_preset
+
+    out = tmp_path / "rt"
+    argv = ["train", "--base", "tuned", "--steps", "1000", "--num-envs", "4", "--episode-s",
+            "1", "--levels", "4", "--join", "steps", "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    assert f"PPO residual on the tuned law (file {DEFAULT_TUNED})" in capsys.readouterr().out
+    pol = load_policy(out / "policy.npz")
+    assert pol.base == "tuned" and pol.tuned == tuned_preset(scenario=5)
+    assert pol.meta["tuned_file"] == DEFAULT_TUNED and "--base tuned" in pol.meta["command"]
+    assert json.loads((out / "state.json").read_text())["config"]["tuned_levers"] == \
+        json.loads(json.dumps(asdict(tuned_preset(scenario=5))))
+    assert main([*argv[:3], "--steps", "2000", *argv[5:], "--resume",
+                 "--tuned-file", "reach"]) == 2
+    assert "tuned_levers" in capsys.readouterr().err
+    assert main(["train", "--mode", "plain", "--base", "tuned", "--steps", "1000", "--out",
+                 str(tmp_path / "no")]) == 2
+    assert "base" in capsys.readouterr().err and not (tmp_path / "no").exists()

@@ -1,5 +1,6 @@
 """`monopod train`: train a policy on `monopod/Hopper-v0` (PPO or SAC, stable-baselines3) with
-a terrain curriculum, plain or residual on the paper's controller (docs/learning.md).
+a terrain curriculum, plain or residual on the paper's (or the tuned) controller
+(docs/learning.md).
 
 Writes OUT/checkpoint.zip, OUT/state.json, OUT/log.csv, OUT/policy.npz and OUT/curve.png
 as it goes; `--resume` continues a killed or finished training in OUT. Needs the extra
@@ -24,6 +25,7 @@ def cmd_train(a) -> int:
                       speed_cm_s=a.speed, friction=a.friction, max_episode_s=a.episode_s,
                       sigma_max_cm=a.sigma_max_cm, slope_max_deg=a.slope_max_deg,
                       n_levels=0 if a.no_curriculum else a.levels, join=a.join,
+                      base=a.base, tuned_file=a.tuned_file,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
                       gamma=a.gamma, lookahead=a.lookahead,
@@ -35,7 +37,12 @@ def cmd_train(a) -> int:
     from ..learning.train import _check_out
 
     _check_out(cfg)
-    print(f"monopod train: {cfg.algorithm.upper()} {cfg.mode}, seed {cfg.seed}, "
+    on = "" if cfg.base == "paper" else " on the tuned law"
+    if cfg.base == "tuned":
+        from ..control.tuned import tuned_source
+
+        on += f" (file {tuned_source(cfg.tuned_file)})"
+    print(f"monopod train: {cfg.algorithm.upper()} {cfg.mode}{on}, seed {cfg.seed}, "
           f"{cfg.num_envs} robots, budget "
           + " or ".join(x for x in (f"{cfg.steps} steps" if cfg.steps else "",
                                     f"{cfg.minutes:g} min" if cfg.minutes else "") if x)
@@ -66,6 +73,10 @@ def _command(a) -> str:
         if v is not None:
             parts.append(f"{opt} {v:g}")
     parts.append(f"--join {a.join}")
+    if a.base != "paper":
+        parts.append(f"--base {a.base}")
+    if a.tuned_file is not None:
+        parts.append(f"--tuned-file {a.tuned_file}")
     if a.no_curriculum:
         parts.append("--no-curriculum")
     parts.append(f"--out {a.out}")
@@ -88,6 +99,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--mode", default="residual", choices=["residual", "plain"],
                     help="residual: correct the paper's law; plain: the torque itself "
                     "(default residual)")
+    sp.add_argument("--base", default="paper", choices=["paper", "tuned"],
+                    help="residual: the law the action corrects, the paper's or the tuned "
+                    "controller's scenario-5 law (default paper)")
+    sp.add_argument("--tuned-file", default=None, metavar="PATH",
+                    help="--base tuned: the tuned file whose scenario-5 levers run under "
+                    "the residual (a path or a packaged name; default the default tuned "
+                    "file)")
     sp.add_argument("--seed", type=int_type("--seed", 0, 2**31 - 1), default=0)
     sp.add_argument("--steps", type=int_type("--steps", 1000, 10**9), default=None,
                     help="budget in environment steps over all robots (1000 to 1e9)")

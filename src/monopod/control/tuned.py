@@ -759,6 +759,21 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     return CompiledController(tuned_step, params, state, inner.actuation, name, info)
 
 
+def on_terrain(params: np.ndarray, terrain) -> np.ndarray:
+    """The parameters of a tuned law (`tuned_controller(...).params`) with `terrain`'s map in
+    place of the one they carry (the law's layout: its header, the paper law's parameters,
+    the map): a law that reads no map is returned as it is. What a batch of robots on
+    grounds of their own needs, without building the law again for each ground."""
+    prm = np.asarray(params, float)
+    if prm[P_NTER] == 0.0:  # (a law that reads a map carries one: flat ground's is 1 point)
+        return prm
+    head = prm[:TP_SIZE + int(prm[P_NIN])].copy()
+    xs, zs, tan = terrain.arrays()
+    head[P_NTER] = len(xs)
+    head[P_TERTAN] = tan
+    return np.concatenate([head, np.asarray(xs, float), np.asarray(zs, float)])
+
+
 # -- the law's decisions, recovered from a result --------------------------------------------
 # a replay's rows (`replay_tuned`): the paper law's decisions, then the levers'
 DEC_TUNED = Layout("tuned_decisions", [(f, s) for f, (_, s) in _paper.DEC.fields.items()]

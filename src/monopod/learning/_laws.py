@@ -10,12 +10,15 @@ and the learned control law that runs inside the simulator's 1 kHz loop.
   `net_layout`), the policy's deterministic action. A numba loop: it runs inside the
   compiled control loop with no call back into Python (an ONNX or torch session cannot),
   at about a microsecond per evaluation for the shipped 12-64-64-2 network.
+- `residual_tuned_command`: the same on the tuned controller's law
+  (`control.tuned.tuned_step`, its parameters carrying each robot's terrain map).
 - `learned_step`: the law `simulate` runs (`monopod scenario 5 --controller learned`):
   every `skip` ticks it builds the environment's observation (hip height over the terrain
   it carries in its parameters, q without x, q', u, the contact phase, and the terrain
   lookahead's heights ahead of the foot when the policy has one), normalizes it, runs
   the network and holds the action; in residual mode it adds the held correction to the
-  paper's law at every tick, as in training.
+  paper's law at every tick, as in training; `learned_tuned_step` adds it to the tuned
+  law's (a residual trained on it).
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ from ..control import modifier as _mod
 from ..control import paper as _paper
 from ..control import regulator as _reg
 from ..control import trajectory as _trj
+from ..control import tuned as _tuned
 from ..control.paper import paper_step
+from ..control.tuned import tuned_step
 from ..envs import _kernels as _ek
 from ..envs._kernels import H_C0, H_C1, N_HELD
 from ..model import _generated as _gen
@@ -44,7 +49,7 @@ from ..model._generated import foot
 # the laws inline the paper's blocks, the held command and the model: their cache goes
 # with any of those sources
 _jitcache.guard(__file__, *(m.__file__ for m in (_fb, _ff, _mod, _paper, _reg, _trj, _ek,
-                                                 _gen, _dyn, _params, tr)))
+                                                 _gen, _dyn, _params, tr, _tuned)))
 
 # learned_step's parameter header (the array `prm`)
 (L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER,
@@ -64,6 +69,23 @@ def residual_command(t, q, qd, u, phase, prm, state, cmd):
     paper_step(t, q, qd, u, phase, prm[N_HELD:], state, cmd)
     cmd[0] += prm[H_C0]
     cmd[1] += prm[H_C1]
+
+
+@njit(cache=True)
+def residual_tuned_command(t, q, qd, u, phase, prm, state, cmd):
+    """The tuned law plus the action held over the environment step."""
+    tuned_step(t, q, qd, u, phase, prm[N_HELD:], state, cmd)
+    _add_held(prm[H_C0], prm[H_C1], state, cmd)
+
+
+@njit(cache=True)
+def _add_held(c0, c1, tuned_state, cmd):
+    """cmd += the held correction, and the tuned law's observer told the torque it applies
+    (its input: the command with the correction)."""
+    cmd[0] += c0
+    cmd[1] += c1
+    tuned_state[_tuned.S_TAUP] = cmd[0]
+    tuned_state[_tuned.S_TAUP + 1] = cmd[1]
 
 
 @njit(cache=True)
@@ -114,8 +136,8 @@ def observe(q, qd, u, phase, xs, zs, tan, obs):
 
 
 @njit(cache=True)
-def learned_step(t, q, qd, u, phase, prm, state, cmd):
-    """The learned controller at the simulator's control tick (module docstring)."""
+def _policy_tick(q, qd, u, phase, prm, state):
+    """Every `skip` ticks: the observation, the network, the action held (state[LS_CMD])."""
     k = int(state[LS_TICK])
     skip = int(prm[L_SKIP])
     if k % skip == 0:
@@ -141,6 +163,12 @@ def learned_step(t, q, qd, u, phase, prm, state, cmd):
         state[LS_CMD] = act[0] * prm[L_SCALE0]
         state[LS_CMD + 1] = act[1] * prm[L_SCALE1]
     state[LS_TICK] = k + 1
+
+
+@njit(cache=True)
+def learned_step(t, q, qd, u, phase, prm, state, cmd):
+    """The learned controller at the simulator's control tick (module docstring)."""
+    _policy_tick(q, qd, u, phase, prm, state)
     if prm[L_RESIDUAL] > 0.0:
         p0 = int(prm[L_PAPER])
         paper_step(t, q, qd, u, phase, prm[p0:p0 + int(prm[L_NPAPER])], state[N_LSTATE:], cmd)
@@ -151,3 +179,14 @@ def learned_step(t, q, qd, u, phase, prm, state, cmd):
         cmd[1] = state[LS_CMD + 1]
         cmd[2] = 0.0
         cmd[3] = 0.0
+
+
+@njit(cache=True)
+def learned_tuned_step(t, q, qd, u, phase, prm, state, cmd):
+    """A residual policy on the tuned law (its parameters where learned_step's paper law's
+    are, carrying the run's terrain map)."""
+    _policy_tick(q, qd, u, phase, prm, state)
+    p0 = int(prm[L_PAPER])
+    st = state[N_LSTATE:]
+    tuned_step(t, q, qd, u, phase, prm[p0:p0 + int(prm[L_NPAPER])], st, cmd)
+    _add_held(state[LS_CMD], state[LS_CMD + 1], st, cmd)

@@ -8,7 +8,10 @@ call per step), with the terrain curriculum, the residual law and same-step auto
 - mode "residual": each robot runs the paper's scenario-5 law at every 1 ms tick inside
   the compiled loop (`_laws.residual_command`), and the action, over `residual_scale`
   times the limits, is added to its command, held over the step. A zero action is the
-  paper's controller.
+  paper's controller. With `base="tuned"` the law under the action is the tuned
+  controller's (`tuned`: its scenario-5 levers; `_laws.residual_tuned_command`), each robot
+  carrying its own ground's map for the levers that read it; a zero action is the tuned
+  controller.
 
 Observations are the environment's (12 numbers, normalized units), standardized by a
 fixed mean and std (`obs_stats`: measured once from the paper's controller hopping, then
@@ -30,15 +33,20 @@ from ..errors import ParameterError, check_range
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec
 from .curriculum import Curriculum
-from .policy import MODES, OBS_SIZE
+from .policy import BASES, MODES, OBS_SIZE
 
 
-def _paper_law(cfg: HopperConfig):
+def _base_law(cfg: HopperConfig, base: str = "paper", tuned=None):
+    """Scenario 5's law at the environment's speed: the paper's, or the tuned one with the
+    levers `tuned` (built on flat ground: `control.tuned.on_terrain` gives each robot its
+    own ground's map)."""
     from ..scenarios import build_controller, scenario
 
     d = cfg.derived
+    kw = {} if base == "paper" else {"controller": "tuned", "tuned": tuned,
+                                      "terrain": terrain_mod.Flat()}
     return build_controller(scenario(5), cfg.gait, duration=d["n_max"] * d["dt"] + 1.0,
-                            desired_speed=cfg.speed_cm_s / d["speed_cm"])
+                            desired_speed=cfg.speed_cm_s / d["speed_cm"], **kw)
 
 
 class TrainingBatch:
@@ -47,9 +55,17 @@ class TrainingBatch:
     def __init__(self, num_envs: int, *, mode: str = "residual", residual_scale: float = 0.25,
                  curriculum: Curriculum | None = None, seed: int = 0,
                  obs_mean=None, obs_std=None, lookahead: int = 0,
-                 lookahead_spacing_cm: float = 2.9, join: str = "linear", **env_kw) -> None:
+                 lookahead_spacing_cm: float = 2.9, join: str = "linear", base: str = "paper",
+                 tuned=None, **env_kw) -> None:
         if mode not in MODES:
             raise ParameterError("mode", mode, f"must be one of {MODES}")
+        if base not in BASES:
+            raise ParameterError("base", base, f"must be one of {BASES}")
+        if base == "tuned" and mode != "residual":
+            raise ParameterError("base", base, "applies to the residual mode only")
+        if base == "tuned" and tuned is None:
+            raise ParameterError("tuned", None, "a residual on the tuned law needs its "
+                                 "scenario-5 levers (control.tuned.TunedConfig)")
         check_range("residual_scale", residual_scale, 0.0, 1.0, lo_open=True)
         env_kw.setdefault("frame_skip", 10)
         if env_kw.get("action_mode", "force") != "force":
@@ -67,13 +83,16 @@ class TrainingBatch:
         self.b = b = HopperBatch(num_envs, cfg)
         self.n = b.n
         self.rng = np.random.default_rng(seed)
+        self.base = base
+        self.tuned = tuned if base == "tuned" else None
         if mode == "residual":
             from ..simulator.controller import controller_callback
-            from ._laws import residual_command
+            from ._laws import residual_command, residual_tuned_command
 
-            law = _paper_law(cfg)
-            self._paper = law
-            b.ctrl = controller_callback(residual_command)
+            law = _base_law(cfg, base, tuned)
+            self._paper = law  # (the law under the residual: the paper's or the tuned one)
+            b.ctrl = controller_callback(residual_command if base == "paper"
+                                         else residual_tuned_command)
             b.CPRM = np.zeros((b.n, _k.N_HELD + law.params.size))
             b.CST = np.zeros((b.n, law.state.size))
             b.scale = np.ascontiguousarray(cfg.params.tau_limits * self.residual_scale)
@@ -113,7 +132,17 @@ class TrainingBatch:
         b = self.b
         b.reset(i, ter, self.cfg.start_state(ter, noise))
         if self.mode == "residual":
-            b.CPRM[i, _k.N_HELD:] = self._paper.params
+            prm = self._paper.params
+            if self.base == "tuned":
+                from ..control.tuned import on_terrain
+
+                prm = on_terrain(prm, ter)
+                if _k.N_HELD + prm.size > b.CPRM.shape[1]:  # a longer map: room for it
+                    wider = np.zeros((b.n, _k.N_HELD + prm.size))
+                    wider[:, :b.CPRM.shape[1]] = b.CPRM
+                    b.CPRM = wider
+            b.CPRM[i, _k.N_HELD:_k.N_HELD + prm.size] = prm
+            b.CPRM[i, _k.N_HELD + prm.size:] = 0.0
             b.CST[i] = self._paper.state
         self.level[i] = c.level
         self.ground[i] = sigma, slope

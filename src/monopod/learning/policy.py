@@ -7,7 +7,9 @@ A policy file is an ``.npz`` (``allow_pickle=False``) holding
 - ``meta``: a JSON string: ``format`` (`FORMAT`), ``mode`` ("plain": the action is the
   hip torque and leg force over the robot's limits; "residual": a correction, over
   ``residual_scale`` times the limits, added to the paper's scenario-5 law running at
-  1 kHz), ``frame_skip`` (1 ms ticks per action), ``obs_size``, ``speed_cm_s``,
+  1 kHz; with ``base`` "tuned", to the tuned controller's law of the levers
+  ``tuned_levers``, recorded whole in the file), ``frame_skip`` (1 ms ticks per action),
+  ``obs_size``, ``speed_cm_s``,
   ``physics_hash`` (the robot the policy was trained on), ``algorithm``, ``seed``,
   ``command``, ``steps``, ``wall_s`` and the curriculum reached, ``net_sha256`` (the
   network's bytes, checked on load).
@@ -33,6 +35,7 @@ from ..errors import ParameterError
 
 FORMAT = "monopod-policy-1"
 MODES = ("plain", "residual")
+BASES = ("paper", "tuned")  # the law a residual corrects (a file without `base`: the paper's)
 OBS_SIZE = 12  # the observation without terrain lookahead
 MAX_LOOKAHEAD = 64
 SHIPPED = "plain"  # the policy `monopod scenario 5 --controller learned` runs (docs/learning.md)
@@ -114,6 +117,14 @@ class LearnedPolicy:
         rs = m.get("residual_scale", 1.0)
         if not isinstance(rs, (int, float)) or not 0.0 < rs <= 1.0:
             raise ParameterError("meta.residual_scale", rs, "must be in (0, 1]")
+        base = m.setdefault("base", "paper")
+        if base not in BASES:
+            raise ParameterError("meta.base", base, f"must be one of {BASES}")
+        if base == "tuned":
+            if m["mode"] != "residual":
+                raise ParameterError("meta.base", base, "a plain policy corrects no law: "
+                                     "'tuned' applies to a residual one")
+            self._tuned = _tuned_levers(m.get("tuned_levers"))
         sp = m.get("speed_cm_s")
         if not isinstance(sp, (int, float)) or not 0.0 <= sp <= 25.0:
             raise ParameterError("meta.speed_cm_s", sp, "must be in [0, 25] cm/s")
@@ -144,6 +155,26 @@ class LearnedPolicy:
     @property
     def residual(self) -> bool:
         return self.mode == "residual"
+
+    @property
+    def base(self) -> str:
+        """The law a residual corrects: "paper" or "tuned" (`tuned`, its levers)."""
+        return self.meta["base"]
+
+    @property
+    def tuned(self):
+        """The scenario-5 levers of the tuned law under a residual on it (else None)."""
+        return getattr(self, "_tuned", None)
+
+    def base_controller(self, gait, terrain, *, duration: float, desired_speed: float):
+        """The law under the residual (scenario 5's: the paper's or the tuned one on
+        `terrain`)."""
+        from ..scenarios import build_controller, scenario
+
+        kw = {} if self.base == "paper" else {"controller": "tuned", "tuned": self.tuned,
+                                               "terrain": terrain}
+        return build_controller(scenario(5), gait, duration=duration,
+                                desired_speed=desired_speed, **kw)
 
     def act(self, obs) -> np.ndarray:
         """The network's action in [-1, 1] for one observation (`obs_size` numbers, the
@@ -190,7 +221,6 @@ class LearnedPolicy:
         measured over); residual: the paper's scenario-5 law tracking `gait` (default the
         environment's gait at the policy's speed) at `desired_speed` (normalized) under it.
         `duration`: normalized, as `build_controller`'s."""
-        from ..scenarios import build_controller, scenario
         from ..simulator.controller import CompiledController
         from . import _laws as L
 
@@ -218,16 +248,31 @@ class LearnedPolicy:
         if self.residual:
             v = desired_speed if desired_speed is not None else (
                 self.meta["speed_cm_s"] / p.units.factor("speed_cm"))
-            base = build_controller(scenario(5), gait, duration=duration, desired_speed=v)
+            base = self.base_controller(gait, terrain, duration=duration, desired_speed=v)
             head[L.L_PAPER] = sum(a.size for a in parts)
             head[L.L_NPAPER] = base.params.size
             parts.append(base.params)
             state = np.concatenate([state, base.state])
         prm = np.concatenate(parts)
-        ctl = CompiledController(L.learned_step, prm, state, "force", f"learned ({self.mode})",
-                                 info)
-        ctl.base = base if self.residual else None  # the paper's law under the residual
+        step = L.learned_tuned_step if self.base == "tuned" else L.learned_step
+        name = f"learned ({self.mode}{' on the tuned law' if self.base == 'tuned' else ''})"
+        ctl = CompiledController(step, prm, state, "force", name, info)
+        ctl.base = base if self.residual else None  # the law under the residual
         return ctl
+
+
+def _tuned_levers(lev):
+    """The tuned levers a residual on the tuned law records (`meta.tuned_levers`)."""
+    from ..control.tuned import _levers_of
+
+    if lev is None:
+        raise ParameterError("meta.tuned_levers", None, "a residual on the tuned law must "
+                             "record the levers it was trained on")
+    try:  # (as a file stores them: JSON, a tuple a list)
+        lev = json.loads(json.dumps(lev))
+    except (TypeError, ValueError):
+        raise ParameterError("meta.tuned_levers", lev, "must be a table of levers") from None
+    return _levers_of(lev, "meta.tuned_levers", Path("policy"))
 
 
 def policy_gait(policy: LearnedPolicy):
@@ -276,8 +321,8 @@ class LearnedEnvPolicy:
 
     plain: the network's action, held over the policy's frame_skip ticks (the environment
     at frame_skip 1, the action recomputed every policy step, or at the policy's own
-    frame_skip); residual: the environment at frame_skip 1, the paper's law every tick
-    (`envs.policies.paper_policy`) plus the network's correction held over the policy's
+    frame_skip); residual: the environment at frame_skip 1, the paper's (or the tuned) law
+    every tick (`envs.policies.paper_policy`) plus the network's correction held over the policy's
     frame_skip ticks, clipped to the limits (training did not clip the sum)."""
 
     def __init__(self, env, policy: LearnedPolicy | None = None) -> None:
@@ -303,7 +348,9 @@ class LearnedEnvPolicy:
         self._every = self.policy.frame_skip // fs
         self._lim = cfg.params.tau_limits
         self._scale = self.policy.command_scale(cfg.params) / self._lim
-        self._paper = paper_policy(env) if self.policy.residual else None
+        self._paper = (None if not self.policy.residual else paper_policy(env) if
+                       self.policy.base == "paper" else paper_policy(
+                           env, controller="tuned", tuned=self.policy.tuned))
         self._k = 0
         self._held = np.zeros(2)
         self._episode = -1

@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import MonopodError, ParameterError, check_range
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from .curriculum import Curriculum
-from .policy import FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
+from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
 
 ALGORITHMS = ("ppo", "sac")
 INSTALL = "pip install 'monopod[train]'"
@@ -48,7 +48,8 @@ LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "epi
 _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "speed_cm_s",
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
-                   "sigma_max_cm", "slope_max_deg", "n_levels", "join")
+                   "sigma_max_cm", "slope_max_deg", "n_levels", "join", "base",
+                   "tuned_levers")
 
 
 def require_training_extra() -> None:
@@ -90,6 +91,9 @@ class TrainConfig:
     slope_max_deg: float = 10.0
     n_levels: int = 20
     join: str = "linear"  # the curriculum's rough grounds: "linear" or "steps" (terrain_spec)
+    base: str = "paper"  # the law a residual corrects: "paper" or "tuned"
+    tuned_file: str | None = None  # base "tuned": its file (default: control.tuned's default)
+    tuned_levers: dict | None = None  # (filled from tuned_file: the scenario-5 levers, JSON)
     curriculum_window: int = 32
     learning_rate: float = 3e-4
     n_steps: int = 256
@@ -139,6 +143,19 @@ class TrainConfig:
         if self.join != "linear" and not (self.n_levels and self.sigma_max_cm):
             raise ParameterError("join", self.join, "has no effect without rough ground (no "
                                  "curriculum, or sigma_max_cm 0); leave it out")
+        if self.base not in BASES:
+            raise ParameterError("base", self.base, f"must be one of {BASES}")
+        if self.base == "tuned":
+            if self.mode != "residual":
+                raise ParameterError("base", self.base, "applies to the residual mode only "
+                                     "(a plain policy corrects no law)")
+            from ..control.tuned import tuned_preset
+
+            lev = tuned_preset(self.tuned_file, 5)
+            object.__setattr__(self, "tuned_levers", json.loads(json.dumps(asdict(lev))))
+        elif self.tuned_file is not None:
+            raise ParameterError("tuned_file", self.tuned_file, "applies to a residual on "
+                                 "the tuned law only (base 'tuned')")
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
@@ -241,7 +258,11 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
             "physics_hash": hc.params.physics_hash(), "algorithm": cfg.algorithm,
             "seed": cfg.seed, "command": cfg.command, "hidden": list(cfg.hidden),
             "friction": cfg.friction, "max_episode_s": cfg.max_episode_s, "join": cfg.join,
-            **meta_extra}
+            "base": cfg.base, **meta_extra}
+    if cfg.base == "tuned":
+        from ..control.tuned import tuned_source
+
+        meta.update(tuned_levers=cfg.tuned_levers, tuned_file=tuned_source(cfg.tuned_file))
     return LearnedPolicy(net, meta)
 
 
@@ -345,6 +366,9 @@ def train(cfg: TrainConfig) -> TrainResult:
                                "frame_skip": cfg.frame_skip}, seed=cfg.seed,
                               lookahead=cfg.lookahead)
         steps0, wall0, sessions = 0, 0.0, 0
+    from .policy import _tuned_levers
+
+    tuned = _tuned_levers(cfg.tuned_levers) if cfg.base == "tuned" else None
     # each session draws new grounds (a resumed session does not replay the first's)
     tb = TrainingBatch(cfg.num_envs, mode=cfg.mode, residual_scale=cfg.residual_scale,
                        curriculum=cur, seed=cfg.seed + 7919 * sessions, obs_mean=mean,
@@ -352,7 +376,8 @@ def train(cfg: TrainConfig) -> TrainResult:
                        max_episode_s=cfg.max_episode_s, frame_skip=cfg.frame_skip,
                        healthy_reward=cfg.healthy_reward,
                        energy_cost_weight=cfg.energy_cost_weight, lookahead=cfg.lookahead,
-                       lookahead_spacing_cm=cfg.lookahead_spacing_cm, join=cfg.join)
+                       lookahead_spacing_cm=cfg.lookahead_spacing_cm, join=cfg.join,
+                       base=cfg.base, tuned=tuned)
     venv = _vec_env(tb)
     if prev:
         model = (PPO if cfg.algorithm == "ppo" else SAC).load(str(ckpt), env=venv,
