@@ -109,6 +109,28 @@ def test_zero_residual_on_the_tuned_law_is_the_tuned_controller_tick_for_tick(tm
         assert ei.value.field == field
 
 
+def test_monopod_policy_file_names_the_policy_where_none_is_named(tmp_path, monkeypatch):
+    """$MONOPOD_POLICY_FILE stands for the shipped policy wherever no file is named (a
+    sweep's learned runs, reproduce's learned column): loaded, named, and its network's
+    digest in the run ids; a missing file is refused naming the variable."""
+    from monopod.experiments.space import run_id, validate_point
+    from monopod.learning.policy import POLICY_ENV, policy_source
+
+    pt = validate_point({"scenario": 5, "controller": "learned", "sigma_cm": 1.0, "seed": 5000,
+                         "duration_s": 1.0})
+    shipped_id = run_id(pt)
+    other = _zero_residual().save(tmp_path / "other.npz")
+    monkeypatch.setenv(POLICY_ENV, str(other))
+    assert load_policy().path == str(other) and policy_source() == str(other)
+    assert run_id(pt) != shipped_id
+    monkeypatch.setenv(POLICY_ENV, str(tmp_path / "absent.npz"))
+    with pytest.raises(ParameterError) as ei:
+        load_policy()
+    assert ei.value.field == POLICY_ENV
+    monkeypatch.delenv(POLICY_ENV)
+    assert run_id(pt) == shipped_id and "shipped" in policy_source()
+
+
 def test_policy_file_roundtrip_and_refusals(tmp_path):
     pol = _zero_residual()
     p = pol.save(tmp_path / "p.npz")

@@ -208,6 +208,11 @@ def test_the_report_shows_the_rough_grid(study, tmp_path):
     # which tuned file the tuned rows ran: recorded in the study and said above the table
     assert json.loads((out / "study.json").read_text())["tuned_file"] == tuned_source()
     assert f"the file {html.escape(tuned_source())}." in page[page.rindex("<p>", 0, i):i]
+    from monopod.learning.policy import policy_source
+
+    # and which policy the learned rows ran
+    assert json.loads((out / "study.json").read_text())["policy_file"] == policy_source()
+    assert f"The learned policy: the file {html.escape(policy_source())}." in page
 
     for c in json.loads((out / "rough_grid.json").read_text()):
         c["friction_mu"] = math.inf if c["friction_mu"] == "inf" else c["friction_mu"]

@@ -532,6 +532,7 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
     notes = drv.notes + [n for srch in searches for n in srch.notes] + [
         v for srch in searches for v in srch.bisection.violations]
     from ..control.tuned import tuned_source
+    from ..learning.policy import policy_source
 
     study = write_study(
         out, kind="reproduce", title="Reproduction of Table I and Figs. 3-5"
@@ -540,6 +541,9 @@ def reproduce(out: str | Path, *, quick: bool = False, workers: int | None = Non
         extra={"settings": asdict(s), "runs_this_session": drv.n_runs, "notes": notes,
                # the tuned controller's file (its levers are in every run's row as well)
                "tuned_file": tuned_source(),
+               # and the learned column's policy (its network's digest is in every run's id)
+               **({"policy_file": policy_source()} if s.rough_grid
+                  and "learned" in s.grid_controllers else {}),
                "searches": {srch.name: srch.bisection.result().to_dict()
                             for srch in searches}})
     if t1 is not None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import zipfile
 from dataclasses import dataclass, field
 from importlib import resources
@@ -39,6 +40,9 @@ BASES = ("paper", "tuned")  # the law a residual corrects (a file without `base`
 OBS_SIZE = 12  # the observation without terrain lookahead
 MAX_LOOKAHEAD = 64
 SHIPPED = "plain"  # the policy `monopod scenario 5 --controller learned` runs (docs/learning.md)
+# another policy file in its place wherever no file is named (a sweep's, reproduce's learned
+# column), as $MONOPOD_TUNED_FILE names the tuned controller's file
+POLICY_ENV = "MONOPOD_POLICY_FILE"
 
 
 def net_array(layers: list[tuple[np.ndarray, np.ndarray]], mean, std, *,
@@ -291,13 +295,25 @@ def shipped_policy_path(mode: str = SHIPPED):
     return resources.files("monopod") / "data" / "policies" / f"hopper_{mode}.npz"
 
 
+def policy_source(path=None) -> str:
+    """Which file `load_policy(path)` reads, as a person would name it: `path`, else
+    $MONOPOD_POLICY_FILE, else the shipped policy (`SHIPPED`) by its file name."""
+    if path is not None:
+        return str(path)
+    return os.environ.get(POLICY_ENV) or f"hopper_{SHIPPED}.npz (shipped)"
+
+
 def load_policy(path=None) -> LearnedPolicy:
-    """A policy file (default the shipped policy, `SHIPPED`), checked (module docstring)."""
+    """A policy file (default: $MONOPOD_POLICY_FILE, else the shipped policy, `SHIPPED`),
+    checked (module docstring)."""
+    field_name = "policy"
+    if path is None and os.environ.get(POLICY_ENV):
+        path, field_name = os.environ[POLICY_ENV], POLICY_ENV
     if path is None:
         path = shipped_policy_path()
     p = Path(str(path))
     if not p.is_file():
-        raise ParameterError("policy", str(p), "is not a file")
+        raise ParameterError(field_name, str(p), "is not a file")
     try:
         with np.load(p, allow_pickle=False) as z:
             if set(z.files) != {"net", "meta"}:

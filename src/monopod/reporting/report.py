@@ -349,7 +349,9 @@ def _rough_grid(study: Study) -> str:
             "steeper than the friction cone there, and where the bisection's bracket failed "
             "the survivors and the falls by cause."
             + (f" The tuned controller's levers: the file {html.escape(tf)}."
-               if (tf := study.info.get("tuned_file")) else "") + "</p>")
+               if (tf := study.info.get("tuned_file")) else "")
+            + (f" The learned policy: the file {html.escape(pf)}."
+               if (pf := study.info.get("policy_file")) else "") + "</p>")
     return note + _table(head, rows, cls="compact", id_="rough-grid")
 
 
