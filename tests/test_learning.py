@@ -290,15 +290,25 @@ def test_training_batch_zero_residual_on_the_tuned_law_follows_the_tuned_policy(
     pol = tuned_policy(env, tuned=lev)
     obs, _ = env.reset(seed=0)
     pol.reset()
-    for _ in range(60):
-        tb.step(np.zeros((1, 2)))
+    from monopod.control import tuned as T
+    from monopod.envs._kernels import N_HELD
+
+    row = tb.b.CPRM[0, N_HELD:]  # the robot's law carries its own ground's map
+    n, n_in = int(row[T.P_NTER]), T.TP_SIZE + int(row[T.P_NIN])
+    xs, zs, _tan = tb.b.terrains[0].arrays()
+    assert n == len(xs) > 100
+    np.testing.assert_array_equal(row[n_in:n_in + n], xs)
+    np.testing.assert_array_equal(row[n_in + n:n_in + 2 * n], zs)
+    for _ in range(200):
+        _o, _r, done, _i = tb.step(np.zeros((1, 2)))
+        assert not done[0]
         for _ in range(10):
             obs, *_ = env.step(pol(obs))
     np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
     # the paper's law under the residual is another controller: it parts from the tuned one
     tp = TrainingBatch(1, mode="residual", reset_noise_scale=0.0, join="steps", curriculum=cur)
     tp.reset()
-    for _ in range(60):
+    for _ in range(200):
         tp.step(np.zeros((1, 2)))
     assert np.abs(tp.b.OBS[0] - obs).max() > 1e-3
     with pytest.raises(ParameterError, match="base"):
