@@ -45,11 +45,13 @@ from ..envs._kernels import H_C0, H_C1, N_HELD
 from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import foot
+from ..simulator import layout as _sim_layout
 
 # the laws inline the paper's blocks, the held command and the model: their cache goes
 # with any of those sources
 _jitcache.guard(__file__, *(m.__file__ for m in (_fb, _ff, _mod, _paper, _reg, _trj, _ek,
-                                                 _gen, _dyn, _params, tr, _tuned)))
+                                                 _gen, _dyn, _params, tr, _tuned,
+                                                 _sim_layout)))
 
 # learned_step's parameter header (the array `prm`)
 (L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER,
