@@ -356,6 +356,39 @@ def test_train_config_join_needs_rough_ground():
         assert e.value.field == "join"
 
 
+def test_train_config_on_the_tuned_law_records_its_levers_and_refuses_a_resume_on_others(
+        tmp_path):
+    """base "tuned": the config holds the file's scenario-5 levers (as JSON); a resume whose
+    tuned file has other levers is refused naming tuned_levers, before any work (no
+    training extra needed); a tuned file without the base, or the base on a plain policy, is
+    refused."""
+    from dataclasses import asdict
+
+    from monopod.control.tuned import tuned_preset
+    from monopod.learning.train import TrainConfig, _check_out
+
+    out = tmp_path / "t"
+    cfg = TrainConfig(steps=1000, base="tuned", out=str(out))
+    assert cfg.tuned_levers == json.loads(json.dumps(asdict(tuned_preset(scenario=5))))
+    out.mkdir()
+    (out / "state.json").write_text(json.dumps({"config": cfg.stored()}))
+    (out / "checkpoint.zip").write_bytes(b"")
+    assert _check_out(TrainConfig(steps=2000, base="tuned", out=str(out), resume=True)) == out
+    with pytest.raises(ParameterError) as e:
+        _check_out(TrainConfig(steps=2000, base="tuned", tuned_file="reach", out=str(out),
+                               resume=True))
+    assert e.value.field == "tuned_levers"
+    with pytest.raises(ParameterError) as e:
+        _check_out(TrainConfig(steps=2000, out=str(out), resume=True))  # the paper's law
+    assert e.value.field == "base"
+    for kw, field in (({"tuned_file": "reach"}, "tuned_file"),
+                      ({"base": "tuned", "mode": "plain"}, "base"),
+                      ({"base": "learned"}, "base")):
+        with pytest.raises(ParameterError) as e:
+            TrainConfig(steps=1000, **kw)
+        assert e.value.field == field
+
+
 def test_curriculum_rises_with_survival_and_falls_without():
     c = Curriculum(sigma_max_cm=4.0, n_levels=4, window=4)
     rng = np.random.default_rng(0)
