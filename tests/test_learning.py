@@ -548,8 +548,8 @@ def test_learned_law_sees_what_training_saw_with_lookahead():
     tb.reset()
     b = tb.b
     b.reset(0, ter, tb.cfg.start_state(ter))
-    b.CPRM[0, _k.N_HELD:] = tb._paper.params
-    b.CST[0] = tb._paper.state
+    b.CPRM[0, _k.N_HELD:] = tb._law.params
+    b.CST[0] = tb._law.state
     seen = []
     for _ in range(100):
         o = b.OBS[0].copy()

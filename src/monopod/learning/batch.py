@@ -33,20 +33,16 @@ from ..errors import ParameterError, check_range
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec
 from .curriculum import Curriculum
-from .policy import BASES, MODES, OBS_SIZE
+from .policy import BASES, MODES, OBS_SIZE, base_law
 
 
 def _base_law(cfg: HopperConfig, base: str = "paper", tuned=None):
-    """Scenario 5's law at the environment's speed: the paper's, or the tuned one with the
-    levers `tuned` (built on flat ground: `control.tuned.on_terrain` gives each robot its
-    own ground's map)."""
-    from ..scenarios import build_controller, scenario
-
+    """The law under the residual at the environment's speed and episode length (built on
+    flat ground: `control.tuned.on_terrain` gives each robot its own ground's map)."""
     d = cfg.derived
-    kw = {} if base == "paper" else {"controller": "tuned", "tuned": tuned,
-                                      "terrain": terrain_mod.Flat()}
-    return build_controller(scenario(5), cfg.gait, duration=d["n_max"] * d["dt"] + 1.0,
-                            desired_speed=cfg.speed_cm_s / d["speed_cm"], **kw)
+    return base_law(cfg.gait, base, tuned, terrain_mod.Flat(),
+                    duration=d["n_max"] * d["dt"] + 1.0,
+                    desired_speed=cfg.speed_cm_s / d["speed_cm"])
 
 
 class TrainingBatch:
@@ -84,13 +80,12 @@ class TrainingBatch:
         self.n = b.n
         self.rng = np.random.default_rng(seed)
         self.base = base
-        self.tuned = tuned if base == "tuned" else None
         if mode == "residual":
             from ..simulator.controller import controller_callback
             from ._laws import residual_command, residual_tuned_command
 
             law = _base_law(cfg, base, tuned)
-            self._paper = law  # (the law under the residual: the paper's or the tuned one)
+            self._law = law  # the law under the residual: the paper's or the tuned one
             b.ctrl = controller_callback(residual_command if base == "paper"
                                          else residual_tuned_command)
             b.CPRM = np.zeros((b.n, _k.N_HELD + law.params.size))
@@ -132,7 +127,7 @@ class TrainingBatch:
         b = self.b
         b.reset(i, ter, self.cfg.start_state(ter, noise))
         if self.mode == "residual":
-            prm = self._paper.params
+            prm = self._law.params
             if self.base == "tuned":
                 from ..control.tuned import on_terrain
 
@@ -143,7 +138,7 @@ class TrainingBatch:
                     b.CPRM = wider
             b.CPRM[i, _k.N_HELD:_k.N_HELD + prm.size] = prm
             b.CPRM[i, _k.N_HELD + prm.size:] = 0.0
-            b.CST[i] = self._paper.state
+            b.CST[i] = self._law.state
         self.level[i] = c.level
         self.ground[i] = sigma, slope
         self.ret[i] = 0.0

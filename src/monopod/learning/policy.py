@@ -170,16 +170,6 @@ class LearnedPolicy:
         """The scenario-5 levers of the tuned law under a residual on it (else None)."""
         return getattr(self, "_tuned", None)
 
-    def base_controller(self, gait, terrain, *, duration: float, desired_speed: float):
-        """The law under the residual (scenario 5's: the paper's or the tuned one on
-        `terrain`)."""
-        from ..scenarios import build_controller, scenario
-
-        kw = {} if self.base == "paper" else {"controller": "tuned", "tuned": self.tuned,
-                                               "terrain": terrain}
-        return build_controller(scenario(5), gait, duration=duration,
-                                desired_speed=desired_speed, **kw)
-
     def act(self, obs) -> np.ndarray:
         """The network's action in [-1, 1] for one observation (`obs_size` numbers, the
         environment's units)."""
@@ -252,7 +242,8 @@ class LearnedPolicy:
         if self.residual:
             v = desired_speed if desired_speed is not None else (
                 self.meta["speed_cm_s"] / p.units.factor("speed_cm"))
-            base = self.base_controller(gait, terrain, duration=duration, desired_speed=v)
+            base = base_law(gait, self.base, self.tuned, terrain, duration=duration,
+                            desired_speed=v)
             head[L.L_PAPER] = sum(a.size for a in parts)
             head[L.L_NPAPER] = base.params.size
             parts.append(base.params)
@@ -263,6 +254,16 @@ class LearnedPolicy:
         ctl = CompiledController(step, prm, state, "force", name, info)
         ctl.base = base if self.residual else None  # the law under the residual
         return ctl
+
+
+def base_law(gait, base: str, tuned, terrain, *, duration: float, desired_speed: float):
+    """The law a residual corrects: scenario 5's, the paper's (`base` "paper") or the tuned
+    one of the levers `tuned` reading `terrain`'s map (normalized duration and speed)."""
+    from ..scenarios import build_controller, scenario
+
+    kw = {} if base == "paper" else {"controller": "tuned", "tuned": tuned, "terrain": terrain}
+    return build_controller(scenario(5), gait, duration=duration, desired_speed=desired_speed,
+                            **kw)
 
 
 def _tuned_levers(lev):
