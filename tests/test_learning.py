@@ -389,6 +389,45 @@ def test_train_config_on_the_tuned_law_records_its_levers_and_refuses_a_resume_o
         assert e.value.field == field
 
 
+def test_a_warm_start_checks_its_source_before_any_work(tmp_path):
+    """init_from: the source must be a training folder whose network has this training's
+    shape, inputs and action (each mismatch one ParameterError naming the field); episode
+    length, curriculum and reward may differ (the point of fine-tuning); a warm start that
+    resumes, or that starts from its own folder, is refused (no training extra needed)."""
+    from monopod.learning.train import TrainConfig, _init_source
+
+    src = tmp_path / "src"
+    src.mkdir()
+    old = TrainConfig(steps=1000, mode="plain", lookahead=8, join="steps", out=str(src))
+    state = {"config": old.stored(), "steps": 1234, "obs_mean": [0.0], "obs_std": [1.0]}
+    (src / "state.json").write_text(json.dumps(state))
+    (src / "checkpoint.zip").write_bytes(b"")
+    ok = dict(steps=1000, mode="plain", lookahead=8, out=str(tmp_path / "new"),
+              init_from=str(src))
+    got = _init_source(TrainConfig(**ok, max_episode_s=30.0, sigma_max_cm=4.0, join="linear",
+                                   energy_cost_weight=0.5))
+    assert got["steps"] == 1234
+    for kw, field in (({"lookahead": 4}, "lookahead"), ({"mode": "residual"}, "mode"),
+                      ({"hidden": (32, 32)}, "hidden"), ({"algorithm": "sac"}, "algorithm"),
+                      ({"frame_skip": 5}, "frame_skip"), ({"speed_cm_s": 10.0}, "speed_cm_s")):
+        with pytest.raises(ParameterError) as e:
+            _init_source(TrainConfig(**{**ok, **kw}))
+        assert e.value.field == field and "must match the training it starts from" in str(
+            e.value)
+    for kw in ({"init_from": str(tmp_path / "none")}, {"out": str(src)}):
+        with pytest.raises(ParameterError) as e:
+            _init_source(TrainConfig(**{**ok, **kw}))
+        assert e.value.field == "init_from"
+    (src / "state.json").write_text("{not json")
+    with pytest.raises(ParameterError) as e:
+        _init_source(TrainConfig(**ok))
+    assert e.value.field == "init_from" and "readable" in str(e.value)
+    with pytest.raises(ParameterError) as e:
+        TrainConfig(**ok, resume=True)
+    assert e.value.field == "init_from"
+    assert _init_source(TrainConfig(steps=1000, out=str(tmp_path / "x"))) is None
+
+
 def test_curriculum_rises_with_survival_and_falls_without():
     c = Curriculum(sigma_max_cm=4.0, n_levels=4, window=4)
     rng = np.random.default_rng(0)

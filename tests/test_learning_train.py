@@ -78,6 +78,32 @@ def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
     assert load_policy(out / "policy.npz").meta["steps"] == res2.steps
 
 
+def test_a_warm_start_begins_as_its_source_and_trains_under_its_own_settings(tmp_path):
+    """init_from: the new training's network and standardization are the source's last
+    checkpoint (with a vanishing learning rate its exported policy acts as the source's; a
+    fresh training's does not), its episodes its own; steps count from zero; the policy
+    records where it started."""
+    src = tmp_path / "a"
+    train(TrainConfig(steps=1024, seed=3, out=str(src), mode="plain", **SMOKE))
+    a = load_policy(src / "policy.npz")
+    kw = dict(steps=1024, seed=5, mode="plain", learning_rate=1e-12,
+              **{**SMOKE, "max_episode_s": 3.0})
+    res = train(TrainConfig(out=str(tmp_path / "b"), init_from=str(src), **kw))
+    b = load_policy(res.policy)
+    fresh = load_policy(train(TrainConfig(out=str(tmp_path / "c"), **kw)).policy)
+    st = json.loads((src / "state.json").read_text())
+    mean, std = np.array(st["obs_mean"]), np.array(st["obs_std"])
+    obs = mean + std * np.random.default_rng(1).normal(size=(20, 12))
+    gap_b = max(np.abs(b.act(o) - a.act(o)).max() for o in obs)
+    gap_fresh = max(np.abs(fresh.act(o) - a.act(o)).max() for o in obs)
+    assert gap_b < 1e-6 < 0.01 < gap_fresh, (gap_b, gap_fresh)
+    assert res.steps >= 1024 and b.meta["steps"] == res.steps  # counted from zero
+    assert b.meta["init_from"]["folder"] == str(src) and b.meta["init_from"]["steps"] >= 1024
+    assert b.meta["max_episode_s"] == 3.0
+    state = json.loads((tmp_path / "b" / "state.json").read_text())
+    np.testing.assert_array_equal(state["obs_mean"], st["obs_mean"])
+
+
 def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sac"
     rc = main(["train", "--algorithm", "sac", "--mode", "plain", "--steps", "1200",

@@ -30,13 +30,14 @@ def cmd_train(a) -> int:
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
                       gamma=a.gamma, lookahead=a.lookahead,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
-                      out=a.out, resume=a.resume,
+                      out=a.out, resume=a.resume, init_from=a.init_from,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
     require_training_extra()
-    from ..learning.train import _check_out
+    from ..learning.train import _check_out, _init_source
 
     _check_out(cfg)
+    _init_source(cfg)
     on = "" if cfg.base == "paper" else " on the tuned law"
     if cfg.base == "tuned":
         from ..control.tuned import tuned_source
@@ -46,7 +47,8 @@ def cmd_train(a) -> int:
           f"{cfg.num_envs} robots, budget "
           + " or ".join(x for x in (f"{cfg.steps} steps" if cfg.steps else "",
                                     f"{cfg.minutes:g} min" if cfg.minutes else "") if x)
-          + f", into {cfg.out}" + (" (resumed)" if cfg.resume else ""), flush=True)
+          + f", into {cfg.out}" + (" (resumed)" if cfg.resume else "")
+          + (f", starting from {cfg.init_from}" if cfg.init_from else ""), flush=True)
     res = train(cfg)
     print(f"  {res.steps} steps in {res.wall_s:.0f} s (stopped by the {res.stopped_by} "
           f"budget); curriculum level {res.level}: sigma {res.sigma_cm:.2f} cm, slope "
@@ -79,6 +81,8 @@ def _command(a) -> str:
         parts.append(f"--tuned-file {a.tuned_file}")
     if a.no_curriculum:
         parts.append("--no-curriculum")
+    if a.init_from is not None:
+        parts.append(f"--init-from {a.init_from}")
     parts.append(f"--out {a.out}")
     return " ".join(parts)
 
@@ -154,6 +158,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=100_000, help="steps between checkpoints (default 100000)")
     sp.add_argument("--out", default="runs/train", help="training folder")
     sp.add_argument("--resume", action="store_true", help="continue the training in OUT")
+    sp.add_argument("--init-from", default=None, metavar="FOLDER",
+                    help="start a new training from another training folder's last "
+                    "checkpoint (fine-tuning under this command's episode length, curriculum "
+                    "and reward; the network's shape must match)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.set_defaults(func=cmd_train)

@@ -16,6 +16,12 @@ into its folder, as it goes:
 - ``policy.npz``: the deterministic policy exported for `monopod.learning.policy` (runs
   without torch), and ``curve.png``, the learning curve, at every checkpoint.
 
+`init_from` (a warm start, fine-tuning): a new training whose network, action noise and
+observation standardization start as another training folder's last checkpoint, under this
+training's own settings (episode length, curriculum, reward: the point of fine-tuning); what
+shapes the network must match (`_SAME_ON_INIT`: one ParameterError naming the field). Its
+steps count from zero; the policy file records the source and its steps.
+
 The budget is in steps (environment steps summed over the robots), in minutes of wall
 time, or both (whichever ends first), counted over all sessions of a resumed training.
 Training needs the extra ``pip install 'monopod[train]'`` (stable-baselines3 and the CPU
@@ -49,7 +55,11 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
                    "sigma_max_cm", "slope_max_deg", "n_levels", "join", "base",
-                   "tuned_levers")
+                   "tuned_levers", "init_from")
+# fields a warm start must share with the training it starts from (the network's shape, its
+# inputs and what its action means)
+_SAME_ON_INIT = ("algorithm", "mode", "frame_skip", "lookahead", "lookahead_spacing_cm",
+                 "hidden", "residual_scale", "base", "tuned_levers", "speed_cm_s")
 
 
 def require_training_extra() -> None:
@@ -94,6 +104,7 @@ class TrainConfig:
     base: str = "paper"  # the law a residual corrects: "paper" or "tuned"
     tuned_file: str | None = None  # base "tuned": its file (default: control.tuned's default)
     tuned_levers: dict | None = None  # (filled from tuned_file: the scenario-5 levers, JSON)
+    init_from: str | None = None  # a training folder whose last checkpoint starts this one
     curriculum_window: int = 32
     learning_rate: float = 3e-4
     n_steps: int = 256
@@ -156,6 +167,9 @@ class TrainConfig:
         elif self.tuned_file is not None:
             raise ParameterError("tuned_file", self.tuned_file, "applies to a residual on "
                                  "the tuned law only (base 'tuned')")
+        if self.init_from is not None and self.resume:
+            raise ParameterError("init_from", self.init_from, "starts a new training; a "
+                                 "resumed one already holds its network (leave one out)")
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
@@ -293,6 +307,35 @@ def _check_out(cfg: TrainConfig) -> Path:
     return out
 
 
+def _init_source(cfg: TrainConfig) -> dict | None:
+    """The warm start's state (config, steps, standardization), checked against `cfg`."""
+    if cfg.init_from is None:
+        return None
+    src = Path(cfg.init_from)
+    st, ck = src / "state.json", src / "checkpoint.zip"
+    if not st.is_file() or not ck.is_file():
+        raise ParameterError("init_from", str(src), "must be a training folder holding "
+                             "state.json and checkpoint.zip")
+    try:
+        prev = json.loads(st.read_text())
+        old = prev["config"]
+        prev["obs_mean"], prev["obs_std"], prev["steps"]  # noqa: B018 (present)
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ParameterError("init_from", str(st), f"is not a readable training state ({e})"
+                             ) from None
+    if src.resolve() == Path(cfg.out).resolve():
+        raise ParameterError("init_from", str(src), "is the training folder itself; name "
+                             "another --out")
+    mine = cfg.stored()
+    defaults = {f.name: f.default for f in fields(TrainConfig)}
+    defaults["hidden"] = list(defaults["hidden"])
+    for k in _SAME_ON_INIT:
+        if old.get(k, defaults[k]) != mine[k]:
+            raise ParameterError(k, mine[k], f"must match the training it starts from "
+                                 f"({old.get(k, defaults[k])!r} in {src})")
+    return prev
+
+
 def _write_json(path: Path, data: dict) -> None:
     from ..io import atomic_write
 
@@ -356,11 +399,15 @@ def train(cfg: TrainConfig) -> TrainResult:
     log_path = out / "log.csv"
     cur = cfg.curriculum()
     prev = json.loads(state_path.read_text()) if cfg.resume else None
+    init = _init_source(cfg)
     if prev:
         for k in ("level", "history"):
             setattr(cur, k, prev["curriculum"][k])
         mean, std = np.array(prev["obs_mean"]), np.array(prev["obs_std"])
         steps0, wall0, sessions = int(prev["steps"]), float(prev["wall_s"]), prev["sessions"]
+    elif init:
+        mean, std = np.array(init["obs_mean"]), np.array(init["obs_std"])
+        steps0, wall0, sessions = 0, 0.0, 0
     else:
         mean, std = obs_stats({"speed_cm_s": cfg.speed_cm_s, "friction": cfg.friction,
                                "frame_skip": cfg.frame_skip}, seed=cfg.seed,
@@ -399,6 +446,9 @@ def train(cfg: TrainConfig) -> TrainResult:
                         batch_size=256, learning_starts=min(5000, cfg.steps or 5000),
                         buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
                         verbose=0)
+        if init:  # the network and its action noise (and the optimizer's moments)
+            model.set_parameters(str(Path(cfg.init_from) / "checkpoint.zip"),
+                                 exact_match=True, device="cpu")
         _rewrite_log(log_path, [])
     t_start = time.perf_counter()
     deadline = None if cfg.minutes is None else cfg.minutes * 60.0 - wall0
@@ -419,6 +469,9 @@ def train(cfg: TrainConfig) -> TrainResult:
         extra = {"steps": steps, "wall_s": round(wall, 1),
                  "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
                                 "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
+        if init:
+            extra["init_from"] = {"folder": str(cfg.init_from), "steps": int(init["steps"]),
+                                  "command": init["config"].get("command")}
         pol = export_policy(model, cfg, extra, mean, std)
         pol.save(out / "policy.npz")
         _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
