@@ -38,10 +38,34 @@ def test_a_fall_record_reads_its_run(fallen):
         assert rec["last_slope_deg"] == pytest.approx(math.degrees(math.atan(ter.slope(x))),
                                                       abs=1e-9)
     assert rec["last_outside_cone"] == (abs(rec["last_slope_deg"]) > 45.0)
+    from monopod.experiments.falls import PLACES, landing_place
+
+    assert rec["last_place"] == landing_place(ter, x, 29.0) and rec["last_place"] in PLACES
     assert len(rec["td_err_last_ms"]) == 3 and all(math.isfinite(v)
                                                     for v in rec["td_err_last_ms"])
     assert 0 <= rec["landings_outside_cone_pct"] <= 100
     assert all(v >= 0 for v in rec["dl_last_cm"] + rec["dphi_last_deg"])
+
+
+def test_a_landing_is_placed_against_the_risers_around_it():
+    """landing_place: on the steps join a contact point just before a riser up is at a rise
+    ahead, just past one down behind it at a drop behind, mid-tread clear; the fall record
+    counts every landing's place and names the last."""
+    from monopod.experiments.falls import PLACES, landing_place
+
+    ter = rough_terrain(2.32, 0, "steps")
+    cm = 29.0  # the reference robot's l0 in cm: the map is in l0
+    xs, zs = ter.xs, ter.zs
+    k = next(i for i in range(2, xs.size - 2)
+             if xs[i] - xs[i - 1] < 0.15 / cm and zs[i] - zs[i - 1] > 1.0 / cm)
+    x_r = 0.5 * (xs[k - 1] + xs[k])  # a riser up at x_r
+    assert landing_place(ter, x_r - 0.1 / cm, cm) == "rise ahead"
+    assert landing_place(ter, x_r - 0.5 / cm, cm) == "clear"  # farther than NEAR_CM
+    assert landing_place(ter, x_r + 0.1 / cm, cm) == "drop behind"  # on the upper tread
+    run = run_scenario(5, terrain=ter, duration_s=3.0)
+    rec = analyse_run(run, 1.0)
+    assert set(rec["landing_places_pct"]) == set(PLACES)
+    assert sum(rec["landing_places_pct"].values()) == pytest.approx(100.0)
 
 
 def test_on_flat_ground_the_touchdown_error_is_small():
@@ -51,6 +75,7 @@ def test_on_flat_ground_the_touchdown_error_is_small():
     rec = analyse_run(run, 1.0)
     assert not rec["fell"]
     assert rec["landings_outside_cone_pct"] == 0.0
+    assert rec["landing_places_pct"]["clear"] == 100.0  # nothing rises or drops on flat
     assert rec["td_err_rms_ms"] < 10.0  # the closed loop keeps the gait's timing on flat
 
 

@@ -8,7 +8,9 @@ gait (the time from the flight's apex to the touch-down minus the tracked gait's
 late, i.e. lower ground than expected); and the tracking errors the law itself sees (its own
 q_des replayed on the logged ticks): the leg length's largest error in each stance and the
 pitch's largest error in each stride, for the `LAST_STRIDES` strides before the fall against
-the median of the earlier strides of the run.
+the median of the earlier strides of the run; and where each landing's contact point lies
+against the ground's risers (`landing_place`: within `NEAR_CM` of ground that rises or drops
+by more than `RISE_CM`, ahead or behind), for all landings and for the last one.
 
 `fall_study` runs the grid (scenarios x joins x seeds; each scenario at its own sigma) one
 run at a time, appending one JSON line per run to OUT/falls.jsonl as it finishes (a killed
@@ -34,6 +36,9 @@ SLIDE_WINDOW_S = 0.3  # a slide this close before a fall is reported with it
 ONSET_DEG = 10.0  # the fall's onset: the first stride whose pitch error exceeds this
 LAST_STRIDES = 3  # strides before the fall whose errors are reported
 JOINS = ("linear", "steps")
+# a landing this close to a change of ground this large is at a riser (or a steep face)
+NEAR_CM, RISE_CM = 0.3, 0.2
+PLACES = ("rise ahead", "drop ahead", "drop behind", "rise behind", "clear")
 PAPER_SIGMA_CM = {4: 4.06, 5: 2.32}
 
 CAUSES = {  # the simulator's failure reasons, in short words
@@ -64,6 +69,22 @@ def rough_terrain(sigma_cm: float, seed: int, join: str = "linear"):
     return make_terrain("rough", sigma_cm=sigma_cm, seed=seed, join=join)
 
 
+def landing_place(terrain, x: float, cm: float) -> str:
+    """Where a contact point at x lies against the ground around it (`PLACES`, the first that
+    holds): the ground within NEAR_CM ahead rises more than RISE_CM above it (the foot at the
+    bottom of a riser ahead), or drops (the foot on a tread's front edge); the same behind;
+    else clear. cm: the length unit's factor to centimetres."""
+    near, rise = NEAR_CM / cm, RISE_CM / cm
+    h0 = float(terrain.height(x))
+    ahead = np.asarray(terrain.height(np.linspace(x, x + near, 7)[1:]), float) - h0
+    behind = np.asarray(terrain.height(np.linspace(x - near, x, 7)[:-1]), float) - h0
+    for d, name in ((ahead.max(), "rise ahead"), (-ahead.min(), "drop ahead"),
+                    (-behind.min(), "drop behind"), (behind.max(), "rise behind")):
+        if d > rise:
+            return name
+    return "clear"
+
+
 def _slope_deg(nx: float, ny: float) -> float:
     """The face's slope from its upward normal, positive rising in +x [deg]."""
     return math.degrees(math.atan2(-nx, ny))
@@ -86,6 +107,7 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
     slopes = np.array([_slope_deg(res.ev_info[k, core.I_NX], res.ev_info[k, core.I_NY])
                        for k in td])
     outside = np.abs(slopes) > cone_deg
+    places = [landing_place(res.terrain, float(res.ev_info[k, core.I_PCX]), cm) for k in td]
     # touch-down time errors of the stride-starting touch-downs
     starts = stride_touchdowns(kind, t_ev)
     apex_t = t_ev[kind == core.K_APEX]
@@ -119,6 +141,8 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
         "landing_slope_abs_median_deg": float(np.median(np.abs(slopes))) if td.size else
         math.nan,
         "cone_deg": cone_deg,
+        "landing_places_pct": {pl: float(100.0 * places.count(pl) / len(places))
+                               for pl in PLACES} if places else {},
         "td_err_rms_ms": float(np.sqrt(np.nanmean(td_err**2))) if np.any(np.isfinite(td_err))
         else math.nan,
         "dl_median_cm": float(np.nanmedian(per_l)) if np.any(np.isfinite(per_l)) else math.nan,
@@ -156,10 +180,11 @@ def analyse_run(run, mu: float | None) -> dict[str, Any]:
         if last is not None:
             s_last = _slope_deg(res.ev_info[last, core.I_NX], res.ev_info[last, core.I_NY])
             rec.update(last_slope_deg=s_last, last_outside_cone=bool(abs(s_last) > cone_deg),
-                       last_landing_before_s=float((t_f - t_ev[last]) * ts))
+                       last_landing_before_s=float((t_f - t_ev[last]) * ts),
+                       last_place=places[int(np.flatnonzero(td == last)[0])])
         else:
             rec.update(last_slope_deg=math.nan, last_outside_cone=False,
-                       last_landing_before_s=math.nan)
+                       last_landing_before_s=math.nan, last_place="-")
         slides = t_ev[(kind == core.K_SLIDE) & (t_ev <= t_f)]
         rec["slide_before_s"] = float((t_f - slides[-1]) * ts) if slides.size else math.nan
         rec["slid"] = bool(slides.size and (t_f - slides[-1]) * ts <= SLIDE_WINDOW_S)
@@ -275,8 +300,10 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
              "landing outside the cone | foot slid in the onset stride | onset touch-down "
              "error, median abs | last landing outside the cone | slid within 0.3 s | "
              "landings outside the cone (all) | touch-down error rms | leg error, last 3 "
-             "strides / before | pitch error, last 3 strides / before |",
-             "|---" * 17 + "|"]
+             "strides / before | pitch error, last 3 strides / before | landings at a rise "
+             "ahead / drop ahead / drop behind / rise behind (all) | last landing at a "
+             "rise ahead |",
+             "|---" * 19 + "|"]
     for (sc, j, sg, mu, ctl), rs in cells.items():
         falls = [r for r in rs if r["fell"]]
         causes: dict[str, int] = {}
@@ -295,18 +322,23 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
         dl_bef = [r["dl_before_median_cm"] for r in falls]
         dp_last = [max(r["dphi_last_deg"]) for r in falls if r.get("dphi_last_deg")]
         dp_bef = [r["dphi_before_median_deg"] for r in falls]
+        pl = [r["landing_places_pct"] for r in rs if r.get("landing_places_pct")]
+        pl_text = " / ".join(_f(float(np.mean([d[k] for d in pl]))) for k in PLACES[:4]) \
+            + " %" if pl else "-"  # (records from before the landing places: none)
+        at_rise = (f"{sum(1 for r in falls if r.get('last_place') == 'rise ahead')} of {nf}"
+                   if all("last_place" in r for r in falls) else "-")
         lines.append(
             f"| {sc} | {j} | {sg:g} cm | {'pinned' if mu is None else f'{mu:g}'} | {ctl} | "
             f"{len(rs)} | {nf} | {ctext or '-'} | {on_c} of {nf} | {on_s} of {nf} | "
             f"{_f(on_e, '%.0f')} ms | {out_c} of {nf} | {slid} of {nf} | "
             f"{_f(float(allpct))} % | {_f(float(tde))} ms (median of runs) | "
             f"{_f(_nanmed(dl_last), '%.2f')} / {_f(_nanmed(dl_bef), '%.2f')} cm | "
-            f"{_f(_nanmed(dp_last))} / {_f(_nanmed(dp_bef))} deg |")
+            f"{_f(_nanmed(dp_last))} / {_f(_nanmed(dp_bef))} deg | {pl_text} | {at_rise} |")
     rows = ["| scenario | join | seed | fell at | cause | onset: s before the fall, landing "
             "slope, touch-down error, slid | slid (s before) | last landing slope (cone) | "
             "touch-down error, last 3 strides | leg error, last 3 strides (before) | pitch "
-            "error, last 3 strides (before) |",
-            "|---" * 11 + "|"]
+            "error, last 3 strides (before) | last landing place |",
+            "|---" * 12 + "|"]
     for r in records:
         if not r["fell"]:
             continue
@@ -321,7 +353,7 @@ def fall_tables(records: Sequence[dict[str, Any]]) -> str:
             f"{_lst(r.get('td_err_last_ms'), '%+.0f')} ms | "
             f"{_lst(r.get('dl_last_cm'), '%.2f')} ({_f(r.get('dl_before_median_cm'), '%.2f')})"
             f" cm | {_lst(r.get('dphi_last_deg'))} ({_f(r.get('dphi_before_median_deg'))}) "
-            "deg |")
+            f"deg | {r.get('last_place', '-')} |")
     return "\n".join(lines) + "\n\nPer fall:\n\n" + "\n".join(rows) + "\n"
 
 
