@@ -248,3 +248,23 @@ def test_a_tuning_of_one_scenario_runs_only_it_and_keeps_the_others_start(tmp_pa
         TuneSettings(scenarios=(4, 5), sigma=((4, "linear", 1.0),)).check()
     with pytest.raises(ParameterError, match="scenarios"):
         TuneSettings(scenarios=(3,)).check()
+
+
+def test_a_fall_study_of_a_learned_policy_runs_scenario_5_keyed_by_its_network(tmp_path):
+    """controller "learned": the shipped policy's runs, keyed by its network's digest (a
+    second policy in the same folder runs again); other scenarios, or a policy without the
+    controller, are refused before any run."""
+    from monopod.learning.policy import load_policy
+
+    recs = fall_study(tmp_path, scenarios=(5,), seeds=[0], duration_s=2.0,
+                      controller="learned", progress=False)
+    digest = load_policy().meta["net_sha256"]
+    assert recs[0]["controller"] == "learned" and digest in recs[0]["key"]
+    assert set(recs[0]["landing_places_pct"]) and recs[0]["strides"] >= 1
+    assert "| 5 | linear | 2.32 cm | 1 | learned | 1 |" in fall_tables(recs)
+    for kw, field in (({"scenarios": (4, 5), "controller": "learned"}, "scenarios"),
+                      ({"scenarios": (5,), "policy": "x.npz"}, "policy")):
+        with pytest.raises(ParameterError) as e:
+            fall_study(tmp_path / "no", seeds=[0], duration_s=2.0, progress=False, **kw)
+        assert e.value.field == field
+    assert not (tmp_path / "no").exists()

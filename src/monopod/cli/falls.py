@@ -58,7 +58,7 @@ def cmd_falls(a) -> int:
     recs = fall_study(a.out, scenarios=a.scenarios, joins=a.join, seeds=a.seeds,
                       sigma_cm=dict(zip(a.scenarios, sig, strict=True)), mu=mu,
                       duration_s=a.duration, controller=a.controller, tuned=tuned,
-                      progress=a.progress)
+                      policy=a.policy, progress=a.progress)
     cmd = a.command_line
     text = (f"Measured {datetime.now(UTC).strftime('%Y-%m-%d')} by `{cmd}` "
             f"(seeds {a.seeds[0]}..{a.seeds[-1]}, "
@@ -92,7 +92,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="Coulomb friction (default 1; inf: the pinned foot)")
     sp.add_argument("--duration", type=range_type("--duration", 0.0, 1e5, "s", lo_open=True),
                     default=150.0, help="simulated time per run [s] (default 150)")
-    sp.add_argument("--controller", choices=["paper", "tuned"], default="paper")
+    sp.add_argument("--controller", choices=["paper", "tuned", "learned"], default="paper",
+                    help="learned: a learned policy on scenario 5's task (--scenarios 5)")
+    sp.add_argument("--policy", default=None, metavar="PATH",
+                    help="--controller learned: the policy file (default the shipped one, "
+                    "or $MONOPOD_POLICY_FILE)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers' file, or a packaged one by name "
                     "(attitude-cma, the default; attitude, tuned, reach, perceptive)")

@@ -205,7 +205,9 @@ def _key(sc: int, join: str, sigma: float, seed: int, mu: float | None, controll
          levers: Any = None) -> str:
     k = [sc, join, round(sigma, 6), seed, mu if mu is None or math.isfinite(mu) else "inf",
          controller]
-    if levers is not None:  # the tuned controller's levers: another file is another run
+    if isinstance(levers, dict):  # a learned policy's network digest
+        k.append(levers)
+    elif levers is not None:  # the tuned controller's levers: another file is another run
         from dataclasses import asdict
 
         k.append(asdict(levers))
@@ -216,18 +218,31 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
                joins: Sequence[str] = ("linear",), seeds: Iterable[int] = range(10),
                sigma_cm: dict[int, float] | None = None, mu: float | None = 1.0,
                duration_s: float = 150.0, controller: str = "paper",
-               tuned: dict[int, Any] | None = None,
+               tuned: dict[int, Any] | None = None, policy: str | None = None,
                progress: bool | None = None) -> list[dict[str, Any]]:
     """Run the grid, appending to OUT/falls.jsonl (resumes); every record of the grid.
     tuned: the tuned controller's levers per scenario (`control.tuned.TunedConfig`; default
-    the tuned preset)."""
+    the tuned preset). controller "learned": a learned policy (scenario 5 only), the file
+    `policy` (default `learning.policy.load_policy`'s); its leg and pitch errors are against
+    the paper's law's desired trajectory (the gait the policy starts from)."""
     from ..scenarios import check_controller, run_scenario
 
     sig = dict(PAPER_SIGMA_CM)
     sig.update(sigma_cm or {})
     seeds = list(seeds)
+    pol = None
+    if controller == "learned":
+        from ..learning.policy import load_policy
+
+        pol = load_policy(policy)  # checked before any run
+        if list(scenarios) != [5]:
+            raise ParameterError("scenarios", list(scenarios), "the learned controller "
+                                 "runs scenario 5's task only: --scenarios 5")
+    elif policy is not None:
+        raise ParameterError("policy", policy, "applies to controller 'learned'")
     for sc in scenarios:
-        check_controller(controller, sc)
+        if pol is None:
+            check_controller(controller, sc)
         if sc not in sig:
             raise ParameterError("scenario", sc, "must be 4 or 5 (rough ground)")
     if controller == "tuned":
@@ -237,6 +252,8 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
     elif tuned:
         raise ParameterError("tuned", "levers", "apply to controller 'tuned'")
     lev = tuned or {}
+    if pol is not None:  # another network is another run
+        lev = {5: {"policy_sha256": pol.meta["net_sha256"]}}
     for j in joins:
         rough_terrain(1.0, 0, j)  # the join, checked before any run
     out = Path(out)
@@ -261,9 +278,14 @@ def fall_study(out: str | Path, *, scenarios: Sequence[int] = (4, 5),
     try:
         for sc, j, sg, s in todo:
             t0 = time.perf_counter()
-            run = run_scenario(sc, terrain=rough_terrain(sg, s, j), duration_s=duration_s,
-                               friction=math.inf if mu is None else mu,
-                               controller=controller, tuned=lev.get(sc))
+            ter, fr = rough_terrain(sg, s, j), math.inf if mu is None else mu
+            if pol is not None:
+                from ..learning.evaluate import run_learned
+
+                run = run_learned(pol, terrain=ter, duration_s=duration_s, friction=fr)
+            else:
+                run = run_scenario(sc, terrain=ter, duration_s=duration_s, friction=fr,
+                                   controller=controller, tuned=lev.get(sc))
             rec = analyse_run(run, mu)
             rec.update(key=_key(sc, j, sg, s, mu, controller, lev.get(sc)), scenario=sc, join=j,
                        sigma_cm=sg, seed=s, mu=mu if mu is None or math.isfinite(mu) else None,
