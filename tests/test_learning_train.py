@@ -102,6 +102,11 @@ def test_a_warm_start_begins_as_its_source_and_trains_under_its_own_settings(tmp
     assert b.meta["max_episode_s"] == 3.0
     state = json.loads((tmp_path / "b" / "state.json").read_text())
     np.testing.assert_array_equal(state["obs_mean"], st["obs_mean"])
+    # a fine-tuning resumes (the source is not named again) and still says where it began
+    res2 = train(TrainConfig(out=str(tmp_path / "b"), resume=True,
+                             **{**kw, "steps": 2048}))
+    assert res2.steps >= 2048
+    assert load_policy(res2.policy).meta["init_from"]["folder"] == str(src)
 
 
 def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):

@@ -55,7 +55,7 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
                    "sigma_max_cm", "slope_max_deg", "n_levels", "join", "base",
-                   "tuned_levers", "init_from")
+                   "tuned_levers")
 # fields a warm start must share with the training it starts from (the network's shape, its
 # inputs and what its action means)
 _SAME_ON_INIT = ("algorithm", "mode", "frame_skip", "lookahead", "lookahead_spacing_cm",
@@ -400,6 +400,10 @@ def train(cfg: TrainConfig) -> TrainResult:
     cur = cfg.curriculum()
     prev = json.loads(state_path.read_text()) if cfg.resume else None
     init = _init_source(cfg)
+    # where the network started (kept through resumes of a fine-tuning)
+    init_meta = ({"folder": str(cfg.init_from), "steps": int(init["steps"]),
+                  "command": init["config"].get("command")} if init
+                 else (prev or {}).get("init_from"))
     if prev:
         for k in ("level", "history"):
             setattr(cur, k, prev["curriculum"][k])
@@ -469,15 +473,14 @@ def train(cfg: TrainConfig) -> TrainResult:
         extra = {"steps": steps, "wall_s": round(wall, 1),
                  "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
                                 "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
-        if init:
-            extra["init_from"] = {"folder": str(cfg.init_from), "steps": int(init["steps"]),
-                                  "command": init["config"].get("command")}
+        if init_meta:
+            extra["init_from"] = init_meta
         pol = export_policy(model, cfg, extra, mean, std)
         pol.save(out / "policy.npz")
         _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
                                  "sessions": sessions + 1, "curriculum": cur.to_dict(),
                                  "obs_mean": mean.tolist(), "obs_std": std.tolist(),
-                                 "stopped_by": stopped})
+                                 "stopped_by": stopped, "init_from": init_meta})
         plot_curve(log_path, out / "curve.png")
         return pol
 
