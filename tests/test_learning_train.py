@@ -109,6 +109,35 @@ def test_a_warm_start_begins_as_its_source_and_trains_under_its_own_settings(tmp
     assert load_policy(res2.policy).meta["init_from"]["folder"] == str(src)
 
 
+def test_validation_keeps_the_best_policy_and_logs_every_check(tmp_path, capsys):
+    """--validate-sigma-cm: every --validate-every steps (and at the end) the deterministic
+    policy runs the fixed validation grounds; validate.csv has a row per check, and
+    best_policy.npz is the best-scoring check's network, its meta saying the score; the
+    score is the policy's own (validate() on best_policy.npz gives it back)."""
+    from monopod.learning.train import validate
+
+    out = tmp_path / "v"
+    rc = main(["train", "--mode", "plain", "--steps", "2048", "--num-envs", "4",
+               "--episode-s", "1", "--no-curriculum", "--validate-sigma-cm", "0",
+               "--validate-seeds", "2", "--validate-s", "0.5", "--validate-every", "1000",
+               "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = read_log(out / "validate.csv")
+    # 4 robots: the steps count by 4; the checks at the first step past each 1000, and the end
+    assert [r["steps"] for r in rows] == [1000.0, 2000.0, 2048.0]
+    assert all(r["grounds"] == 2 and 0 <= r["survived"] <= 2 for r in rows)
+    best = max(rows, key=lambda r: (r["survived"], -r["steps"]))
+    pol = load_policy(out / "best_policy.npz")
+    assert pol.meta["steps"] == best["steps"] and pol.meta["validation"]["survived"] == \
+        best["survived"]
+    st = json.loads((out / "state.json").read_text())
+    assert st["validation_best"]["steps"] == best["steps"]
+    cfg = TrainConfig(steps=1000, mode="plain", validate_sigma_cm=0.0, validate_seeds=2,
+                      validate_s=0.5)
+    assert validate(pol, cfg) == best["survived"]
+    assert "best validation" in capsys.readouterr().out
+
+
 def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sac"
     rc = main(["train", "--algorithm", "sac", "--mode", "plain", "--steps", "1200",

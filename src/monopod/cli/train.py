@@ -31,6 +31,8 @@ def cmd_train(a) -> int:
                       gamma=a.gamma, lookahead=a.lookahead,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume, init_from=a.init_from,
+                      validate_sigma_cm=a.validate_sigma_cm, validate_seeds=a.validate_seeds,
+                      validate_s=a.validate_s, validate_every=a.validate_every,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
                       command=command)
     require_training_extra()
@@ -55,6 +57,14 @@ def cmd_train(a) -> int:
           f"+-{res.slope_deg:.1f} deg")
     print(f"wrote {res.policy}, {res.out / 'log.csv'}, {res.out / 'curve.png'}, "
           f"{res.out / 'checkpoint.zip'}")
+    if cfg.validate_sigma_cm is not None:
+        import json
+
+        b = json.loads((res.out / "state.json").read_text()).get("validation_best")
+        if b:
+            print(f"  best validation: {b['survived']} of {b['grounds']} grounds at sigma "
+                  f"{cfg.validate_sigma_cm:g} cm ({cfg.join}), {cfg.validate_s:g} s, at "
+                  f"{b['steps']} steps: {res.out / 'best_policy.npz'}")
     return 0
 
 
@@ -71,7 +81,8 @@ def _command(a) -> str:
                    ("--energy-cost", a.energy_cost_weight), ("--gamma", a.gamma),
                    ("--lookahead", a.lookahead),
                    ("--lookahead-spacing-cm", a.lookahead_spacing_cm),
-                   ("--log-std-init", a.log_std_init)):
+                   ("--log-std-init", a.log_std_init),
+                   ("--validate-sigma-cm", a.validate_sigma_cm)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
     parts.append(f"--join {a.join}")
@@ -81,6 +92,9 @@ def _command(a) -> str:
         parts.append(f"--tuned-file {a.tuned_file}")
     if a.no_curriculum:
         parts.append("--no-curriculum")
+    if a.validate_sigma_cm is not None:
+        parts.append(f"--validate-seeds {a.validate_seeds} --validate-s {a.validate_s:g} "
+                     f"--validate-every {a.validate_every}")
     if a.init_from is not None:
         parts.append(f"--init-from {a.init_from}")
     parts.append(f"--out {a.out}")
@@ -158,6 +172,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=100_000, help="steps between checkpoints (default 100000)")
     sp.add_argument("--out", default="runs/train", help="training folder")
     sp.add_argument("--resume", action="store_true", help="continue the training in OUT")
+    sp.add_argument("--validate-sigma-cm", type=range_type("--validate-sigma-cm", 0, 14.5,
+                                                           "cm"), default=None,
+                    help="validate the policy on fixed grounds of this sigma (the training's "
+                    "join) and keep the best as OUT/best_policy.npz (default: no validation)")
+    sp.add_argument("--validate-seeds", type=int_type("--validate-seeds", 1, 1000), default=10,
+                    help="validation grounds, seeds 100 and up (default 10)")
+    sp.add_argument("--validate-s", type=range_type("--validate-s", 0.1, 1e4, "s"),
+                    default=60.0, help="each validation run's length [s] (default 60)")
+    sp.add_argument("--validate-every", type=int_type("--validate-every", 1, 10**9),
+                    default=500_000, help="steps between validations (default 500000)")
     sp.add_argument("--init-from", default=None, metavar="FOLDER",
                     help="start a new training from another training folder's last "
                     "checkpoint (fine-tuning under this command's episode length, curriculum "

@@ -16,6 +16,15 @@ into its folder, as it goes:
 - ``policy.npz``: the deterministic policy exported for `monopod.learning.policy` (runs
   without torch), and ``curve.png``, the learning curve, at every checkpoint.
 
+Validation (`validate_sigma_cm`): PPO's policy moves a lot from one checkpoint to the next
+(one 100 000-step checkpoint survives 9 of 10 grounds, the one after 0), so the last one is a
+lottery ticket. Every `validate_every` steps the deterministic policy runs `validate_seeds`
+fixed grounds (seeds from `VALIDATE_SEED0`: the training split, below the evaluation seeds
+5000 and up, and apart from the curriculum's grounds) of the training's join at that sigma
+for `validate_s`, scored as `monopod reproduce` counts survival (no fall, at least half the
+desired speed); ``validate.csv`` gets a row, and ``best_policy.npz`` is the best so far
+(ties: the earlier), its meta saying its score.
+
 `init_from` (a warm start, fine-tuning): a new training whose network, action noise and
 observation standardization start as another training folder's last checkpoint, under this
 training's own settings (episode length, curriculum, reward: the point of fine-tuning); what
@@ -47,6 +56,8 @@ from .curriculum import Curriculum
 from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
 
 ALGORITHMS = ("ppo", "sac")
+VALIDATE_SEED0 = 100  # validation grounds: seeds 100, 101, ... (training split)
+VALIDATE_COLUMNS = ("steps", "wall_s", "survived", "grounds", "sigma_cm", "best")
 INSTALL = "pip install 'monopod[train]'"
 LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "episode_s_mean",
                "survival", "level", "sigma_cm", "slope_deg", "speed_cm_s", "energy_per_stride_J")
@@ -105,6 +116,10 @@ class TrainConfig:
     tuned_file: str | None = None  # base "tuned": its file (default: control.tuned's default)
     tuned_levers: dict | None = None  # (filled from tuned_file: the scenario-5 levers, JSON)
     init_from: str | None = None  # a training folder whose last checkpoint starts this one
+    validate_sigma_cm: float | None = None  # validation grounds' sigma (None: no validation)
+    validate_seeds: int = 10
+    validate_s: float = 60.0
+    validate_every: int = 500_000
     curriculum_window: int = 32
     learning_rate: float = 3e-4
     n_steps: int = 256
@@ -170,6 +185,11 @@ class TrainConfig:
         if self.init_from is not None and self.resume:
             raise ParameterError("init_from", self.init_from, "starts a new training; a "
                                  "resumed one already holds its network (leave one out)")
+        if self.validate_sigma_cm is not None:
+            check_range("validate_sigma_cm", self.validate_sigma_cm, 0.0, 14.5, unit="cm")
+        _int("validate_seeds", self.validate_seeds, 1, 1000)
+        check_range("validate_s", self.validate_s, 0.1, 1e4, unit="s")
+        _int("validate_every", self.validate_every, 1, 10**9)
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
@@ -280,11 +300,29 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
     return LearnedPolicy(net, meta)
 
 
+def validate(pol: LearnedPolicy, cfg: TrainConfig) -> int:
+    """How many of the validation grounds the policy survives (module docstring)."""
+    from ..experiments.tune import MIN_PROGRESS
+    from ..terrain_spec import make_terrain
+    from .evaluate import run_learned
+
+    ok = 0
+    for k in range(cfg.validate_seeds):
+        ter = (make_terrain("rough", sigma_cm=cfg.validate_sigma_cm, seed=VALIDATE_SEED0 + k,
+                            join=cfg.join) if cfg.validate_sigma_cm > 0 else None)
+        s = run_learned(pol, terrain=ter, duration_s=cfg.validate_s, friction=cfg.friction,
+                        log_rate_hz=10.0).summary
+        v, vd = s.get("average_speed_cm_s"), s.get("desired_speed_cm_s")
+        ok += bool(not s["fell"] and v is not None and v >= MIN_PROGRESS * vd)
+    return ok
+
+
 def _check_out(cfg: TrainConfig) -> Path:
     from ..io import check_output_dir
 
     out = check_output_dir("out", cfg.out, ("checkpoint.zip", "state.json", "log.csv",
-                                            "policy.npz", "curve.png"))
+                                            "policy.npz", "curve.png", "validate.csv",
+                                            "best_policy.npz"))
     st = out / "state.json"
     if st.exists() and not cfg.resume:
         raise ParameterError("out", str(out), "holds a training already: resume it "
@@ -400,6 +438,7 @@ def train(cfg: TrainConfig) -> TrainResult:
     cur = cfg.curriculum()
     prev = json.loads(state_path.read_text()) if cfg.resume else None
     init = _init_source(cfg)
+    best = None  # the best validation so far: {"steps", "survived", "grounds"}
     # where the network started (kept through resumes of a fine-tuning)
     init_meta = ({"folder": str(cfg.init_from), "steps": int(init["steps"]),
                   "command": init["config"].get("command")} if init
@@ -409,6 +448,7 @@ def train(cfg: TrainConfig) -> TrainResult:
             setattr(cur, k, prev["curriculum"][k])
         mean, std = np.array(prev["obs_mean"]), np.array(prev["obs_std"])
         steps0, wall0, sessions = int(prev["steps"]), float(prev["wall_s"]), prev["sessions"]
+        best = prev.get("validation_best")
     elif init:
         mean, std = np.array(init["obs_mean"]), np.array(init["obs_std"])
         steps0, wall0, sessions = 0, 0.0, 0
@@ -436,6 +476,10 @@ def train(cfg: TrainConfig) -> TrainResult:
         model.num_timesteps = steps0
         rows = [r for r in read_log(log_path) if r["steps"] <= steps0]
         _rewrite_log(log_path, rows)
+        val_path = out / "validate.csv"
+        if val_path.exists():
+            _rewrite_csv(val_path, [r for r in read_log(val_path) if r["steps"] <= steps0],
+                         VALIDATE_COLUMNS, ("steps", "survived", "grounds", "best"))
     else:
         pk = {"net_arch": list(cfg.hidden), "activation_fn": torch.nn.Tanh,
               "log_std_init": cfg.log_std_init}
@@ -454,6 +498,8 @@ def train(cfg: TrainConfig) -> TrainResult:
             model.set_parameters(str(Path(cfg.init_from) / "checkpoint.zip"),
                                  exact_match=True, device="cpu")
         _rewrite_log(log_path, [])
+        if cfg.validate_sigma_cm is not None:
+            _rewrite_csv(out / "validate.csv", [], VALIDATE_COLUMNS, ())
     t_start = time.perf_counter()
     deadline = None if cfg.minutes is None else cfg.minutes * 60.0 - wall0
     target = cfg.steps
@@ -480,13 +526,39 @@ def train(cfg: TrainConfig) -> TrainResult:
         _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
                                  "sessions": sessions + 1, "curriculum": cur.to_dict(),
                                  "obs_mean": mean.tolist(), "obs_std": std.tolist(),
-                                 "stopped_by": stopped, "init_from": init_meta})
+                                 "stopped_by": stopped, "init_from": init_meta,
+                                 "validation_best": info.get("best")})
         plot_curve(log_path, out / "curve.png")
         return pol
 
     recent: list[dict] = []
     info = {"stopped_by": "steps", "last_ckpt": steps0, "last_log": steps0,
-            "log_t": time.perf_counter(), "log_steps": steps0}
+            "log_t": time.perf_counter(), "log_steps": steps0, "last_val": steps0,
+            "best": best}
+
+    def validate_now(steps: int) -> None:
+        wall = wall0 + time.perf_counter() - t_start
+        extra = {"steps": steps, "wall_s": round(wall, 1),
+                 "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
+                                "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
+        if init_meta:
+            extra["init_from"] = init_meta
+        pol = export_policy(model, cfg, extra, mean, std)
+        ok = validate(pol, cfg)
+        b = info["best"]
+        better = b is None or ok > b["survived"]
+        if better:
+            info["best"] = {"steps": steps, "survived": ok, "grounds": cfg.validate_seeds}
+            val = {"sigma_cm": cfg.validate_sigma_cm, "join": cfg.join,
+                   "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + cfg.validate_seeds - 1],
+                   "duration_s": cfg.validate_s, "survived": ok}
+            LearnedPolicy(pol.net, {**pol.meta, "validation": val}).save(
+                out / "best_policy.npz")
+        with open(out / "validate.csv", "a", newline="") as f:
+            csv.DictWriter(f, VALIDATE_COLUMNS).writerow(
+                {"steps": steps, "wall_s": round(wall, 2), "survived": ok,
+                 "grounds": cfg.validate_seeds, "sigma_cm": cfg.validate_sigma_cm,
+                 "best": int(better)})
 
     def log_row(steps: int) -> None:
         recent.extend(tb.pop_completed())
@@ -520,6 +592,10 @@ def train(cfg: TrainConfig) -> TrainResult:
             if cfg.algorithm == "sac" and steps - info["last_log"] >= cfg.log_every:
                 info["last_log"] = steps
                 log_row(steps)
+            if (cfg.validate_sigma_cm is not None
+                    and steps - info["last_val"] >= cfg.validate_every):
+                info["last_val"] = steps
+                validate_now(steps)
             if steps - info["last_ckpt"] >= cfg.checkpoint_every:
                 info["last_ckpt"] = steps
                 save_all(steps)
@@ -541,24 +617,29 @@ def train(cfg: TrainConfig) -> TrainResult:
     steps = int(model.num_timesteps)
     if bar is not None:
         bar.close()
+    if cfg.validate_sigma_cm is not None and steps > info["last_val"]:
+        validate_now(steps)  # the last policy is a candidate too
     save_all(steps, info["stopped_by"])
     return TrainResult(out, out / "policy.npz", steps, wall0 + time.perf_counter() - t_start,
                        cur.level, cur.sigma_cm, cur.slope_deg, info["stopped_by"])
 
 
 def _rewrite_log(path: Path, rows: list[dict]) -> None:
+    _rewrite_csv(path, rows, LOG_COLUMNS, ("steps", "episodes", "level"))
+
+
+def _rewrite_csv(path: Path, rows: list[dict], columns, ints) -> None:
     from ..io import atomic_write
 
     def write(tmp):
         with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, LOG_COLUMNS)
+            w = csv.DictWriter(f, columns)
             w.writeheader()
             for r in rows:
-                w.writerow({k: (int(r[k]) if k in ("steps", "episodes", "level") else r[k])
-                            for k in LOG_COLUMNS})
+                w.writerow({k: (int(r[k]) if k in ints else r[k]) for k in columns})
 
     atomic_write(path, write)
 
 
 __all__ = ["ALGORITHMS", "TrainConfig", "TrainResult", "train", "export_policy", "plot_curve",
-           "read_log", "require_training_extra"]
+           "read_log", "require_training_extra", "validate", "VALIDATE_SEED0"]
