@@ -335,14 +335,19 @@ def _check_out(cfg: TrainConfig) -> Path:
         except (OSError, ValueError, KeyError) as e:
             raise ParameterError("out", str(st), f"is not a readable training state ({e})"
                                  ) from None
-        mine = cfg.stored()
-        defaults = {f.name: f.default for f in fields(TrainConfig)}  # keys added since
-        defaults["hidden"] = list(defaults["hidden"])
-        for k in _SAME_ON_RESUME:
-            if old.get(k, defaults[k]) != mine[k]:
-                raise ParameterError(k, mine[k], f"must match the training being resumed "
-                                     f"({old.get(k)!r})")
+        _check_same(cfg, old, _SAME_ON_RESUME, "the training being resumed")
     return out
+
+
+def _check_same(cfg: TrainConfig, old: dict, keys, what: str) -> None:
+    """Each of `keys` of cfg equal to the stored config `old`'s (a key stored before it
+    existed reads as its default), else one ParameterError naming it."""
+    mine = cfg.stored()
+    defaults = {f.name: f.default for f in fields(TrainConfig)}
+    defaults["hidden"] = list(defaults["hidden"])
+    for k in keys:
+        if old.get(k, defaults[k]) != mine[k]:
+            raise ParameterError(k, mine[k], f"must match {what} ({old.get(k, defaults[k])!r})")
 
 
 def _init_source(cfg: TrainConfig) -> dict | None:
@@ -364,13 +369,7 @@ def _init_source(cfg: TrainConfig) -> dict | None:
     if src.resolve() == Path(cfg.out).resolve():
         raise ParameterError("init_from", str(src), "is the training folder itself; name "
                              "another --out")
-    mine = cfg.stored()
-    defaults = {f.name: f.default for f in fields(TrainConfig)}
-    defaults["hidden"] = list(defaults["hidden"])
-    for k in _SAME_ON_INIT:
-        if old.get(k, defaults[k]) != mine[k]:
-            raise ParameterError(k, mine[k], f"must match the training it starts from "
-                                 f"({old.get(k, defaults[k])!r} in {src})")
+    _check_same(cfg, old, _SAME_ON_INIT, f"the training it starts from, in {src}")
     return prev
 
 
