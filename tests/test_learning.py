@@ -627,3 +627,18 @@ def test_a_sweep_runs_the_shipped_policy_and_refuses_what_it_cannot_do():
         with pytest.raises(ParameterError) as e:
             validate_point({"scenario": 5, "controller": "learned", **bad})
         assert e.value.field == field
+
+
+def test_training_step_size_options_are_checked():
+    """target_kl is PPO's (SAC has no such stop) and positive; the learning rate is in
+    (0, 1]; validation options in range; each refusal names its field."""
+    from monopod.learning.train import TrainConfig
+
+    assert TrainConfig(steps=1000, target_kl=0.01, learning_rate=1e-4).target_kl == 0.01
+    for kw, field in (({"algorithm": "sac", "target_kl": 0.01}, "target_kl"),
+                      ({"target_kl": 0.0}, "target_kl"), ({"learning_rate": 0.0}, "learning_rate"),
+                      ({"validate_sigma_cm": 20.0}, "validate_sigma_cm"),
+                      ({"validate_seeds": 0}, "validate_seeds")):
+        with pytest.raises(ParameterError) as e:
+            TrainConfig(steps=1000, **kw)
+        assert e.value.field == field

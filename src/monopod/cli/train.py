@@ -28,7 +28,8 @@ def cmd_train(a) -> int:
                       base=a.base, tuned_file=a.tuned_file,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
-                      gamma=a.gamma, lookahead=a.lookahead,
+                      gamma=a.gamma, lookahead=a.lookahead, learning_rate=a.learning_rate,
+                      target_kl=a.target_kl,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume, init_from=a.init_from,
                       validate_sigma_cm=a.validate_sigma_cm, validate_seeds=a.validate_seeds,
@@ -82,7 +83,8 @@ def _command(a) -> str:
                    ("--lookahead", a.lookahead),
                    ("--lookahead-spacing-cm", a.lookahead_spacing_cm),
                    ("--log-std-init", a.log_std_init),
-                   ("--validate-sigma-cm", a.validate_sigma_cm)):
+                   ("--validate-sigma-cm", a.validate_sigma_cm),
+                   ("--learning-rate", a.learning_rate), ("--target-kl", a.target_kl)):
         if v is not None:
             parts.append(f"{opt} {v:g}")
     parts.append(f"--join {a.join}")
@@ -164,6 +166,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="their spacing [cm] (default 2.9)")
     sp.add_argument("--gamma", type=range_type("--gamma", 0, 1), default=0.99,
                     help="discount per 10 ms step (default 0.99: a horizon of about 1 s)")
+    sp.add_argument("--learning-rate", type=range_type("--learning-rate", 0, 1, "",
+                                                       lo_open=True), default=3e-4,
+                    help="Adam's step size (default 3e-4; a fine-tuning may want less)")
+    sp.add_argument("--target-kl", type=range_type("--target-kl", 0, 10, "", lo_open=True),
+                    default=None, help="PPO: end an update's epochs once the policy moved "
+                    "this far (KL divergence; default: no limit)")
     sp.add_argument("--log-std-init", type=range_type("--log-std-init", -10, 2), default=None,
                     help="initial log standard deviation of the action noise (default -3 "
                     "residual, -1.6 plain)")

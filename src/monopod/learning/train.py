@@ -122,6 +122,7 @@ class TrainConfig:
     validate_every: int = 500_000
     curriculum_window: int = 32
     learning_rate: float = 3e-4
+    target_kl: float | None = None  # PPO: stop an update's epochs past this KL (None: never)
     n_steps: int = 256
     batch_size: int = 1024
     n_epochs: int = 5
@@ -191,6 +192,10 @@ class TrainConfig:
         check_range("validate_s", self.validate_s, 0.1, 1e4, unit="s")
         _int("validate_every", self.validate_every, 1, 10**9)
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
+        if self.target_kl is not None:
+            check_range("target_kl", self.target_kl, 0.0, 10.0, lo_open=True)
+            if self.algorithm != "ppo":
+                raise ParameterError("target_kl", self.target_kl, "applies to PPO only")
         _int("n_steps", self.n_steps, 2, 100000)
         _int("batch_size", self.batch_size, 2, 10**7)
         _int("n_epochs", self.n_epochs, 1, 1000)
@@ -487,6 +492,7 @@ def train(cfg: TrainConfig) -> TrainResult:
             model = PPO("MlpPolicy", venv, learning_rate=cfg.learning_rate, n_steps=cfg.n_steps,
                         batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
                         gae_lambda=0.95, clip_range=0.2, ent_coef=0.0, seed=cfg.seed,
+                        target_kl=cfg.target_kl,
                         policy_kwargs=pk, device="cpu", verbose=0)
         else:
             model = SAC("MlpPolicy", venv, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
