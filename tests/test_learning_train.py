@@ -138,6 +138,25 @@ def test_validation_keeps_the_best_policy_and_logs_every_check(tmp_path, capsys)
     assert "best validation" in capsys.readouterr().out
 
 
+def test_the_best_validation_is_kept_not_the_last(tmp_path, monkeypatch):
+    """With scores 1, 2, 0 at the three checks, best_policy.npz is the second check's
+    network (not the last, not the first) and validate.csv flags the improvements."""
+    import monopod.learning.train as tr
+
+    scores = iter([1, 2, 0])
+    monkeypatch.setattr(tr, "validate", lambda pol, cfg: next(scores))
+    out = tmp_path / "w"
+    train(TrainConfig(steps=2048, mode="plain", num_envs=4, max_episode_s=1.0, n_levels=0,
+                      n_steps=128, batch_size=256, n_epochs=2, validate_sigma_cm=0.0,
+                      validate_every=1000, out=str(out)))
+    rows = read_log(out / "validate.csv")
+    assert [(r["steps"], r["survived"], r["best"]) for r in rows] == [
+        (1000.0, 1.0, 1.0), (2000.0, 2.0, 1.0), (2048.0, 0.0, 0.0)]
+    pol = load_policy(out / "best_policy.npz")
+    assert pol.meta["steps"] == 2000 and pol.meta["validation"]["survived"] == 2
+    assert json.loads((out / "state.json").read_text())["validation_best"]["steps"] == 2000
+
+
 def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):
     out = tmp_path / "sac"
     rc = main(["train", "--algorithm", "sac", "--mode", "plain", "--steps", "1200",

@@ -307,7 +307,7 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
 
 def validate(pol: LearnedPolicy, cfg: TrainConfig) -> int:
     """How many of the validation grounds the policy survives (module docstring)."""
-    from ..experiments.tune import MIN_PROGRESS
+    from ..experiments.tune import survives
     from ..terrain_spec import make_terrain
     from .evaluate import run_learned
 
@@ -317,8 +317,7 @@ def validate(pol: LearnedPolicy, cfg: TrainConfig) -> int:
                             join=cfg.join) if cfg.validate_sigma_cm > 0 else None)
         s = run_learned(pol, terrain=ter, duration_s=cfg.validate_s, friction=cfg.friction,
                         log_rate_hz=10.0).summary
-        v, vd = s.get("average_speed_cm_s"), s.get("desired_speed_cm_s")
-        ok += bool(not s["fell"] and v is not None and v >= MIN_PROGRESS * vd)
+        ok += survives({**s, "status": "fell" if s["fell"] else "ok"})
     return ok
 
 
