@@ -515,17 +515,21 @@ def train(cfg: TrainConfig) -> TrainResult:
         bar = tqdm(total=total, initial=min(steps0, total) if target else int(wall0),
                    unit="step" if target else "s", desc="training", leave=False)
 
-    def save_all(steps: int, stopped: str | None = None) -> LearnedPolicy:
+    def current_policy(steps: int) -> tuple[LearnedPolicy, float]:
+        """The model's deterministic policy now, its meta saying when (and the wall time)."""
         wall = wall0 + time.perf_counter() - t_start
-        tmp = out / ".checkpoint.tmp.zip"
-        model.save(str(tmp))
-        os.replace(tmp, ckpt)
         extra = {"steps": steps, "wall_s": round(wall, 1),
                  "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
                                 "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
         if init_meta:
             extra["init_from"] = init_meta
-        pol = export_policy(model, cfg, extra, mean, std)
+        return export_policy(model, cfg, extra, mean, std), wall
+
+    def save_all(steps: int, stopped: str | None = None) -> LearnedPolicy:
+        tmp = out / ".checkpoint.tmp.zip"
+        model.save(str(tmp))
+        os.replace(tmp, ckpt)
+        pol, wall = current_policy(steps)
         pol.save(out / "policy.npz")
         _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
                                  "sessions": sessions + 1, "curriculum": cur.to_dict(),
@@ -541,13 +545,7 @@ def train(cfg: TrainConfig) -> TrainResult:
             "best": best}
 
     def validate_now(steps: int) -> None:
-        wall = wall0 + time.perf_counter() - t_start
-        extra = {"steps": steps, "wall_s": round(wall, 1),
-                 "curriculum": {"level": cur.level, "n_levels": cur.n_levels,
-                                "sigma_cm": cur.sigma_cm, "slope_deg": cur.slope_deg}}
-        if init_meta:
-            extra["init_from"] = init_meta
-        pol = export_policy(model, cfg, extra, mean, std)
+        pol, wall = current_policy(steps)
         ok = validate(pol, cfg)
         b = info["best"]
         better = b is None or ok > b["survived"]
