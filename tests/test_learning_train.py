@@ -155,6 +155,19 @@ def test_the_best_validation_is_kept_not_the_last(tmp_path, monkeypatch):
     pol = load_policy(out / "best_policy.npz")
     assert pol.meta["steps"] == 2000 and pol.meta["validation"]["survived"] == 2
     assert json.loads((out / "state.json").read_text())["validation_best"]["steps"] == 2000
+    # a fine-tuning from the best check's model starts as best_policy.npz, not the last
+    res = train(TrainConfig(steps=1024, mode="plain", num_envs=4, max_episode_s=1.0,
+                            n_levels=0, n_steps=128, batch_size=256, n_epochs=2,
+                            learning_rate=1e-12, init_from=str(out / "best_checkpoint.zip"),
+                            out=str(tmp_path / "ft")))
+    ft, last = load_policy(res.policy), load_policy(out / "policy.npz")
+    st = json.loads((out / "state.json").read_text())
+    obs = np.array(st["obs_mean"]) + np.array(st["obs_std"]) * np.random.default_rng(2).normal(
+        size=(20, 12))
+    assert max(np.abs(ft.act(o) - pol.act(o)).max() for o in obs) < 1e-6
+    assert max(np.abs(last.act(o) - pol.act(o)).max() for o in obs) > 1e-4
+    assert ft.meta["init_from"]["checkpoint"] == "best_checkpoint.zip"
+    assert ft.meta["init_from"]["steps"] == 2000
 
 
 def test_sac_plain_smoke_through_the_cli(tmp_path, capsys):

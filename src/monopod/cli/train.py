@@ -192,8 +192,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=500_000, help="steps between validations (default 500000)")
     sp.add_argument("--init-from", default=None, metavar="FOLDER",
                     help="start a new training from another training folder's last "
-                    "checkpoint (fine-tuning under this command's episode length, curriculum "
-                    "and reward; the network's shape must match)")
+                    "checkpoint, or a checkpoint file in one (e.g. its best_checkpoint.zip): "
+                    "fine-tuning under this command's episode length, curriculum and reward; "
+                    "the network's shape must match")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.set_defaults(func=cmd_train)

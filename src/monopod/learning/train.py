@@ -23,7 +23,8 @@ fixed grounds (seeds from `VALIDATE_SEED0`: the training split, below the evalua
 5000 and up, and apart from the curriculum's grounds) of the training's join at that sigma
 for `validate_s`, scored as `monopod reproduce` counts survival (no fall, at least half the
 desired speed); ``validate.csv`` gets a row, and ``best_policy.npz`` is the best so far
-(ties: the earlier), its meta saying its score.
+(ties: the earlier), its meta saying its score, with ``best_checkpoint.zip`` its model (a
+fine-tuning can start there: `init_from` names the file).
 
 `init_from` (a warm start, fine-tuning): a new training whose network, action noise and
 observation standardization start as another training folder's last checkpoint, under this
@@ -115,7 +116,8 @@ class TrainConfig:
     base: str = "paper"  # the law a residual corrects: "paper" or "tuned"
     tuned_file: str | None = None  # base "tuned": its file (default: control.tuned's default)
     tuned_levers: dict | None = None  # (filled from tuned_file: the scenario-5 levers, JSON)
-    init_from: str | None = None  # a training folder whose last checkpoint starts this one
+    init_from: str | None = None  # a training folder (its last checkpoint starts this one),
+    # or a checkpoint file in one (e.g. its best_checkpoint.zip)
     validate_sigma_cm: float | None = None  # validation grounds' sigma (None: no validation)
     validate_seeds: int = 10
     validate_s: float = 60.0
@@ -326,7 +328,7 @@ def _check_out(cfg: TrainConfig) -> Path:
 
     out = check_output_dir("out", cfg.out, ("checkpoint.zip", "state.json", "log.csv",
                                             "policy.npz", "curve.png", "validate.csv",
-                                            "best_policy.npz"))
+                                            "best_policy.npz", "best_checkpoint.zip"))
     st = out / "state.json"
     if st.exists() and not cfg.resume:
         raise ParameterError("out", str(out), "holds a training already: resume it "
@@ -358,11 +360,12 @@ def _init_source(cfg: TrainConfig) -> dict | None:
     """The warm start's state (config, steps, standardization), checked against `cfg`."""
     if cfg.init_from is None:
         return None
-    src = Path(cfg.init_from)
-    st, ck = src / "state.json", src / "checkpoint.zip"
+    src, ck = _init_checkpoint(cfg.init_from)
+    st = src / "state.json"
     if not st.is_file() or not ck.is_file():
-        raise ParameterError("init_from", str(src), "must be a training folder holding "
-                             "state.json and checkpoint.zip")
+        raise ParameterError("init_from", str(cfg.init_from), "must be a training folder "
+                             "holding state.json and checkpoint.zip, or a checkpoint file "
+                             "in one")
     try:
         prev = json.loads(st.read_text())
         old = prev["config"]
@@ -374,7 +377,16 @@ def _init_source(cfg: TrainConfig) -> dict | None:
         raise ParameterError("init_from", str(src), "is the training folder itself; name "
                              "another --out")
     _check_same(cfg, old, _SAME_ON_INIT, f"the training it starts from, in {src}")
+    best = prev.get("validation_best") or {}
+    if ck.name == "best_checkpoint.zip" and "steps" in best:
+        prev["steps"] = best["steps"]  # the steps of the checkpoint it starts from
     return prev
+
+
+def _init_checkpoint(init_from) -> tuple[Path, Path]:
+    """(the training folder, the checkpoint file) a warm start names."""
+    p = Path(init_from)
+    return (p.parent, p) if p.suffix == ".zip" else (p, p / "checkpoint.zip")
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -443,7 +455,9 @@ def train(cfg: TrainConfig) -> TrainResult:
     init = _init_source(cfg)
     best = None  # the best validation so far: {"steps", "survived", "grounds"}
     # where the network started (kept through resumes of a fine-tuning)
-    init_meta = ({"folder": str(cfg.init_from), "steps": int(init["steps"]),
+    init_meta = ({"folder": str(_init_checkpoint(cfg.init_from)[0]),
+                  "checkpoint": _init_checkpoint(cfg.init_from)[1].name,
+                  "steps": int(init["steps"]),
                   "command": init["config"].get("command")} if init
                  else (prev or {}).get("init_from"))
     if prev:
@@ -499,7 +513,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                         buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
                         verbose=0)
         if init:  # the network and its action noise (and the optimizer's moments)
-            model.set_parameters(str(Path(cfg.init_from) / "checkpoint.zip"),
+            model.set_parameters(str(_init_checkpoint(cfg.init_from)[1]),
                                  exact_match=True, device="cpu")
         _rewrite_log(log_path, [])
         if cfg.validate_sigma_cm is not None:
@@ -556,6 +570,9 @@ def train(cfg: TrainConfig) -> TrainResult:
                    "duration_s": cfg.validate_s, "survived": ok}
             LearnedPolicy(pol.net, {**pol.meta, "validation": val}).save(
                 out / "best_policy.npz")
+            tmp = out / ".best_checkpoint.tmp.zip"
+            model.save(str(tmp))
+            os.replace(tmp, out / "best_checkpoint.zip")
         with open(out / "validate.csv", "a", newline="") as f:
             csv.DictWriter(f, VALIDATE_COLUMNS).writerow(
                 {"steps": steps, "wall_s": round(wall, 2), "survived": ok,
