@@ -407,6 +407,13 @@ def test_a_warm_start_checks_its_source_before_any_work(tmp_path):
     got = _init_source(TrainConfig(**ok, max_episode_s=30.0, sigma_max_cm=4.0, join="linear",
                                    energy_cost_weight=0.5))
     assert got["steps"] == 1234
+    # a checkpoint file in the folder: its best check's steps are the ones it starts from
+    (src / "state.json").write_text(json.dumps({**state, "validation_best": {
+        "steps": 1000, "survived": 7, "grounds": 10}}))
+    (src / "best_checkpoint.zip").write_bytes(b"")
+    assert _init_source(TrainConfig(**{**ok, "init_from": str(src / "best_checkpoint.zip")})
+                        )["steps"] == 1000
+    assert _init_source(TrainConfig(**ok))["steps"] == 1234  # the last checkpoint's
     for kw, field in (({"lookahead": 4}, "lookahead"), ({"mode": "residual"}, "mode"),
                       ({"hidden": (32, 32)}, "hidden"), ({"algorithm": "sac"}, "algorithm"),
                       ({"frame_skip": 5}, "frame_skip"), ({"speed_cm_s": 10.0}, "speed_cm_s")):

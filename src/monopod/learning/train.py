@@ -455,8 +455,8 @@ def train(cfg: TrainConfig) -> TrainResult:
     init = _init_source(cfg)
     best = None  # the best validation so far: {"steps", "survived", "grounds"}
     # where the network started (kept through resumes of a fine-tuning)
-    init_meta = ({"folder": str(_init_checkpoint(cfg.init_from)[0]),
-                  "checkpoint": _init_checkpoint(cfg.init_from)[1].name,
+    src_dir, src_ckpt = _init_checkpoint(cfg.init_from) if init else (None, None)
+    init_meta = ({"folder": str(src_dir), "checkpoint": src_ckpt.name,
                   "steps": int(init["steps"]),
                   "command": init["config"].get("command")} if init
                  else (prev or {}).get("init_from"))
@@ -513,7 +513,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                         buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
                         verbose=0)
         if init:  # the network and its action noise (and the optimizer's moments)
-            model.set_parameters(str(_init_checkpoint(cfg.init_from)[1]),
+            model.set_parameters(str(src_ckpt),
                                  exact_match=True, device="cpu")
         _rewrite_log(log_path, [])
         if cfg.validate_sigma_cm is not None:
@@ -539,10 +539,13 @@ def train(cfg: TrainConfig) -> TrainResult:
             extra["init_from"] = init_meta
         return export_policy(model, cfg, extra, mean, std), wall
 
-    def save_all(steps: int, stopped: str | None = None) -> LearnedPolicy:
-        tmp = out / ".checkpoint.tmp.zip"
+    def save_model(path: Path) -> None:  # atomically: a kill leaves the older file whole
+        tmp = path.with_name(f".{path.stem}.tmp.zip")
         model.save(str(tmp))
-        os.replace(tmp, ckpt)
+        os.replace(tmp, path)
+
+    def save_all(steps: int, stopped: str | None = None) -> LearnedPolicy:
+        save_model(ckpt)
         pol, wall = current_policy(steps)
         pol.save(out / "policy.npz")
         _write_json(state_path, {"config": cfg.stored(), "steps": steps, "wall_s": wall,
@@ -570,9 +573,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                    "duration_s": cfg.validate_s, "survived": ok}
             LearnedPolicy(pol.net, {**pol.meta, "validation": val}).save(
                 out / "best_policy.npz")
-            tmp = out / ".best_checkpoint.tmp.zip"
-            model.save(str(tmp))
-            os.replace(tmp, out / "best_checkpoint.zip")
+            save_model(out / "best_checkpoint.zip")
         with open(out / "validate.csv", "a", newline="") as f:
             csv.DictWriter(f, VALIDATE_COLUMNS).writerow(
                 {"steps": steps, "wall_s": round(wall, 2), "survived": ok,
