@@ -450,6 +450,29 @@ def test_curriculum_rises_with_survival_and_falls_without():
     assert c.level == 0
 
 
+def test_a_warm_start_continues_at_the_ground_its_source_had_reached(tmp_path):
+    """A fine-tuning's curriculum starts at the level of its source's sigma at the steps it
+    starts from (its log's row by then), mapped onto its own levels; not on flat ground (a
+    fine-tuning that began at level 0 lost its source's skill: 0 of 20 at 4.06 cm after
+    0.5 M steps, from a source that held 18)."""
+    from monopod.learning.train import _sigma_reached
+
+    src = tmp_path / "src"
+    src.mkdir()
+    rows = [(100, 2.1), (200, 4.2), (300, 6.0)]
+    (src / "log.csv").write_text("steps,sigma_cm\n" + "".join(f"{a},{b}\n" for a, b in rows))
+    init = {"steps": 250, "config": {"sigma_max_cm": 6.0, "n_levels": 20},
+            "curriculum": {"level": 20}}
+    assert _sigma_reached(src, init) == 4.2
+    (src / "log.csv").unlink()  # without a log: the source's final level
+    assert _sigma_reached(src, init) == 6.0
+    c = Curriculum(sigma_max_cm=6.0, n_levels=20)
+    assert (c.level_for(4.2), c.level_for(6.0), c.level_for(50.0), c.level_for(0.0)) == (
+        14, 20, 20, 0)
+    assert Curriculum(sigma_max_cm=3.0, n_levels=10).level_for(4.2) == 10
+    assert Curriculum(sigma_max_cm=0.0, n_levels=10).level_for(4.2) == 0
+
+
 def test_train_refusals_name_the_field_before_any_work(tmp_path, capsys):
     from monopod.learning.train import TrainConfig
 

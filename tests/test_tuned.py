@@ -255,6 +255,18 @@ def _touchdowns(run) -> list[tuple[float, float, float]]:
             for e in run.result.events("touchdown")]
 
 
+def _first_stance(result) -> np.ndarray:
+    """The ticks (a mask) inside the first stance longer than 50 ms (a touch-down can
+    bounce off within a tick before the foot settles)."""
+    t_s = result.t * result.params.units.time_s
+    los = [e["t_s"] for e in result.events("liftoff")]
+    for e in result.events("touchdown"):
+        lo = next((t for t in los if t > e["t_s"]), math.inf)
+        if lo - e["t_s"] > 0.05:
+            return (t_s > e["t_s"] + 1e-3) & (t_s < lo - 1e-3)
+    raise AssertionError("no stance longer than 50 ms")
+
+
 def test_the_perceptive_foothold_steps_away_from_a_riser():
     """The paper's first landing is at 3.30 cm: a 1 cm step up at 3.40 cm puts it 1 mm
     before the riser, which the foot strikes at the next lift-off. With the foothold lever
@@ -617,3 +629,39 @@ def test_without_a_file_the_tuned_controller_runs_the_default_file_and_says_so(
     assert f"controller tuned (file {DEFAULT_TUNED}; levers: " in capsys.readouterr().out
     monkeypatch.setenv(TUNED_ENV, "reach")
     assert tuned_source() == "reach" and tuned_source("attitude") == "attitude"
+
+
+def test_the_thrust_ahead_pushes_harder_before_a_higher_tread():
+    """The paper's first landing is at 3.30 cm: a 6 cm step up at 3.80 cm lies within the
+    stride ahead of it. With the thrust ahead (3 N per cm above 3 cm) the leg force of that
+    stance is raised by 3 N/cm x (6 - 3) cm = 9 N from its first tick to its last, and the
+    flight after it goes higher. Where the rise is below the threshold, and on flat ground,
+    the lever does nothing: the paper's law bit for bit."""
+    from monopod.control.tuned import replay_tuned
+
+    ter = _Profile([3.80, 3.81], [0.0, 6.0])
+    lev = TunedConfig(thrust_ahead_n_per_cm=3.0, thrust_ahead_from_cm=3.0)
+    paper = run_scenario(5, terrain=ter, duration_s=0.6)
+    ahead = run_scenario(5, terrain=ter, duration_s=0.6, controller="tuned", tuned=lev)
+    r, p = ahead.result, paper.result
+    cm = r.params.units.factor("length_cm")
+    assert abs(r.events("touchdown")[0]["info"][0] * cm - 3.30) < 0.05
+    s_ahead, s_paper = _first_stance(r), _first_stance(p)
+    added = replay_tuned(ahead.controller, r)["lever_cmd"][s_ahead, 1]
+    assert np.allclose(added * r.params.units.factor("force"), 9.0, atol=1e-9)
+
+    def apex_after(res, stance):
+        k = np.nonzero(stance)[0][-1]
+        return res.q[k:k + 300, 1].max() * cm  # the next 0.3 s (1 kHz log)
+
+    assert apex_after(r, s_ahead) > apex_after(p, s_paper) + 0.05
+    for ground, levers in ((ter, lev.replace(thrust_ahead_from_cm=6.5)), (None, lev)):
+        kw = {} if ground is None else {"terrain": ground}
+        off = run_scenario(5, duration_s=0.6, controller="tuned", tuned=levers, **kw)
+        ref = run_scenario(5, duration_s=0.6, **kw)
+        assert np.array_equal(off.result.log, ref.result.log)
+    with pytest.raises(ParameterError, match="thrust_ahead_n_per_cm"):
+        TunedConfig(thrust_ahead_n_per_cm=-1.0)
+    assert lev.levers_on() == ["thrust_ahead_n_per_cm", "thrust_ahead_from_cm"]
+    assert TunedConfig(thrust_ahead_from_cm=5.0).levers_on() == []  # (its gain off)
+    assert lever_alone(lev, "thrust_ahead") == lev

@@ -60,6 +60,12 @@ after the apex, where the tread under the predicted touch-down (the hip's ballis
 the leg at eq. 16's angle) lies below the last foothold's level, the flight's leg length
 reference is extended by that drop (at most ``reach_cm``), so the foot meets a lower tread
 with the hip as high as on the level it left instead of falling on into the pit.
+``thrust_ahead_*``, Raibert's thrust on the map: at a touch-down, where the highest ground
+within the gait's stride ahead of the foothold rises above it by more than
+``thrust_ahead_from_cm``, the leg force of that whole stance is raised by
+``thrust_ahead_n_per_cm`` times the excess (at most ``thrust_ahead_max_n``), so the flight
+after it goes higher toward the higher tread and over the riser before it (on flat ground
+it does nothing).
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -124,12 +130,14 @@ TP = Layout("tuned_params", [
     ("l_td", 1), ("clear", 1), ("clear_ahead", 1), ("hold_max", 1), ("release", 1),
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
-    ("reach", 1), ("fh_step", 1),
+    ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
+    ("stride", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
- P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP) = (
+ P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
+ P_AHFROM, P_AHMAX, P_STRIDE) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -138,11 +146,11 @@ TS = Layout("tuned_state", [
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
-    ("reach", 1),
+    ("reach", 1), ("thrust_ahead", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH) = (
+ S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -407,6 +415,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         st[S_YFOOT] = xy[1]
         st[S_YGND] = xy[1]
         st[S_FHT] = math.nan
+        st[S_AHEAD] = math.nan  # (the thrust ahead is judged at the stance's first tick)
     st[S_PREV] = float(phase)
     # 3. the paper's law, unchanged
     paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
@@ -529,6 +538,19 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
     elif phase == 1:
         st[S_REACH] = 0.0
+    # 10. thrust toward the ground ahead (Raibert's thrust control on the map): at a
+    #     touch-down, the highest ground within a stride ahead of the foothold, above it;
+    #     past `ahead_from`, the leg force is raised through the stance by the gain times
+    #     the excess (at most ahead_max), so the next flight goes higher where the tread it
+    #     heads for (or a riser the swing must clear) is higher than the one it leaves
+    if phase == 1 and prm[P_AHK] != 0.0:
+        if st[S_AHEAD] != st[S_AHEAD]:  # (NaN: the stance's first tick)
+            foot(qf, p, xy)
+            x1 = xy[0] + prm[P_STRIDE]  # (the stride is signed: a backward gait's is < 0)
+            rise = highest_in(min(xy[0], x1), max(xy[0], x1), xs, zs, tan) - st[S_YFOOT]
+            st[S_AHEAD] = min(prm[P_AHK] * max(rise - prm[P_AHFROM], 0.0), prm[P_AHMAX])
+        cmd[1] += st[S_AHEAD]
+        st[S_EXTRA + 1] += st[S_AHEAD]
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
 
@@ -566,6 +588,9 @@ class TunedConfig:
     foothold_step_cm: float = 0.0
     swing_clear_cm: float = 0.0
     reach_cm: float = 0.0
+    thrust_ahead_n_per_cm: float = 0.0
+    thrust_ahead_from_cm: float = 1.5
+    thrust_ahead_max_n: float = 40.0
     stance_weights: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
@@ -599,6 +624,10 @@ class TunedConfig:
         check_range("foothold_step_cm", self.foothold_step_cm, 0.0, 5.0, unit="cm")
         check_range("swing_clear_cm", self.swing_clear_cm, 0.0, 10.0, unit="cm")
         check_range("reach_cm", self.reach_cm, 0.0, 10.0, unit="cm")
+        check_range("thrust_ahead_n_per_cm", self.thrust_ahead_n_per_cm, 0.0, 100.0,
+                    unit="N/cm")
+        check_range("thrust_ahead_from_cm", self.thrust_ahead_from_cm, 0.0, 20.0, unit="cm")
+        check_range("thrust_ahead_max_n", self.thrust_ahead_max_n, 0.0, 242.0, unit="N")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
             raise ParameterError("gait_family", self.gait_family,
@@ -617,7 +646,7 @@ class TunedConfig:
     def reads_terrain_map(self) -> bool:
         """Whether a perceptive lever is on (the controller then needs the run's terrain)."""
         return bool(self.foothold_margin_cm or self.liftoff_clear_cm or self.swing_clear_cm
-                    or self.reach_cm)
+                    or self.reach_cm or self.thrust_ahead_n_per_cm)
 
     def levers_on(self) -> list[str]:
         """The levers that depart from the paper (names of the fields off their default)."""
@@ -626,6 +655,8 @@ class TunedConfig:
               and f.name not in ("est_alpha", "est_beta", "est_accel_g", "est_sensor_cm",
                                  "est_sensor_deg", "est_impact_cm_s", "thrust_max_n")
               and not (f.name == "est_kalman" and not self.estimator)
+              and not (f.name in ("thrust_ahead_from_cm", "thrust_ahead_max_n")
+                       and not self.thrust_ahead_n_per_cm)
               and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)]
         return on
 
@@ -644,6 +675,7 @@ LEVERS = {
                  "foothold_rise_cm", "foothold_step_cm"),
     "swing": ("swing_clear_cm",),
     "reach": ("reach_cm",),
+    "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
     "stance_fit": ("stance_weights",),
 }
 
@@ -668,9 +700,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                                                  or levers.foothold_margin_cm
                                                  or levers.liftoff_clear_cm
                                                  or levers.swing_clear_cm
-                                                 or levers.reach_cm):
+                                                 or levers.reach_cm
+                                                 or levers.thrust_ahead_n_per_cm):
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
-                             "lift-off, foothold, swing and reach levers "
+                             "lift-off, foothold, swing, reach and thrust-ahead levers "
                              f"add torques: need a force-level actuation {list(FORCE_ACTUATIONS)}")
     mu = None
     if levers.raibert_scale != 1.0:
@@ -725,9 +758,9 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     xs = zs = np.zeros(0)
     if levers.reads_terrain_map:
         if terrain is None:
-            raise ParameterError("terrain", None, "the foothold, lift-off clearance, swing "
-                                 "and reach levers read the terrain map: pass the run's "
-                                 "terrain")
+            raise ParameterError("terrain", None, "the foothold, lift-off clearance, swing, "
+                                 "reach and thrust-ahead levers read the terrain map: pass "
+                                 "the run's terrain")
         xs, zs, tan = terrain.arrays()
         xs, zs = np.asarray(xs, float), np.asarray(zs, float)
         head[P_FHM] = levers.foothold_margin_cm / cm
@@ -740,6 +773,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
         head[P_SWCLR] = levers.swing_clear_cm / cm
         head[P_REACH] = levers.reach_cm / cm
+        head[P_AHK] = levers.thrust_ahead_n_per_cm / f_unit * cm
+        head[P_AHFROM] = levers.thrust_ahead_from_cm / cm
+        head[P_AHMAX] = levers.thrust_ahead_max_n / f_unit
+        head[P_STRIDE] = gait.speed * gait.period
         head[P_SWLOOK] = SWING_LOOK_MS * 1e-3 / u.time_s
         head[P_SWREST] = SWING_RESTORE_MS * 1e-3 / u.time_s
         head[P_SWLMIN] = SWING_LEG_MIN

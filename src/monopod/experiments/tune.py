@@ -69,6 +69,8 @@ PERCEPTIVE_SPACE = (
     Dim("foothold_rise_cm", 0.5, 10.0),
     Dim("swing_clear_cm", 0.0, 3.0),
     Dim("reach_cm", 0.0, 8.0),
+    Dim("thrust_ahead_n_per_cm", 0.0, 8.0),
+    Dim("thrust_ahead_from_cm", 0.0, 5.0),
 )
 
 

@@ -12,6 +12,7 @@ n_levels = 0 there is no curriculum: flat ground throughout.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -56,6 +57,14 @@ class Curriculum:
         s = self.sigma_cm * rng.uniform(0.5, 1.0) if self.sigma_cm > 0 else 0.0
         sl = self.slope_deg * rng.uniform(-1.0, 1.0) if self.slope_deg > 0 else 0.0
         return float(s), float(sl), int(rng.integers(TRAIN_SEED_MIN, 2**31 - 1))
+
+    def level_for(self, sigma_cm: float) -> int:
+        """The highest level whose sigma is at most sigma_cm (a warm start continues at the
+        ground its source had reached, not on flat ground again)."""
+        if not self.n_levels or self.sigma_max_cm <= 0.0:
+            return 0
+        return int(min(max(math.floor(sigma_cm / self.sigma_max_cm * self.n_levels + 1e-9),
+                           0), self.n_levels))
 
     def record(self, survived: bool, level: int) -> int:
         """Count an episode that started at `level`; returns the change of level (-1, 0, 1)."""

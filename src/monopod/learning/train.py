@@ -28,8 +28,9 @@ fine-tuning can start there: `init_from` names the file).
 
 `init_from` (a warm start, fine-tuning): a new training whose network, action noise and
 observation standardization start as another training folder's last checkpoint, under this
-training's own settings (episode length, curriculum, reward: the point of fine-tuning); what
-shapes the network must match (`_SAME_ON_INIT`: one ParameterError naming the field). Its
+training's own settings (episode length, curriculum, reward: the point of fine-tuning), its
+curriculum starting at the level of the ground its source had reached (`_sigma_reached`);
+what shapes the network must match (`_SAME_ON_INIT`: one ParameterError naming the field). Its
 steps count from zero; the policy file records the source and its steps.
 
 The budget is in steps (environment steps summed over the robots), in minutes of wall
@@ -383,6 +384,17 @@ def _init_source(cfg: TrainConfig) -> dict | None:
     return prev
 
 
+def _sigma_reached(src: Path, init: dict) -> float:
+    """The curriculum's sigma [cm] of the warm start's source at the steps it starts from
+    (its training log's last row by then; without a log, its final level)."""
+    rows = [r for r in read_log(src / "log.csv") if r["steps"] <= init["steps"]]
+    if rows:
+        return float(rows[-1]["sigma_cm"])
+    old = init["config"]
+    n = old.get("n_levels", 0)
+    return old.get("sigma_max_cm", 0.0) * init["curriculum"]["level"] / n if n else 0.0
+
+
 def _init_checkpoint(init_from) -> tuple[Path, Path]:
     """(the training folder, the checkpoint file) a warm start names."""
     p = Path(init_from)
@@ -469,6 +481,7 @@ def train(cfg: TrainConfig) -> TrainResult:
     elif init:
         mean, std = np.array(init["obs_mean"]), np.array(init["obs_std"])
         steps0, wall0, sessions = 0, 0.0, 0
+        cur.level = cur.level_for(_sigma_reached(src_dir, init))
     else:
         mean, std = obs_stats({"speed_cm_s": cfg.speed_cm_s, "friction": cfg.friction,
                                "frame_skip": cfg.frame_skip}, seed=cfg.seed,
