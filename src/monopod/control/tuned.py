@@ -855,13 +855,13 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 # the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
 # preset, the perceptive reach alone, every perceptive lever picked by hand, those with the
 # stance's attitude first, the attitude file with scenario 5's levers from a CMA-ES search
-# on the steps join, and that file with scenario 5's thrust ahead (docs/rough-ground.md
-# sections 3, 10, 11, 12 and 15)
+# on the steps join, that file with scenario 5's thrust ahead, and a CMA-ES search from
+# there (docs/rough-ground.md sections 3, 10, 11, 12, 15 and 16)
 PACKAGED_TUNED = ("tuned", "reach", "perceptive", "attitude", "attitude-cma",
-                  "attitude-ahead")
+                  "attitude-ahead", "attitude-ahead-cma")
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds (docs/rough-ground.md sections 12 and 15)
-DEFAULT_TUNED = "attitude-ahead"
+# training seeds (docs/rough-ground.md sections 12, 15 and 16)
+DEFAULT_TUNED = "attitude-ahead-cma"
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
