@@ -145,7 +145,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "(default 0.25; smaller refines around --start)")
     sp.add_argument("--perception", action="store_true",
                     help="also search the perceptive levers (the foothold, the lift-off "
-                    "clearance and the swing height: the controller reads the terrain map)")
+                    "clearance, the swing height, the reach and the thrust ahead: the "
+                    "controller reads the terrain map)")
     sp.add_argument("--start", default=None, metavar="TUNED_FILE",
                     help="start each search at this tuned file's levers (default: the "
                     "paper's behaviour)")
