@@ -49,6 +49,23 @@ def test_bad_controller_choices_are_one_line_before_any_run():
         TunedConfig().replace(gain=1.0)
 
 
+def test_levers_that_add_torques_need_a_force_level_actuation():
+    """Every lever that adds a torque or force to the law's command (the blind ones and each
+    map-reading one) is refused, naming the actuation, under a motor-level actuation; a
+    lever that only changes the law's own gains is not."""
+    torque_levers = [{"thrust_n_per_cm": 1.0}, {"retract_deg_s": 10.0},
+                     {"retract_late_deg_s": 10.0}, {"liftoff_hold_ms": 10.0},
+                     {"foothold_margin_cm": 0.5}, {"liftoff_clear_cm": 0.5},
+                     {"swing_clear_cm": 1.0}, {"reach_cm": 2.0}, {"thrust_ahead_n_per_cm": 3.0}]
+    for kw in torque_levers:
+        with pytest.raises(ParameterError, match="actuation"):
+            run_scenario(5, duration_s=0.1, controller="tuned", tuned=TunedConfig(**kw),
+                         actuation="motor")
+    run = run_scenario(5, duration_s=0.1, controller="tuned",
+                       tuned=TunedConfig(stance_settle=0.6), actuation="motor")
+    assert not run.result.failed
+
+
 def test_thrust_acts_only_in_the_push_off_and_on_the_apex_error():
     lev = TunedConfig(thrust_n_per_cm=3.0, thrust_max_n=10.0)
     run = run_scenario(5, duration_s=3.0, controller="tuned", tuned=lev)
@@ -650,9 +667,10 @@ def test_the_thrust_ahead_pushes_harder_before_a_higher_tread():
     added = replay_tuned(ahead.controller, r)["lever_cmd"][s_ahead, 1]
     assert np.allclose(added * r.params.units.factor("force"), 9.0, atol=1e-9)
 
-    def apex_after(res, stance):
-        k = np.nonzero(stance)[0][-1]
-        return res.q[k:k + 300, 1].max() * cm  # the next 0.3 s (1 kHz log)
+    def apex_after(res, stance):  # the hip's highest point in the 0.3 s after the stance
+        t_s = res.t * res.params.units.time_s
+        t_end = t_s[np.nonzero(stance)[0][-1]]
+        return res.q[(t_s > t_end) & (t_s < t_end + 0.3), 1].max() * cm
 
     assert apex_after(r, s_ahead) > apex_after(p, s_paper) + 0.05
     for ground, levers in ((ter, lev.replace(thrust_ahead_from_cm=6.5)), (None, lev)):

@@ -694,14 +694,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     `terrain`: the map the foothold lever reads (needed when that lever is on)."""
     from ..gaits.floquet import gait_apex
 
-    if config.actuation not in FORCE_ACTUATIONS and (levers.thrust_n_per_cm or levers.retract_deg_s
-                                                 or levers.retract_late_deg_s
-                                                 or levers.liftoff_hold_ms
-                                                 or levers.foothold_margin_cm
-                                                 or levers.liftoff_clear_cm
-                                                 or levers.swing_clear_cm
-                                                 or levers.reach_cm
-                                                 or levers.thrust_ahead_n_per_cm):
+    # every map-reading lever adds torques too
+    adds_torques = (levers.thrust_n_per_cm or levers.retract_deg_s or levers.retract_late_deg_s
+                    or levers.liftoff_hold_ms or levers.reads_terrain_map)
+    if config.actuation not in FORCE_ACTUATIONS and adds_torques:
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
                              "lift-off, foothold, swing, reach and thrust-ahead levers "
                              f"add torques: need a force-level actuation {list(FORCE_ACTUATIONS)}")
