@@ -136,6 +136,24 @@ def test_validation_keeps_the_best_policy_and_logs_every_check(tmp_path, capsys)
                       validate_s=0.5)
     assert validate(pol, cfg) == best["survived"]
     assert "best validation" in capsys.readouterr().out
+    # every check's policy is kept with its score: a soup's ingredients, whose scores the
+    # greedy soup takes from their files when it validates on the same grounds
+    kept = sorted((out / "validated").glob("steps-*.npz"))
+    assert [load_policy(f).meta["steps"] for f in kept] == [r["steps"] for r in rows]
+    assert [load_policy(f).meta["validation"]["survived"] for f in kept] == \
+        [r["survived"] for r in rows]
+    rc = main(["soup", str(out), "--out", str(tmp_path / "soup.npz"), "--greedy",
+               "--validate-sigma-cm", "0", "--validate-seeds", "2", "--validate-s", "0.5",
+               "--join", "linear"])
+    text = capsys.readouterr().out
+    assert "greedy soup of 3 policies" in text
+    if rc == 0:  # an average scored at least as well as the best check
+        soup = load_policy(tmp_path / "soup.npz")
+        assert {i["steps"] for i in soup.meta["soup"]["ingredients"]} <= {
+            r["steps"] for r in rows}
+        assert validate(soup, cfg) == soup.meta["validation"]["survived"]
+    else:
+        assert rc == 1 and "wrote nothing" in text and not (tmp_path / "soup.npz").exists()
 
 
 def test_the_best_validation_is_kept_not_the_last(tmp_path, monkeypatch):

@@ -42,6 +42,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     ".falls",
     ".tune",
     ".train",
+    ".soup",
     ".compile",
 )
 

@@ -82,6 +82,24 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
     return ScenarioRun(scenario(5), gait, base, res, s)
 
 
+def survived_grounds(pol: LearnedPolicy, *, sigma_cm: float, join: str, seeds,
+                     duration_s: float, friction: float = 1.0) -> int:
+    """How many of the rough grounds (`seeds`, `sigma_cm`, `join`; flat ground at sigma 0)
+    the policy survives for `duration_s`, counted as `monopod reproduce` counts (no fall, at
+    least half the desired speed): the validation of a training and of a soup."""
+    from ..experiments.tune import survives
+    from ..terrain_spec import make_terrain
+
+    ok = 0
+    for seed in seeds:
+        ter = (make_terrain("rough", sigma_cm=sigma_cm, seed=int(seed), join=join)
+               if sigma_cm > 0 else None)
+        s = run_learned(pol, terrain=ter, duration_s=duration_s, friction=friction,
+                        log_rate_hz=10.0).summary
+        ok += survives({**s, "status": "fell" if s["fell"] else "ok"})
+    return ok
+
+
 def _check_seeds(seeds) -> list[int]:
     out = [int(s) for s in seeds]
     if not out:

@@ -24,7 +24,9 @@ fixed grounds (seeds from `VALIDATE_SEED0`: the training split, below the evalua
 for `validate_s`, scored as `monopod reproduce` counts survival (no fall, at least half the
 desired speed); ``validate.csv`` gets a row, and ``best_policy.npz`` is the best so far
 (ties: the earlier), its meta saying its score, with ``best_checkpoint.zip`` its model (a
-fine-tuning can start there: `init_from` names the file).
+fine-tuning can start there: `init_from` names the file). Every validated policy is kept, its
+score in its meta, as ``validated/steps-N.npz`` (53 kB each): the ingredients of a weight
+average (`learning.soup`, `monopod soup`).
 
 `init_from` (a warm start, fine-tuning): a new training whose network, action noise and
 observation standardization start as another training folder's last checkpoint, under this
@@ -59,6 +61,7 @@ from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
 
 ALGORITHMS = ("ppo", "sac")
 VALIDATE_SEED0 = 100  # validation grounds: seeds 100, 101, ... (training split)
+VALIDATED = "validated"  # OUT/validated/steps-N.npz: every validated policy, with its score
 VALIDATE_COLUMNS = ("steps", "wall_s", "survived", "grounds", "sigma_cm", "best")
 INSTALL = "pip install 'monopod[train]'"
 LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "episode_s_mean",
@@ -310,18 +313,22 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
 
 def validate(pol: LearnedPolicy, cfg: TrainConfig) -> int:
     """How many of the validation grounds the policy survives (module docstring)."""
-    from ..experiments.tune import survives
-    from ..terrain_spec import make_terrain
-    from .evaluate import run_learned
+    from .evaluate import survived_grounds
 
-    ok = 0
-    for k in range(cfg.validate_seeds):
-        ter = (make_terrain("rough", sigma_cm=cfg.validate_sigma_cm, seed=VALIDATE_SEED0 + k,
-                            join=cfg.join) if cfg.validate_sigma_cm > 0 else None)
-        s = run_learned(pol, terrain=ter, duration_s=cfg.validate_s, friction=cfg.friction,
-                        log_rate_hz=10.0).summary
-        ok += survives({**s, "status": "fell" if s["fell"] else "ok"})
-    return ok
+    return survived_grounds(pol, sigma_cm=cfg.validate_sigma_cm, join=cfg.join,
+                            seeds=validation_seeds(cfg.validate_seeds),
+                            duration_s=cfg.validate_s, friction=cfg.friction)
+
+
+def validated_path(out: Path, steps: int) -> Path:
+    """Where a training keeps the policy it validated at `steps` (OUT/validated/)."""
+    return out / VALIDATED / f"steps-{steps:010d}.npz"
+
+
+def validation_seeds(n: int) -> range:
+    """The first `n` validation grounds' seeds (the training split: below the evaluation
+    seeds 5000 and up, and apart from the curriculum's grounds)."""
+    return range(VALIDATE_SEED0, VALIDATE_SEED0 + n)
 
 
 def _check_out(cfg: TrainConfig) -> Path:
@@ -507,6 +514,9 @@ def train(cfg: TrainConfig) -> TrainResult:
         rows = [r for r in read_log(log_path) if r["steps"] <= steps0]
         _rewrite_log(log_path, rows)
         val_path = out / "validate.csv"
+        for f in (out / VALIDATED).glob("steps-*.npz"):  # validated after the checkpoint
+            if int(f.stem.split("-")[1]) > steps0:
+                f.unlink()
         if val_path.exists():
             _rewrite_csv(val_path, [r for r in read_log(val_path) if r["steps"] <= steps0],
                          VALIDATE_COLUMNS, ("steps", "survived", "grounds", "best"))
@@ -579,13 +589,14 @@ def train(cfg: TrainConfig) -> TrainResult:
         ok = validate(pol, cfg)
         b = info["best"]
         better = b is None or ok > b["survived"]
+        val = {"sigma_cm": cfg.validate_sigma_cm, "join": cfg.join,
+               "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + cfg.validate_seeds - 1],
+               "duration_s": cfg.validate_s, "survived": ok}
+        scored = LearnedPolicy(pol.net, {**pol.meta, "validation": val})
+        scored.save(validated_path(out, steps))  # a soup's ingredients (learning.soup)
         if better:
             info["best"] = {"steps": steps, "survived": ok, "grounds": cfg.validate_seeds}
-            val = {"sigma_cm": cfg.validate_sigma_cm, "join": cfg.join,
-                   "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + cfg.validate_seeds - 1],
-                   "duration_s": cfg.validate_s, "survived": ok}
-            LearnedPolicy(pol.net, {**pol.meta, "validation": val}).save(
-                out / "best_policy.npz")
+            scored.save(out / "best_policy.npz")
             save_model(out / "best_checkpoint.zip")
         with open(out / "validate.csv", "a", newline="") as f:
             csv.DictWriter(f, VALIDATE_COLUMNS).writerow(
@@ -675,4 +686,5 @@ def _rewrite_csv(path: Path, rows: list[dict], columns, ints) -> None:
 
 
 __all__ = ["ALGORITHMS", "TrainConfig", "TrainResult", "train", "export_policy", "plot_curve",
-           "read_log", "require_training_extra", "validate", "VALIDATE_SEED0"]
+           "read_log", "require_training_extra", "validate", "validated_path", "validation_seeds",
+           "VALIDATE_SEED0"]
