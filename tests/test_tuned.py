@@ -588,6 +588,10 @@ def test_a_sweep_takes_the_stance_weights_as_text_or_none():
     assert check_value("tuned.stance_weights", "1,0.1,100") == (1.0, 0.1, 100.0)
     assert check_value("tuned.stance_weights", None) is None
     assert check_value("tuned.stance_weights", "none") is None
+    assert check_value("tuned.torque_limit", "none") is None
+    assert check_value("tuned.torque_limit", "1") == 1.0
+    with pytest.raises(ParameterError, match="tuned.torque_limit"):
+        check_value("tuned.torque_limit", "0")
     for bad in ("1,x,3", "1,2", "1,0,1"):
         with pytest.raises(ParameterError, match="tuned.stance_weights"):
             check_value("tuned.stance_weights", bad)
@@ -683,3 +687,38 @@ def test_the_thrust_ahead_pushes_harder_before_a_higher_tread():
     assert lev.levers_on() == ["thrust_ahead_n_per_cm", "thrust_ahead_from_cm"]
     assert TunedConfig(thrust_ahead_from_cm=5.0).levers_on() == []  # (its gain off)
     assert lever_alone(lev, "thrust_ahead") == lev
+
+
+def test_the_torque_limit_clips_the_command_where_the_motors_saturate(tmp_path):
+    """torque_limit: every tick's command within the fraction of the real limits (7 N m,
+    242 N), reaching it where the law asks for more; where the law stays below the limits
+    (flat ground, the real limits) nothing changes, bit for bit. A motor-level actuation
+    (no torque to clip) and a limit out of range are refused; a file stores it or null."""
+    lim = RobotParams.reference().tau_limits
+    free = run_scenario(5, duration_s=1.5)
+    peak = free.result._tick_reductions()["tau_abs_max"]
+    assert peak[0] > 0.1 * lim[0] and peak[1] > 0.1 * lim[1] and (peak < lim).all()
+    cut = run_scenario(5, duration_s=1.5, controller="tuned",
+                       tuned=TunedConfig(torque_limit=0.1))
+    tau = np.abs(cut.result.tau)
+    for j in range(2):  # within the limit at every tick, and at it where the law asks more
+        assert tau[:, j].max() <= 0.1 * lim[j] * (1 + 1e-12)
+        assert np.isclose(tau[:, j], 0.1 * lim[j], rtol=1e-12).sum() > 10
+    same = run_scenario(5, duration_s=1.5, controller="tuned",
+                        tuned=TunedConfig(torque_limit=1.0))
+    assert np.array_equal(same.result.log, free.result.log)
+    with pytest.raises(ParameterError, match="actuation"):
+        run_scenario(5, duration_s=0.1, controller="tuned",
+                     tuned=TunedConfig(torque_limit=1.0), actuation="motor")
+    for bad in (0.0, -1.0, 11.0):
+        with pytest.raises(ParameterError, match="torque_limit"):
+            TunedConfig(torque_limit=bad)
+    assert TunedConfig(torque_limit=1.0).levers_on() == ["torque_limit"]
+    path = save_tuned(tmp_path / "t.json", {4: TunedConfig(), 5: TunedConfig(torque_limit=0.5)})
+    got = load_tuned(path)[0]
+    assert got[5].torque_limit == 0.5 and got[4].torque_limit is None
+    doc = json.loads(path.read_text())
+    doc["scenarios"]["5"]["torque_limit"] = "max"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ParameterError, match=r"scenarios\.5\.torque_limit"):
+        load_tuned(path)

@@ -40,7 +40,11 @@ controller interface, and every departure from the paper is one named, switchabl
 * ``raibert_scale``: the attack-angle coefficient of eq. 16 times this;
 * ``tau_fraction``: the soft transitions' width (eqs. 11-14; paper 1/3);
 * ``gait_family``: the tracked gait (more clearance or a higher apex where the ground asks
-  for it; None: the scenario's).
+  for it; None: the scenario's);
+* ``torque_limit``: the command (the law's and every lever's) clipped at this fraction of
+  the real actuators' limits (7 N m hip, 242 N leg; `RobotParams.tau_limits`), as the
+  motors would; None: unclipped, as the paper's Table I runs (on rough ground its law asks
+  for up to 4.8 times the hip's limit for a few ticks after a bad landing).
 
 The perceptive levers read the run's terrain map (`terrain.arrays()`; an environment policy
 reads each episode's ground, `envs.policies.tuned_policy`): ``liftoff_*`` (the foot held
@@ -131,13 +135,13 @@ TP = Layout("tuned_params", [
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
     ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
-    ("stride", 1),
+    ("stride", 1), ("lim", 2),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
  P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
- P_AHFROM, P_AHMAX, P_STRIDE) = (
+ P_AHFROM, P_AHMAX, P_STRIDE, P_LIM) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -551,6 +555,11 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_AHEAD] = min(prm[P_AHK] * max(rise - prm[P_AHFROM], 0.0), prm[P_AHMAX])
         cmd[1] += st[S_AHEAD]
         st[S_EXTRA + 1] += st[S_AHEAD]
+    # 11. the actuators' limits: the command, the law's and the levers' together, clipped
+    #     where the real motors saturate (the observer is told the torque applied)
+    if prm[P_LIM] > 0.0:
+        cmd[0] = min(max(cmd[0], -prm[P_LIM]), prm[P_LIM])
+        cmd[1] = min(max(cmd[1], -prm[P_LIM + 1]), prm[P_LIM + 1])
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
 
@@ -592,6 +601,7 @@ class TunedConfig:
     thrust_ahead_from_cm: float = 1.5
     thrust_ahead_max_n: float = 40.0
     stance_weights: tuple[float, float, float] | None = None
+    torque_limit: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "stance_weights", check_stance_weights(self.stance_weights))
@@ -629,6 +639,9 @@ class TunedConfig:
         check_range("thrust_ahead_from_cm", self.thrust_ahead_from_cm, 0.0, 20.0, unit="cm")
         check_range("thrust_ahead_max_n", self.thrust_ahead_max_n, 0.0, 242.0, unit="N")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
+        if self.torque_limit is not None:
+            check_range("torque_limit", self.torque_limit, 0.0, 10.0, lo_open=True,
+                        unit="(fraction of the real actuator limits, 7 N m and 242 N)")
         if self.gait_family not in (None, "standard", "clear4cm", "clear8cm"):
             raise ParameterError("gait_family", self.gait_family,
                                  "must be one of ['standard', 'clear4cm', 'clear8cm'] or None")
@@ -677,6 +690,7 @@ LEVERS = {
     "reach": ("reach_cm",),
     "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
     "stance_fit": ("stance_weights",),
+    "limits": ("torque_limit",),
 }
 
 
@@ -697,6 +711,10 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     # every map-reading lever adds torques too
     adds_torques = (levers.thrust_n_per_cm or levers.retract_deg_s or levers.retract_late_deg_s
                     or levers.liftoff_hold_ms or levers.reads_terrain_map)
+    if config.actuation not in FORCE_ACTUATIONS and levers.torque_limit is not None:
+        raise ParameterError("actuation", config.actuation, "the torque limit clips a "
+                             "torque: needs a force-level actuation "
+                             f"{list(FORCE_ACTUATIONS)}")
     if config.actuation not in FORCE_ACTUATIONS and adds_torques:
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
                              "lift-off, foothold, swing, reach and thrust-ahead levers "
@@ -776,6 +794,8 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_SWLOOK] = SWING_LOOK_MS * 1e-3 / u.time_s
         head[P_SWREST] = SWING_RESTORE_MS * 1e-3 / u.time_s
         head[P_SWLMIN] = SWING_LEG_MIN
+    if levers.torque_limit is not None:
+        head[P_LIM:P_LIM + 2] = levers.torque_limit * p.tau_limits
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
@@ -899,6 +919,9 @@ def _levers_of(lev: Any, where: str, p: Path) -> TunedConfig:
         elif k == "gait_family":
             if v is not None and not isinstance(v, str):
                 raise ParameterError(f"{where}.{k}", v, f"must be a family name or null ({p})")
+        elif k == "torque_limit":
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise ParameterError(f"{where}.{k}", v, f"must be a number or null ({p})")
         elif k == "stance_weights":
             if v is not None and not isinstance(v, list):
                 raise ParameterError(f"{where}.{k}", v, f"must be a list of three weights or "
