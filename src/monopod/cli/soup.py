@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..terrain_spec import JOINS
 from ._args import UsageError, int_type, range_type
+from .train import add_validation_args
 
 
 def _ingredients(names: list[str]) -> list[Path]:
@@ -115,13 +116,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--top", type=int_type("--top", 2, 1000), default=None,
                     help="first keep the TOP best ingredients by validation (needs "
                     "--validate-sigma-cm)")
-    sp.add_argument("--validate-sigma-cm", type=range_type("--validate-sigma-cm", 0, 14.5,
-                                                           "cm"), default=None,
-                    help="validation grounds' sigma [cm] (default: no validation)")
-    sp.add_argument("--validate-seeds", type=int_type("--validate-seeds", 1, 1000),
-                    default=40, help="validation grounds, seeds 100 and up (default 40)")
-    sp.add_argument("--validate-s", type=range_type("--validate-s", 0.1, 1e4, "s"),
-                    default=150.0, help="each validation run's length [s] (default 150)")
+    add_validation_args(sp, "score the policies and the soup on validation grounds of "
+                        "this sigma [cm]", seeds=40, seconds=150.0)
     sp.add_argument("--join", choices=list(JOINS), default="steps",
                     help="the validation grounds' join (default steps)")
     sp.add_argument("--friction", type=range_type("--friction", 0, float("inf"), "",

@@ -103,6 +103,19 @@ def _command(a) -> str:
     return " ".join(parts)
 
 
+def add_validation_args(sp, what: str, *, seeds: int, seconds: float) -> None:
+    """The validation grounds' options (`monopod train`, `monopod soup`)."""
+    sp.add_argument("--validate-sigma-cm", type=range_type("--validate-sigma-cm", 0, 14.5,
+                                                           "cm"), default=None,
+                    help=f"{what} (default: no validation)")
+    sp.add_argument("--validate-seeds", type=int_type("--validate-seeds", 1, 1000),
+                    default=seeds, help=f"validation grounds, seeds 100 and up (default "
+                    f"{seeds})")
+    sp.add_argument("--validate-s", type=range_type("--validate-s", 0.1, 1e4, "s"),
+                    default=seconds, help=f"each validation run's length [s] (default "
+                    f"{seconds:g})")
+
+
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register `monopod train`."""
     sp = subparsers.add_parser(
@@ -180,14 +193,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=100_000, help="steps between checkpoints (default 100000)")
     sp.add_argument("--out", default="runs/train", help="training folder")
     sp.add_argument("--resume", action="store_true", help="continue the training in OUT")
-    sp.add_argument("--validate-sigma-cm", type=range_type("--validate-sigma-cm", 0, 14.5,
-                                                           "cm"), default=None,
-                    help="validate the policy on fixed grounds of this sigma (the training's "
-                    "join) and keep the best as OUT/best_policy.npz (default: no validation)")
-    sp.add_argument("--validate-seeds", type=int_type("--validate-seeds", 1, 1000), default=10,
-                    help="validation grounds, seeds 100 and up (default 10)")
-    sp.add_argument("--validate-s", type=range_type("--validate-s", 0.1, 1e4, "s"),
-                    default=60.0, help="each validation run's length [s] (default 60)")
+    add_validation_args(sp, "validate the policy on fixed grounds of this sigma (the "
+                        "training's join) and keep the best as OUT/best_policy.npz",
+                        seeds=10, seconds=60.0)
     sp.add_argument("--validate-every", type=int_type("--validate-every", 1, 10**9),
                     default=500_000, help="steps between validations (default 500000)")
     sp.add_argument("--init-from", default=None, metavar="FOLDER",
