@@ -36,9 +36,10 @@ SMOKE_WINDOW_S = 2.0  # smoke mode: the longest plotted or animated window, s
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.M | re.S)
 HOPPING = {"scenario", "simulate"}  # subcommands whose run must hop its whole duration
 TIMED = {"scenario", "simulate", "sweep", "falls"}  # subcommands with a --duration
-# smoke mode parses these (even `--quick` is 133 runs; a tuning or a training is minutes;
-# their CI smoke runs are tests/test_falls_tune.py and tests/test_learning_train.py)
-PARSED_ONLY = {"reproduce", "tune", "train"}
+# smoke mode parses these (even `--quick` is 133 runs; a tuning or a training is minutes; a
+# soup needs fine-tunings; their CI runs are tests/test_falls_tune.py,
+# tests/test_learning_train.py and tests/test_soup.py)
+PARSED_ONLY = {"reproduce", "tune", "train", "soup"}
 NO_EXAMPLE = {"gait library"}  # a usage block but no example to run (regenerating the
 #                                library takes minutes)
 

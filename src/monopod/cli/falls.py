@@ -99,8 +99,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "or $MONOPOD_POLICY_FILE)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers' file, or a packaged one by name "
-                    "(attitude-ahead-cma, the default; attitude-ahead, attitude-cma, "
-                    "attitude, tuned, reach, perceptive)")
+                    "(attitude-ahead-limits, the default; attitude-ahead-cma, "
+                    "attitude-ahead, attitude-cma, attitude, tuned, reach, perceptive)")
     sp.add_argument("--out", default="runs/falls", help="output folder")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     sp.set_defaults(func=_with_default_sigma)

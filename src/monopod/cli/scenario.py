@@ -221,8 +221,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "law inside the tuned levers (scenarios 4, 5; docs/rough-ground.md)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers from this `monopod tune` file, or "
-                    "a packaged one by name: attitude-ahead-cma (the default, or "
-                    "$MONOPOD_TUNED_FILE: a CMA-ES search on the steps join from "
+                    "a packaged one by name: attitude-ahead-limits (the default, or "
+                    "$MONOPOD_TUNED_FILE: attitude-ahead-cma within the real actuator "
+                    "limits), attitude-ahead-cma (a CMA-ES search on the steps join from "
                     "attitude-ahead), attitude-ahead (attitude-cma with scenario 5's thrust "
                     "ahead), attitude-cma (the attitude "
                     "file with scenario 5's levers from a CMA-ES search on the steps join), "

@@ -82,14 +82,14 @@ def cmd_soup(a) -> int:
         chosen, best, _ = greedy_soup(pols, score, echo=lambda s: print(s, flush=True))
         pols = [pols[i] for i in chosen]
         if len(pols) < 2:
-            print(f"monopod soup: no average scored at least the best ingredient's {best}; "
+            print(f"monopod soup: no average scored at least the best ingredient's {best:g}; "
                   f"wrote nothing (the best ingredient is {pols[0].path})")
             return 1
     soup = average_policies(pols, command=a.command_line)
     if val is not None:
         s = best if a.greedy else score(soup)
         soup = average_policies(pols, command=a.command_line, validation={**val, "survived": s})
-        print(f"monopod soup: the average of {len(pols)} survives {s} of "
+        print(f"monopod soup: the average of {len(pols)} survives {s:g} of "
               f"{a.validate_seeds} on {where}")
     soup.save(out)
     print(f"wrote {out} (the average of {len(pols)}: "

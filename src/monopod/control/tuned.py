@@ -872,12 +872,13 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 # preset, the perceptive reach alone, every perceptive lever picked by hand, those with the
 # stance's attitude first, the attitude file with scenario 5's levers from a CMA-ES search
 # on the steps join, that file with scenario 5's thrust ahead, and a CMA-ES search from
-# there (docs/rough-ground.md sections 3, 10, 11, 12, 15 and 16)
+# there, and that one with the command clipped at the real actuator limits
+# (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16 and 17)
 PACKAGED_TUNED = ("tuned", "reach", "perceptive", "attitude", "attitude-cma",
-                  "attitude-ahead", "attitude-ahead-cma")
+                  "attitude-ahead", "attitude-ahead-cma", "attitude-ahead-limits")
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds (docs/rough-ground.md sections 12, 15 and 16)
-DEFAULT_TUNED = "attitude-ahead-cma"
+# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-17)
+DEFAULT_TUNED = "attitude-ahead-limits"
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,

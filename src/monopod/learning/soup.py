@@ -95,12 +95,12 @@ def greedy_soup(policies: Sequence[LearnedPolicy], score: Callable[[LearnedPolic
         raise ParameterError("policies", 0, "a soup needs at least 1 policy")
     own = []
     for i, p in enumerate(pols):
-        own.append(float(score(p)))
+        own.append(score(p))
         say(f"  ingredient {i + 1} ({p.path or 'policy'}): {own[-1]:g}")
     order = sorted(range(len(pols)), key=lambda i: -own[i])
     chosen, best = [order[0]], own[order[0]]
     for i in order[1:]:
-        s = float(score(average_policies([pols[j] for j in chosen + [i]])))
+        s = score(average_policies([pols[j] for j in chosen + [i]]))
         keep = s >= best
         say(f"  + ingredient {i + 1}: {s:g} against {best:g}: "
             + ("kept" if keep else "left out"))
