@@ -114,3 +114,23 @@ def test_monopod_soup_refuses_bad_input_before_any_run(tmp_path, capsys):
     assert "average of 2" in capsys.readouterr().out
     assert [i["file"] for i in load_policy(tmp_path / "s.npz").meta["soup"]["ingredients"]] \
         == [str(a), str(c)]
+
+
+def test_monopod_soup_top_keeps_the_best_validated_and_records_the_soups_score(tmp_path,
+                                                                              capsys):
+    """--top K scores every ingredient on the validation grounds and averages the K best
+    (ties in the given order); the soup's own score on the same grounds lands in its meta."""
+    files = []
+    for k in range(3):
+        files.append(tmp_path / f"p{k}.npz")
+        _policy(k).save(files[-1])
+    out = tmp_path / "top.npz"
+    assert main(["soup", *map(str, files), "--top", "2", "--validate-sigma-cm", "0",
+                 "--validate-seeds", "1", "--validate-s", "0.2", "--join", "linear",
+                 "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "the 2 best of 3" in text and "the average of 2 survives" in text
+    soup = load_policy(out)
+    assert len(soup.meta["soup"]["ingredients"]) == 2
+    v = soup.meta["validation"]
+    assert v["seeds"] == [100, 100] and v["duration_s"] == 0.2 and v["survived"] in (0, 1)
