@@ -43,7 +43,7 @@ def cmd_soup(a) -> int:
     from ..learning.evaluate import survived_grounds
     from ..learning.policy import load_policy
     from ..learning.soup import average_policies, greedy_soup
-    from ..learning.train import VALIDATE_SEED0, validation_seeds
+    from ..learning.train import validation_record, validation_seeds
 
     if (a.greedy or a.top) and a.validate_sigma_cm is None:
         raise UsageError("--greedy and --top score on the validation grounds: give "
@@ -53,9 +53,8 @@ def cmd_soup(a) -> int:
     average_policies(pols)  # one line on a mismatch, before any run
     val = None
     if a.validate_sigma_cm is not None:
-        val = {"sigma_cm": a.validate_sigma_cm, "join": a.join,
-               "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + a.validate_seeds - 1],
-               "duration_s": a.validate_s, "survived": None}
+        val = validation_record(a.validate_sigma_cm, a.join, a.validate_seeds, a.validate_s,
+                                None)
         seeds = validation_seeds(a.validate_seeds)
         runs = {"n": 0}
 

@@ -325,6 +325,14 @@ def validated_path(out: Path, steps: int) -> Path:
     return out / VALIDATED / f"steps-{steps:010d}.npz"
 
 
+def validation_record(sigma_cm: float, join: str, n: int, duration_s: float,
+                      survived) -> dict:
+    """What a policy's meta says of its validation (`validation`): the grounds and the score."""
+    return {"sigma_cm": sigma_cm, "join": join,
+            "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + n - 1], "duration_s": duration_s,
+            "survived": survived}
+
+
 def validation_seeds(n: int) -> range:
     """The first `n` validation grounds' seeds (the training split: below the evaluation
     seeds 5000 and up, and apart from the curriculum's grounds)."""
@@ -589,9 +597,8 @@ def train(cfg: TrainConfig) -> TrainResult:
         ok = validate(pol, cfg)
         b = info["best"]
         better = b is None or ok > b["survived"]
-        val = {"sigma_cm": cfg.validate_sigma_cm, "join": cfg.join,
-               "seeds": [VALIDATE_SEED0, VALIDATE_SEED0 + cfg.validate_seeds - 1],
-               "duration_s": cfg.validate_s, "survived": ok}
+        val = validation_record(cfg.validate_sigma_cm, cfg.join, cfg.validate_seeds,
+                                cfg.validate_s, ok)
         scored = LearnedPolicy(pol.net, {**pol.meta, "validation": val})
         scored.save(validated_path(out, steps))  # a soup's ingredients (learning.soup)
         if better:
@@ -686,5 +693,5 @@ def _rewrite_csv(path: Path, rows: list[dict], columns, ints) -> None:
 
 
 __all__ = ["ALGORITHMS", "TrainConfig", "TrainResult", "train", "export_policy", "plot_curve",
-           "read_log", "require_training_extra", "validate", "validated_path", "validation_seeds",
-           "VALIDATE_SEED0"]
+           "read_log", "require_training_extra", "validate", "validated_path",
+           "validation_record", "validation_seeds", "VALIDATE_SEED0"]
