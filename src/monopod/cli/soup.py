@@ -41,7 +41,7 @@ def _ingredients(names: list[str]) -> list[Path]:
 def cmd_soup(a) -> int:
     from ..io import check_output_file
     from ..learning.evaluate import survived_grounds
-    from ..learning.policy import load_policy
+    from ..learning.policy import LearnedPolicy, load_policy
     from ..learning.soup import average_policies, greedy_soup
     from ..learning.train import validation_record, validation_seeds
 
@@ -56,13 +56,11 @@ def cmd_soup(a) -> int:
         val = validation_record(a.validate_sigma_cm, a.join, a.validate_seeds, a.validate_s,
                                 None)
         seeds = validation_seeds(a.validate_seeds)
-        runs = {"n": 0}
 
         def score(pol) -> int:
             old = pol.meta.get("validation")
             if old is not None and {**old, "survived": None} == val:
                 return int(old["survived"])  # scored in training on the same grounds
-            runs["n"] += 1
             return survived_grounds(pol, sigma_cm=a.validate_sigma_cm, join=a.join,
                                     seeds=seeds, duration_s=a.validate_s, friction=a.friction)
 
@@ -87,7 +85,7 @@ def cmd_soup(a) -> int:
     soup = average_policies(pols, command=a.command_line)
     if val is not None:
         s = best if a.greedy else score(soup)
-        soup = average_policies(pols, command=a.command_line, validation={**val, "survived": s})
+        soup = LearnedPolicy(soup.net, {**soup.meta, "validation": {**val, "survived": s}})
         print(f"monopod soup: the average of {len(pols)} survives {s:g} of "
               f"{a.validate_seeds} on {where}")
     soup.save(out)

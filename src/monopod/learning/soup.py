@@ -37,11 +37,11 @@ _OWN = ("net_sha256", "validation", "steps", "wall_s", "seed", "curriculum", "in
         "command", "soup")
 
 
-def _header(net: np.ndarray) -> int:
-    """How many leading numbers of a network array are its layout and the observation's
-    standardization (`policy.net_array`)."""
-    n_layers = int(net[0])
-    return n_layers + 3 + 2 * int(net[2])
+def _header(pol: LearnedPolicy) -> int:
+    """How many leading numbers of the policy's network array are its layout (the layer
+    count, the squash flag, the sizes) and the observation's standardization
+    (`policy.net_array`)."""
+    return 2 + len(pol.sizes) + 2 * pol.sizes[0]
 
 
 def ingredient(pol: LearnedPolicy) -> dict:
@@ -60,7 +60,7 @@ def average_policies(policies: Sequence[LearnedPolicy], *, command: str | None =
     if len(pols) < 2:
         raise ParameterError("policies", len(pols), "a soup needs at least 2 policies")
     first = pols[0]
-    h = _header(first.net)
+    h = _header(first)
     for i, p in enumerate(pols[1:], start=1):
         name = f"policy {p.path or i + 1}"
         for k in SAME:
