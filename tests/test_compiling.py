@@ -105,3 +105,22 @@ def test_a_runs_wall_time_holds_no_compilation(monkeypatch):
     again = simulate(controller=ctl, duration_s=0.05)  # compiled in this process now
     assert again.compile_s == 0.0 and again.wall_s > 0.0
     np.testing.assert_array_equal(again.log, r.log)
+
+
+def test_the_robustness_wrapper_says_it_compiles_in_every_process(capsys, monkeypatch):
+    """The wrapper is a closure, which numba's disk cache never serves back (a cell holding
+    a dispatcher pickles with a per-process id): its notice must not promise a cache."""
+    from monopod.control.robust import PER_PROCESS, robust_controller
+
+    monkeypatch.setattr(_compiling, "NOTICE_AFTER_S", 0.0)
+
+    @njit
+    def law(t, q, qd, u, phase, prm, st, cmd):  # a law no process has wrapped yet
+        cmd[0] = prm[0] * q[3]
+
+    ctl = CompiledController(law, np.array([-0.5]), np.zeros(1), "force", "test-law")
+    robust_controller(ctl, delay_ticks=1)
+    err = capsys.readouterr().err
+    assert f"compiling the robustness wrapper around test-law ({PER_PROCESS})" in err
+    assert "cached on disk" not in err and "monopod compile" not in err
+    assert "compiled the robustness wrapper around test-law in" in err

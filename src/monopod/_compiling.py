@@ -62,7 +62,7 @@ class _Tracker:
         self.hinted = False  # AHEAD said in this process
 
     @property
-    def phases(self) -> list[tuple[str, PhaseTimes]]:
+    def phases(self) -> list[tuple[str, PhaseTimes, str | None]]:
         """The calling thread's open phases, innermost last."""
         try:
             return self.local.phases
@@ -78,8 +78,8 @@ class _Tracker:
                 return
             self.t_top = time.perf_counter()
             if self.notice is None and not getattr(self.local, "muted", 0):
-                what = self.phases[-1][0] if self.phases else DEFAULT_WHAT
-                self.notice = _Notice(what, self.t_top)
+                what, _, hint = self.phases[-1] if self.phases else (DEFAULT_WHAT, None, None)
+                self.notice = _Notice(what, self.t_top, hint)
 
     def on_end(self) -> None:
         closing = None
@@ -90,7 +90,7 @@ class _Tracker:
             dt = time.perf_counter() - self.t_top
             self.total_s += dt
             self.n += 1
-            for _, times in self.phases:
+            for _, times, _ in self.phases:
                 times.compile_s += dt
                 times.compiles += 1
             if self.notice is not None:
@@ -105,8 +105,9 @@ class _Notice:
     """One notice: shown once the compiling has lasted NOTICE_AFTER_S, closed with its
     total."""
 
-    def __init__(self, what: str, t0: float) -> None:
+    def __init__(self, what: str, t0: float, hint: str | None = None) -> None:
         self.what = what
+        self.hint = hint
         self.t0 = t0
         self.compile_s = 0.0
         self.out = sys.stderr
@@ -148,8 +149,11 @@ class _Notice:
             if self.done.is_set():
                 return
             self.shown = True
-            hint = HINT if _TRACKER.hinted else f"{HINT}; {AHEAD}"
-            _TRACKER.hinted = True
+            if self.hint is not None:  # code no cache holds: `monopod compile` cannot help
+                hint = self.hint
+            else:
+                hint = HINT if _TRACKER.hinted else f"{HINT}; {AHEAD}"
+                _TRACKER.hinted = True
             self._print(f"monopod: compiling {self.what} ({hint}) ...")
         every = 1.0 if self.tty else PROGRESS_EVERY_S
         while not self.done.wait(every):
@@ -192,13 +196,15 @@ _install()
 
 
 @contextmanager
-def phase(what: str = DEFAULT_WHAT, *, announce: bool = True) -> Iterator[PhaseTimes]:
+def phase(what: str = DEFAULT_WHAT, *, announce: bool = True,
+          hint: str | None = None) -> Iterator[PhaseTimes]:
     """Group the compiles inside the block into one notice naming `what` (none with
-    announce=False: the caller says what the block does); the yielded PhaseTimes holds their
-    total when the block ends."""
+    announce=False: the caller says what the block does); `hint`: the notice's reason in
+    place of HINT's (for code compiled in every process, which the disk cache cannot hold).
+    The yielded PhaseTimes holds their total when the block ends."""
     times = PhaseTimes()
     with _TRACKER.lock:
-        _TRACKER.phases.append((what, times))
+        _TRACKER.phases.append((what, times, hint))
         _TRACKER.local.muted = getattr(_TRACKER.local, "muted", 0) + (not announce)
     try:
         yield times

@@ -31,12 +31,14 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from .._compiling import phase
 from ..errors import ParameterError, check_range
 from ..params import N_P, RobotParams
-from ..simulator.controller import FORCE_ACTUATIONS, CompiledController
+from ..simulator.controller import FORCE_ACTUATIONS, CompiledController, controller_callback
 
 MAX_DELAY_TICKS = 1000
 MISMATCH_RANGE = (0.5, 1.5)
+PER_PROCESS = "compiled once in every process that wraps a law: a second or two"
 
 # wrapper parameter header: [n_inner_params, seed, delay, saturate, lim0, lim1, std(10)]
 H_NIP, H_SEED, H_DELAY, H_SAT, H_LIM, H_STD = 0, 1, 2, 3, 4, 6
@@ -210,7 +212,12 @@ def robust_controller(controller: CompiledController, *, noise_std=(0.0,) * 10, 
     info["robustness"] = {"noise_std": list(k.noise_std), "noise_seed": k.noise_seed,
                           "delay_ticks": k.delay_ticks, "saturation": saturation,
                           "limits": lim.tolist(), "inner": controller.name}
-    return CompiledController(_wrapper_step(controller.step), params, state, controller.actuation,
+    step = _wrapper_step(controller.step)
+    # numba keys a closure's disk cache on its cells pickled, and a dispatcher pickles with
+    # a per-process id: the wrapper never loads from disk, so say so while it compiles
+    with phase(f"the robustness wrapper around {controller.name}", hint=PER_PROCESS):
+        controller_callback(step)
+    return CompiledController(step, params, state, controller.actuation,
                               f"{controller.name} (robustness wrapper)", info)
 
 
