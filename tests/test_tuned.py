@@ -301,6 +301,40 @@ def test_the_perceptive_foothold_steps_away_from_a_riser():
     assert all(nx < 1e-6 for _, _, nx in tds)
 
 
+def test_the_foothold_rate_bounds_how_fast_the_hip_offset_moves():
+    """foothold_rate_deg_s: the foothold's hip offset (the lever's only torque here: the
+    flight PD's gain times the offset) changes by at most the rate per control tick, where
+    unbounded it jumps (the target turns off the riser in one tick); the landing still
+    moves off the riser. Refused out of range; one of the foothold lever's fields."""
+    from monopod.control.paper import phase_seen
+    from monopod.control.tuned import P_DT, P_FHRATE, P_KPF, replay_tuned
+
+    ter = _Profile([3.40, 3.41], [0.0, 1.0])
+    free = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                        tuned=TunedConfig(foothold_margin_cm=0.5))
+    slow = run_scenario(5, terrain=ter, duration_s=1.0, controller="tuned",
+                        tuned=TunedConfig(foothold_margin_cm=0.5, foothold_rate_deg_s=50.0))
+    prm = slow.controller.params
+    step = abs(prm[P_KPF]) * prm[P_FHRATE] * prm[P_DT]  # the torque's largest step a tick
+    assert np.isclose(prm[P_FHRATE] * prm[P_DT], math.radians(50.0) * 1e-3)
+    jumps = {}
+    for name, run in (("free", free), ("slow", slow)):
+        hip = replay_tuned(run.controller, run.result)["lever_cmd"][:, 0]
+        flight = phase_seen(run.result) == 0  # (a stance's offset is none)
+        both = flight[1:] & flight[:-1]
+        jumps[name] = np.abs(np.diff(hip))[both].max()
+    assert jumps["free"] > 5.0 * step
+    assert jumps["slow"] <= step * (1 + 1e-9)
+    tds = _touchdowns(slow)
+    assert not slow.result.failed
+    assert tds[0][1] < 3.40 - 0.5 + 0.02 or tds[0][1] > 3.41 + 0.5 - 0.02
+    with pytest.raises(ParameterError, match="foothold_rate_deg_s"):
+        TunedConfig(foothold_rate_deg_s=-1.0)
+    lev = TunedConfig(foothold_margin_cm=0.5, foothold_rate_deg_s=200.0)
+    assert "foothold_rate_deg_s" in lev.levers_on()
+    assert lever_alone(lev, "foothold") == lev
+
+
 def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
     the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,

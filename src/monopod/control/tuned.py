@@ -49,7 +49,9 @@ controller interface, and every departure from the paper is one named, switchabl
 The perceptive levers read the run's terrain map (`terrain.arrays()`; an environment policy
 reads each episode's ground, `envs.policies.tuned_policy`): ``liftoff_*`` (the foot held
 over its foothold after a lift-off, until it clears the ground just ahead), ``foothold_*``
-(the touch-down moved off risers and steep faces), and ``swing_clear_cm``, the swing
+(the touch-down moved off risers and steep faces; ``foothold_rate_deg_s`` > 0 bounds how
+fast that hip offset may change, so a target found late in the flight is not a step of the
+hip torque, whose reaction pitches the body), and ``swing_clear_cm``, the swing
 height: through the flight the highest ground between the foot and the gait's touch-down
 point (the hip's ballistic fall to the touch-down length above the last foothold's level,
 the leg at eq. 16's angle: a higher tread is met within that span) is read from the map
@@ -135,13 +137,13 @@ TP = Layout("tuned_params", [
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
     ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
-    ("stride", 1), ("lim", 2),
+    ("stride", 1), ("lim", 2), ("fh_rate", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
  P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
- P_AHFROM, P_AHMAX, P_STRIDE, P_LIM) = (
+ P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -150,11 +152,11 @@ TS = Layout("tuned_state", [
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
-    ("reach", 1), ("thrust_ahead", 1),
+    ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD) = (
+ S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -498,8 +500,14 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         da = min(max(da, -0.3), 0.3)
         s = t - (st[S_TLO] if st[S_TLO] == st[S_TLO] else st[S_T0])  # (the first flight:
         w = min(1.0, s / (0.3 * prm[P_TFALL]))                      # from the start)
-        e0 = w * prm[P_KPF] * da
-        e1 = w * prm[P_KPF + 2] * da
+        da = w * da
+        if prm[P_FHRATE] > 0.0:  # a target found late moves the hip at a bounded rate: a
+            # step of the offset is a step of the PD's torque, whose reaction pitches the body
+            dmax = prm[P_FHRATE] * prm[P_DT]
+            da = min(max(da, st[S_FHDA] - dmax), st[S_FHDA] + dmax)
+        st[S_FHDA] = da
+        e0 = prm[P_KPF] * da
+        e1 = prm[P_KPF + 2] * da
         cmd[0] += e0
         cmd[1] += e1
         st[S_EXTRA] += e0
@@ -542,6 +550,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
     elif phase == 1:
         st[S_REACH] = 0.0
+    if phase == 1:
+        st[S_FHDA] = 0.0  # each flight's foothold offset starts from none
     # 10. thrust toward the ground ahead (Raibert's thrust control on the map): at a
     #     touch-down, the highest ground within a stride ahead of the foothold, above it;
     #     past `ahead_from`, the leg force is raised through the stance by the gain times
@@ -595,6 +605,7 @@ class TunedConfig:
     foothold_reach_cm: float = 2.0
     foothold_rise_cm: float = 5.0
     foothold_step_cm: float = 0.0
+    foothold_rate_deg_s: float = 0.0
     swing_clear_cm: float = 0.0
     reach_cm: float = 0.0
     thrust_ahead_n_per_cm: float = 0.0
@@ -632,6 +643,8 @@ class TunedConfig:
         check_range("foothold_rise_cm", self.foothold_rise_cm, 0.0, 20.0, unit="cm")
         check_range("foothold_reach_cm", self.foothold_reach_cm, 0.0, 5.0, unit="cm")
         check_range("foothold_step_cm", self.foothold_step_cm, 0.0, 5.0, unit="cm")
+        check_range("foothold_rate_deg_s", self.foothold_rate_deg_s, 0.0, 5000.0,
+                    unit="deg/s (0: unlimited)")
         check_range("swing_clear_cm", self.swing_clear_cm, 0.0, 10.0, unit="cm")
         check_range("reach_cm", self.reach_cm, 0.0, 10.0, unit="cm")
         check_range("thrust_ahead_n_per_cm", self.thrust_ahead_n_per_cm, 0.0, 100.0,
@@ -685,7 +698,7 @@ LEVERS = {
     "gait": ("gait_family",),
     "liftoff": ("liftoff_hold_ms", "liftoff_lift_cm", "liftoff_clear_cm"),
     "foothold": ("foothold_margin_cm", "foothold_slope_deg", "foothold_reach_cm",
-                 "foothold_rise_cm", "foothold_step_cm"),
+                 "foothold_rise_cm", "foothold_step_cm", "foothold_rate_deg_s"),
     "swing": ("swing_clear_cm",),
     "reach": ("reach_cm",),
     "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
@@ -782,6 +795,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_FHREACH] = levers.foothold_reach_cm / cm
         head[P_FHRISE] = levers.foothold_rise_cm / cm
         head[P_FHSTEP] = levers.foothold_step_cm / cm
+        head[P_FHRATE] = math.radians(levers.foothold_rate_deg_s) * u.time_s
         head[P_NTER] = xs.size
         head[P_TERTAN] = tan
         head[P_LTD] = float(gait.phases["flight"].q[-1, 4])
