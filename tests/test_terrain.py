@@ -83,3 +83,18 @@ def test_bad_terrain_rejected_naming_the_field(make, field):
     with pytest.raises(ParameterError) as e:
         make()
     assert e.value.field == field and field in str(e.value)
+
+
+@settings(max_examples=300, deadline=None)
+@given(gaps=st.lists(st.sampled_from([0.0, 1e-4, 0.01, 0.029, 0.03, 0.031, 1.0, 40.0]),
+                     min_size=0, max_size=60),
+       probes=st.lists(st.floats(-2.0, 100.0, allow_nan=False), min_size=1, max_size=20))
+def test_locate_finds_the_segment_on_even_and_uneven_profiles(gaps, probes):
+    """`_locate`, whatever the spacing (even, risers of width 0 or 1e-4, clusters and one
+    far point), answers the largest i with xs[i] <= x (numpy's searchsorted), -1 left of
+    the first point (and for NaN), n - 1 from the last on; at every breakpoint exactly too."""
+    xs = np.cumsum([0.0, *gaps]) - 1.0
+    for x in [*probes, *xs.tolist(), -math.inf, math.inf]:
+        want = int(np.searchsorted(xs, x, side="right")) - 1
+        assert terrain._locate(xs, x) == want, (xs, x)
+    assert terrain._locate(xs, math.nan) == -1
