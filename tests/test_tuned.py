@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from monopod.control.tuned import (
     TunedConfig,
@@ -756,3 +758,33 @@ def test_the_torque_limit_clips_the_command_where_the_motors_saturate(tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(ParameterError, match=r"scenarios\.5\.torque_limit"):
         load_tuned(path)
+
+
+@settings(max_examples=200, deadline=None)
+@given(gaps=st.lists(st.sampled_from([0.0, 1e-4, 0.05, 0.1, 0.1, 0.1, 0.7]), min_size=0,
+                     max_size=40),
+       rises=st.lists(st.floats(-0.2, 0.2), min_size=41, max_size=41),
+       lo=st.floats(-0.5, 3.0), width=st.floats(0.0, 1.5),
+       probes=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8))
+def test_the_local_ground_answers_every_lookup_in_its_span_as_the_whole(gaps, rises, lo,
+                                                                        width, probes):
+    """The foothold search reads a slice of the map (`local_ground`): inside its span every
+    height, steepest face and highest point is the whole profile's bit for bit, at the
+    profile's ends and past them too."""
+    from monopod import terrain as ter
+    from monopod.control.tuned import highest_in, local_ground, steepest_in
+    from monopod.simulator.layout import Ground
+
+    xs = np.cumsum([0.0, *gaps])
+    zs = np.cumsum(rises[:xs.size])
+    whole = Ground(xs, zs, 0.1)
+    hi = lo + width
+    part = local_ground(lo, hi, whole)
+    for f in probes:
+        a = lo + f * width
+        b = min(a + 0.3 * width, hi)
+        assert ter.height(a, part.xs, part.zs, 0.1) == ter.height(a, xs, zs, 0.1)
+        assert highest_in(a, b, part.xs, part.zs, 0.1) == highest_in(a, b, xs, zs, 0.1)
+        for step in (0.0, 0.05):
+            assert (steepest_in(a, b, part.xs, part.zs, 0.1, step)
+                    == steepest_in(a, b, xs, zs, 0.1, step))

@@ -277,6 +277,19 @@ def foothold_badness(x, rule, ground):
 
 
 @njit(cache=True)
+def local_ground(lo, hi, ground):
+    """The part of the Ground that answers every lookup within [lo, hi] (a height, the
+    steepest face, the highest point) exactly as the whole does: its breakpoints from the
+    last at or before lo to the first after hi, the profile's own ends where the span
+    reaches them. A search of many points in one span then bisects a handful."""
+    xs, zs, tan_slope = ground
+    n = xs.shape[0]
+    i0 = max(_ter._locate(xs, lo), 0)
+    i1 = min(_ter._locate(xs, hi) + 2, n)
+    return Ground(xs[i0:i1], zs[i0:i1], tan_slope)
+
+
+@njit(cache=True)
 def safe_foothold(x0, rule, reach, prefer, ground):
     """The foothold nearest x0 within reach (1 mm steps of the reference robot's 0.29 m
     leg: 1/290 l0) that `foothold_badness` finds safe under the rule, searched first on the
@@ -288,6 +301,9 @@ def safe_foothold(x0, rule, reach, prefer, ground):
         return x0
     d = 1.0 / 290.0
     n = int(reach / d)
+    # every candidate reads the same few breakpoints (a step of slack for the rounding)
+    ground = local_ground(x0 - (n + 1) * d - rule.margin,
+                          x0 + (n + 1) * d + max(rule.margin, rule.ahead), ground)
     first = 1.0 if prefer >= 0.0 else -1.0
     for rnd in range(2 if prefer != 0.0 else 1):
         for k in range(1, n + 1):
