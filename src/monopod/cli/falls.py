@@ -12,6 +12,7 @@ import argparse
 from datetime import UTC, datetime
 from pathlib import Path
 
+from ..control.tuned import packaged_tuned_help
 from ._args import int_type, range_type
 
 
@@ -98,9 +99,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     help="--controller learned: the policy file (default the shipped one, "
                     "or $MONOPOD_POLICY_FILE)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
-                    help="--controller tuned: the levers' file, or a packaged one by name "
-                    "(attitude-ahead-limits, the default; attitude-ahead-cma, "
-                    "attitude-ahead, attitude-cma, attitude, tuned, reach, perceptive)")
+                    help="--controller tuned: the levers' file, or a packaged one by name: "
+                    f"{packaged_tuned_help()}")
     sp.add_argument("--out", default="runs/falls", help="output folder")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     sp.set_defaults(func=_with_default_sigma)

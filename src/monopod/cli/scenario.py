@@ -15,6 +15,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..control.tuned import packaged_tuned_help
 from ..errors import ParameterError
 from ..io import check_output_dir
 from ..simulator.controller import ACTUATIONS
@@ -221,15 +222,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "law inside the tuned levers (scenarios 4, 5; docs/rough-ground.md)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers from this `monopod tune` file, or "
-                    "a packaged one by name: attitude-ahead-limits (the default, or "
-                    "$MONOPOD_TUNED_FILE: attitude-ahead-cma within the real actuator "
-                    "limits), attitude-ahead-cma (a CMA-ES search on the steps join from "
-                    "attitude-ahead), attitude-ahead (attitude-cma with scenario 5's thrust "
-                    "ahead), attitude-cma (the attitude "
-                    "file with scenario 5's levers from a CMA-ES search on the steps join), "
-                    "attitude (the perceptive levers with the stance's attitude "
-                    "first), tuned (the blind CMA-ES preset), reach (the perceptive reach "
-                    "alone), perceptive (every perceptive lever, picked by hand)")
+                    f"a packaged one by name: {packaged_tuned_help()}")
     sp.add_argument("--floquet", action="store_true",
                     help="print the closed-loop Floquet multipliers instead of a run "
                     "(scenarios 4, 5; flat; no run options, nothing written) (default off)")

@@ -898,17 +898,33 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
     return Path(__file__).resolve().parent.parent / "data" / "tuned" / f"{name}.json"
 
 
-# the tuned files shipped with the package, by name (`--tuned-file NAME`): the blind CMA-ES
-# preset, the perceptive reach alone, every perceptive lever picked by hand, those with the
-# stance's attitude first, the attitude file with scenario 5's levers from a CMA-ES search
-# on the steps join, that file with scenario 5's thrust ahead, and a CMA-ES search from
-# there, and that one with the command clipped at the real actuator limits
-# (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16 and 17)
-PACKAGED_TUNED = ("tuned", "reach", "perceptive", "attitude", "attitude-cma",
-                  "attitude-ahead", "attitude-ahead-cma", "attitude-ahead-limits")
+# the tuned files shipped with the package, by name (`--tuned-file NAME`), each with what it
+# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17 and 18)
+PACKAGED_TUNED_ABOUT = {
+    "tuned": "the blind CMA-ES preset",
+    "reach": "the perceptive reach alone",
+    "perceptive": "every perceptive lever, picked by hand",
+    "attitude": "the perceptive levers with the stance's attitude first",
+    "attitude-cma": "the attitude file with scenario 5's levers from a CMA-ES search on "
+                    "the steps join",
+    "attitude-ahead": "attitude-cma with scenario 5's thrust ahead",
+    "attitude-ahead-cma": "a CMA-ES search on the steps join from attitude-ahead",
+    "attitude-ahead-limits": "attitude-ahead-cma within the real actuator limits",
+    "attitude-ahead-limits-cma": "attitude-ahead-limits with scenario 4's levers from a "
+                                 "CMA-ES search on the steps join within those limits",
+}
+PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-17)
-DEFAULT_TUNED = "attitude-ahead-limits"
+# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-18)
+DEFAULT_TUNED = "attitude-ahead-limits-cma"
+
+
+def packaged_tuned_help() -> str:
+    """The packaged files for a command's help, the default first."""
+    names = [DEFAULT_TUNED] + [n for n in reversed(PACKAGED_TUNED) if n != DEFAULT_TUNED]
+    return ", ".join(f"{n} ({PACKAGED_TUNED_ABOUT[n]}"
+                     + ("; the default, or $MONOPOD_TUNED_FILE)" if n == DEFAULT_TUNED else ")")
+                     for n in names)
 
 
 def save_tuned(path: str | os.PathLike, levers: dict[int, TunedConfig], *,
