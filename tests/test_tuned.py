@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -565,6 +566,25 @@ def test_the_packaged_tuned_files_load_by_name_and_a_wrong_name_lists_them():
         tuned_preset(name, scenario=4)
     with pytest.raises(ParameterError, match="perceptive"):
         tuned_preset("no-such-file", scenario=4)
+
+
+def test_the_help_names_every_packaged_tuned_file_once_the_default_first(capsys,
+                                                                        monkeypatch):
+    """`--tuned-file`'s help (scenario and falls) lists each packaged file with what it is,
+    the default first and marked; a file added to the package appears without editing it."""
+    from monopod.cli import main
+    from monopod.control.tuned import DEFAULT_TUNED, PACKAGED_TUNED, PACKAGED_TUNED_ABOUT
+
+    monkeypatch.setenv("COLUMNS", "10000")  # (argparse wraps a long name at its hyphens)
+    for cmd in ("scenario", "falls"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        names = re.findall(r"([a-z-]+) \(", text[text.index("by name:"):])
+        assert [n for n in names if n in PACKAGED_TUNED] == names[:len(PACKAGED_TUNED)]
+        assert sorted(names[:len(PACKAGED_TUNED)]) == sorted(PACKAGED_TUNED)
+        assert names[0] == DEFAULT_TUNED
+        assert f"{DEFAULT_TUNED} ({PACKAGED_TUNED_ABOUT[DEFAULT_TUNED]}; the default" in text
 
 
 def test_the_pitch_first_stance_fit_servos_the_attitude_within_one_stance(monkeypatch):
