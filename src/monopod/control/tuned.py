@@ -912,11 +912,13 @@ PACKAGED_TUNED_ABOUT = {
     "attitude-ahead-limits": "attitude-ahead-cma within the real actuator limits",
     "attitude-ahead-limits-cma": "attitude-ahead-limits with scenario 4's levers from a "
                                  "CMA-ES search on the steps join within those limits",
+    "attitude-ahead-limits-cma-swing": "attitude-ahead-limits-cma with scenario 4's swing "
+                                       "clearance 3 cm",
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
 # training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-18)
-DEFAULT_TUNED = "attitude-ahead-limits-cma"
+DEFAULT_TUNED = "attitude-ahead-limits-cma-swing"
 
 
 def packaged_tuned_help() -> str:
