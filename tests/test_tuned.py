@@ -326,6 +326,10 @@ def test_the_foothold_rate_bounds_how_fast_the_hip_offset_moves():
         flight = phase_seen(run.result) == 0  # (a stance's offset is none)
         both = flight[1:] & flight[:-1]
         jumps[name] = np.abs(np.diff(hip))[both].max()
+        if name == "slow":  # each flight's offset starts from none, not the last flight's
+            first = np.flatnonzero(flight[1:] & ~flight[:-1]) + 1
+            assert first.size >= 2 and np.abs(hip[first]).max() <= step * (1 + 1e-9)
+            assert np.abs(hip[flight]).max() > 5.0 * step  # (the offset did move off zero)
     assert jumps["free"] > 5.0 * step
     assert jumps["slow"] <= step * (1 + 1e-9)
     tds = _touchdowns(slow)
@@ -573,6 +577,7 @@ def test_the_help_names_every_packaged_tuned_file_once_the_default_first(capsys,
     """`--tuned-file`'s help (scenario and falls) lists each packaged file with what it is,
     the default first and marked; a file added to the package appears without editing it."""
     from monopod.cli import main
+    from monopod.control import tuned as _tuned_module
     from monopod.control.tuned import DEFAULT_TUNED, PACKAGED_TUNED, PACKAGED_TUNED_ABOUT
 
     monkeypatch.setenv("COLUMNS", "10000")  # (argparse wraps a long name at its hyphens)
@@ -585,6 +590,11 @@ def test_the_help_names_every_packaged_tuned_file_once_the_default_first(capsys,
         assert sorted(names[:len(PACKAGED_TUNED)]) == sorted(PACKAGED_TUNED)
         assert names[0] == DEFAULT_TUNED
         assert f"{DEFAULT_TUNED} ({PACKAGED_TUNED_ABOUT[DEFAULT_TUNED]}; the default" in text
+    # a default that is not the newest file still comes first
+    monkeypatch.setattr(_tuned_module, "DEFAULT_TUNED", "reach")
+    listed = _tuned_module.packaged_tuned_help()
+    assert listed.startswith(f"reach ({PACKAGED_TUNED_ABOUT['reach']}; the default")
+    assert listed.count("reach (") == 1
 
 
 def test_the_pitch_first_stance_fit_servos_the_attitude_within_one_stance(monkeypatch):

@@ -564,10 +564,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         dl = w * want
         st[S_REACH] = dl
         flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
-    elif phase == 1:
+    elif phase == 1:  # (each flight's reach and foothold offset start from none)
         st[S_REACH] = 0.0
-    if phase == 1:
-        st[S_FHDA] = 0.0  # each flight's foothold offset starts from none
+        st[S_FHDA] = 0.0
     # 10. thrust toward the ground ahead (Raibert's thrust control on the map): at a
     #     touch-down, the highest ground within a stride ahead of the foothold, above it;
     #     past `ahead_from`, the leg force is raised through the stance by the gain times
