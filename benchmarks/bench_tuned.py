@@ -5,15 +5,19 @@ most 10 % more wall time).
 
 Scenario 5 at 14.5 cm/s, 150 s, mu = 1, on rough ground of sigma 0.5 cm (seed 0, the
 README's main job) and on flat ground; after a warm-up that compiles both, the two
-controllers are run interleaved (paper, tuned, paper, tuned, ...) and the best of --repeat
-of each is printed side by side with the ratio. Both are the compiled law inside the
-compiled simulation loop; the tuned one is the same law inside its levers' wrapper.
+controllers are run in --repeat pairs (the order alternating from pair to pair) and the best
+of each is printed side by side with the ratio of the bests, beside the median of the
+pair-by-pair ratios and its quartiles (the figure a noisy machine moves least). Both are
+the compiled law inside the compiled simulation loop; the tuned one is the same law inside
+its levers' wrapper.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+
+import numpy as np
 
 from monopod.control.tuned import tuned_preset
 from monopod.scenarios import run_scenario
@@ -35,25 +39,32 @@ def main() -> int:
     print(f"levers: {', '.join(lev.levers_on()) or 'none'}; best of {a.repeat}, interleaved")
     print(f"wall time per {a.duration:g} s episode (a run that falls: scaled from its "
           "simulated time)")
-    print(f"{'job':<28} {'paper [s]':>10} {'tuned [s]':>10} {'ratio':>7}  outcome (paper / tuned)")
+    print(f"{'job':<28} {'paper [s]':>10} {'tuned [s]':>10} {'ratio':>7} {'pairs':>17}"
+          "  outcome (paper / tuned)")
     for name, ter in jobs.items():
         best = {"paper": float("inf"), "tuned": float("inf")}
-        sim = {}
         out = {}
-        for _ in range(a.repeat):
-            for ctl in ("paper", "tuned"):
+        ratios = []
+        for k in range(a.repeat):
+            # each pair back to back, its order alternating: a slow spell of the machine
+            # (another tenant, a clock change) then weighs on both sides of a pair alike
+            w = {}
+            for ctl in (("paper", "tuned") if k % 2 == 0 else ("tuned", "paper")):
                 t0 = time.perf_counter()
                 run = run_scenario(5, terrain=ter, duration_s=a.duration, controller=ctl,
                                    tuned=lev if ctl == "tuned" else None)
-                w = time.perf_counter() - t0
                 s = run.summary
                 # per simulated second: a run that falls early is not a whole episode
-                best[ctl] = min(best[ctl], w / s["duration_s"] * a.duration)
-                sim[ctl] = s["duration_s"]
+                w[ctl] = (time.perf_counter() - t0) / s["duration_s"] * a.duration
+                best[ctl] = min(best[ctl], w[ctl])
                 out[ctl] = (f"fell {s['failure_time_s']:.1f} s" if s["fell"] else
                             f"{s['steady_speed_cm_s']:.2f} cm/s")
+            ratios.append(w["tuned"] / w["paper"])
+        q1, med, q3 = np.percentile(ratios, [25, 50, 75])
         print(f"{name:<28} {best['paper']:>10.3f} {best['tuned']:>10.3f} "
-              f"{best['tuned'] / best['paper']:>7.3f}  {out['paper']} / {out['tuned']}")
+              f"{best['tuned'] / best['paper']:>7.3f} {med:>7.3f} [{q1:.3f}-{q3:.3f}]"
+              f"  {out['paper']} / {out['tuned']}")
+    print("ratio: of the bests; pairs: the median of the pair-by-pair ratios [quartiles]")
     return 0
 
 

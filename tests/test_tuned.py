@@ -818,3 +818,78 @@ def test_the_local_ground_answers_every_lookup_in_its_span_as_the_whole(gaps, ri
         for step in (0.0, 0.05):
             assert (steepest_in(a, b, part.xs, part.zs, 0.1, step)
                     == steepest_in(a, b, xs, zs, 0.1, step))
+
+
+def _safe_foothold_reference(x0, rule, reach, prefer, ground):
+    """`safe_foothold` as its docstring says, every candidate judged by the whole
+    `foothold_badness` on the whole map (the law's search cuts both short)."""
+    from monopod.control.tuned import foothold_badness
+
+    best, best_s = x0, foothold_badness(x0, rule, ground)
+    if best_s <= 0.0:
+        return x0
+    d = 1.0 / 290.0
+    first = 1.0 if prefer >= 0.0 else -1.0
+    order = ([(k, s) for k in range(1, int(reach / d) + 1) for s in (first, -first)]
+             if prefer == 0.0 else
+             [(k, first) for k in range(1, int(reach / d) + 1)]
+             + [(k, -first) for k in range(1, int(reach / d) + 1)])
+    for k, sgn in order:
+        xc = x0 + sgn * k * d
+        b = foothold_badness(xc, rule, ground)
+        if b <= 0.0:
+            return xc
+        if b < best_s:
+            best, best_s = xc, b
+    return best
+
+
+@settings(max_examples=200, deadline=None)
+@given(steps=st.booleans(), rises=st.lists(st.floats(-0.3, 0.3), min_size=20, max_size=20),
+       x0s=st.lists(st.floats(0.3, 1.4), min_size=20, max_size=20),
+       margin=st.floats(0.005, 0.05), tan_max=st.floats(0.05, 1.0),
+       ahead=st.sampled_from([0.0, 0.03, 0.07]), rise_max=st.floats(0.0, 0.1),
+       min_step=st.sampled_from([0.0, 0.02]), reach=st.floats(0.0, 0.05),
+       prefer=st.sampled_from([-1.0, 0.0, 1.0]))
+def test_the_foothold_search_picks_what_judging_every_candidate_whole_picks(
+        steps, rises, x0s, margin, tan_max, ahead, rise_max, min_step, reach, prefer):
+    """The search skips the rise ahead of a candidate whose slope alone is no better than
+    the best so far, and reads a slice of the map: its pick is the plain search's, bit for
+    bit, on stepped (treads and 7 mm risers) and linearly joined ground alike."""
+    from monopod.control.tuned import Foothold, safe_foothold
+    from monopod.simulator.layout import Ground
+
+    x = 0.1 * np.arange(20)  # samples every 0.1 l0 (2.9 cm)
+    z = np.cumsum(rises) * 0.3
+    if steps:
+        xs = np.sort(np.concatenate([x - 0.0035, x + 0.0035]))
+        zs = np.repeat(z, 2)
+        zs[1::2] = np.roll(z, -1)
+        zs[-1] = z[-1]
+    else:
+        xs, zs = x, z
+    ground = Ground(xs, zs, 0.0)
+    rule = Foothold(margin, tan_max, ahead, rise_max, min_step)
+    for x0 in x0s:
+        assert (safe_foothold(x0, rule, reach, prefer, ground)
+                == _safe_foothold_reference(x0, rule, reach, prefer, ground))
+
+
+def test_the_foothold_search_weighs_the_rise_ahead_where_no_candidate_is_safe():
+    """On an incline steeper than the rule everywhere (no safe candidate), with a tall riser
+    just ahead: the least unsafe foothold is the nearest one whose look ahead no longer
+    meets the riser (x0 - 6 mm), not one judged by its slope alone."""
+    from monopod.control.tuned import Foothold, foothold_badness, safe_foothold
+    from monopod.simulator.layout import Ground
+
+    xs = np.array([0.0, 1.05, 1.051, 3.0])
+    zs = 0.85 * xs + np.array([0.0, 0.0, 0.6, 0.6])  # slope 0.85, a 0.6 riser at 1.05
+    ground = Ground(xs, zs, 0.0)
+    rule = Foothold(0.005, 0.5, 0.07, 0.05, 0.0)
+    x0, d = 1.0, 1.0 / 290.0
+    assert foothold_badness(x0, rule, ground) > 0.5  # the riser within the look ahead
+    assert foothold_badness(x0 - 6 * d, rule, ground) == pytest.approx(0.35)
+    for prefer in (0.0, -1.0, 1.0):
+        got = safe_foothold(x0, rule, 0.04, prefer, ground)
+        assert got == pytest.approx(x0 - 6 * d)
+        assert got == _safe_foothold_reference(x0, rule, 0.04, prefer, ground)

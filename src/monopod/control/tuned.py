@@ -267,10 +267,17 @@ def foothold_badness(x, rule, ground):
     +-margin is nowhere steeper than tan_max and the ground within `ahead` in front rises at
     most rise_max above it, else the larger excess (of the steepest slope over tan_max, of
     the rise over rise_max in l0)."""
+    return _badness_below(x, rule, ground, math.inf)
+
+
+@njit(cache=True)
+def _badness_below(x, rule, ground, bound):
+    """`foothold_badness`, or, once its slope part alone reaches bound, that part (a
+    candidate no better than bound needs no look at the rise ahead)."""
     margin, tan_max, ahead, rise_max, min_step = rule
     xs, zs, tan_slope = ground
     bad = max(steepest_in(x - margin, x + margin, xs, zs, tan_slope, min_step) - tan_max, 0.0)
-    if ahead > 0.0:
+    if ahead > 0.0 and bad < bound:
         rise = highest_in(x, x + ahead, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
         bad = max(bad, rise - rise_max)
     return bad
@@ -312,7 +319,7 @@ def safe_foothold(x0, rule, reach, prefer, ground):
                 if prefer != 0.0 and (sgn == first) != (rnd == 0):
                     continue
                 xc = x0 + sgn * k * d
-                b = foothold_badness(xc, rule, ground)
+                b = _badness_below(xc, rule, ground, best_s)
                 if b <= 0.0:
                     return xc
                 if b < best_s:
