@@ -230,3 +230,48 @@ def test_a_residual_on_the_tuned_law_trains_records_its_levers_and_resumes(tmp_p
     assert main(["train", "--mode", "plain", "--base", "tuned", "--steps", "1000", "--out",
                  str(tmp_path / "no")]) == 2
     assert "base" in capsys.readouterr().err and not (tmp_path / "no").exists()
+
+
+def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_first(tmp_path):
+    """init_from a policy file (the shipped steps policy): the actor is the file's network
+    and the standardization its own; while the critic learns alone (`critic_warmup` past
+    the budget) the exported policy is the file's to float32 rounding, at a learning rate
+    that moves a released actor; a mismatched shape or a file that is no policy is one
+    ParameterError before any work."""
+    from pathlib import Path
+
+    from monopod.learning.policy import shipped_policy_path
+    from monopod.learning.train import _init_source
+
+    src = Path(str(shipped_policy_path("plain"))).with_name("hopper_plain_steps.npz")
+    a = load_policy(src)
+    kw = dict(steps=1024, seed=5, mode="plain", lookahead=8, learning_rate=3e-3,
+              init_from=str(src), **SMOKE)
+    held = load_policy(train(TrainConfig(out=str(tmp_path / "held"), critic_warmup=10**6,
+                                         **kw)).policy)
+    moved = load_policy(train(TrainConfig(out=str(tmp_path / "moved"), critic_warmup=0,
+                                          **kw)).policy)
+    rng = np.random.default_rng(2)
+    from monopod.learning.policy import net_parts
+
+    _, mean, std, _ = net_parts(a.net)
+    obs = mean + std * rng.normal(size=(30, mean.size))
+    gap_held = max(np.abs(held.act(o) - a.act(o)).max() for o in obs)
+    gap_moved = max(np.abs(moved.act(o) - a.act(o)).max() for o in obs)
+    assert gap_held < 1e-5 < 1e-3 < gap_moved, (gap_held, gap_moved)
+    np.testing.assert_array_equal(net_parts(held.net)[1], mean)  # the file's standardization
+    assert held.meta["init_from"]["policy"] == str(src)
+    assert held.meta["init_from"]["net_sha256"] == a.meta["net_sha256"]
+    assert held.meta["init_from"]["critic_warmup"] == 10**6
+    assert TrainConfig(steps=1000, init_from=str(src), mode="plain").critic_warmup == 500_000
+    # refusals, before any work
+    for bad, field in (({"lookahead": 4}, "lookahead"), ({"hidden": (32, 32)}, "hidden"),
+                       ({"mode": "residual"}, "mode"), ({"algorithm": "sac"}, "algorithm")):
+        with pytest.raises(ParameterError) as e:
+            _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"), **bad}))
+        assert e.value.field == field, (bad, e.value.field)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a policy")
+    with pytest.raises(ParameterError) as e:
+        _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"), "init_from": str(junk)}))
+    assert e.value.field == "init_from" and "policy file" in str(e.value)

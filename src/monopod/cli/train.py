@@ -32,6 +32,7 @@ def cmd_train(a) -> int:
                       target_kl=a.target_kl,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume, init_from=a.init_from,
+                      critic_warmup=a.critic_warmup,
                       validate_sigma_cm=a.validate_sigma_cm, validate_seeds=a.validate_seeds,
                       validate_s=a.validate_s, validate_every=a.validate_every,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
@@ -99,6 +100,8 @@ def _command(a) -> str:
                      f"--validate-every {a.validate_every}")
     if a.init_from is not None:
         parts.append(f"--init-from {a.init_from}")
+    if a.critic_warmup is not None:
+        parts.append(f"--critic-warmup {a.critic_warmup}")
     parts.append(f"--out {a.out}")
     return " ".join(parts)
 
@@ -198,11 +201,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         seeds=10, seconds=60.0)
     sp.add_argument("--validate-every", type=int_type("--validate-every", 1, 10**9),
                     default=500_000, help="steps between validations (default 500000)")
-    sp.add_argument("--init-from", default=None, metavar="FOLDER",
+    sp.add_argument("--init-from", default=None, metavar="FOLDER|FILE",
                     help="start a new training from another training folder's last "
-                    "checkpoint, or a checkpoint file in one (e.g. its best_checkpoint.zip): "
-                    "fine-tuning under this command's episode length, curriculum and reward; "
-                    "the network's shape must match")
+                    "checkpoint, a checkpoint file in one (e.g. its best_checkpoint.zip), or "
+                    "a policy file (.npz, e.g. a shipped one; PPO): fine-tuning under this "
+                    "command's episode length, curriculum and reward; the network's shape "
+                    "must match")
+    sp.add_argument("--critic-warmup", type=int_type("--critic-warmup", 0, 10**9),
+                    default=None, metavar="STEPS",
+                    help="steps the critic learns alone, the actor held (default 500000 "
+                    "from a policy file, which holds no critic; 0 from a checkpoint)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.set_defaults(func=cmd_train)

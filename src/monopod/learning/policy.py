@@ -61,6 +61,22 @@ def net_array(layers: list[tuple[np.ndarray, np.ndarray]], mean, std, *,
     return np.ascontiguousarray(np.concatenate(parts))
 
 
+def net_parts(net: np.ndarray) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray,
+                                          np.ndarray, bool]:
+    """`net_array`'s inverse: ([(W (out, in), b (out)), ...], mean, std, squash)."""
+    n_layers = int(net[0])
+    sizes = [int(s) for s in net[2:n_layers + 3]]
+    k = n_layers + 3
+    mean, std = net[k:k + sizes[0]], net[k + sizes[0]:k + 2 * sizes[0]]
+    k += 2 * sizes[0]
+    layers = []
+    for a, b in zip(sizes, sizes[1:], strict=False):
+        w = net[k:k + a * b].reshape(b, a)
+        layers.append((w, net[k + a * b:k + a * b + b]))
+        k += a * b + b
+    return layers, mean, std, bool(net[1])
+
+
 def _check_net(net: np.ndarray, obs_size: int) -> list[int]:
     """The layer sizes of a network array, after checking its layout (ParameterError)."""
     if net.ndim != 1 or net.size < 3 or not np.isfinite(net).all():

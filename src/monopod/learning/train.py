@@ -33,7 +33,12 @@ observation standardization start as another training folder's last checkpoint, 
 training's own settings (episode length, curriculum, reward: the point of fine-tuning), its
 curriculum starting at the level of the ground its source had reached (`_sigma_reached`);
 what shapes the network must match (`_SAME_ON_INIT`: one ParameterError naming the field). Its
-steps count from zero; the policy file records the source and its steps.
+steps count from zero; the policy file records the source and its steps. A policy file
+(``.npz``, a shipped one or any training's export) starts a PPO training too: its network is
+the actor and its standardization the observation's; the file holds no critic and no action
+noise, so the critic starts untrained and learns alone, the actor held fixed, for the first
+`critic_warmup` steps (default 500 000 from a policy file, 0 from a checkpoint: an untrained
+critic's advantages would pull a good actor anywhere), and the noise is `log_std_init`.
 
 The budget is in steps (environment steps summed over the robots), in minutes of wall
 time, or both (whichever ends first), counted over all sessions of a resumed training.
@@ -74,6 +79,7 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
                    "tuned_levers")
 # fields a warm start must share with the training it starts from (the network's shape, its
 # inputs and what its action means)
+CRITIC_WARMUP = 500_000  # a warm start from a policy file: steps of the critic alone
 _SAME_ON_INIT = ("algorithm", "mode", "frame_skip", "lookahead", "lookahead_spacing_cm",
                  "hidden", "residual_scale", "base", "tuned_levers", "speed_cm_s")
 
@@ -121,7 +127,9 @@ class TrainConfig:
     tuned_file: str | None = None  # base "tuned": its file (default: control.tuned's default)
     tuned_levers: dict | None = None  # (filled from tuned_file: the scenario-5 levers, JSON)
     init_from: str | None = None  # a training folder (its last checkpoint starts this one),
-    # or a checkpoint file in one (e.g. its best_checkpoint.zip)
+    # a checkpoint file in one (e.g. its best_checkpoint.zip), or a policy file (.npz)
+    critic_warmup: int | None = None  # steps the actor is held while the critic learns
+    # (None: 500 000 from a policy file, else 0)
     validate_sigma_cm: float | None = None  # validation grounds' sigma (None: no validation)
     validate_seeds: int = 10
     validate_s: float = 60.0
@@ -192,6 +200,10 @@ class TrainConfig:
         if self.init_from is not None and self.resume:
             raise ParameterError("init_from", self.init_from, "starts a new training; a "
                                  "resumed one already holds its network (leave one out)")
+        if self.critic_warmup is None:
+            from_file = self.init_from is not None and Path(self.init_from).suffix == ".npz"
+            object.__setattr__(self, "critic_warmup", CRITIC_WARMUP if from_file else 0)
+        _int("critic_warmup", self.critic_warmup, 0, 10**9)
         if self.validate_sigma_cm is not None:
             check_range("validate_sigma_cm", self.validate_sigma_cm, 0.0, 14.5, unit="cm")
         _int("validate_seeds", self.validate_seeds, 1, 1000)
@@ -377,6 +389,8 @@ def _init_source(cfg: TrainConfig) -> dict | None:
     if cfg.init_from is None:
         return None
     src, ck = _init_checkpoint(cfg.init_from)
+    if ck.suffix == ".npz":
+        return _init_policy_file(cfg, ck)
     st = src / "state.json"
     if not st.is_file() or not ck.is_file():
         raise ParameterError("init_from", str(cfg.init_from), "must be a training folder "
@@ -399,9 +413,37 @@ def _init_source(cfg: TrainConfig) -> dict | None:
     return prev
 
 
+def _init_policy_file(cfg: TrainConfig, path: Path) -> dict:
+    """A warm start's state from a policy file (module docstring), checked against `cfg`:
+    the file itself, the robot, the algorithm, and what shapes the network."""
+    from ..envs.batch import HopperConfig
+    from .policy import load_policy, net_parts
+
+    if not path.is_file():
+        raise ParameterError("init_from", str(path), "is not a file")
+    try:
+        pol = load_policy(path)
+    except ParameterError as e:
+        raise ParameterError("init_from", str(path), f"is not a usable policy file ({e})"
+                             ) from None
+    pol.check_robot(HopperConfig(speed_cm_s=cfg.speed_cm_s).params)
+    if cfg.algorithm != "ppo":
+        raise ParameterError("algorithm", cfg.algorithm, "a policy file starts a PPO "
+                             "training only (its network is the actor of PPO's policy)")
+    old = dict(pol.meta)
+    keys = [k for k in _SAME_ON_INIT if not (k == "residual_scale" and cfg.mode == "plain")]
+    _check_same(cfg, old, keys, f"the policy it starts from, {path}")
+    _, mean, std, _ = net_parts(pol.net)
+    return {"config": old, "obs_mean": mean.tolist(), "obs_std": std.tolist(),
+            "steps": int(old.get("steps", 0)), "policy": pol}
+
+
 def _sigma_reached(src: Path, init: dict) -> float:
     """The curriculum's sigma [cm] of the warm start's source at the steps it starts from
-    (its training log's last row by then; without a log, its final level)."""
+    (its training log's last row by then; without a log, its final level; a policy file's:
+    the level its meta records)."""
+    if "policy" in init:
+        return float((init["config"].get("curriculum") or {}).get("sigma_cm", 0.0))
     rows = [r for r in read_log(src / "log.csv") if r["steps"] <= init["steps"]]
     if rows:
         return float(rows[-1]["sigma_cm"])
@@ -413,7 +455,7 @@ def _sigma_reached(src: Path, init: dict) -> float:
 def _init_checkpoint(init_from) -> tuple[Path, Path]:
     """(the training folder, the checkpoint file) a warm start names."""
     p = Path(init_from)
-    return (p.parent, p) if p.suffix == ".zip" else (p, p / "checkpoint.zip")
+    return (p.parent, p) if p.suffix in (".zip", ".npz") else (p, p / "checkpoint.zip")
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -487,6 +529,10 @@ def train(cfg: TrainConfig) -> TrainResult:
                   "steps": int(init["steps"]),
                   "command": init["config"].get("command")} if init
                  else (prev or {}).get("init_from"))
+    if init and "policy" in init:
+        init_meta = {"policy": str(src_ckpt), "net_sha256": init["config"].get("net_sha256"),
+                     "steps": int(init["steps"]), "command": init["config"].get("command"),
+                     "critic_warmup": cfg.critic_warmup}
     if prev:
         for k in ("level", "history"):
             setattr(cur, k, prev["curriculum"][k])
@@ -543,7 +589,9 @@ def train(cfg: TrainConfig) -> TrainResult:
                         batch_size=256, learning_starts=min(5000, cfg.steps or 5000),
                         buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
                         verbose=0)
-        if init:  # the network and its action noise (and the optimizer's moments)
+        if init and "policy" in init:  # the actor only (module docstring)
+            _load_actor(model, init["policy"])
+        elif init:  # the network and its action noise (and the optimizer's moments)
             model.set_parameters(str(src_ckpt),
                                  exact_match=True, device="cpu")
         _rewrite_log(log_path, [])
@@ -633,6 +681,12 @@ def train(cfg: TrainConfig) -> TrainResult:
             csv.DictWriter(f, LOG_COLUMNS).writerow(row)
 
     class _CB(BaseCallback):
+        def _on_training_start(self) -> None:
+            _hold_actor(self.model, self.model.num_timesteps < cfg.critic_warmup)
+
+        def _on_rollout_start(self) -> None:  # (the updates follow each rollout)
+            _hold_actor(self.model, self.model.num_timesteps < cfg.critic_warmup)
+
         def _on_step(self) -> bool:
             steps = self.model.num_timesteps
             el = time.perf_counter() - t_start
@@ -673,6 +727,40 @@ def train(cfg: TrainConfig) -> TrainResult:
     save_all(steps, info["stopped_by"])
     return TrainResult(out, out / "policy.npz", steps, wall0 + time.perf_counter() - t_start,
                        cur.level, cur.sigma_cm, cur.slope_deg, info["stopped_by"])
+
+
+def _actor_modules(model) -> list:
+    """PPO's actor: its policy layers and action head (the policy file's network)."""
+    import torch.nn as nn
+
+    pol = model.policy
+    return [m for m in pol.mlp_extractor.policy_net if isinstance(m, nn.Linear)] + [
+        pol.action_net]
+
+
+def _load_actor(model, pol: LearnedPolicy) -> None:
+    """The policy file's network into PPO's actor (shapes checked by `_init_policy_file`)."""
+    import torch
+
+    from .policy import net_parts
+
+    layers, _, _, _ = net_parts(pol.net)
+    mods = _actor_modules(model)
+    with torch.no_grad():
+        for m, (w, b) in zip(mods, layers, strict=True):
+            m.weight.copy_(torch.as_tensor(w, dtype=m.weight.dtype))
+            m.bias.copy_(torch.as_tensor(b, dtype=m.bias.dtype))
+
+
+def _hold_actor(model, hold: bool) -> None:
+    """Hold PPO's actor and its action noise fixed (no gradient: the optimizer skips them)
+    while the critic learns alone, or release them."""
+    if not hasattr(model.policy, "mlp_extractor"):
+        return  # (SAC: no warm-up)
+    params = [p for m in _actor_modules(model) for p in m.parameters()]
+    params.append(model.policy.log_std)
+    for p in params:
+        p.requires_grad_(not hold)
 
 
 def _rewrite_log(path: Path, rows: list[dict]) -> None:
