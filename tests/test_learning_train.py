@@ -240,7 +240,7 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     ParameterError before any work."""
     from pathlib import Path
 
-    from monopod.learning.policy import shipped_policy_path
+    from monopod.learning.policy import LearnedPolicy, shipped_policy_path
     from monopod.learning.train import _init_source
 
     src = Path(str(shipped_policy_path("plain"))).with_name("hopper_plain_steps.npz")
@@ -264,6 +264,14 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     assert held.meta["init_from"]["net_sha256"] == a.meta["net_sha256"]
     assert held.meta["init_from"]["critic_warmup"] == 10**6
     assert TrainConfig(steps=1000, init_from=str(src), mode="plain").critic_warmup == 500_000
+    # the action noise: the file's training's where it says (every export now does), else 5 %
+    assert a.meta.get("action_log_std") is None and held.meta["action_log_std"] == [-3.0, -3.0]
+    assert moved.meta["action_log_std"] != [-3.0, -3.0]  # (released, PPO moves it)
+    noisy = tmp_path / "noisy.npz"
+    LearnedPolicy(a.net, {**a.meta, "action_log_std": [-2.0, -2.4]}).save(noisy)
+    assert TrainConfig(steps=1000, init_from=str(noisy), mode="plain").log_std_init == -2.2
+    assert TrainConfig(steps=1000, init_from=str(noisy), mode="plain",
+                       log_std_init=-1.0).log_std_init == -1.0
     # refusals, before any work
     for bad, field in (({"lookahead": 4}, "lookahead"), ({"hidden": (32, 32)}, "hidden"),
                        ({"mode": "residual"}, "mode"), ({"algorithm": "sac"}, "algorithm")):

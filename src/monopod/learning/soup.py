@@ -34,7 +34,7 @@ SAME = ("mode", "frame_skip", "obs_size", "lookahead", "lookahead_spacing_cm",
         "hidden")
 # per-training facts that a soup does not have as one value (kept per ingredient instead)
 _OWN = ("net_sha256", "validation", "steps", "wall_s", "seed", "curriculum", "init_from",
-        "command", "soup")
+        "action_log_std", "command", "soup")
 
 
 def _header(pol: LearnedPolicy) -> int:

@@ -38,7 +38,10 @@ steps count from zero; the policy file records the source and its steps. A polic
 the actor and its standardization the observation's; the file holds no critic and no action
 noise, so the critic starts untrained and learns alone, the actor held fixed, for the first
 `critic_warmup` steps (default 500 000 from a policy file, 0 from a checkpoint: an untrained
-critic's advantages would pull a good actor anywhere), and the noise is `log_std_init`.
+critic's advantages would pull a good actor anywhere); the action noise starts at
+`log_std_init`, by default the one the file's training ended with (meta `action_log_std`,
+written by every export since 2026-12-25), else 5 % of the limits (`FILE_LOG_STD`: the
+plain default's 20 % fells the shipped steps policy within 0.2 s).
 
 The budget is in steps (environment steps summed over the robots), in minutes of wall
 time, or both (whichever ends first), counted over all sessions of a resumed training.
@@ -80,6 +83,22 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
 # fields a warm start must share with the training it starts from (the network's shape, its
 # inputs and what its action means)
 CRITIC_WARMUP = 500_000  # a warm start from a policy file: steps of the critic alone
+# its action noise where the file does not record the training's (`action_log_std`): 5 %,
+# as a residual's; the plain default's 20 % fells a trained policy within 0.2 s
+FILE_LOG_STD = -3.0
+
+
+def _file_log_std(path) -> float:
+    """The action noise a warm start from a policy file begins with: the mean log standard
+    deviation its training ended with (meta `action_log_std`), else FILE_LOG_STD (an
+    unreadable file is refused later, by `_init_source`, naming init_from)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            v = json.loads(str(z["meta"])).get("action_log_std")
+        v = float(np.mean(v))
+        return v if math.isfinite(v) and -10.0 <= v <= 2.0 else FILE_LOG_STD
+    except Exception:  # noqa: BLE001 - any unreadable file: checked with its field later
+        return FILE_LOG_STD
 _SAME_ON_INIT = ("algorithm", "mode", "frame_skip", "lookahead", "lookahead_spacing_cm",
                  "hidden", "residual_scale", "base", "tuned_levers", "speed_cm_s")
 
@@ -141,7 +160,8 @@ class TrainConfig:
     batch_size: int = 1024
     n_epochs: int = 5
     gamma: float = 0.99
-    log_std_init: float | None = None  # None: -3 residual (action noise 5 %), -1.6 plain (20 %)
+    log_std_init: float | None = None  # None: -3 residual (action noise 5 %), -1.6 plain (20 %);
+    # from a policy file: its training's (`_file_log_std`)
     checkpoint_every: int = 100_000
     log_every: int = 10_000
     out: str = "runs/train"
@@ -200,8 +220,8 @@ class TrainConfig:
         if self.init_from is not None and self.resume:
             raise ParameterError("init_from", self.init_from, "starts a new training; a "
                                  "resumed one already holds its network (leave one out)")
+        from_file = self.init_from is not None and Path(self.init_from).suffix == ".npz"
         if self.critic_warmup is None:
-            from_file = self.init_from is not None and Path(self.init_from).suffix == ".npz"
             object.__setattr__(self, "critic_warmup", CRITIC_WARMUP if from_file else 0)
         _int("critic_warmup", self.critic_warmup, 0, 10**9)
         if self.validate_sigma_cm is not None:
@@ -219,7 +239,8 @@ class TrainConfig:
         _int("n_epochs", self.n_epochs, 1, 1000)
         check_range("gamma", self.gamma, 0.0, 1.0)
         if self.log_std_init is None:
-            object.__setattr__(self, "log_std_init", -3.0 if self.mode == "residual" else -1.6)
+            object.__setattr__(self, "log_std_init", _file_log_std(self.init_from) if from_file
+                               else -3.0 if self.mode == "residual" else -1.6)
         check_range("log_std_init", self.log_std_init, -10.0, 2.0)
         _int("checkpoint_every", self.checkpoint_every, 1, 10**9)
         _int("log_every", self.log_every, 1, 10**9)
@@ -316,6 +337,8 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
             "seed": cfg.seed, "command": cfg.command, "hidden": list(cfg.hidden),
             "friction": cfg.friction, "max_episode_s": cfg.max_episode_s, "join": cfg.join,
             "base": cfg.base, **meta_extra}
+    if cfg.algorithm == "ppo":  # (a fine-tuning from this file starts with this noise)
+        meta["action_log_std"] = [float(v) for v in pol.log_std.detach().cpu().numpy()]
     if cfg.base == "tuned":
         from ..control.tuned import tuned_source
 
