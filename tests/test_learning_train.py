@@ -282,4 +282,12 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     junk.write_bytes(b"not a policy")
     with pytest.raises(ParameterError) as e:
         _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"), "init_from": str(junk)}))
-    assert e.value.field == "init_from" and "policy file" in str(e.value)
+    assert e.value.field == "init_from" and "not a readable policy file" in str(e.value)
+    import json as _json  # a file whose network does not match its recorded hash: corrupt
+    with np.load(src, allow_pickle=False) as z:
+        meta = {**_json.loads(str(z["meta"])), "net_sha256": "0" * 64}
+        np.savez(tmp_path / "corrupt.npz", net=z["net"], meta=np.array(_json.dumps(meta)))
+    with pytest.raises(ParameterError) as e:
+        _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"),
+                                    "init_from": str(tmp_path / "corrupt.npz")}))
+    assert e.value.field == "init_from" and "net_sha256" in str(e.value)

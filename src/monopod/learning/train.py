@@ -447,8 +447,9 @@ def _init_policy_file(cfg: TrainConfig, path: Path) -> dict:
     try:
         pol = load_policy(path)
     except ParameterError as e:
-        raise ParameterError("init_from", str(path), f"is not a usable policy file ({e})"
-                             ) from None
+        why = (e.allowed if e.field == "policy"
+               else f"is not a usable policy file: its {e.field} {e.allowed}")
+        raise ParameterError("init_from", str(path), why) from None
     pol.check_robot(HopperConfig(speed_cm_s=cfg.speed_cm_s).params)
     if cfg.algorithm != "ppo":
         raise ParameterError("algorithm", cfg.algorithm, "a policy file starts a PPO "
