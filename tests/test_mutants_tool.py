@@ -72,11 +72,22 @@ def test_bad_lists_are_rejected(tmp_path):
 
 
 def test_every_test_the_list_names_exists():
+    """Every test a mutant names is collected; where a module skips for want of the training
+    extra (the suite's first pass in CI), its tests are looked for in its source instead."""
+    import importlib.util
     import os
+    import re
     import subprocess
 
     ms = tool.load_mutants(tool.DEFAULT_LIST)
     ids = sorted({t for m in ms for t in m.tests if "::" in t})
+    if not all(importlib.util.find_spec(m) for m in ("torch", "stable_baselines3")):
+        needs = {i for i in ids if i.startswith("tests/test_learning_train.py::")}
+        src = (ROOT / "tests" / "test_learning_train.py").read_text()
+        for i in sorted(needs):
+            name = i.split("::")[1]
+            assert re.search(rf"^def {re.escape(name)}\(", src, re.M), i
+        ids = [i for i in ids if i not in needs]
     r = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p",
                         "no:cacheprovider", *ids], cwd=ROOT, capture_output=True, text=True,
                        env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
