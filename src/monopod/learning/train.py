@@ -316,8 +316,7 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
 
     pol = model.policy
     if cfg.algorithm == "ppo":
-        mods = [m for m in pol.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
-        mods.append(pol.action_net)
+        mods = _actor_modules(model)
         squash = False
     else:
         mods = [m for m in pol.actor.latent_pi if isinstance(m, nn.Linear)]
