@@ -291,3 +291,45 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
         _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"),
                                     "init_from": str(tmp_path / "corrupt.npz")}))
     assert e.value.field == "init_from" and "net_sha256" in str(e.value)
+
+
+def test_an_anchored_fine_tuning_stays_near_the_actor_it_started_from(tmp_path, capsys):
+    """`anchor`: a fine-tuning from the shipped steps policy, its actor released at once at a
+    learning rate that moves it, ends far nearer the file with the pull than without it; the
+    starting actor is kept as OUT/anchor.npz (the file's network) and a resume pulls toward
+    it again; an anchor without a warm start to pull toward, or on SAC, is refused naming
+    the field before any work."""
+    from pathlib import Path
+
+    from monopod.learning.policy import net_parts, shipped_policy_path
+
+    src = Path(str(shipped_policy_path("plain"))).with_name("hopper_plain_steps.npz")
+    a = load_policy(src)
+    kw = dict(steps=2048, seed=5, mode="plain", lookahead=8, learning_rate=1e-3,
+              critic_warmup=0, init_from=str(src), **SMOKE)
+    _, mean, std, _ = net_parts(a.net)
+    obs = mean + std * np.random.default_rng(2).normal(size=(30, mean.size))
+
+    def gap(p):
+        return max(np.abs(p.act(o) - a.act(o)).max() for o in obs)
+
+    free = gap(load_policy(train(TrainConfig(out=str(tmp_path / "free"), **kw)).policy))
+    res = train(TrainConfig(out=str(tmp_path / "anchored"), anchor=10.0, **kw))
+    anchored = gap(load_policy(res.policy))
+    assert anchored < 0.5 * free, (anchored, free)
+    start = load_policy(res.out / "anchor.npz")
+    assert gap(start) < 1e-5  # the file's actor (float32 rounding)
+    more = {**kw, "init_from": None, "resume": True, "steps": 3072}
+    train(TrainConfig(out=str(res.out), anchor=10.0, **more))
+    assert gap(load_policy(res.out / "policy.npz")) < 0.5 * free
+    with pytest.raises(ParameterError) as e:  # the anchor is the training's: a resume keeps it
+        train(TrainConfig(out=str(res.out), **{**more, "steps": 4096}))
+    assert e.value.field == "anchor"
+    for bad in ({"init_from": None}, {"algorithm": "sac", "mode": "plain"}):
+        with pytest.raises(ParameterError) as e:
+            TrainConfig(**{**kw, "out": str(tmp_path / "x"), "anchor": 1.0, **bad})
+        assert e.value.field == "anchor"
+    with pytest.raises(SystemExit):
+        main(["train", "--mode", "plain", "--steps", "1000", "--anchor", "-1", "--out",
+              str(tmp_path / "neg")])
+    assert "--anchor" in capsys.readouterr().err and not (tmp_path / "neg").exists()

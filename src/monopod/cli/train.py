@@ -32,7 +32,7 @@ def cmd_train(a) -> int:
                       target_kl=a.target_kl,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume, init_from=a.init_from,
-                      critic_warmup=a.critic_warmup,
+                      critic_warmup=a.critic_warmup, anchor=a.anchor,
                       validate_sigma_cm=a.validate_sigma_cm, validate_seeds=a.validate_seeds,
                       validate_s=a.validate_s, validate_every=a.validate_every,
                       progress=a.progress if a.progress is not None else sys.stderr.isatty(),
@@ -102,6 +102,8 @@ def _command(a) -> str:
         parts.append(f"--init-from {a.init_from}")
     if a.critic_warmup is not None:
         parts.append(f"--critic-warmup {a.critic_warmup}")
+    if a.anchor:
+        parts.append(f"--anchor {a.anchor:g}")
     parts.append(f"--out {a.out}")
     return " ".join(parts)
 
@@ -211,6 +213,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     default=None, metavar="STEPS",
                     help="steps the critic learns alone, the actor held (default 500000 "
                     "from a policy file, which holds no critic; 0 from a checkpoint)")
+    sp.add_argument("--anchor", type=range_type("--anchor", 0, 1e6), default=0.0,
+                    metavar="WEIGHT",
+                    help="with --init-from: pull the actor toward the one it started from, "
+                    "this weight times their actions' KL divergence added to PPO's loss "
+                    "at every update (default 0: none)")
     sp.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                     help="progress bar (default: on in a terminal)")
     sp.set_defaults(func=cmd_train)

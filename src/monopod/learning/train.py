@@ -70,6 +70,7 @@ from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
 ALGORITHMS = ("ppo", "sac")
 VALIDATE_SEED0 = 100  # validation grounds: seeds 100, 101, ... (training split)
 VALIDATED = "validated"  # OUT/validated/steps-N.npz: every validated policy, with its score
+ANCHOR = "anchor.npz"  # OUT/anchor.npz: the starting actor an anchored fine-tuning keeps near
 VALIDATE_COLUMNS = ("steps", "wall_s", "survived", "grounds", "sigma_cm", "best")
 INSTALL = "pip install 'monopod[train]'"
 LOG_COLUMNS = ("steps", "wall_s", "steps_per_s", "episodes", "return_mean", "episode_s_mean",
@@ -79,7 +80,7 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
                    "sigma_max_cm", "slope_max_deg", "n_levels", "join", "base",
-                   "tuned_levers")
+                   "tuned_levers", "anchor")
 # fields a warm start must share with the training it starts from (the network's shape, its
 # inputs and what its action means)
 CRITIC_WARMUP = 500_000  # a warm start from a policy file: steps of the critic alone
@@ -149,6 +150,7 @@ class TrainConfig:
     # a checkpoint file in one (e.g. its best_checkpoint.zip), or a policy file (.npz)
     critic_warmup: int | None = None  # steps the actor is held while the critic learns
     # (None: 500 000 from a policy file, else 0)
+    anchor: float = 0.0  # a warm start's pull toward its starting actor (`_anchor_actor`)
     validate_sigma_cm: float | None = None  # validation grounds' sigma (None: no validation)
     validate_seeds: int = 10
     validate_s: float = 60.0
@@ -224,6 +226,11 @@ class TrainConfig:
         if self.critic_warmup is None:
             object.__setattr__(self, "critic_warmup", CRITIC_WARMUP if from_file else 0)
         _int("critic_warmup", self.critic_warmup, 0, 10**9)
+        check_range("anchor", self.anchor, 0.0, 1e6)
+        if self.anchor and (self.algorithm != "ppo" or (self.init_from is None
+                                                        and not self.resume)):
+            raise ParameterError("anchor", self.anchor, "applies to a PPO warm start only "
+                                 "(init_from: it pulls toward the starting actor)")
         if self.validate_sigma_cm is not None:
             check_range("validate_sigma_cm", self.validate_sigma_cm, 0.0, 14.5, unit="cm")
         _int("validate_seeds", self.validate_seeds, 1, 1000)
@@ -378,7 +385,8 @@ def _check_out(cfg: TrainConfig) -> Path:
 
     out = check_output_dir("out", cfg.out, ("checkpoint.zip", "state.json", "log.csv",
                                             "policy.npz", "curve.png", "validate.csv",
-                                            "best_policy.npz", "best_checkpoint.zip"))
+                                            "best_policy.npz", "best_checkpoint.zip",
+                                            ANCHOR))
     st = out / "state.json"
     if st.exists() and not cfg.resume:
         raise ParameterError("out", str(out), "holds a training already: resume it "
@@ -617,9 +625,15 @@ def train(cfg: TrainConfig) -> TrainResult:
         elif init:  # the network and its action noise (and the optimizer's moments)
             model.set_parameters(str(src_ckpt),
                                  exact_match=True, device="cpu")
+        if cfg.anchor:  # the starting actor, kept for the pull (and a resume's)
+            export_policy(model, cfg, {"steps": 0}, mean, std).save(out / ANCHOR)
         _rewrite_log(log_path, [])
         if cfg.validate_sigma_cm is not None:
             _rewrite_csv(out / "validate.csv", [], VALIDATE_COLUMNS, ())
+    if cfg.anchor:
+        from .policy import load_policy
+
+        _anchor_actor(model, load_policy(out / ANCHOR), cfg.anchor, cfg.batch_size, cfg.seed)
     t_start = time.perf_counter()
     deadline = None if cfg.minutes is None else cfg.minutes * 60.0 - wall0
     target = cfg.steps
@@ -773,6 +787,43 @@ def _load_actor(model, pol: LearnedPolicy) -> None:
         for m, (w, b) in zip(mods, layers, strict=True):
             m.weight.copy_(torch.as_tensor(w, dtype=m.weight.dtype))
             m.bias.copy_(torch.as_tensor(b, dtype=m.bias.dtype))
+
+
+def _anchor_actor(model, ref: LearnedPolicy, weight: float, batch: int, seed: int) -> None:
+    """Pull PPO's actor toward the actor `ref` it started from: every optimizer step adds
+    the gradient of `weight` times the KL divergence of the starting actor's action
+    distribution from the actor's, at the actor's noise (the mean over `batch` observations
+    drawn from the rollout being learned from), to PPO's (a behaviour-cloning term on the
+    states the policy visits now; KL-regularized fine-tuning). A held actor gets none."""
+    import torch
+
+    from .policy import net_parts
+
+    layers, _, _, _ = net_parts(ref.net)
+    ref_wb = [(torch.as_tensor(w, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32))
+              for w, b in layers]
+    pol, opt = model.policy, model.policy.optimizer
+    step, rng = opt.step, np.random.default_rng(seed)
+
+    def reference(obs):
+        for i, (w, b) in enumerate(ref_wb):
+            obs = obs @ w.T + b
+            obs = torch.tanh(obs) if i < len(ref_wb) - 1 else obs
+        return obs
+
+    def anchored_step(*a, **k):
+        if pol.log_std.requires_grad:
+            buf = model.rollout_buffer.observations
+            obs = buf.reshape(-1, buf.shape[-1])
+            obs = torch.as_tensor(obs[rng.integers(0, len(obs), batch)], dtype=torch.float32)
+            with torch.no_grad():
+                target, var = reference(obs), torch.exp(2.0 * pol.log_std)
+            mu = pol.get_distribution(obs).distribution.mean
+            kl = (((mu - target) ** 2) / (2.0 * var)).sum(-1).mean()
+            (weight * kl).backward()
+        return step(*a, **k)
+
+    opt.step = anchored_step
 
 
 def _hold_actor(model, hold: bool) -> None:
