@@ -243,7 +243,11 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     from monopod.learning.policy import LearnedPolicy, shipped_policy_path
     from monopod.learning.train import _init_source
 
-    src = Path(str(shipped_policy_path("plain"))).with_name("hopper_plain_steps.npz")
+    shipped = load_policy(Path(str(shipped_policy_path("plain"))).with_name(
+        "hopper_plain_steps.npz"))
+    src = tmp_path / "older.npz"  # a file from before exports recorded their noise
+    LearnedPolicy(shipped.net, {k: v for k, v in shipped.meta.items()
+                                if k != "action_log_std"}).save(src)
     a = load_policy(src)
     kw = dict(steps=1024, seed=5, mode="plain", lookahead=8, learning_rate=3e-3,
               init_from=str(src), **SMOKE)
