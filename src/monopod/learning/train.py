@@ -65,7 +65,7 @@ import numpy as np
 from ..errors import MonopodError, ParameterError, check_range
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from .curriculum import Curriculum
-from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, net_array
+from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, load_policy, net_array
 
 ALGORITHMS = ("ppo", "sac")
 VALIDATE_SEED0 = 100  # validation grounds: seeds 100, 101, ... (training split)
@@ -323,7 +323,7 @@ def export_policy(model, cfg: TrainConfig, meta_extra: dict, obs_mean, obs_std) 
 
     pol = model.policy
     if cfg.algorithm == "ppo":
-        mods = _actor_modules(model)
+        mods = _actor_modules(pol)
         squash = False
     else:
         mods = [m for m in pol.actor.latent_pi if isinstance(m, nn.Linear)]
@@ -447,7 +447,7 @@ def _init_policy_file(cfg: TrainConfig, path: Path) -> dict:
     """A warm start's state from a policy file (module docstring), checked against `cfg`:
     the file itself, the robot, the algorithm, and what shapes the network."""
     from ..envs.batch import HopperConfig
-    from .policy import load_policy, net_parts
+    from .policy import net_parts
 
     if not path.is_file():
         raise ParameterError("init_from", str(path), "is not a file")
@@ -621,7 +621,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                         buffer_size=300_000, seed=cfg.seed, policy_kwargs=pk, device="cpu",
                         verbose=0)
         if init and "policy" in init:  # the actor only (module docstring)
-            _load_actor(model, init["policy"])
+            _load_actor(model.policy, init["policy"])
         elif init:  # the network and its action noise (and the optimizer's moments)
             model.set_parameters(str(src_ckpt),
                                  exact_match=True, device="cpu")
@@ -631,8 +631,6 @@ def train(cfg: TrainConfig) -> TrainResult:
         if cfg.validate_sigma_cm is not None:
             _rewrite_csv(out / "validate.csv", [], VALIDATE_COLUMNS, ())
     if cfg.anchor:
-        from .policy import load_policy
-
         _anchor_actor(model, load_policy(out / ANCHOR), cfg.anchor, cfg.batch_size, cfg.seed)
     t_start = time.perf_counter()
     deadline = None if cfg.minutes is None else cfg.minutes * 60.0 - wall0
@@ -766,23 +764,24 @@ def train(cfg: TrainConfig) -> TrainResult:
                        cur.level, cur.sigma_cm, cur.slope_deg, info["stopped_by"])
 
 
-def _actor_modules(model) -> list:
-    """PPO's actor: its policy layers and action head (the policy file's network)."""
+def _actor_modules(pol) -> list:
+    """The actor of PPO's policy `pol`: its policy layers and action head (the policy file's
+    network)."""
     import torch.nn as nn
 
-    pol = model.policy
     return [m for m in pol.mlp_extractor.policy_net if isinstance(m, nn.Linear)] + [
         pol.action_net]
 
 
-def _load_actor(model, pol: LearnedPolicy) -> None:
-    """The policy file's network into PPO's actor (shapes checked by `_init_policy_file`)."""
+def _load_actor(policy, pol: LearnedPolicy) -> None:
+    """The policy file's network into the actor of PPO's `policy` (shapes checked by
+    `_init_policy_file`)."""
     import torch
 
     from .policy import net_parts
 
     layers, _, _, _ = net_parts(pol.net)
-    mods = _actor_modules(model)
+    mods = _actor_modules(policy)
     with torch.no_grad():
         for m, (w, b) in zip(mods, layers, strict=True):
             m.weight.copy_(torch.as_tensor(w, dtype=m.weight.dtype))
@@ -795,21 +794,15 @@ def _anchor_actor(model, ref: LearnedPolicy, weight: float, batch: int, seed: in
     distribution from the actor's, at the actor's noise (the mean over `batch` observations
     drawn from the rollout being learned from), to PPO's (a behaviour-cloning term on the
     states the policy visits now; KL-regularized fine-tuning). A held actor gets none."""
+    import copy
+
     import torch
 
-    from .policy import net_parts
-
-    layers, _, _, _ = net_parts(ref.net)
-    ref_wb = [(torch.as_tensor(w, dtype=torch.float32), torch.as_tensor(b, dtype=torch.float32))
-              for w, b in layers]
     pol, opt = model.policy, model.policy.optimizer
+    start = copy.deepcopy(pol)  # PPO's own network, frozen, holding the starting actor
+    _load_actor(start, ref)
+    start.requires_grad_(False)
     step, rng = opt.step, np.random.default_rng(seed)
-
-    def reference(obs):
-        for i, (w, b) in enumerate(ref_wb):
-            obs = obs @ w.T + b
-            obs = torch.tanh(obs) if i < len(ref_wb) - 1 else obs
-        return obs
 
     def anchored_step(*a, **k):
         if pol.log_std.requires_grad:
@@ -817,7 +810,8 @@ def _anchor_actor(model, ref: LearnedPolicy, weight: float, batch: int, seed: in
             obs = buf.reshape(-1, buf.shape[-1])
             obs = torch.as_tensor(obs[rng.integers(0, len(obs), batch)], dtype=torch.float32)
             with torch.no_grad():
-                target, var = reference(obs), torch.exp(2.0 * pol.log_std)
+                target = start.get_distribution(obs).distribution.mean
+                var = torch.exp(2.0 * pol.log_std)
             mu = pol.get_distribution(obs).distribution.mean
             kl = (((mu - target) ** 2) / (2.0 * var)).sum(-1).mean()
             (weight * kl).backward()
@@ -831,7 +825,7 @@ def _hold_actor(model, hold: bool) -> None:
     while the critic learns alone, or release them."""
     if not hasattr(model.policy, "mlp_extractor"):
         return  # (SAC: no warm-up)
-    params = [p for m in _actor_modules(model) for p in m.parameters()]
+    params = [p for m in _actor_modules(model.policy) for p in m.parameters()]
     params.append(model.policy.log_std)
     for p in params:
         p.requires_grad_(not hold)
