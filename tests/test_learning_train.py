@@ -33,7 +33,7 @@ SMOKE = dict(num_envs=4, n_steps=128, batch_size=256, n_epochs=2, max_episode_s=
 
 def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
     out = tmp_path / "ppo"
-    res = train(TrainConfig(steps=1024, seed=3, out=str(out), **SMOKE))
+    res = train(TrainConfig(steps=1024, seed=3, out=str(out), gae_lambda=0.9, **SMOKE))
     assert res.steps >= 1024 and res.stopped_by == "steps"
     for f in ("checkpoint.zip", "state.json", "log.csv", "policy.npz", "curve.png"):
         assert (out / f).is_file(), f
@@ -47,6 +47,7 @@ def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
     from stable_baselines3 import PPO
 
     model = PPO.load(str(out / "checkpoint.zip"), device="cpu")
+    assert (model.gamma, model.gae_lambda) == (0.99, 0.9)  # the config's, per step
     st = json.loads((out / "state.json").read_text())
     assert st["config"]["join"] == "steps"
     mean, std = np.array(st["obs_mean"]), np.array(st["obs_std"])
@@ -67,9 +68,13 @@ def test_ppo_smoke_training_checkpoints_resumes_and_exports(tmp_path):
         train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True,
                           **{**SMOKE, "join": "linear"}))
     assert e.value.field == "join" and "must match the training being resumed" in str(e.value)
+    with pytest.raises(ParameterError) as e:  # (PPO's load would keep the stored lambda)
+        train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, **SMOKE))
+    assert e.value.field == "gae_lambda"
 
     # resume (as after a kill): continues from the checkpoint to the larger budget
-    res2 = train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, **SMOKE))
+    res2 = train(TrainConfig(steps=2048, seed=3, out=str(out), resume=True, gae_lambda=0.9,
+                             **SMOKE))
     assert res2.steps >= 2048
     st2 = json.loads((out / "state.json").read_text())
     assert st2["sessions"] == 2 and st2["steps"] == res2.steps
@@ -251,7 +256,10 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     a = load_policy(src)
     kw = dict(steps=1024, seed=5, mode="plain", lookahead=8, learning_rate=3e-3,
               init_from=str(src), **SMOKE)
+    # (held at another action rate: a plain actor's map does not depend on it, PPO's
+    # discount and lambda are per step)
     held = load_policy(train(TrainConfig(out=str(tmp_path / "held"), critic_warmup=10**6,
+                                         frame_skip=3, gamma=0.997, gae_lambda=0.985,
                                          **kw)).policy)
     moved = load_policy(train(TrainConfig(out=str(tmp_path / "moved"), critic_warmup=0,
                                           **kw)).policy)
@@ -267,6 +275,7 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
     assert held.meta["init_from"]["policy"] == str(src)
     assert held.meta["init_from"]["net_sha256"] == a.meta["net_sha256"]
     assert held.meta["init_from"]["critic_warmup"] == 10**6
+    assert held.meta["frame_skip"] == 3 and a.meta["frame_skip"] == 10
     assert TrainConfig(steps=1000, init_from=str(src), mode="plain").critic_warmup == 500_000
     # the action noise: the file's training's where it says (every export now does), else 5 %
     assert a.meta.get("action_log_std") is None and held.meta["action_log_std"] == [-3.0, -3.0]
@@ -278,7 +287,8 @@ def test_a_policy_file_starts_a_fine_tuning_as_its_actor_the_critic_learning_fir
                        log_std_init=-1.0).log_std_init == -1.0
     # refusals, before any work
     for bad, field in (({"lookahead": 4}, "lookahead"), ({"hidden": (32, 32)}, "hidden"),
-                       ({"mode": "residual"}, "mode"), ({"algorithm": "sac"}, "algorithm")):
+                       ({"mode": "residual"}, "mode"), ({"algorithm": "sac"}, "algorithm"),
+                       ({"gae_lambda": 1.5}, "gae_lambda")):
         with pytest.raises(ParameterError) as e:
             _init_source(TrainConfig(**{**kw, "out": str(tmp_path / "x"), **bad}))
         assert e.value.field == field, (bad, e.value.field)

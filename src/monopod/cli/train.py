@@ -28,7 +28,8 @@ def cmd_train(a) -> int:
                       base=a.base, tuned_file=a.tuned_file,
                       checkpoint_every=a.checkpoint_every, log_std_init=a.log_std_init,
                       healthy_reward=a.healthy_reward, energy_cost_weight=a.energy_cost_weight,
-                      gamma=a.gamma, lookahead=a.lookahead, learning_rate=a.learning_rate,
+                      gamma=a.gamma, gae_lambda=a.gae_lambda, frame_skip=a.frame_skip,
+                      lookahead=a.lookahead, learning_rate=a.learning_rate,
                       target_kl=a.target_kl,
                       lookahead_spacing_cm=a.lookahead_spacing_cm,
                       out=a.out, resume=a.resume, init_from=a.init_from,
@@ -81,6 +82,7 @@ def _command(a) -> str:
                    ("--slope-max-deg", a.slope_max_deg), ("--levels", a.levels),
                    ("--healthy-reward", a.healthy_reward),
                    ("--energy-cost", a.energy_cost_weight), ("--gamma", a.gamma),
+                   ("--gae-lambda", a.gae_lambda), ("--frame-skip", a.frame_skip),
                    ("--lookahead", a.lookahead),
                    ("--lookahead-spacing-cm", a.lookahead_spacing_cm),
                    ("--log-std-init", a.log_std_init),
@@ -183,7 +185,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                                                               290, "cm"), default=2.9,
                     help="their spacing [cm] (default 2.9)")
     sp.add_argument("--gamma", type=range_type("--gamma", 0, 1), default=0.99,
-                    help="discount per 10 ms step (default 0.99: a horizon of about 1 s)")
+                    help="discount per step (default 0.99: at 10 ms a horizon of about 1 s)")
+    sp.add_argument("--gae-lambda", type=range_type("--gae-lambda", 0, 1), default=0.95,
+                    help="PPO's advantage estimate's lambda per step (default 0.95)")
+    sp.add_argument("--frame-skip", type=int_type("--frame-skip", 1, 1000), default=10,
+                    help="1 ms control ticks per action (default 10: 100 actions per "
+                    "second; a policy file may be fine-tuned at another)")
     sp.add_argument("--learning-rate", type=range_type("--learning-rate", 0, 1, "",
                                                        lo_open=True), default=3e-4,
                     help="Adam's step size (default 3e-4; a fine-tuning may want less)")

@@ -41,7 +41,10 @@ noise, so the critic starts untrained and learns alone, the actor held fixed, fo
 critic's advantages would pull a good actor anywhere); the action noise starts at
 `log_std_init`, by default the one the file's training ended with (meta `action_log_std`,
 written by every export since 2026-12-25), else 5 % of the limits (`FILE_LOG_STD`: the
-plain default's 20 % fells the shipped steps policy within 0.2 s).
+plain default's 20 % fells the shipped steps policy within 0.2 s). A plain policy file may be
+fine-tuned at another `frame_skip` (the actor maps an observation to an action whatever the
+rate; `gamma` and `gae_lambda` are per step, so a training at frame_skip N keeps the
+horizons in seconds of one at 10 with gamma^(N/10) and lambda^(N/10)).
 
 The budget is in steps (environment steps summed over the robots), in minutes of wall
 time, or both (whichever ends first), counted over all sessions of a resumed training.
@@ -80,7 +83,7 @@ _SAME_ON_RESUME = ("algorithm", "mode", "seed", "num_envs", "residual_scale", "s
                    "friction", "max_episode_s", "frame_skip", "healthy_reward",
                    "energy_cost_weight", "lookahead", "lookahead_spacing_cm", "hidden",
                    "sigma_max_cm", "slope_max_deg", "n_levels", "join", "base",
-                   "tuned_levers", "anchor")
+                   "tuned_levers", "anchor", "gamma", "gae_lambda")
 # fields a warm start must share with the training it starts from (the network's shape, its
 # inputs and what its action means)
 CRITIC_WARMUP = 500_000  # a warm start from a policy file: steps of the critic alone
@@ -162,6 +165,8 @@ class TrainConfig:
     batch_size: int = 1024
     n_epochs: int = 5
     gamma: float = 0.99
+    gae_lambda: float = 0.95  # PPO's advantage estimate (with gamma: per step, so a training
+    # at another frame_skip keeps its horizons in seconds with gamma and lambda to that power)
     log_std_init: float | None = None  # None: -3 residual (action noise 5 %), -1.6 plain (20 %);
     # from a policy file: its training's (`_file_log_std`)
     checkpoint_every: int = 100_000
@@ -245,6 +250,7 @@ class TrainConfig:
         _int("batch_size", self.batch_size, 2, 10**7)
         _int("n_epochs", self.n_epochs, 1, 1000)
         check_range("gamma", self.gamma, 0.0, 1.0)
+        check_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
         if self.log_std_init is None:
             object.__setattr__(self, "log_std_init", _file_log_std(self.init_from) if from_file
                                else -3.0 if self.mode == "residual" else -1.6)
@@ -462,7 +468,10 @@ def _init_policy_file(cfg: TrainConfig, path: Path) -> dict:
         raise ParameterError("algorithm", cfg.algorithm, "a policy file starts a PPO "
                              "training only (its network is the actor of PPO's policy)")
     old = dict(pol.meta)
-    keys = [k for k in _SAME_ON_INIT if not (k == "residual_scale" and cfg.mode == "plain")]
+    # a plain actor maps an observation to an action whatever the rate it is asked at, so a
+    # file may be fine-tuned at another action rate (a residual's rate is the law's, 1 kHz)
+    keys = [k for k in _SAME_ON_INIT
+            if not (k in ("residual_scale", "frame_skip") and cfg.mode == "plain")]
     _check_same(cfg, old, keys, f"the policy it starts from, {path}")
     _, mean, std, _ = net_parts(pol.net)
     return {"config": old, "obs_mean": mean.tolist(), "obs_std": std.tolist(),
@@ -612,7 +621,7 @@ def train(cfg: TrainConfig) -> TrainResult:
             pk["net_arch"] = {"pi": list(cfg.hidden), "vf": list(cfg.hidden)}
             model = PPO("MlpPolicy", venv, learning_rate=cfg.learning_rate, n_steps=cfg.n_steps,
                         batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, gamma=cfg.gamma,
-                        gae_lambda=0.95, clip_range=0.2, ent_coef=0.0, seed=cfg.seed,
+                        gae_lambda=cfg.gae_lambda, clip_range=0.2, ent_coef=0.0, seed=cfg.seed,
                         target_kl=cfg.target_kl,
                         policy_kwargs=pk, device="cpu", verbose=0)
         else:
