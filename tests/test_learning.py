@@ -201,6 +201,42 @@ def test_the_steps_policy_is_packaged_and_climbs_stepped_ground():
     assert not run_learned(pol, terrain=ter, duration_s=10.0).summary["fell"]
 
 
+def test_a_plain_policy_asked_at_a_higher_rate_spends_less_on_the_hold(tmp_path, capsys):
+    """`at_frame_skip` (`--frame-skip`): the same network acting every 3 ms instead of the
+    10 ms it was trained at; on flat ground the energy per stride falls (a force held 10 ms
+    through the series spring is what the trained rate pays for: 1.00 against 0.66 J at
+    14.5 cm/s over 60 s, docs/learning.md), the summary says both rates, and a residual, a
+    rate outside [1, 1000] or the option without the learned controller is refused."""
+    from monopod.learning.evaluate import run_learned
+
+    pol = load_policy(shipped_policy_path("plain").with_name("hopper_plain_steps.npz"))
+    fast = pol.at_frame_skip(3)
+    assert (fast.frame_skip, fast.meta["trained_frame_skip"], pol.frame_skip) == (3, 10, 10)
+    assert fast.meta["net_sha256"] == pol.meta["net_sha256"]
+    e = {}
+    for p in (pol, fast):
+        s = run_learned(p, duration_s=20.0).summary
+        assert not s["fell"]
+        e[p.frame_skip] = s["steady_energy_per_stride_J"]
+        assert s["controller"]["action_rate_hz"] == pytest.approx(1000.0 / p.frame_skip)
+        assert s["controller"]["trained_action_rate_hz"] == pytest.approx(100.0)
+    assert e[3] < 0.8 * e[10], e
+    res = load_policy(shipped_policy_path("residual"))
+    assert res.at_frame_skip(res.frame_skip).frame_skip == res.frame_skip
+    for bad, p in ((3, res), (0, pol), (True, pol), (2.5, pol)):
+        with pytest.raises(ParameterError) as err:
+            p.at_frame_skip(bad)
+        assert err.value.field == "frame_skip"
+    for argv, name in ((["scenario", "5", "--frame-skip", "3"], "--frame-skip"),
+                       (["scenario", "5", "--controller", "learned", "--policy",
+                         str(shipped_policy_path("residual")), "--frame-skip", "3"],
+                        "--frame-skip")):
+        assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert f"error: {name} = " in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists()
+
+
 def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):
     out = tmp_path / "run"
     rc = main(["scenario", "5", "--controller", "learned", "--duration", "1.0", "--no-plot",

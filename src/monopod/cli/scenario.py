@@ -73,8 +73,10 @@ def _print_summary(s: dict, file=None) -> None:
 def cmd_scenario(a) -> int:
     if getattr(a, "controller", None) == "learned":
         return _cmd_learned(a)
-    if getattr(a, "policy", None) is not None:
-        raise ParameterError("--policy", a.policy, "applies to --controller learned only")
+    for opt, v in (("--policy", getattr(a, "policy", None)),
+                   ("--frame-skip", getattr(a, "frame_skip", None))):
+        if v is not None:
+            raise ParameterError(opt, v, "applies to --controller learned only")
     from ..reporting.scenario_plot import plot_scenario
     from ..scenarios import run_scenario, scenario, scenario_floquet
     from ..simulator.result import atomic_write
@@ -250,6 +252,9 @@ def _add_learned(sp) -> None:
                         "learned policy (scenario 5 only; docs/learning.md)")
     sp.add_argument("--policy", default=None, metavar="FILE",
                     help="--controller learned: a policy file (default the shipped one)")
+    sp.add_argument("--frame-skip", type=int_type("--frame-skip", 1, 1000), default=None,
+                    help="--controller learned: a plain policy's action every N 1 ms ticks "
+                    "(default: the rate it was trained at, its file's frame_skip)")
 
 
 def _cmd_learned(a) -> int:
@@ -274,6 +279,11 @@ def _cmd_learned(a) -> int:
                              "--controller learned (the rate it was trained at)")
     terrain_spec = terrain_spec_from_args(a)  # checked before any work
     pol = load_policy(a.policy)
+    if a.frame_skip is not None:
+        try:
+            pol = pol.at_frame_skip(a.frame_skip)
+        except ParameterError as e:
+            raise ParameterError("--frame-skip", a.frame_skip, e.allowed) from None
     out = check_output_dir("--out", a.out, ("result.npz", "summary.json")
                            + (() if a.no_plot else ("plot.png",)))
     ter = terrain_spec.build(RobotParams.reference())
@@ -287,7 +297,7 @@ def _cmd_learned(a) -> int:
         plot_scenario(run, out / "plot.png")
     m = pol.meta
     print(f"monopod scenario 5 --controller learned ({pol.mode} {m['algorithm'].upper()}, "
-          f"seed {m['seed']}, {m['steps']} steps) on {run.summary['terrain']}, friction mu = "
+          f"seed {m['seed']}, {m['steps']} steps, an action every {pol.frame_skip} ms) on {run.summary['terrain']}, friction mu = "
           f"{a.friction:g}")
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"

@@ -76,7 +76,9 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
         "wall_s": res.wall_s, "compile_s": res.compile_s,  # the stepping; compiling apart
         "controller": {"actuation": "force", "policy": {k: pol.meta.get(k) for k in (
             "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
-            "policy_file": pol.path},
+            "policy_file": pol.path, "action_rate_hz": 1000.0 / pol.frame_skip,
+            "trained_action_rate_hz": 1000.0 / pol.meta.get("trained_frame_skip",
+                                                            pol.frame_skip)},
     })
     add_steady_energy(s, res, gait)
     return ScenarioRun(scenario(5), gait, base, res, s)
