@@ -297,8 +297,8 @@ def _cmd_learned(a) -> int:
         plot_scenario(run, out / "plot.png")
     m = pol.meta
     print(f"monopod scenario 5 --controller learned ({pol.mode} {m['algorithm'].upper()}, "
-          f"seed {m['seed']}, {m['steps']} steps, an action every {pol.frame_skip} ms) on {run.summary['terrain']}, friction mu = "
-          f"{a.friction:g}")
+          f"seed {m['seed']}, {m['steps']} steps, an action every {pol.frame_skip} ms) on "
+          f"{run.summary['terrain']}, friction mu = {a.friction:g}")
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"
           + ("" if a.no_plot else f", {out / 'plot.png'}"))
