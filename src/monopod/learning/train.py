@@ -505,8 +505,9 @@ def _write_json(path: Path, data: dict) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
-def plot_curve(log_csv, path) -> Path:
-    """The learning curve (return, survival and the curriculum's sigma against steps)."""
+def plot_curve(log_csv, path, frame_skip: int = 10) -> Path:
+    """The learning curve (return, survival and the curriculum's sigma against steps of
+    frame_skip ms)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -524,8 +525,8 @@ def plot_curve(log_csv, path) -> Path:
     ax[0].set_ylabel("episode return")
     ax[1].set_ylabel("survival (time limit reached)")
     ax[1].set_ylim(-0.05, 1.05)
-    ax[2].set_ylabel("curriculum level")
-    ax[2].set_xlabel("environment steps [millions] (10 ms each)")
+    ax[2].set_ylabel("curriculum's ground")
+    ax[2].set_xlabel(f"environment steps [millions] ({frame_skip} ms each)")
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
@@ -676,7 +677,7 @@ def train(cfg: TrainConfig) -> TrainResult:
                                  "obs_mean": mean.tolist(), "obs_std": std.tolist(),
                                  "stopped_by": stopped, "init_from": init_meta,
                                  "validation_best": info.get("best")})
-        plot_curve(log_path, out / "curve.png")
+        plot_curve(log_path, out / "curve.png", cfg.frame_skip)
         return pol
 
     recent: list[dict] = []
