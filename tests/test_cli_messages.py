@@ -141,3 +141,18 @@ def test_library_warnings_are_one_plain_line_before_the_run(tmp_path, capsys):
     warned = [line for line in err if "warning" in line]
     assert len(warned) == 1 and warned[0].startswith("monopod simulate: warning: friction mu")
     assert not any("UserWarning" in line for line in err)
+
+
+def test_an_integer_field_takes_integers_in_range_and_names_itself():
+    """`check_int` (every integer option of the environment, training and policy): an int
+    or numpy integer in [lo, hi] comes back as int; a bool, a float, text, None or a number
+    outside the range is one ParameterError naming the field and the range."""
+    from monopod.errors import check_int
+
+    got = check_int("num_envs", np.int64(3), 1, 5)
+    assert got == 3 and type(got) is int
+    assert check_int("num_envs", 1, 1, 5) == 1 and check_int("num_envs", 5, 1, 5) == 5
+    for bad in (True, 2.0, "3", None, 0, 6):
+        with pytest.raises(ParameterError) as e:
+            check_int("num_envs", bad, 1, 5)
+        assert e.value.field == "num_envs" and "must be an integer in [1, 5]" in str(e.value)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+
 
 class MonopodError(Exception):
     """Base class of every error this package raises on purpose."""
@@ -25,6 +27,15 @@ def check_finite(field: str, value: float) -> float:
     if v != v or v in (float("inf"), float("-inf")):
         raise ParameterError(field, value, "must be a finite number")
     return v
+
+
+def check_int(field: str, value: object, lo: int, hi: int) -> int:
+    """Return int(value) for an integer (not a bool) in [lo, hi], or raise ParameterError
+    naming the field and its range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+            or not lo <= value <= hi:
+        raise ParameterError(field, value, f"must be an integer in [{lo}, {hi}]")
+    return int(value)
 
 
 def check_range(

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _compiling
 from .. import terrain as terrain_mod
-from ..errors import ParameterError, check_range
+from ..errors import ParameterError, check_int, check_range
 from ..simulator import core, run_options
 from ..simulator.controller import controller_callback
 from ..simulator.result import stride_starts
@@ -57,12 +57,6 @@ class _Sum(terrain_mod.Composite):
         object.__setattr__(self, "tan_slope", float(sum(t.tan_slope for t in parts)))
         object.__setattr__(self, "xs", xs)
         object.__setattr__(self, "zs", zs)
-
-
-def _int(name: str, v, lo: int, hi: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ParameterError(name, v, f"must be an integer in [{lo}, {hi}]")
-    return int(v)
 
 
 @dataclass(frozen=True)
@@ -117,10 +111,10 @@ class HopperConfig:
         self.terrain_spec(0)  # the terrain's one validation (monopod.terrain_spec)
         mu = check_friction(self.friction)
         check_range("speed_cm_s", self.speed_cm_s, 0.0, 25.0, unit="cm/s")
-        _int("frame_skip", self.frame_skip, 1, 1000)
+        check_int("frame_skip", self.frame_skip, 1, 1000)
         if self.action_mode not in ACTION_MODES:
             raise ParameterError("action_mode", self.action_mode, f"must be one of {ACTION_MODES}")
-        _int("terrain_lookahead", self.terrain_lookahead, 0, 1000)
+        check_int("terrain_lookahead", self.terrain_lookahead, 0, 1000)
         check_range("lookahead_spacing_cm", self.lookahead_spacing_cm, 0.1, 290.0, unit="cm")
         check_range("max_episode_s", self.max_episode_s, 0.0, 1e5, lo_open=True, unit="s")
         check_range("reset_noise_scale", self.reset_noise_scale, 0.0, 0.1)
@@ -245,7 +239,7 @@ class HopperBatch:
     not stepped) until reset."""
 
     def __init__(self, num_envs: int, config: HopperConfig) -> None:
-        self.n = n = _int("num_envs", num_envs, 1, 100000)
+        self.n = n = check_int("num_envs", num_envs, 1, 100000)
         self.cfg = cfg = config
         d = cfg.derived
         self.p = cfg.params.array()

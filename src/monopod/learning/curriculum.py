@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError, check_range
+from ..errors import check_int, check_range
 
 TRAIN_SEED_MIN = 1_000_000  # training grounds' seeds; evaluation uses seeds below
 
@@ -38,9 +38,7 @@ class Curriculum:
         check_range("slope_max_deg", self.slope_max_deg, 0.0, 45.0, unit="deg")
         for name, lo, hi in (("n_levels", 0, 1000), ("window", 1, 100000),
                              ("level", 0, self.n_levels)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-                raise ParameterError(name, v, f"must be an integer in [{lo}, {hi}]")
+            check_int(name, getattr(self, name), lo, hi)
         check_range("up", self.up, 0.0, 1.0)
         check_range("down", self.down, 0.0, self.up)
 

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, check_int
 
 FORMAT = "monopod-policy-1"
 MODES = ("plain", "residual")
@@ -203,13 +203,11 @@ class LearnedPolicy:
         (its network unchanged: a plain actor maps an observation to an action at any
         rate; the rate it was trained at stays in meta `trained_frame_skip`). A residual
         is refused: its correction was trained against the law at its own rate."""
-        if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) \
-                or not 1 <= frame_skip <= 1000:
-            raise ParameterError("frame_skip", frame_skip, "must be an integer in [1, 1000]")
+        frame_skip = check_int("frame_skip", frame_skip, 1, 1000)
         if self.residual and frame_skip != self.frame_skip:
             raise ParameterError("frame_skip", frame_skip, f"must be {self.frame_skip} for "
                                  "a residual policy (the rate its correction was trained at)")
-        meta = {**self.meta, "frame_skip": int(frame_skip)}
+        meta = {**self.meta, "frame_skip": frame_skip}
         meta.setdefault("trained_frame_skip", self.frame_skip)
         return LearnedPolicy(self.net.copy(), meta, self.path)
 

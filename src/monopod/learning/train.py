@@ -65,7 +65,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MonopodError, ParameterError, check_range
+from ..errors import MonopodError, ParameterError, check_int, check_range
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from .curriculum import Curriculum
 from .policy import BASES, FORMAT, MODES, OBS_SIZE, LearnedPolicy, load_policy, net_array
@@ -112,12 +112,6 @@ def require_training_extra() -> None:
     for mod in ("torch", "stable_baselines3"):
         if importlib.util.find_spec(mod) is None:
             raise MonopodError(f"training needs {mod}: {INSTALL}")
-
-
-def _int(name, v, lo, hi):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ParameterError(name, v, f"must be an integer in [{lo}, {hi}]")
-    return int(v)
 
 
 @dataclass(frozen=True)
@@ -182,28 +176,28 @@ class TrainConfig:
             raise ParameterError("algorithm", self.algorithm, f"must be one of {ALGORITHMS}")
         if self.mode not in MODES:
             raise ParameterError("mode", self.mode, f"must be one of {MODES}")
-        _int("seed", self.seed, 0, 2**31 - 1)
+        check_int("seed", self.seed, 0, 2**31 - 1)
         if self.steps is None and self.minutes is None:
             raise ParameterError("steps", None, "give a budget: steps and/or minutes")
         if self.steps is not None:
-            _int("steps", self.steps, 1000, 10**9)
+            check_int("steps", self.steps, 1000, 10**9)
         if self.minutes is not None:
             check_range("minutes", self.minutes, 0.0, 1e4, lo_open=True, unit="min")
-        _int("num_envs", self.num_envs, 1, 4096)
+        check_int("num_envs", self.num_envs, 1, 4096)
         check_range("residual_scale", self.residual_scale, 0.0, 1.0, lo_open=True)
         check_range("speed_cm_s", self.speed_cm_s, 0.0, 25.0, unit="cm/s")
         check_range("friction", self.friction, 0.0, math.inf, lo_open=True)
         check_range("max_episode_s", self.max_episode_s, 0.1, 1e4, unit="s")
-        _int("frame_skip", self.frame_skip, 1, 1000)
+        check_int("frame_skip", self.frame_skip, 1, 1000)
         check_range("healthy_reward", self.healthy_reward, 0.0, 1e3, unit="1/s")
-        _int("lookahead", self.lookahead, 0, 64)
+        check_int("lookahead", self.lookahead, 0, 64)
         check_range("lookahead_spacing_cm", self.lookahead_spacing_cm, 0.1, 290.0, unit="cm")
         check_range("energy_cost_weight", self.energy_cost_weight, 0.0, 1e3, unit="1/J")
         h = tuple(self.hidden)
         if not 1 <= len(h) <= 8:
             raise ParameterError("hidden", self.hidden, "must be 1 to 8 layer widths")
         for w in h:
-            _int("hidden", w, 1, 1024)
+            check_int("hidden", w, 1, 1024)
         object.__setattr__(self, "hidden", tuple(int(w) for w in h))
         Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
                    n_levels=self.n_levels, window=self.curriculum_window)  # checks them
@@ -230,7 +224,7 @@ class TrainConfig:
         from_file = self.init_from is not None and Path(self.init_from).suffix == ".npz"
         if self.critic_warmup is None:
             object.__setattr__(self, "critic_warmup", CRITIC_WARMUP if from_file else 0)
-        _int("critic_warmup", self.critic_warmup, 0, 10**9)
+        check_int("critic_warmup", self.critic_warmup, 0, 10**9)
         check_range("anchor", self.anchor, 0.0, 1e6)
         if self.anchor and (self.algorithm != "ppo" or (self.init_from is None
                                                         and not self.resume)):
@@ -238,25 +232,25 @@ class TrainConfig:
                                  "(init_from: it pulls toward the starting actor)")
         if self.validate_sigma_cm is not None:
             check_range("validate_sigma_cm", self.validate_sigma_cm, 0.0, 14.5, unit="cm")
-        _int("validate_seeds", self.validate_seeds, 1, 1000)
+        check_int("validate_seeds", self.validate_seeds, 1, 1000)
         check_range("validate_s", self.validate_s, 0.1, 1e4, unit="s")
-        _int("validate_every", self.validate_every, 1, 10**9)
+        check_int("validate_every", self.validate_every, 1, 10**9)
         check_range("learning_rate", self.learning_rate, 0.0, 1.0, lo_open=True)
         if self.target_kl is not None:
             check_range("target_kl", self.target_kl, 0.0, 10.0, lo_open=True)
             if self.algorithm != "ppo":
                 raise ParameterError("target_kl", self.target_kl, "applies to PPO only")
-        _int("n_steps", self.n_steps, 2, 100000)
-        _int("batch_size", self.batch_size, 2, 10**7)
-        _int("n_epochs", self.n_epochs, 1, 1000)
+        check_int("n_steps", self.n_steps, 2, 100000)
+        check_int("batch_size", self.batch_size, 2, 10**7)
+        check_int("n_epochs", self.n_epochs, 1, 1000)
         check_range("gamma", self.gamma, 0.0, 1.0)
         check_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
         if self.log_std_init is None:
             object.__setattr__(self, "log_std_init", _file_log_std(self.init_from) if from_file
                                else -3.0 if self.mode == "residual" else -1.6)
         check_range("log_std_init", self.log_std_init, -10.0, 2.0)
-        _int("checkpoint_every", self.checkpoint_every, 1, 10**9)
-        _int("log_every", self.log_every, 1, 10**9)
+        check_int("checkpoint_every", self.checkpoint_every, 1, 10**9)
+        check_int("log_every", self.log_every, 1, 10**9)
 
     def curriculum(self) -> Curriculum:
         return Curriculum(sigma_max_cm=self.sigma_max_cm, slope_max_deg=self.slope_max_deg,
