@@ -201,21 +201,33 @@ def test_the_steps_policy_is_packaged_and_climbs_stepped_ground():
     assert not run_learned(pol, terrain=ter, duration_s=10.0).summary["fell"]
 
 
-def test_a_plain_policy_asked_at_a_higher_rate_spends_less_on_the_hold(tmp_path, capsys):
+def test_a_plain_policy_asked_at_a_higher_rate_spends_less_on_the_hold(tmp_path, capsys,
+                                                                       monkeypatch):
     """`at_frame_skip` (`--frame-skip`): the same network acting every 3 ms instead of the
     10 ms it was trained at; on flat ground the energy per stride falls (a force held 10 ms
     through the series spring is what the trained rate pays for: 1.00 against 0.66 J at
     14.5 cm/s over 60 s, docs/learning.md), the summary says both rates, and a residual, a
-    rate outside [1, 1000] or the option without the learned controller is refused."""
+    rate outside [1, 1000] or the option without the learned controller is refused; the
+    run's plot names the rate in its title."""
+    from matplotlib.figure import Figure
+
     from monopod.learning.evaluate import run_learned
+    from monopod.reporting.scenario_plot import plot_scenario
 
     pol = load_policy(shipped_policy_path("plain").with_name("hopper_plain_steps.npz"))
     fast = pol.at_frame_skip(3)
     assert (fast.frame_skip, fast.meta["trained_frame_skip"], pol.frame_skip) == (3, 10, 10)
     assert fast.meta["net_sha256"] == pol.meta["net_sha256"]
     e = {}
+    titles: list[str] = []
+    title = Figure.suptitle
+    monkeypatch.setattr(Figure, "suptitle", lambda f, t, **kw: (titles.append(t),
+                                                                title(f, t, **kw))[1])
     for p in (pol, fast):
-        s = run_learned(p, duration_s=20.0).summary
+        run = run_learned(p, duration_s=20.0)
+        plot_scenario(run, tmp_path / f"plot{p.frame_skip}.png")
+        assert f"(an action every {p.frame_skip} ms)" in titles[-1], titles
+        s = run.summary
         assert not s["fell"]
         e[p.frame_skip] = s["steady_energy_per_stride_J"]
         assert s["controller"]["action_rate_hz"] == pytest.approx(1000.0 / p.frame_skip)

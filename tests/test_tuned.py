@@ -342,6 +342,47 @@ def test_the_foothold_rate_bounds_how_fast_the_hip_offset_moves():
     assert lever_alone(lev, "foothold") == lev
 
 
+def test_the_perception_period_holds_the_foothold_between_its_reads():
+    """perception_ms: the map-reading levers read the map at a flight's first tick and every
+    period after it, their answers held between reads. A 1 cm step up 1 mm past the paper's
+    third landing (13.39 cm on flat ground): at 4 ms the foothold's hip offset (the only
+    lever here; faded in over the first 0.3 of the fall, so whole in each flight's second
+    half) changes only at the reads counted from that flight's first tick, where read every
+    tick it drifts tick to tick; the landing still moves off the riser. 1 ms is every tick
+    (the default); refused out of range."""
+    from monopod.control.paper import phase_seen
+    from monopod.control.tuned import P_PLAN, replay_tuned
+
+    ter = _Profile([13.49, 13.50], [0.0, 1.0])
+    moved_between_reads = {}
+    for ms in (1.0, 4.0):
+        run = run_scenario(5, terrain=ter, duration_s=1.5, controller="tuned",
+                           tuned=TunedConfig(foothold_margin_cm=0.5, perception_ms=ms))
+        assert run.controller.params[P_PLAN] == ms
+        hip = replay_tuned(run.controller, run.result)["lever_cmd"][:, 0]
+        flight = np.concatenate([[False], phase_seen(run.result) == 0, [False]])
+        starts = np.flatnonzero(flight[1:] & ~flight[:-1])
+        ends = np.flatnonzero(~flight[1:] & flight[:-1])
+        assert starts.size >= 4
+        moved = 0
+        for f0, f1 in zip(starts, ends, strict=True):
+            for j in range((f0 + f1) // 2 + 1, f1):
+                moved += (j - f0) % 4 != 0 and hip[j] != hip[j - 1]
+        moved_between_reads[ms] = moved
+        assert np.abs(hip[starts[2]:ends[2]]).max() > 0.0  # (the third flight's shifted)
+        assert not run.result.failed
+        assert not any(13.49 - 0.3 < x < 13.50 + 0.3 or nx > 1e-6
+                       for _, x, nx in _touchdowns(run))
+    assert moved_between_reads[4.0] == 0 and moved_between_reads[1.0] >= 3, moved_between_reads
+    for bad in (0.5, 60.0):
+        with pytest.raises(ParameterError, match="perception_ms"):
+            TunedConfig(perception_ms=bad)
+    lev = TunedConfig(foothold_margin_cm=0.5, perception_ms=5.0)
+    assert "perception_ms" in lev.levers_on()
+    assert "perception_ms" not in TunedConfig(perception_ms=5.0).levers_on()  # (no map read)
+    assert lever_alone(lev, "perception") == TunedConfig(perception_ms=5.0)
+
+
 def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
     the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,

@@ -71,7 +71,9 @@ within the gait's stride ahead of the foothold rises above it by more than
 ``thrust_ahead_from_cm``, the leg force of that whole stance is raised by
 ``thrust_ahead_n_per_cm`` times the excess (at most ``thrust_ahead_max_n``), so the flight
 after it goes higher toward the higher tread and over the riser before it (on flat ground
-it does nothing).
+it does nothing). ``perception_ms``: the period at which the foothold, swing and reach
+levers read the map (a flight's first tick, then every period; their answers held between
+reads, as a robot's footstep planner runs slower than its joint servos; 1: every tick).
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -137,13 +139,13 @@ TP = Layout("tuned_params", [
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
     ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
-    ("stride", 1), ("lim", 2), ("fh_rate", 1),
+    ("stride", 1), ("lim", 2), ("fh_rate", 1), ("plan", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
  P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
- P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE) = (
+ P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE, P_PLAN) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -152,11 +154,13 @@ TS = Layout("tuned_state", [
     ("h_err", 1), ("prev_phase", 1), ("extra", 2), ("tau_prev", 2), ("acc", 5),
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
-    ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1),
+    ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1), ("plan_k", 1), ("fh_shift", 1),
+    ("reach_want", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
- S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA) = (
+ S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA, S_PLANK, S_FHSHIFT,
+ S_REACHW) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -486,6 +490,12 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
     tan = prm[P_TERTAN]
     ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
+    # the perception's period: the foothold, swing and reach levers read the map at the
+    # first tick of a flight and every P_PLAN ticks after it, their answers held between
+    plan = True
+    if phase == 0:
+        plan = prm[P_PLAN] <= 1.0 or st[S_PLANK] % prm[P_PLAN] == 0.0
+        st[S_PLANK] += 1.0
     if phase == 0 and (prm[P_HOLD] > 0.0 or prm[P_CLR] > 0.0) and st[S_TLO] == st[S_TLO]:
         s = t - st[S_TLO]
         foot(qf, p, xy)
@@ -510,17 +520,19 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     #    turns to the nearest safe foothold (faded in; the side, ahead or behind, is kept
     #    for the rest of the flight so that the target does not jump across a riser)
     if phase == 0 and prm[P_FHM] > 0.0:
-        g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
-        leg = prm[P_LTD]
-        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
-        side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen yet)
-        rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
-                        prm[P_FHSTEP])
-        xt = safe_foothold(xp, rule, prm[P_FHREACH], side, ground)
-        if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
-            st[S_FHT] = 1.0 if xt > xp else -1.0
-        da = (xt - xp) / (leg * math.cos(g_star))
-        da = min(max(da, -0.3), 0.3)
+        if plan:
+            g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
+            leg = prm[P_LTD]
+            xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
+            side = st[S_FHT] if st[S_FHT] == st[S_FHT] else 0.0  # (NaN: no side chosen)
+            rule = Foothold(prm[P_FHM], prm[P_FHTAN], prm[P_CLRAHEAD], prm[P_FHRISE],
+                            prm[P_FHSTEP])
+            xt = safe_foothold(xp, rule, prm[P_FHREACH], side, ground)
+            if side == 0.0 and xt != xp:  # the first shift fixes the side for this flight
+                st[S_FHT] = 1.0 if xt > xp else -1.0
+            da = (xt - xp) / (leg * math.cos(g_star))
+            st[S_FHSHIFT] = min(max(da, -0.3), 0.3)
+        da = st[S_FHSHIFT]
         s = t - (st[S_TLO] if st[S_TLO] == st[S_TLO] else st[S_T0])  # (the first flight:
         w = min(1.0, s / (0.3 * prm[P_TFALL]))                      # from the start)
         da = w * da
@@ -542,38 +554,41 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     #    fall to the touch-down length above the last foothold's level): a higher tread is
     #    met sooner, within that span, and a tread the nominal leg cannot reach still has
     #    one; the shortening fades out before it, and ends once the foot is over the rise
-    if phase == 0 and prm[P_SWCLR] > 0.0:
+    if phase == 0 and prm[P_SWCLR] > 0.0 and plan:
         g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
         leg = prm[P_LTD]
         t_rem = fall_time(qf[1], qdf[1], st[S_YGND] + leg * math.cos(g_star))
         xp = qf[0] + qdf[0] * t_rem + leg * math.sin(g_star)
         foot(qf, p, xy)
-        plan = SwingPlan(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
-                         t_rem)
+        swing = SwingPlan(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
+                          t_rem)
         rule = SwingRule(prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST], prm[P_SWLMIN])
-        dl = swing_shortening(plan, rule, ground)
-        st[S_SWDL] = dl
-        flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
+        st[S_SWDL] = swing_shortening(swing, rule, ground)
+    if phase == 0 and prm[P_SWCLR] > 0.0:
+        flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, st[S_SWDL])
     # 9. the perceptive reach: after the apex, where the tread under the predicted
     #    touch-down lies below the last foothold's level, the leg extends by that drop (at
     #    most the reach), so the foot meets the lower tread with the hip as high as a
     #    landing on the level it left; the stance's blend then takes the leg back to the
     #    gait's length
     if phase == 0 and prm[P_REACH] > 0.0 and st[S_AFTER] > 0.0:
-        g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
-        c = math.cos(g_star)
-        leg = prm[P_LTD] + st[S_REACH]
-        xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
-        drop = st[S_YGND] - _ter.height(xp, xs, zs, tan)
-        want = min(max(drop, 0.0) / c, prm[P_REACH]) if c > 0.0 else 0.0
+        if plan:
+            g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
+            c = math.cos(g_star)
+            leg = prm[P_LTD] + st[S_REACH]
+            xp = predicted_touchdown(qf[0], qf[1], qdf[0], qdf[1], g_star, leg, ground)
+            drop = st[S_YGND] - _ter.height(xp, xs, zs, tan)
+            st[S_REACHW] = min(max(drop, 0.0) / c, prm[P_REACH]) if c > 0.0 else 0.0
         s = t - st[S_TAPEX]
         w = min(1.0, s / (0.5 * prm[P_TFALL]))  # faded in over the first half of the fall
-        dl = w * want
+        dl = w * st[S_REACHW]
         st[S_REACH] = dl
         flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, dl)
-    elif phase == 1:  # (each flight's reach and foothold offset start from none)
+    elif phase == 1:  # (each flight's reach, foothold offset and planner start afresh)
         st[S_REACH] = 0.0
         st[S_FHDA] = 0.0
+        st[S_PLANK] = 0.0
+        st[S_REACHW] = 0.0
     # 10. thrust toward the ground ahead (Raibert's thrust control on the map): at a
     #     touch-down, the highest ground within a stride ahead of the foothold, above it;
     #     past `ahead_from`, the leg force is raised through the stance by the gain times
@@ -633,6 +648,7 @@ class TunedConfig:
     thrust_ahead_n_per_cm: float = 0.0
     thrust_ahead_from_cm: float = 1.5
     thrust_ahead_max_n: float = 40.0
+    perception_ms: float = 1.0
     stance_weights: tuple[float, float, float] | None = None
     torque_limit: float | None = None
 
@@ -673,6 +689,7 @@ class TunedConfig:
                     unit="N/cm")
         check_range("thrust_ahead_from_cm", self.thrust_ahead_from_cm, 0.0, 20.0, unit="cm")
         check_range("thrust_ahead_max_n", self.thrust_ahead_max_n, 0.0, 242.0, unit="N")
+        check_range("perception_ms", self.perception_ms, 1.0, 50.0, unit="ms")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.torque_limit is not None:
             check_range("torque_limit", self.torque_limit, 0.0, 10.0, lo_open=True,
@@ -705,7 +722,8 @@ class TunedConfig:
               and not (f.name == "est_kalman" and not self.estimator)
               and not (f.name in ("thrust_ahead_from_cm", "thrust_ahead_max_n")
                        and not self.thrust_ahead_n_per_cm)
-              and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)]
+              and not (f.name.startswith("foothold_") and not self.foothold_margin_cm)
+              and not (f.name == "perception_ms" and not self.reads_terrain_map)]
         return on
 
 
@@ -724,6 +742,7 @@ LEVERS = {
     "swing": ("swing_clear_cm",),
     "reach": ("reach_cm",),
     "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
+    "perception": ("perception_ms",),
     "stance_fit": ("stance_weights",),
     "limits": ("torque_limit",),
 }
@@ -789,6 +808,8 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     head[P_KALR:P_KALR + 5] = np.array([r_cm, r_cm, r_rad, r_rad, r_cm]) ** 2  # x y phi alpha l
     head[P_KALIMP] = (levers.est_impact_cm_s / u.factor("speed_cm")) ** 2
     head[P_DT] = 1.0 / (control_rate_hz * u.time_s)
+    # the map read every this many control ticks (at least each tick)
+    head[P_PLAN] = max(1.0, float(round(levers.perception_ms * 1e-3 * control_rate_hz)))
     # N/cm -> (force unit)/(length unit)
     head[P_THRK] = levers.thrust_n_per_cm / f_unit * cm
     head[P_THRMAX] = levers.thrust_max_n / f_unit
