@@ -626,7 +626,7 @@ def test_the_help_names_every_packaged_tuned_file_once_the_default_first(capsys,
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
         text = " ".join(capsys.readouterr().out.split())
-        names = re.findall(r"([a-z-]+) \(", text[text.index("by name:"):])
+        names = re.findall(r"([a-z0-9-]+) \(", text[text.index("by name:"):])
         assert [n for n in names if n in PACKAGED_TUNED] == names[:len(PACKAGED_TUNED)]
         assert sorted(names[:len(PACKAGED_TUNED)]) == sorted(PACKAGED_TUNED)
         assert names[0] == DEFAULT_TUNED

@@ -926,7 +926,7 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`), each with what it
-# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17 and 18)
+# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18 and 19)
 PACKAGED_TUNED_ABOUT = {
     "tuned": "the blind CMA-ES preset",
     "reach": "the perceptive reach alone",
@@ -941,11 +941,13 @@ PACKAGED_TUNED_ABOUT = {
                                  "CMA-ES search on the steps join within those limits",
     "attitude-ahead-limits-cma-swing": "attitude-ahead-limits-cma with scenario 4's swing "
                                        "clearance 3 cm",
+    "attitude-ahead-limits-cma-swing-5ms": "attitude-ahead-limits-cma-swing with the map "
+                                           "read every 5 ms",
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-18)
-DEFAULT_TUNED = "attitude-ahead-limits-cma-swing"
+# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-19)
+DEFAULT_TUNED = "attitude-ahead-limits-cma-swing-5ms"
 
 
 def packaged_tuned_help() -> str:
