@@ -383,6 +383,47 @@ def test_the_perception_period_holds_the_foothold_between_its_reads():
     assert lever_alone(lev, "perception") == TunedConfig(perception_ms=5.0)
 
 
+def test_the_flat_flight_bandwidth_softens_the_flight_only_over_level_ground(tmp_path):
+    """flat_flight_settle: a stride that starts (a lift-off, or the start) with level ground
+    from a stride behind the foot to two ahead (no face steeper than 1 deg, nothing 2 mm
+    above the foothold) runs the law with this flight bandwidth, whose flight gains also
+    answer the levers' offsets. On flat ground the run is bit for bit the levers' with
+    flight_settle at that value; on a 2 deg slope bit for bit the levers' without it; on a
+    ramp after level ground the strides on it are the levers' own. Validated; a tuned file
+    keeps it (null: off)."""
+    from monopod.control.tuned import S_SOFT, replay_tuned
+    from monopod.terrain_spec import make_terrain
+
+    lev = TunedConfig(retract_late_deg_s=60.0, liftoff_hold_ms=8.0)
+    soft = lev.replace(flat_flight_settle=1.0)
+
+    def run(cfg, ter, duration_s=3.0):
+        return run_scenario(5, terrain=ter, duration_s=duration_s, controller="tuned",
+                            tuned=cfg)
+
+    # (2 deg down: the ground a stride behind is 1.8 mm up, within the rise; the slope
+    # alone is what makes it not level)
+    flat, slope = make_terrain("flat"), make_terrain("slope", slope_deg=-2.0)
+    on_flat = run(soft, flat)
+    assert np.array_equal(on_flat.result.q, run(lev.replace(flight_settle=1.0), flat).result.q)
+    assert not np.array_equal(on_flat.result.q, run(lev, flat).result.q)
+    assert np.array_equal(run(soft, slope).result.q, run(lev, slope).result.q)
+    ramp = _Profile([40.0, 200.0], [0.0, 160.0 * math.tan(math.radians(3.0))])
+    up = run(soft, ramp, duration_s=5.0)  # level for 40 cm, then 3 deg up
+    assert not up.result.failed
+    assert up.result.q[-1, 0] * up.result.params.units.factor("length_cm") > 60.0
+    states = {name: replay_tuned(r.controller, r.result)["state"][S_SOFT]
+              for name, r in (("flat", on_flat), ("ramp", up))}
+    assert states == {"flat": 1.0, "ramp": 0.0}
+    for bad in (0.0, 1.5, True):
+        with pytest.raises(ParameterError, match="flat_flight_settle"):
+            TunedConfig(flat_flight_settle=bad)
+    assert "flat_flight_settle" in soft.levers_on() and soft.reads_terrain_map
+    assert lever_alone(soft, "flat_bandwidth") == TunedConfig(flat_flight_settle=1.0)
+    path = save_tuned(tmp_path / "t.json", {4: lev, 5: soft})
+    assert load_tuned(path)[0] == {4: lev, 5: soft}
+
+
 def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
     the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,

@@ -74,6 +74,10 @@ after it goes higher toward the higher tread and over the riser before it (on fl
 it does nothing). ``perception_ms``: the period at which the foothold, swing and reach
 levers read the map (a flight's first tick, then every period; their answers held between
 reads, as a robot's footstep planner runs slower than its joint servos; 1: every tick).
+``flat_flight_settle``: the flight bandwidth of a stride that starts over level ground (the
+map from a stride behind the foot to two ahead: no face steeper than `LEVEL_SLOPE_DEG`,
+nothing `LEVEL_RISE_CM` above the foothold; decided at each lift-off and at the start): the
+same law with softer flight gains where nothing asks for a quick swing (None: off).
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -126,6 +130,9 @@ LIFTOFF_AHEAD_CM, LIFTOFF_HOLD_MAX_MS, LIFTOFF_RELEASE_MS = 2.0, 100.0, 20.0
 # the perceptive swing height: how far ahead the planned foot is read (about the flight PD's
 # lag), the fade-out before the gait's touch-down time, the shortest leg it asks for [l0]
 SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
+# level ground for the soft flight (`flat_flight_settle`): no face steeper, nothing higher
+# above the foothold, from a stride behind it to two ahead
+LEVEL_SLOPE_DEG, LEVEL_RISE_CM = 1.0, 0.2
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -139,13 +146,15 @@ TP = Layout("tuned_params", [
     ("fh_rise", 1), ("sw_clear", 1), ("sw_look", 1), ("sw_rest", 1), ("sw_lmin", 1),
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
     ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
-    ("stride", 1), ("lim", 2), ("fh_rate", 1), ("plan", 1),
+    ("stride", 1), ("lim", 2), ("fh_rate", 1), ("plan", 1), ("n_soft", 1), ("kp_fs", 4),
+    ("kd_fs", 4), ("level_tan", 1), ("level_rise", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
  P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
- P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE, P_PLAN) = (
+ P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE, P_PLAN, P_NSOFT, P_KPFS, P_KDFS, P_LVTAN,
+ P_LVRISE) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -155,12 +164,12 @@ TS = Layout("tuned_state", [
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
     ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1), ("plan_k", 1), ("fh_shift", 1),
-    ("reach_want", 1),
+    ("reach_want", 1), ("soft", 1), ("kp_f", 4), ("kd_f", 4),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
  S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA, S_PLANK, S_FHSHIFT,
- S_REACHW) = (
+ S_REACHW, S_SOFT, S_KPF, S_KDF) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -355,12 +364,38 @@ def _kalman_correct(q, qf, qdf, cov, prm, dt, impact):
 
 
 @njit(cache=True)
+def level_ahead(x, prm, ground):
+    """Whether the ground from a stride behind x to two strides ahead of it is level: no
+    face steeper than P_LVTAN, nothing higher than P_LVRISE above the ground at x."""
+    stride = abs(prm[P_STRIDE])
+    xs, zs, tan_slope = ground
+    a, b = x - stride, x + 2.0 * stride
+    return (steepest_in(a, b, xs, zs, tan_slope) <= prm[P_LVTAN]
+            and highest_in(a, b, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
+            <= prm[P_LVRISE])
+
+
+@njit(cache=True)
+def flight_gains(prm, st, x, ground):
+    """The flight bandwidth of the stride starting (a lift-off, or the start) with the foot
+    at x: the soft one (`flat_flight_settle`) where the ground ahead is level, else the
+    levers' (st[S_SOFT] says which; st[S_KPF], st[S_KDF] the flight PD's gains in force)."""
+    soft = prm[P_NSOFT] > 0.0 and level_ahead(x, prm, ground)
+    st[S_SOFT] = 1.0 if soft else 0.0
+    kp = P_KPFS if soft else P_KPF
+    kd = P_KDFS if soft else P_KDF
+    for i in range(4):
+        st[S_KPF + i] = prm[kp + i]
+        st[S_KDF + i] = prm[kd + i]
+
+
+@njit(cache=True)
 def flight_pd_offset(prm, st, cmd, w, da, dad, dl):
     """A lever's offset of the flight references (the hip angle da, its rate dad, the leg
-    length dl) answered by the flight PD's gains, weighted by w: added to the command and to
-    the levers' record."""
-    e0 = w * (prm[P_KPF] * da + prm[P_KDF] * dad + prm[P_KPF + 1] * dl)
-    e1 = w * (prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad + prm[P_KPF + 3] * dl)
+    length dl) answered by the flight PD's gains in force (`flight_gains`), weighted by w:
+    added to the command and to the levers' record."""
+    e0 = w * (st[S_KPF] * da + st[S_KDF] * dad + st[S_KPF + 1] * dl)
+    e1 = w * (st[S_KPF + 2] * da + st[S_KDF + 2] * dad + st[S_KPF + 3] * dl)
     cmd[0] += e0
     cmd[1] += e1
     st[S_EXTRA] += e0
@@ -378,6 +413,12 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     qdf = st[S_QDF:S_QDF + 5]
     v2 = st[S_V2:S_V2 + 2]
     xy = st[S_XY:S_XY + 2]
+    nt = int(prm[P_NTER])  # the terrain map the perceptive levers read (empty: none)
+    nsoft = int(prm[P_NSOFT])
+    xs = prm[TP_SIZE + nip + nsoft:TP_SIZE + nip + nsoft + nt]
+    zs = prm[TP_SIZE + nip + nsoft + nt:TP_SIZE + nip + nsoft + 2 * nt]
+    tan = prm[P_TERTAN]
+    ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
     # 1. the state the law reads: sensed, or the observer's (rates derived): the model
     #    predicts the tick (the forward dynamics under the last command, in the contact
     #    phase seen last tick; a plastic impact at a touch-down), the measured positions
@@ -420,6 +461,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         if st[S_INIT] == 0.0:  # the ground under the start taken as the gait's (level)
             st[S_YGND] = q[1] - prm[P_YAPEX0]
             st[S_T0] = t
+            foot(qf, p, xy)
+            flight_gains(prm, st, xy[0], ground)
     st[S_INIT] = 1.0
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
@@ -428,6 +471,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_TLO] = t
             st[S_XLO] = xy[0]
             st[S_HEND] = math.nan
+            flight_gains(prm, st, xy[0], ground)
         com_velocity(qf, qdf, p, v2)
         if v2[1] > 0.0:
             st[S_RISING] = 1.0
@@ -450,7 +494,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         st[S_FHT] = math.nan
         st[S_AHEAD] = math.nan  # (the thrust ahead is judged at the stance's first tick)
     st[S_PREV] = float(phase)
-    # 3. the paper's law, unchanged
+    # 3. the paper's law, unchanged (with its soft flight gains where the ground is level)
+    if st[S_SOFT] > 0.0:
+        ip = prm[TP_SIZE + nip:TP_SIZE + 2 * nip]
     paper_step(t, qf, qdf, u, phase, ip, ist, cmd)
     st[S_EXTRA] = 0.0
     st[S_EXTRA + 1] = 0.0
@@ -474,8 +520,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         if s > tf:  # the late-landing retraction: only past the nominal touch-down
             da += prm[P_RETRL] * (s - tf)
             dad += prm[P_RETRL]
-        e0 = prm[P_KPF] * da + prm[P_KDF] * dad
-        e1 = prm[P_KPF + 2] * da + prm[P_KDF + 2] * dad
+        e0 = st[S_KPF] * da + st[S_KDF] * dad
+        e1 = st[S_KPF + 2] * da + st[S_KDF + 2] * dad
         cmd[0] += e0
         cmd[1] += e1
         st[S_EXTRA] = e0
@@ -485,11 +531,6 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     #    the foothold is not struck: for the hold time, and with the terrain map until the
     #    foot is the clearance above the highest ground just ahead (at most hold_max);
     #    then released linearly
-    nt = int(prm[P_NTER])  # the terrain map the perceptive levers read (empty: none)
-    xs = prm[TP_SIZE + nip:TP_SIZE + nip + nt]
-    zs = prm[TP_SIZE + nip + nt:TP_SIZE + nip + 2 * nt]
-    tan = prm[P_TERTAN]
-    ground = Ground(xs, zs, tan)  # (every lever below reads the same map)
     # the perception's period: the foothold, swing and reach levers read the map at the
     # first tick of a flight and every P_PLAN ticks after it, their answers held between
     plan = True
@@ -541,8 +582,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             dmax = prm[P_FHRATE] * prm[P_DT]
             da = min(max(da, st[S_FHDA] - dmax), st[S_FHDA] + dmax)
         st[S_FHDA] = da
-        e0 = prm[P_KPF] * da
-        e1 = prm[P_KPF + 2] * da
+        e0 = st[S_KPF] * da
+        e1 = st[S_KPF + 2] * da
         cmd[0] += e0
         cmd[1] += e1
         st[S_EXTRA] += e0
@@ -649,6 +690,7 @@ class TunedConfig:
     thrust_ahead_from_cm: float = 1.5
     thrust_ahead_max_n: float = 40.0
     perception_ms: float = 1.0
+    flat_flight_settle: float | None = None
     stance_weights: tuple[float, float, float] | None = None
     torque_limit: float | None = None
 
@@ -690,6 +732,11 @@ class TunedConfig:
         check_range("thrust_ahead_from_cm", self.thrust_ahead_from_cm, 0.0, 20.0, unit="cm")
         check_range("thrust_ahead_max_n", self.thrust_ahead_max_n, 0.0, 242.0, unit="N")
         check_range("perception_ms", self.perception_ms, 1.0, 50.0, unit="ms")
+        if isinstance(self.flat_flight_settle, bool):
+            raise ParameterError("flat_flight_settle", self.flat_flight_settle,
+                                 "must be a number in (0, 1] or None")
+        if self.flat_flight_settle is not None:
+            check_range("flat_flight_settle", self.flat_flight_settle, 0.0, 1.0, lo_open=True)
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.torque_limit is not None:
             check_range("torque_limit", self.torque_limit, 0.0, 10.0, lo_open=True,
@@ -711,7 +758,8 @@ class TunedConfig:
     def reads_terrain_map(self) -> bool:
         """Whether a perceptive lever is on (the controller then needs the run's terrain)."""
         return bool(self.foothold_margin_cm or self.liftoff_clear_cm or self.swing_clear_cm
-                    or self.reach_cm or self.thrust_ahead_n_per_cm)
+                    or self.reach_cm or self.thrust_ahead_n_per_cm
+                    or self.flat_flight_settle is not None)
 
     def levers_on(self) -> list[str]:
         """The levers that depart from the paper (names of the fields off their default)."""
@@ -743,6 +791,7 @@ LEVERS = {
     "reach": ("reach_cm",),
     "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
     "perception": ("perception_ms",),
+    "flat_bandwidth": ("flat_flight_settle",),
     "stance_fit": ("stance_weights",),
     "limits": ("torque_limit",),
 }
@@ -785,6 +834,13 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
                          **({} if levers.stance_weights is None
                             else {"stance_weights": levers.stance_weights}))
     inner = paper_controller(gait, cfg, name=name)
+    soft = None
+    if levers.flat_flight_settle is not None:  # the same law with softer flight gains
+        soft = paper_controller(gait, cfg.replace(flight_settle=levers.flat_flight_settle),
+                                name=name)
+        if soft.params.size != inner.params.size or not np.array_equal(soft.state,
+                                                                       inner.state):
+            raise AssertionError("the soft flight law must share the law's layout")
     p: RobotParams = gait.robot_params
     u = p.units
     cm = u.factor("length_cm")
@@ -851,13 +907,21 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_SWLOOK] = SWING_LOOK_MS * 1e-3 / u.time_s
         head[P_SWREST] = SWING_RESTORE_MS * 1e-3 / u.time_s
         head[P_SWLMIN] = SWING_LEG_MIN
+        head[P_LVTAN] = math.tan(math.radians(LEVEL_SLOPE_DEG))
+        head[P_LVRISE] = LEVEL_RISE_CM / cm
     if levers.torque_limit is not None:
         head[P_LIM:P_LIM + 2] = levers.torque_limit * p.tau_limits
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
     head[P_KDF:P_KDF + 4] = np.asarray(gains["kd_flight"], float).ravel()
-    params = np.concatenate([head, inner.params, xs, zs])
+    laws = [inner.params]
+    if soft is not None:
+        head[P_NSOFT] = soft.params.size
+        head[P_KPFS:P_KPFS + 4] = np.asarray(soft.info["gains"]["kp_flight"], float).ravel()
+        head[P_KDFS:P_KDFS + 4] = np.asarray(soft.info["gains"]["kd_flight"], float).ravel()
+        laws.append(soft.params)
+    params = np.concatenate([head, *laws, xs, zs])
     state = TS.zeros()
     state[S_YFOOT] = math.nan  # no foothold yet
     state[S_TLO] = math.nan  # no lift-off yet
@@ -872,12 +936,13 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
 def on_terrain(params: np.ndarray, terrain) -> np.ndarray:
     """The parameters of a tuned law (`tuned_controller(...).params`) with `terrain`'s map in
     place of the one they carry (the law's layout: its header, the paper law's parameters,
-    the map): a law that reads no map is returned as it is. What a batch of robots on
-    grounds of their own needs, without building the law again for each ground."""
+    its soft flight copy where `flat_flight_settle` is set, the map): a law that reads no
+    map is returned as it is. What a batch of robots on grounds of their own needs, without
+    building the law again for each ground."""
     prm = np.asarray(params, float)
     if prm[P_NTER] == 0.0:  # (a law that reads a map carries one: flat ground's is 1 point)
         return prm
-    head = prm[:TP_SIZE + int(prm[P_NIN])].copy()
+    head = prm[:TP_SIZE + int(prm[P_NIN]) + int(prm[P_NSOFT])].copy()
     xs, zs, tan = terrain.arrays()
     head[P_NTER] = len(xs)
     head[P_TERTAN] = tan
@@ -926,7 +991,7 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`), each with what it
-# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18 and 19)
+# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18, 19 and 20)
 PACKAGED_TUNED_ABOUT = {
     "tuned": "the blind CMA-ES preset",
     "reach": "the perceptive reach alone",
@@ -943,6 +1008,8 @@ PACKAGED_TUNED_ABOUT = {
                                        "clearance 3 cm",
     "attitude-ahead-limits-cma-swing-5ms": "attitude-ahead-limits-cma-swing with the map "
                                            "read every 5 ms",
+    "attitude-ahead-limits-cma-swing-5ms-soft": "attitude-ahead-limits-cma-swing-5ms with "
+                                                "scenario 5's flight soft over level ground",
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
@@ -997,7 +1064,7 @@ def _levers_of(lev: Any, where: str, p: Path) -> TunedConfig:
         elif k == "gait_family":
             if v is not None and not isinstance(v, str):
                 raise ParameterError(f"{where}.{k}", v, f"must be a family name or null ({p})")
-        elif k == "torque_limit":
+        elif k in ("torque_limit", "flat_flight_settle"):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
                 raise ParameterError(f"{where}.{k}", v, f"must be a number or null ({p})")
         elif k == "stance_weights":
