@@ -342,7 +342,7 @@ def test_training_batch_zero_residual_on_the_tuned_law_follows_the_tuned_policy(
     from monopod.envs._kernels import N_HELD
 
     row = tb.b.CPRM[0, N_HELD:]  # the robot's law carries its own ground's map
-    n, n_in = int(row[T.P_NTER]), T.TP_SIZE + int(row[T.P_NIN])
+    n, n_in = int(row[T.P_NTER]), T.TP_SIZE + int(row[T.P_NIN]) + int(row[T.P_NSOFT])
     xs, zs, _tan = tb.b.terrains[0].arrays()
     assert n == len(xs) > 100
     np.testing.assert_array_equal(row[n_in:n_in + n], xs)

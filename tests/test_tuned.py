@@ -740,6 +740,11 @@ def test_a_sweep_takes_the_stance_weights_as_text_or_none():
     assert check_value("tuned.torque_limit", "1") == 1.0
     with pytest.raises(ParameterError, match="tuned.torque_limit"):
         check_value("tuned.torque_limit", "0")
+    assert check_value("tuned.flat_flight_settle", None) is None
+    assert check_value("tuned.flat_flight_settle", "off") is None
+    assert check_value("tuned.flat_flight_settle", "0.9") == 0.9
+    with pytest.raises(ParameterError, match="tuned.flat_flight_settle"):
+        check_value("tuned.flat_flight_settle", "2")
     for bad in ("1,x,3", "1,2", "1,0,1"):
         with pytest.raises(ParameterError, match="tuned.stance_weights"):
             check_value("tuned.stance_weights", bad)

@@ -1013,8 +1013,8 @@ PACKAGED_TUNED_ABOUT = {
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-19)
-DEFAULT_TUNED = "attitude-ahead-limits-cma-swing-5ms"
+# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-20)
+DEFAULT_TUNED = "attitude-ahead-limits-cma-swing-5ms-soft"
 
 
 def packaged_tuned_help() -> str:

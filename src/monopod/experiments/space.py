@@ -232,8 +232,9 @@ def _check_tuned(name: str, value: Any) -> Any:
             raise ParameterError(name, value, "must be true or false")
     elif key == "gait_family":
         v = None if value is None or str(value).lower() in ("none", "off") else str(value)
-    elif key == "torque_limit" and (value is None or str(value).lower() in ("none", "off")):
-        v = None  # unclipped (the paper's)
+    elif key in ("torque_limit", "flat_flight_settle") and (
+            value is None or str(value).lower() in ("none", "off")):
+        v = None  # off (the paper's: unclipped; one flight bandwidth everywhere)
     elif key == "stance_weights":  # None (eq. 8), "w_phi,w_alpha,w_l" or three numbers
         if value is None or (isinstance(value, str) and value.lower() in ("none", "off")):
             v = None
