@@ -207,3 +207,23 @@ def test_titles_break_between_clauses():
     lines = _wrap(line, 120).split("\n")
     assert lines == [line.split("; ")[0], "shown 0.00 to 0.51 s; grey: stance"]
     assert all(len(x) <= 60 for x in _wrap("x; " + "word " * 40 + "; end", 60).split("\n"))
+
+
+def test_the_scenario_plot_shows_the_desired_speed_inside_its_frame(tmp_path, monkeypatch):
+    """A run that settles onto its desired speed from above (scenario 5 tuned, flat ground)
+    keeps the desired-speed line off the speed axis's edge, where the frame hid it."""
+    from matplotlib.figure import Figure
+
+    from monopod.reporting.scenario_plot import plot_scenario
+    from monopod.scenarios import run_scenario
+
+    figs = []
+    save = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda f, *a, **k: (figs.append(f),
+                                                              save(f, *a, **k))[1])
+    run = run_scenario(5, duration_s=10.0, controller="tuned")
+    plot_scenario(run, tmp_path / "plot.png")
+    ax = _axes_by_ylabel(figs[0], "speed [cm/s]")
+    lo, hi = ax.get_ylim()
+    vd = run.summary["desired_speed_cm_s"]  # (matplotlib's margin left it 1 % inside)
+    assert lo + 0.03 * (hi - lo) < vd < hi - 0.03 * (hi - lo), (lo, vd, hi)

@@ -63,8 +63,11 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
         ts0 = strides["t_start"] * ts
         h1 = ax.plot(ts0, strides["speed"] * u.factor("speed_cm"), ".", ms=3,
                      label="stride speed [cm/s]")
-        h2 = [ax.axhline(run.summary["desired_speed_cm_s"], color="C3", lw=0.8,
-                         label="desired speed")]
+        vd = run.summary["desired_speed_cm_s"]
+        h2 = [ax.axhline(vd, color="C3", lw=0.8, label="desired speed")]
+        lo, hi = ax.get_ylim()  # the desired speed inside the frame, not on its edge
+        pad = 0.05 * max(hi - lo, 1.0)
+        ax.set_ylim(min(lo, vd - pad), max(hi, vd + pad))
         ax.set_ylabel("speed [cm/s]", fontsize=8)
         ax2 = ax.twinx()
         h3 = ax2.plot(ts0, strides["positive_work"] * u.energy_J, ".", color="C2", ms=2,
