@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -44,13 +43,15 @@ def test_the_second_process_compiles_the_laws_without_the_loop(monkeypatch):
     from monopod import simulator
     from monopod.control.paper import paper_step
     from monopod.control.tuned import tuned_step
-    from monopod.simulator import controller
+    from monopod.simulator import controller, core
+
+    def simulated(*a, **k):  # every real simulation starts here
+        raise AssertionError("laws_alone ran a simulation")
 
     monkeypatch.setattr(simulator, "simulate", simulator.simulate)  # put back afterwards
     monkeypatch.setattr(controller, "_CALLBACKS", {})
-    t0 = time.perf_counter()
+    monkeypatch.setattr(core, "reset_run_state", simulated)
     precompile.laws_alone(["scenario", "tuned"])
-    assert time.perf_counter() - t0 < 60.0
     steps = {getattr(s, "__name__", "") for s in controller._CALLBACKS}
     assert paper_step in controller._CALLBACKS and tuned_step in controller._CALLBACKS, steps
     assert len(controller._CALLBACKS) >= 3, steps  # and scenario 1's open-loop replay
