@@ -164,12 +164,12 @@ TS = Layout("tuned_state", [
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
     ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1), ("plan_k", 1), ("fh_shift", 1),
-    ("reach_want", 1), ("soft", 1), ("kp_f", 4), ("kd_f", 4),
+    ("reach_want", 1), ("soft", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
  S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA, S_PLANK, S_FHSHIFT,
- S_REACHW, S_SOFT, S_KPF, S_KDF) = (
+ S_REACHW, S_SOFT) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -376,26 +376,30 @@ def level_ahead(x, prm, ground):
 
 
 @njit(cache=True)
-def flight_gains(prm, st, x, ground):
+def choose_flight_bandwidth(prm, st, x, ground):
     """The flight bandwidth of the stride starting (a lift-off, or the start) with the foot
-    at x: the soft one (`flat_flight_settle`) where the ground ahead is level, else the
-    levers' (st[S_SOFT] says which; st[S_KPF], st[S_KDF] the flight PD's gains in force)."""
-    soft = prm[P_NSOFT] > 0.0 and level_ahead(x, prm, ground)
-    st[S_SOFT] = 1.0 if soft else 0.0
-    kp = P_KPFS if soft else P_KPF
-    kd = P_KDFS if soft else P_KDF
-    for i in range(4):
-        st[S_KPF + i] = prm[kp + i]
-        st[S_KDF + i] = prm[kd + i]
+    at x (st[S_SOFT]): the soft one (`flat_flight_settle`) where the ground ahead is level,
+    else the levers'."""
+    st[S_SOFT] = 1.0 if prm[P_NSOFT] > 0.0 and level_ahead(x, prm, ground) else 0.0
+
+
+@njit(cache=True)
+def flight_gains(prm, st):
+    """Where in prm the flight PD's gains of this stride's bandwidth lie: (kp, kd) indices of
+    the 2 x 2 gains, row-major."""
+    if st[S_SOFT] > 0.0:
+        return P_KPFS, P_KDFS
+    return P_KPF, P_KDF
 
 
 @njit(cache=True)
 def flight_pd_offset(prm, st, cmd, w, da, dad, dl):
     """A lever's offset of the flight references (the hip angle da, its rate dad, the leg
-    length dl) answered by the flight PD's gains in force (`flight_gains`), weighted by w:
+    length dl) answered by the stride's flight PD gains (`flight_gains`), weighted by w:
     added to the command and to the levers' record."""
-    e0 = w * (st[S_KPF] * da + st[S_KDF] * dad + st[S_KPF + 1] * dl)
-    e1 = w * (st[S_KPF + 2] * da + st[S_KDF + 2] * dad + st[S_KPF + 3] * dl)
+    kp, kd = flight_gains(prm, st)
+    e0 = w * (prm[kp] * da + prm[kd] * dad + prm[kp + 1] * dl)
+    e1 = w * (prm[kp + 2] * da + prm[kd + 2] * dad + prm[kp + 3] * dl)
     cmd[0] += e0
     cmd[1] += e1
     st[S_EXTRA] += e0
@@ -462,7 +466,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_YGND] = q[1] - prm[P_YAPEX0]
             st[S_T0] = t
             foot(qf, p, xy)
-            flight_gains(prm, st, xy[0], ground)
+            choose_flight_bandwidth(prm, st, xy[0], ground)
     st[S_INIT] = 1.0
     # 2. stride memory: the flight's apex (the centre of mass stops rising) and footholds
     if phase == 0:
@@ -471,7 +475,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             st[S_TLO] = t
             st[S_XLO] = xy[0]
             st[S_HEND] = math.nan
-            flight_gains(prm, st, xy[0], ground)
+            choose_flight_bandwidth(prm, st, xy[0], ground)
         com_velocity(qf, qdf, p, v2)
         if v2[1] > 0.0:
             st[S_RISING] = 1.0
@@ -520,8 +524,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         if s > tf:  # the late-landing retraction: only past the nominal touch-down
             da += prm[P_RETRL] * (s - tf)
             dad += prm[P_RETRL]
-        e0 = st[S_KPF] * da + st[S_KDF] * dad
-        e1 = st[S_KPF + 2] * da + st[S_KDF + 2] * dad
+        kp, kd = flight_gains(prm, st)
+        e0 = prm[kp] * da + prm[kd] * dad
+        e1 = prm[kp + 2] * da + prm[kd + 2] * dad
         cmd[0] += e0
         cmd[1] += e1
         st[S_EXTRA] = e0
@@ -582,8 +587,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             dmax = prm[P_FHRATE] * prm[P_DT]
             da = min(max(da, st[S_FHDA] - dmax), st[S_FHDA] + dmax)
         st[S_FHDA] = da
-        e0 = st[S_KPF] * da
-        e1 = st[S_KPF + 2] * da
+        kp, _ = flight_gains(prm, st)
+        e0 = prm[kp] * da
+        e1 = prm[kp + 2] * da
         cmd[0] += e0
         cmd[1] += e1
         st[S_EXTRA] += e0
@@ -595,17 +601,17 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     #    fall to the touch-down length above the last foothold's level): a higher tread is
     #    met sooner, within that span, and a tread the nominal leg cannot reach still has
     #    one; the shortening fades out before it, and ends once the foot is over the rise
-    if phase == 0 and prm[P_SWCLR] > 0.0 and plan:
-        g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
-        leg = prm[P_LTD]
-        t_rem = fall_time(qf[1], qdf[1], st[S_YGND] + leg * math.cos(g_star))
-        xp = qf[0] + qdf[0] * t_rem + leg * math.sin(g_star)
-        foot(qf, p, xy)
-        swing = SwingPlan(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4], xp,
-                          t_rem)
-        rule = SwingRule(prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST], prm[P_SWLMIN])
-        st[S_SWDL] = swing_shortening(swing, rule, ground)
     if phase == 0 and prm[P_SWCLR] > 0.0:
+        if plan:
+            g_star = qf[2] + ist[_paper.S_QOPT + 3]  # Raibert's touch-down angle (eq. 16)
+            leg = prm[P_LTD]
+            t_rem = fall_time(qf[1], qdf[1], st[S_YGND] + leg * math.cos(g_star))
+            xp = qf[0] + qdf[0] * t_rem + leg * math.sin(g_star)
+            foot(qf, p, xy)
+            swing = SwingPlan(xy[0], qf[1], qdf[1], qf[2] + qf[3], ist[_paper.S_QDES + 4],
+                              xp, t_rem)
+            rule = SwingRule(prm[P_SWCLR], prm[P_SWLOOK], prm[P_SWREST], prm[P_SWLMIN])
+            st[S_SWDL] = swing_shortening(swing, rule, ground)
         flight_pd_offset(prm, st, cmd, 1.0, 0.0, 0.0, st[S_SWDL])
     # 9. the perceptive reach: after the apex, where the tread under the predicted
     #    touch-down lies below the last foothold's level, the leg extends by that drop (at
