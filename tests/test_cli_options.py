@@ -187,7 +187,8 @@ def test_one_list_of_actuation_names_and_one_gait_speed_rule():
     from monopod.scenarios import nearest_library_speed, tracked_gait_speed
     from monopod.simulator import controller
 
-    assert ACTUATIONS is controller.ACTUATIONS
+    assert ACTUATIONS is controller.LAW_ACTUATIONS
+    assert set(controller.ACTUATIONS) - set(ACTUATIONS) == {"force-or-motor"}
     assert tuple(_action(_sub("scenario"), "--actuation").choices) == ACTUATIONS
     assert tracked_gait_speed(4, 9.0) == 9.0  # 1-4: the speed names the gait
     assert tracked_gait_speed(5, 9.3) == nearest_library_speed(9.3)  # 5: the nearest gait

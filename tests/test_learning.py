@@ -316,6 +316,30 @@ def test_training_batch_zero_residual_follows_the_paper_policy():
     np.testing.assert_allclose(tb.b.OBS[0], obs, rtol=0, atol=1e-7)
 
 
+def test_the_residual_on_the_tuned_law_runs_its_motor_hold_in_the_batch(monkeypatch):
+    """A tuned law with the level motor hold under a zero residual: the batch switches to the
+    simulator's force-or-motor actuation, so on flat ground its robot is the direct tuned
+    run (which holds the compressing leg's motor still) step for step; without the switch
+    the held force would move the motor and part from it."""
+    from monopod.control.tuned import tuned_preset
+    from monopod.learning.batch import TrainingBatch
+    from monopod.scenarios import run_scenario
+    from monopod.simulator import core
+
+    hold = tuned_preset(scenario=5).replace(level_motor_hold="stride")
+    cur = Curriculum(slope_max_deg=0.0, level=0)
+    monkeypatch.setattr(cur, "draw", lambda rng: (0.0, 0.0, TRAIN_SEED_MIN))
+    tb = TrainingBatch(1, mode="residual", base="tuned", tuned=hold, reset_noise_scale=0.0,
+                       curriculum=cur, rtol=1e-9)
+    assert tb.b.opts[core.O_ACT] == core.FORCE_OR_MOTOR
+    tb.reset()
+    for _ in range(100):  # 1 s (10 ticks a step)
+        tb.step(np.zeros((1, 2)))
+    ref = run_scenario(5, duration_s=1.0, controller="tuned", tuned=hold).result
+    assert ref.event_times("touchdown").size >= 2
+    np.testing.assert_allclose(tb.b.Z[0, :12], ref.final_state[:12], rtol=0, atol=1e-8)
+
+
 def test_training_batch_zero_residual_on_the_tuned_law_follows_the_tuned_policy(monkeypatch):
     """base="tuned": each robot runs the tuned law (here the default file's, whose levers read
     the terrain map) with its own ground's map; a zero action is the tuned controller of the
@@ -326,7 +350,9 @@ def test_training_batch_zero_residual_on_the_tuned_law_follows_the_tuned_policy(
     from monopod.envs.policies import tuned_policy
     from monopod.learning.batch import TrainingBatch
 
-    lev = tuned_preset(scenario=5)
+    # (the environment's tuned policy runs without the level motor hold: its action is a
+    # torque the force loop holds; the batch's residual keeps it, tested below)
+    lev = tuned_preset(scenario=5).replace(level_motor_hold=None)
     assert lev.reads_terrain_map
     cur = Curriculum(slope_max_deg=0.0, level=6)
     monkeypatch.setattr(cur, "draw", lambda rng: (1.5, 0.0, TRAIN_SEED_MIN + 7))

@@ -424,6 +424,54 @@ def test_the_flat_flight_bandwidth_softens_the_flight_only_over_level_ground(tmp
     assert load_tuned(path)[0] == {4: lev, 5: soft}
 
 
+def test_the_level_motor_hold_stills_the_compressing_leg_only_over_level_ground(tmp_path):
+    """level_motor_hold: over level ground the leg's motor stands still while the leg
+    compresses in stance (its spring takes the landing) and in flight the motors hold the
+    velocity that delivers the law's torque at each tick's start; the force loop's work
+    there (the motor following the compressing spring within a tick and pushing back at the
+    next) goes, and the stride costs less positive motor work. On a 2 deg slope the run is
+    bit for bit the levers' without it. Validated; a tuned file keeps it (null: off)."""
+    from monopod.simulator import core
+    from monopod.terrain_spec import make_terrain
+
+    # (the default file's scenario-5 levers: on the paper's law alone the stance's still
+    # motor overrides the leg force its stance fit chose with the hip torque, and it
+    # pitches over: rough-ground.md section 21)
+    lev = tuned_preset(scenario=5).replace(level_motor_hold=None)
+    hold = lev.replace(level_motor_hold="stride")
+
+    def run(cfg, ter, duration_s=4.0):
+        return run_scenario(5, terrain=ter, duration_s=duration_s, controller="tuned",
+                            tuned=cfg)
+
+    flat, slope = make_terrain("flat"), make_terrain("slope", slope_deg=-2.0)
+    held, free = run(hold, flat), run(lev, flat)
+    res = held.result
+    assert not res.failed and res.meta["controller"]["actuation"] == "force-or-motor"
+    ph, qd, ud = np.asarray(res.phase), np.asarray(res.qd), np.asarray(res.ud)
+    t_td = res.event_times("touchdown")[0]
+    shortening = (ph == 1) & (qd[:, 4] < -1e-3) & (res.t > t_td + 0.01)
+    assert shortening.sum() > 100
+    assert np.abs(ud[shortening, 1]).max() < 1e-9  # the leg's motor stands still
+    assert np.abs(np.asarray(free.result.ud)[shortening, 1]).max() > 1e-2  # (the loop's doesn't)
+
+    def work_per_metre(r):
+        z = r.result.final_state
+        return (z[core.W_POS_A] + z[core.W_POS_L]) / (z[core.IQ] - r.result.q[0, 0])
+
+    assert work_per_metre(held) < 0.95 * work_per_metre(free)
+    assert np.array_equal(run(hold, slope).result.q, run(lev, slope).result.q)
+    for bad in ("swing", True, 1):
+        with pytest.raises(ParameterError, match="level_motor_hold"):
+            TunedConfig(level_motor_hold=bad)
+    with pytest.raises(ParameterError, match="actuation"):
+        run_scenario(5, duration_s=0.1, controller="tuned", tuned=hold, actuation="force-ramp")
+    assert "level_motor_hold" in hold.levers_on() and hold.reads_terrain_map
+    assert lever_alone(hold, "motor_hold") == TunedConfig(level_motor_hold="stride")
+    path = save_tuned(tmp_path / "t.json", {4: lev, 5: hold})
+    assert load_tuned(path)[0] == {4: lev, 5: hold}
+
+
 def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
     the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,
@@ -777,6 +825,11 @@ def test_an_environment_policy_with_map_levers_reads_each_episodes_ground():
         assert not mine.failed and mine.q.shape == ref.q.shape
         assert np.abs(mine.q - ref.q).max() < 1e-9, seed
     assert lev.reads_terrain_map and not TunedConfig().reads_terrain_map
+    # the level motor hold leaves the force loop the environment's torque action goes
+    # through: the environment's tuned policy runs the levers without it
+    held = tuned_policy(env, tuned=lev.replace(level_motor_hold="stride"))
+    assert held.controller.actuation == "force"
+    assert held.controller.info["tuned"]["levers"]["level_motor_hold"] is None
 
 
 def test_the_file_format_document_names_every_lever():
@@ -878,8 +931,8 @@ def test_the_torque_limit_clips_the_command_where_the_motors_saturate(tmp_path):
 
 
 @settings(max_examples=200, deadline=None)
-@given(gaps=st.lists(st.sampled_from([0.0, 1e-4, 0.05, 0.1, 0.1, 0.1, 0.7]), min_size=0,
-                     max_size=40),
+@given(gaps=st.lists(st.sampled_from([1e-6, 1e-4, 0.05, 0.1, 0.1, 0.1, 0.7]), min_size=0,
+                     max_size=40),  # (a map's samples strictly increase: risers >= 0.1 mm)
        rises=st.lists(st.floats(-0.2, 0.2), min_size=41, max_size=41),
        lo=st.floats(-0.5, 3.0), width=st.floats(0.0, 1.5),
        probes=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8))

@@ -18,7 +18,7 @@ from pathlib import Path
 from ..control.tuned import packaged_tuned_help
 from ..errors import ParameterError
 from ..io import check_output_dir
-from ..simulator.controller import ACTUATIONS
+from ..simulator.controller import LAW_ACTUATIONS as ACTUATIONS
 from . import options
 from ._args import UsageError, int_type, range_type, remove_stale, terrain_spec_from_args
 

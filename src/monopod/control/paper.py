@@ -41,8 +41,7 @@ from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity
 from ..model.dynamics import sea_motor_velocity_for_torque
 from ..params import N_P, RobotParams
-from ..simulator.controller import ACTUATIONS as _ACTUATIONS
-from ..simulator.controller import CompiledController
+from ..simulator.controller import LAW_ACTUATIONS, CompiledController
 from . import feedback as _fb
 from . import feedforward as _ff
 from . import modifier as _mod
@@ -211,7 +210,7 @@ def paper_step(t, q, qd, u, phase, prm, st, cmd):
     st[S_UREG] = u_reg
 
 
-ACTUATIONS = _ACTUATIONS  # the simulator's actuations: one list of their names
+ACTUATIONS = LAW_ACTUATIONS  # the simulator's actuations a law runs under: one list
 CONFIG_CHOICES = {"actuation": ACTUATIONS, "interpolation": INTERPOLATIONS,
                   "derivatives": DERIVATIVES, "extrapolate": EXTRAPOLATE,
                   "continuation": CONTINUATIONS, "raibert_pitch": RAIBERT_PITCH}

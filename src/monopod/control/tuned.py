@@ -78,6 +78,14 @@ reads, as a robot's footstep planner runs slower than its joint servos; 1: every
 map from a stride behind the foot to two ahead: no face steeper than `LEVEL_SLOPE_DEG`,
 nothing `LEVEL_RISE_CM` above the foothold; decided at each lift-off and at the start): the
 same law with softer flight gains where nothing asks for a quick swing (None: off).
+``level_motor_hold``: on such a stride the SEAs leave the force loop where it costs work
+(the run's actuation becomes "force-or-motor"): "stance", while the leg shortens its motor
+stands still and its spring takes the landing, as the gait's optimum's does, and while it
+lengthens the leg force is at least a still motor's (the motor never pulls back under
+load); "flight", the motors hold each tick the velocity that delivers the law's torque at
+the tick's start and the springs carry the force from there; "stride", both (None: off,
+the force loop everywhere). A force held over a tick makes the motor follow a compressing
+spring and push back at the next tick: work the optimum never does.
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -106,7 +114,7 @@ from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
-from ..params import N_P, RobotParams
+from ..params import N_P, P_BL, P_KL, P_L0, RobotParams
 from ..simulator import layout as _sim_layout
 from ..simulator.controller import FORCE_ACTUATIONS, CompiledController
 from ..simulator.layout import Ground
@@ -133,6 +141,8 @@ SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
 # level ground for the soft flight (`flat_flight_settle`): no face steeper, nothing higher
 # above the foothold, from a stride behind it to two ahead
 LEVEL_SLOPE_DEG, LEVEL_RISE_CM = 1.0, 0.2
+# the motor hold over level ground (`level_motor_hold`): the phases it holds, as bits
+MOTOR_HOLDS = {None: 0, "flight": 1, "stance": 6, "stride": 7}
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -147,14 +157,14 @@ TP = Layout("tuned_params", [
     ("kal", 1), ("kal_q", 1), ("kal_r", 5), ("kal_imp", 1),
     ("reach", 1), ("fh_step", 1), ("ahead_k", 1), ("ahead_from", 1), ("ahead_max", 1),
     ("stride", 1), ("lim", 2), ("fh_rate", 1), ("plan", 1), ("n_soft", 1), ("kp_fs", 4),
-    ("kd_fs", 4), ("level_tan", 1), ("level_rise", 1),
+    ("kd_fs", 4), ("level_tan", 1), ("level_rise", 1), ("motor_hold", 1),
 ])
 (P_NIN, P_ROBOT, P_EST, P_ESTA, P_ESTB, P_DT, P_THRK, P_THRMAX, P_HNOM, P_RETR, P_TFALL,
  P_KPF, P_KDF, P_RETRL, P_YAPEX0, P_HOLD, P_LIFT, P_FHM, P_FHTAN, P_FHREACH, P_NTER,
  P_TERTAN, P_LTD, P_CLR, P_CLRAHEAD, P_HOLDMAX, P_RELEASE, P_FHRISE, P_SWCLR, P_SWLOOK,
  P_SWREST, P_SWLMIN, P_KAL, P_KALQ, P_KALR, P_KALIMP, P_REACH, P_FHSTEP, P_AHK,
  P_AHFROM, P_AHMAX, P_STRIDE, P_LIM, P_FHRATE, P_PLAN, P_NSOFT, P_KPFS, P_KDFS, P_LVTAN,
- P_LVRISE) = (
+ P_LVRISE, P_MHOLD) = (
     TP.fields[f][0] for f in TP.fields)
 TP_SIZE = TP.size
 TS = Layout("tuned_state", [
@@ -164,12 +174,12 @@ TS = Layout("tuned_state", [
     ("lam", 2), ("imp", 2), ("hit", 1), ("y_ground", 1), ("t_lo", 1), ("x_lo", 1),
     ("fh_side", 1), ("hold_end", 1), ("t_first", 1), ("sw_dl", 1), ("cov", 15),
     ("reach", 1), ("thrust_ahead", 1), ("fh_da", 1), ("plan_k", 1), ("fh_shift", 1),
-    ("reach_want", 1), ("soft", 1),
+    ("reach_want", 1), ("soft", 1), ("level", 1),
 ])
 (S_INIT, S_QF, S_QDF, S_V2, S_XY, S_RISING, S_AFTER, S_TAPEX, S_YAPEX, S_APEXSEEN,
  S_YFOOT, S_HERR, S_PREV, S_EXTRA, S_TAUP, S_ACC, S_LAM, S_IMP, S_HIT, S_YGND, S_TLO,
  S_XLO, S_FHT, S_HEND, S_T0, S_SWDL, S_COV, S_REACH, S_AHEAD, S_FHDA, S_PLANK, S_FHSHIFT,
- S_REACHW, S_SOFT) = (
+ S_REACHW, S_SOFT, S_LEVEL) = (
     TS.fields[f][0] for f in TS.fields)
 TS_SIZE = TS.size
 
@@ -379,8 +389,11 @@ def level_ahead(x, prm, ground):
 def choose_flight_bandwidth(prm, st, x, ground):
     """The flight bandwidth of the stride starting (a lift-off, or the start) with the foot
     at x (st[S_SOFT]): the soft one (`flat_flight_settle`) where the ground ahead is level,
-    else the levers'."""
-    st[S_SOFT] = 1.0 if prm[P_NSOFT] > 0.0 and level_ahead(x, prm, ground) else 0.0
+    else the levers'; st[S_LEVEL]: whether the ground ahead is level (read where a lever
+    asks: the soft flight or the motor hold)."""
+    level = (prm[P_NSOFT] > 0.0 or prm[P_MHOLD] > 0.0) and level_ahead(x, prm, ground)
+    st[S_LEVEL] = 1.0 if level else 0.0
+    st[S_SOFT] = 1.0 if level and prm[P_NSOFT] > 0.0 else 0.0
 
 
 @njit(cache=True)
@@ -656,6 +669,24 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[1] = min(max(cmd[1], -prm[P_LIM + 1]), prm[P_LIM + 1])
     st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
     st[S_TAUP + 1] = cmd[1]
+    # 12. the motor hold over level ground. Stance: while the leg shortens its motor stands
+    #     still and the spring takes the landing, as the gait's optimum's does; while it
+    #     lengthens the leg force is at least a still motor's, so the motor never pulls back
+    #     under load (a retraction is work lost, paid again by the push-off). Flight: the
+    #     motors hold the velocity that delivers this tick's torque at its start, the
+    #     springs carrying the force from there. (A force held over a tick makes the motor
+    #     follow a compressing spring and push back at the next: work the optimum never does)
+    if prm[P_MHOLD] > 0.0:
+        m = int(prm[P_MHOLD])
+        lv = st[S_LEVEL] > 0.0
+        fl = lv and m & 1 and phase == 0
+        cmd[2] = 1.0 if fl else 0.0
+        cmd[3] = 1.0 if fl else 0.0
+        if lv and m & 6 and phase == 1:
+            still = p[P_KL] * (p[P_L0] + u[1] - qf[4]) - p[P_BL] * qdf[4]  # a still motor's
+            if qdf[4] < 0.0 or cmd[1] < still:
+                cmd[1] = still
+                cmd[3] = 1.0
 
 
 # -- configuration ---------------------------------------------------------------------------
@@ -697,6 +728,7 @@ class TunedConfig:
     thrust_ahead_max_n: float = 40.0
     perception_ms: float = 1.0
     flat_flight_settle: float | None = None
+    level_motor_hold: str | None = None
     stance_weights: tuple[float, float, float] | None = None
     torque_limit: float | None = None
 
@@ -743,6 +775,9 @@ class TunedConfig:
                                  "must be a number in (0, 1] or None")
         if self.flat_flight_settle is not None:
             check_range("flat_flight_settle", self.flat_flight_settle, 0.0, 1.0, lo_open=True)
+        if self.level_motor_hold not in MOTOR_HOLDS:
+            raise ParameterError("level_motor_hold", self.level_motor_hold,
+                                 f"must be one of {list(MOTOR_HOLDS)[1:]} or None")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
         if self.torque_limit is not None:
             check_range("torque_limit", self.torque_limit, 0.0, 10.0, lo_open=True,
@@ -765,7 +800,8 @@ class TunedConfig:
         """Whether a perceptive lever is on (the controller then needs the run's terrain)."""
         return bool(self.foothold_margin_cm or self.liftoff_clear_cm or self.swing_clear_cm
                     or self.reach_cm or self.thrust_ahead_n_per_cm
-                    or self.flat_flight_settle is not None)
+                    or self.flat_flight_settle is not None
+                    or self.level_motor_hold is not None)
 
     def levers_on(self) -> list[str]:
         """The levers that depart from the paper (names of the fields off their default)."""
@@ -798,6 +834,7 @@ LEVERS = {
     "thrust_ahead": ("thrust_ahead_n_per_cm", "thrust_ahead_from_cm", "thrust_ahead_max_n"),
     "perception": ("perception_ms",),
     "flat_bandwidth": ("flat_flight_settle",),
+    "motor_hold": ("level_motor_hold",),
     "stance_fit": ("stance_weights",),
     "limits": ("torque_limit",),
 }
@@ -828,6 +865,9 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         raise ParameterError("actuation", config.actuation, "the thrust, retraction, "
                              "lift-off, foothold, swing, reach and thrust-ahead levers "
                              f"add torques: need a force-level actuation {list(FORCE_ACTUATIONS)}")
+    if levers.level_motor_hold is not None and config.actuation != "force":
+        raise ParameterError("actuation", config.actuation, "the level motor hold switches "
+                             "the force loop to a held motor velocity: needs 'force'")
     mu = None
     if levers.raibert_scale != 1.0:
         base = (_paper.default_raibert_mu(gait) if config.raibert_mu is None
@@ -917,6 +957,7 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
         head[P_LVRISE] = LEVEL_RISE_CM / cm
     if levers.torque_limit is not None:
         head[P_LIM:P_LIM + 2] = levers.torque_limit * p.tau_limits
+    head[P_MHOLD] = MOTOR_HOLDS[levers.level_motor_hold]
     head[P_YAPEX0] = float(za[1])  # the hip's height above flat ground at the gait's apex
     gains = inner.info["gains"]
     head[P_KPF:P_KPF + 4] = np.asarray(gains["kp_flight"], float).ravel()
@@ -936,7 +977,8 @@ def tuned_controller(gait, config: PaperConfig, levers: TunedConfig, *,
     info = dict(inner.info)
     info["tuned"] = {"levers": asdict(levers), "levers_on": levers.levers_on(),
                      "h_nom": h_nom, "t_fall": t_fall}
-    return CompiledController(tuned_step, params, state, inner.actuation, name, info)
+    actuation = inner.actuation if levers.level_motor_hold is None else "force-or-motor"
+    return CompiledController(tuned_step, params, state, actuation, name, info)
 
 
 def on_terrain(params: np.ndarray, terrain) -> np.ndarray:
@@ -997,7 +1039,7 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`), each with what it
-# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18, 19 and 20)
+# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18, 19, 20 and 21)
 PACKAGED_TUNED_ABOUT = {
     "tuned": "the blind CMA-ES preset",
     "reach": "the perceptive reach alone",
@@ -1016,11 +1058,14 @@ PACKAGED_TUNED_ABOUT = {
                                            "read every 5 ms",
     "attitude-ahead-limits-cma-swing-5ms-soft": "attitude-ahead-limits-cma-swing-5ms with "
                                                 "scenario 5's flight soft over level ground",
+    "attitude-ahead-limits-cma-swing-5ms-soft-hold": "attitude-ahead-limits-cma-swing-5ms-soft "
+                                                     "with scenario 5's motors held over "
+                                                     "level ground",
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
-# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-20)
-DEFAULT_TUNED = "attitude-ahead-limits-cma-swing-5ms-soft"
+# training seeds, within the motors' limits (docs/rough-ground.md sections 12, 15-21)
+DEFAULT_TUNED = "attitude-ahead-limits-cma-swing-5ms-soft-hold"
 
 
 def packaged_tuned_help() -> str:
@@ -1067,9 +1112,10 @@ def _levers_of(lev: Any, where: str, p: Path) -> TunedConfig:
         if isinstance(default, bool):
             if not isinstance(v, bool):
                 raise ParameterError(f"{where}.{k}", v, f"must be true or false ({p})")
-        elif k == "gait_family":
+        elif k in ("gait_family", "level_motor_hold"):
             if v is not None and not isinstance(v, str):
-                raise ParameterError(f"{where}.{k}", v, f"must be a family name or null ({p})")
+                what = "a family name" if k == "gait_family" else "a phase name"
+                raise ParameterError(f"{where}.{k}", v, f"must be {what} or null ({p})")
         elif k in ("torque_limit", "flat_flight_settle"):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
                 raise ParameterError(f"{where}.{k}", v, f"must be a number or null ({p})")

@@ -100,6 +100,10 @@ class PaperPolicy(_CompiledPolicy):
             from ..control.tuned import tuned_preset
 
             tuned = tuned_preset(scenario=5)
+        if tuned is not None and tuned.level_motor_hold is not None:
+            # the environment's action is a torque its force loop holds: the level motor
+            # hold leaves that loop (the simulator's force-or-motor), so it runs without it
+            tuned = tuned.replace(level_motor_hold=None)
         rate = 1.0 / (cfg.derived["dt"] * cfg.params.units.time_s) / cfg.frame_skip
 
         def build(ground):

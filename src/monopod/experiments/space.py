@@ -230,7 +230,7 @@ def _check_tuned(name: str, value: Any) -> Any:
             v = value
         else:
             raise ParameterError(name, value, "must be true or false")
-    elif key == "gait_family":
+    elif key in ("gait_family", "level_motor_hold"):
         v = None if value is None or str(value).lower() in ("none", "off") else str(value)
     elif key in ("torque_limit", "flat_flight_settle") and (
             value is None or str(value).lower() in ("none", "off")):

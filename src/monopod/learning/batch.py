@@ -30,6 +30,7 @@ from .. import terrain as terrain_mod
 from ..envs import _kernels as _k
 from ..envs.batch import HopperBatch, HopperConfig, _Sum
 from ..errors import ParameterError, check_range
+from ..simulator import core
 from ..terrain_spec import OPTIONS as TERRAIN_OPTIONS
 from ..terrain_spec import TerrainSpec
 from .curriculum import Curriculum
@@ -91,6 +92,8 @@ class TrainingBatch:
             b.CPRM = np.zeros((b.n, _k.N_HELD + law.params.size))
             b.CST = np.zeros((b.n, law.state.size))
             b.scale = np.ascontiguousarray(cfg.params.tau_limits * self.residual_scale)
+            if law.actuation == "force-or-motor":  # the tuned law's level motor hold
+                b.opts[core.O_ACT] = core.FORCE_OR_MOTOR
         n_obs = self.n_obs
         self.obs_mean = np.zeros(n_obs) if obs_mean is None else np.asarray(obs_mean, float)
         self.obs_std = np.ones(n_obs) if obs_std is None else np.asarray(obs_std, float)

@@ -280,7 +280,9 @@ class LearnedPolicy:
         prm = np.concatenate(parts)
         step = L.learned_tuned_step if self.base == "tuned" else L.learned_step
         name = f"learned ({self.mode}{' on the tuned law' if self.base == 'tuned' else ''})"
-        ctl = CompiledController(step, prm, state, "force", name, info)
+        # (the tuned law's level motor hold asks for held velocities: its actuation)
+        act = base.actuation if self.residual else "force"
+        ctl = CompiledController(step, prm, state, act, name, info)
         ctl.base = base if self.residual else None  # the law under the residual
         return ctl
 

@@ -173,7 +173,8 @@ def _actuation(controller, params: RobotParams, state: State):
         raise ParameterError(
             "controller", controller, "must be a CompiledController, a PythonController or None"
         )
-    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP}.get(controller.actuation, core.MOTOR)
+    act = {"force": core.FORCE, "force-ramp": core.FORCE_RAMP,
+           "force-or-motor": core.FORCE_OR_MOTOR}.get(controller.actuation, core.MOTOR)
     if act != core.MOTOR and (params.damping_ratio_hip <= 0 or params.damping_ratio_leg <= 0):
         raise ParameterError(
             "damping_ratio_hip/leg",

@@ -69,6 +69,7 @@ from .layout import (
     FAIL_SINGULAR,
     FLIGHT,
     FORCE,
+    FORCE_OR_MOTOR,
     FORCE_RAMP,
     IQ,
     IQD,
@@ -245,7 +246,16 @@ def actuator(f, cmd, act, p, s):
     f's (q, q', u) (f: a layout.Flow), at the time s into the control interval (the state's
     `T_INTERVAL`; only the force ramp depends on it)."""
     q, qd, u, tau, ud = f.q, f.qd, f.u, f.tau, f.ud
-    if act == FORCE:
+    if act == FORCE_OR_MOTOR:  # per joint: the force loop, or the motor velocity asked
+        sea_motor_velocity_for_torque(q, qd, u, cmd, p, ud)
+        for j in range(2):
+            if math.isnan(cmd[j]):
+                ud[j] = cmd[2 + j]
+        sea_torque(q, qd, u, ud, p, tau)
+        for j in range(2):
+            if not math.isnan(cmd[j]):
+                tau[j] = cmd[j]  # (exactly the command, as at force level)
+    elif act == FORCE:
         tau[0] = cmd[0]
         tau[1] = cmd[1]
         sea_motor_velocity_for_torque(q, qd, u, tau, p, ud)

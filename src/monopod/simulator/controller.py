@@ -9,6 +9,10 @@ encoders. It answers with a command held until the next tick:
 - force level, ramped (``actuation="force-ramp"``): the same loop, with its reference running
   linearly from the last command to this one over the interval (one interval of delay;
   the delivered torque is continuous, as from an inner loop faster than the control rate);
+- force or motor (``actuation="force-or-motor"``): force level, except in an interval whose
+  cmd[2] > 0: the motors then hold the velocities that deliver cmd[0:2] at its start and
+  the springs carry the force from there (what a law asks where a held force would make
+  the motor follow a compressing spring and push back at every tick);
 - motor level (``actuation="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
   velocities u' held over the tick (open-loop replay of a gait).
 
@@ -28,8 +32,11 @@ from .._inner import inner_njit
 from ..errors import ParameterError
 from .core import CONTROLLER_SIG
 
-ACTUATIONS = ("force", "force-ramp", "motor")  # what a controller's command is
-FORCE_ACTUATIONS = ("force", "force-ramp")  # the command is a torque, whatever the hold
+ACTUATIONS = ("force", "force-ramp", "force-or-motor", "motor")  # what a command is
+FORCE_ACTUATIONS = ("force", "force-ramp", "force-or-motor")  # a torque, whatever the hold
+# what a law's configuration picks (force or motor is asked tick by tick by a law's own
+# lever: the tuned law's level motor hold)
+LAW_ACTUATIONS = tuple(a for a in ACTUATIONS if a != "force-or-motor")
 
 
 def _check_actuation(actuation: str) -> str:

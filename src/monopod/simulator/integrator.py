@@ -37,6 +37,7 @@ from .layout import (
     F_PCX,
     F_PCY,
     FLIGHT,
+    FORCE_OR_MOTOR,
     FORCE_RAMP,
     IQ,
     IQD,
@@ -231,6 +232,8 @@ def _exact_motors(z0, y, s, i_decay, ea, el, cmd, act, p):
     t0 = z0[T_INTERVAL]
     ramp = act == FORCE_RAMP
     for j in range(2):
+        if act == FORCE_OR_MOTOR and math.isnan(cmd[j]):
+            continue  # (a held motor velocity: its motor integrates with the rest)
         if j == 0:
             k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[i_decay]
         else:
@@ -251,6 +254,8 @@ def _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p):
     dq = 0.0
     dex = 0.0
     for j in range(2):
+        if act == FORCE_OR_MOTOR and math.isnan(cmd[j]):
+            continue  # (a held motor velocity: the stages' quadrature books it)
         if j == 0:
             k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[4]
         else:
@@ -314,8 +319,9 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
             e += _E[s] * K[s, i]
         zerr[i] = h * e
     if exact_u:
-        zerr[IU] = 0.0
-        zerr[IU + 1] = 0.0
+        for j in range(2):
+            if not (act == FORCE_OR_MOTOR and math.isnan(cmd[j])):
+                zerr[IU + j] = 0.0
         _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p)
     if contact != FLIGHT:
         q, qd, _ = _split(z1, f)

@@ -18,8 +18,11 @@ FLIGHT, STICK, SLIDE = 0, 1, 2
 STANCE = 1
 CONTACT_MODES = ("flight", "stick", "slide")
 # actuation of the SEAs by the command: force held over the interval, motor velocity held,
-# force ramped from the previous command to this one over the interval
-FORCE, MOTOR, FORCE_RAMP = 0, 1, 2
+# force ramped from the previous command to this one over the interval, or force held unless
+# the command asks for this interval's motor velocity held instead (force or motor, per
+# joint j: [2 + j] > 0 asks; the simulator then turns the torque [j] into the motor
+# velocity that delivers it at the interval's start, into [2 + j], and marks [j] NaN)
+FORCE, MOTOR, FORCE_RAMP, FORCE_OR_MOTOR = 0, 1, 2, 3
 # the command vector: [0:2] torques (force), motor positions (motor) or the ramp's start
 # torques (force ramp, written by the simulator); [2:4] motor velocities (motor) or the
 # ramp's rates (force ramp: the torque at time s into the interval is [0:2] + s [2:4])

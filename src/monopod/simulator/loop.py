@@ -19,7 +19,7 @@ from ..model._generated import kinetic_energy, potential_energy
 from ..model.dynamics import (
     spring_energies,
 )
-from ..params import P_ALPHA0, P_KA, P_KL, P_L0
+from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
 from . import contact as _contact
 from . import events as _events
 from . import integrator as _integrator
@@ -82,6 +82,7 @@ from .layout import (
     FAIL_STEP,
     FAIL_ZENO,
     FLIGHT,
+    FORCE_OR_MOTOR,
     FORCE_RAMP,
     IQ,
     IQD,
@@ -347,7 +348,9 @@ def apply_command(z, cmd, opts, p, fst):
     """Motor level: the motors are put at the commanded positions (velocity held over the
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,
     so the energy accounts stay closed. Force level: optional saturation at the limits;
-    the force ramp runs from the last command delivered to this one over the interval.
+    the force ramp runs from the last command delivered to this one over the interval;
+    force or motor holds the motor velocities that deliver the torques at the interval's
+    start where the command asks (its [2] > 0), the spring carrying the force from there.
     The state's interval clock restarts."""
     z[T_INTERVAL] = 0.0
     act = int(opts[O_ACT])
@@ -364,6 +367,15 @@ def apply_command(z, cmd, opts, p, fst):
     if opts[O_SAT] > 0.0:
         cmd[0] = min(max(cmd[0], -opts[O_LIMA]), opts[O_LIMA])
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
+    if act == FORCE_OR_MOTOR:  # per joint: asked, the motor velocity that delivers the
+        # torque now, held (its own [2 + j] asks); else the force loop
+        for j, (kk, bb, rest) in enumerate(((P_KA, P_BA, P_ALPHA0), (P_KL, P_BL, P_L0))):
+            if cmd[2 + j] > 0.0:
+                d = p[rest] + z[IU + j] - z[IQ + 3 + j]
+                cmd[2 + j] = z[IQD + 3 + j] + (cmd[j] - p[kk] * d) / p[bb]
+                cmd[j] = math.nan
+            else:
+                cmd[2 + j] = 0.0
     if act == FORCE_RAMP:
         for j, last in enumerate((F_LASTA, F_LASTL)):
             start = cmd[j] if math.isnan(fst[last]) else fst[last]
