@@ -97,6 +97,16 @@ def test_scenario_5_energy_within_20pct_of_the_tracked_gait():
     assert s["steady_energy_vs_gait"] < 0.2
 
 
+def test_the_tuned_scenario_5_spends_within_20pct_of_the_tracked_gait():
+    """The paper's law above pays +43 %; the default tuned file (its motors held over level
+    ground, rough-ground.md section 21) stays within issue 17's +20 % at 14.5 cm/s, the foot
+    on the Coulomb contact, inside the motors' limits."""
+    s = run_scenario(5, duration_s=EPISODE_S, friction=1.0, controller="tuned").summary
+    assert not s["fell"] and abs(s["steady_speed_cm_s"] - 14.5) < 0.3
+    assert s["steady_energy_vs_gait"] < 0.2
+    assert s["limit_violations"] == {"hip": 0, "leg": 0}
+
+
 def test_scenario_4_closed_loop_multipliers_inside_the_unit_circle():
     fr, info = scenario_floquet(4)
     assert info["refined"] and fr.residual < 1e-9

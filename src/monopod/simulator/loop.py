@@ -170,7 +170,7 @@ def _accepted_step(z, h, t_now, contact, model, run, ws, fsal):
             ist[S_NSTEP] += 1
             return h, err
         ist[S_NREJ] += 1
-        if not math.isfinite(err):
+        if not math.isfinite(err) or err <= 1.0:  # (a non-finite account: shrink to the end)
             err = 1e10
         h *= max(0.1, 0.9 * err**-0.2)
         if h < opts[O_HMIN]:
