@@ -448,6 +448,7 @@ def test_the_level_motor_hold_stills_the_compressing_leg_only_over_level_ground(
     held, free = run(hold, flat), run(lev, flat)
     res = held.result
     assert not res.failed and res.meta["controller"]["actuation"] == "force-or-motor"
+    assert held.summary["controller"]["actuation"] == "force-or-motor"  # (what the CLI prints)
     ph, qd, ud = np.asarray(res.phase), np.asarray(res.qd), np.asarray(res.ud)
     t_td = res.event_times("touchdown")[0]
     shortening = (ph == 1) & (qd[:, 4] < -1e-3) & (res.t > t_td + 0.01)

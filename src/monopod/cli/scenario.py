@@ -43,6 +43,8 @@ def _print_summary(s: dict, file=None) -> None:
         ("actuation", {"force": "force (ideal SEA force loop)",
                        "force-ramp": "force-ramp (ideal SEA force loop, its reference "
                                      "ramped over each tick)",
+                       "force-or-motor": "force-or-motor (ideal SEA force loop; the "
+                                         "motors held where the law asks)",
                        "motor": "motor (the velocity that delivers the torque, held per "
                                 "tick)"}.get(s.get("controller", {}).get("actuation"),
                                              "motor (open-loop replay)")),

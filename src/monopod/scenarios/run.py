@@ -154,7 +154,7 @@ def run_scenario(n: int, *, terrain: terrain_mod.Terrain | None = None,
     if not sc.open_loop:
         s["controller"] = {k: ctl.info[k] for k in (
             "raibert_mu", "psi", "gamma0", "v_des", "t_start")}
-        s["controller"]["actuation"] = ctl.info["config"]["actuation"]
+        s["controller"]["actuation"] = ctl.actuation  # (the tuned law's may hold motors)
         s["controller"]["gain_design"] = ctl.info["gain_design"]
         if "tuned" in ctl.info:
             s["controller"]["tuned_levers"] = ctl.info["tuned"]["levers"]
