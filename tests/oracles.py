@@ -399,3 +399,18 @@ def close(a, b, tol=1e-10):  # the oracle tests' tolerance
     scale = max(1.0, float(np.max(np.abs(b))))
     assert err <= tol * scale, f"max error {err:.3e} (scale {scale:.3g})\n{a}\n{b}"
     return err
+
+
+def assert_energy_account_closes(model, s0, run, abs_tol: float = 1e-8) -> None:
+    """The energy account (`simulator.energy_account`) at every event and at the end of `run`
+    equals its start's (`s0`, a State), and each joint's positive motor work bounds its net
+    work from above: the physics every actuation must keep."""
+    import pytest
+
+    from monopod.simulator import core, energy_account
+
+    e0 = energy_account(model, s0.vector())
+    for z in [e["z"] for e in run.events()] + [run.final_state]:
+        assert energy_account(model, z) == pytest.approx(e0, abs=abs_tol)
+    z = run.final_state
+    assert z[core.W_POS_A] >= z[core.W_NET_A] and z[core.W_POS_L] >= z[core.W_NET_L]

@@ -9,12 +9,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from oracles import assert_energy_account_closes
 from scipy.integrate import solve_ivp
 
 from monopod import RobotParams, terrain
 from monopod.control import raibert_hopper
 from monopod.model import Monopod
-from monopod.simulator import PythonController, State, core, energy_account, simulate
+from monopod.simulator import PythonController, State, core, simulate
 
 RATE_HZ = 1000.0
 
@@ -90,11 +91,7 @@ def test_the_energy_account_closes_under_the_ramp_through_impacts():
     r = simulate(p, terrain.Flat(), ctl, duration_s=4.0, initial_state=s0, rtol=1e-11,
                  atol=1e-12)
     assert not r.failed and r.event_times("touchdown").size >= 3
-    e0 = energy_account(m, s0.vector())
-    for z in [e["z"] for e in r.events()] + [r.final_state]:
-        assert energy_account(m, z) == pytest.approx(e0, abs=1e-8)
-    z = r.final_state
-    assert z[core.W_POS_A] >= z[core.W_NET_A] and z[core.W_POS_L] >= z[core.W_NET_L]
+    assert_energy_account_closes(m, s0, r)
 
 
 def test_the_ramp_needs_damping_like_the_held_force():
