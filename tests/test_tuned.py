@@ -461,6 +461,21 @@ def test_the_level_motor_hold_stills_the_compressing_leg_only_over_level_ground(
         return (z[core.W_POS_A] + z[core.W_POS_L]) / (z[core.IQ] - r.result.q[0, 0])
 
     assert work_per_metre(held) < 0.95 * work_per_metre(free)
+    # one tick of the law in a compressing stance over level ground: the command is the
+    # still motor's force, asked held, and the observer is told that force, not the law's
+    from monopod.control import tuned as T
+
+    ctl = held.controller
+    k = int(np.flatnonzero(shortening)[5])
+    st = ctl.state.copy()
+    st[T.S_INIT], st[T.S_LEVEL], st[T.S_PREV] = 1.0, 1.0, 1.0
+    cmd = np.zeros(4)
+    q, qdk, uk = res.q[k].copy(), res.qd[k].copy(), res.u[k].copy()
+    T.tuned_step(res.t[k], q, qdk, uk, 1, ctl.params, st, cmd)
+    a = res.params.array()
+    still = a[core.P_KL] * (a[core.P_L0] + uk[1] - q[4]) - a[core.P_BL] * qdk[4]
+    assert cmd[3] == 1.0 and cmd[1] == pytest.approx(still, rel=1e-12)
+    assert st[T.S_TAUP + 1] == cmd[1]
     assert np.array_equal(run(hold, slope).result.q, run(lev, slope).result.q)
     for bad in ("swing", True, 1):
         with pytest.raises(ParameterError, match="level_motor_hold"):

@@ -667,8 +667,6 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if prm[P_LIM] > 0.0:
         cmd[0] = min(max(cmd[0], -prm[P_LIM]), prm[P_LIM])
         cmd[1] = min(max(cmd[1], -prm[P_LIM + 1]), prm[P_LIM + 1])
-    st[S_TAUP] = cmd[0]  # the torque this tick applies (force level): the observer's input
-    st[S_TAUP + 1] = cmd[1]
     # 12. the motor hold over level ground. Stance: while the leg shortens its motor stands
     #     still and the spring takes the landing, as the gait's optimum's does; while it
     #     lengthens the leg force is at least a still motor's, so the motor never pulls back
@@ -687,6 +685,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
             if qdf[4] < 0.0 or cmd[1] < still:
                 cmd[1] = still
                 cmd[3] = 1.0
+    st[S_TAUP] = cmd[0]  # the torque this tick applies (at its start): the observer's input
+    st[S_TAUP + 1] = cmd[1]
 
 
 # -- configuration ---------------------------------------------------------------------------
