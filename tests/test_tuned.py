@@ -477,7 +477,7 @@ def test_the_level_motor_hold_stills_the_compressing_leg_only_over_level_ground(
     assert cmd[3] == 1.0 and cmd[1] == pytest.approx(still, rel=1e-12)
     assert st[T.S_TAUP + 1] == cmd[1]
     assert np.array_equal(run(hold, slope).result.q, run(lev, slope).result.q)
-    for bad in ("swing", True, 1):
+    for bad in ("swing", True, 1, ["stance"]):
         with pytest.raises(ParameterError, match="level_motor_hold"):
             TunedConfig(level_motor_hold=bad)
     with pytest.raises(ParameterError, match="actuation"):

@@ -775,7 +775,8 @@ class TunedConfig:
                                  "must be a number in (0, 1] or None")
         if self.flat_flight_settle is not None:
             check_range("flat_flight_settle", self.flat_flight_settle, 0.0, 1.0, lo_open=True)
-        if self.level_motor_hold not in MOTOR_HOLDS:
+        if not isinstance(self.level_motor_hold, (str, type(None))) or (
+                self.level_motor_hold not in MOTOR_HOLDS):
             raise ParameterError("level_motor_hold", self.level_motor_hold,
                                  f"must be one of {list(MOTOR_HOLDS)[1:]} or None")
         check_range("tau_fraction", self.tau_fraction, 0.05, 0.95)
