@@ -142,7 +142,7 @@ SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
 # above the foothold, from a stride behind it to two ahead
 LEVEL_SLOPE_DEG, LEVEL_RISE_CM = 1.0, 0.2
 # the motor hold over level ground (`level_motor_hold`): the phases it holds, as bits
-MOTOR_HOLDS = {None: 0, "flight": 1, "stance": 6, "stride": 7}
+MOTOR_HOLDS = {None: 0, "flight": 1, "stance": 2, "stride": 3}
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -680,7 +680,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         fl = lv and m & 1 and phase == 0
         cmd[2] = 1.0 if fl else 0.0
         cmd[3] = 1.0 if fl else 0.0
-        if lv and m & 6 and phase == 1:
+        if lv and m & 2 and phase == 1:
             still = p[P_KL] * (p[P_L0] + u[1] - qf[4]) - p[P_BL] * qdf[4]  # a still motor's
             if qdf[4] < 0.0 or cmd[1] < still:
                 cmd[1] = still

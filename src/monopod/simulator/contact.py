@@ -240,6 +240,13 @@ def friction_need(lx, ly, n1x, n1y, n2x, n2y, lt, ln):
 
 
 # -- flows --------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def held_velocity(act, cmd, j):
+    """Whether joint j's motor holds a velocity this interval (force or motor: `apply_command`
+    marked its torque NaN) instead of following the force loop."""
+    return act == FORCE_OR_MOTOR and math.isnan(cmd[j])
+
+
 @inner_njit(cache=True, error_model="numpy", _nrt=False)
 def actuator(f, cmd, act, p, s):
     """Joint torques and motor velocities of the SEAs (into f.tau, f.ud) under the command at
@@ -249,11 +256,11 @@ def actuator(f, cmd, act, p, s):
     if act == FORCE_OR_MOTOR:  # per joint: the force loop, or the motor velocity asked
         sea_motor_velocity_for_torque(q, qd, u, cmd, p, ud)
         for j in range(2):
-            if math.isnan(cmd[j]):
+            if held_velocity(act, cmd, j):
                 ud[j] = cmd[2 + j]
         sea_torque(q, qd, u, ud, p, tau)
         for j in range(2):
-            if not math.isnan(cmd[j]):
+            if not held_velocity(act, cmd, j):
                 tau[j] = cmd[j]  # (exactly the command, as at force level)
     elif act == FORCE:
         tau[0] = cmd[0]

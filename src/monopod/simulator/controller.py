@@ -9,10 +9,11 @@ encoders. It answers with a command held until the next tick:
 - force level, ramped (``actuation="force-ramp"``): the same loop, with its reference running
   linearly from the last command to this one over the interval (one interval of delay;
   the delivered torque is continuous, as from an inner loop faster than the control rate);
-- force or motor (``actuation="force-or-motor"``): force level, except in an interval whose
-  cmd[2] > 0: the motors then hold the velocities that deliver cmd[0:2] at its start and
-  the springs carry the force from there (what a law asks where a held force would make
-  the motor follow a compressing spring and push back at every tick);
+- force or motor (``actuation="force-or-motor"``): force level, except for a joint j whose
+  cmd[2 + j] > 0 in an interval: its motor then holds the velocity that delivers cmd[j] at
+  the interval's start and the spring and damper carry the force from there (what a law asks
+  where a held force would make the motor follow a compressing spring and push back at
+  every tick);
 - motor level (``actuation="motor"``): cmd[0:2] = motor positions u, cmd[2:4] = motor
   velocities u' held over the tick (open-loop replay of a gait).
 

@@ -25,6 +25,7 @@ from . import layout as _layout
 from .contact import (
     actuator,
     contact_dynamics,
+    held_velocity,
 )
 from .layout import (
     D_DAMP,
@@ -37,7 +38,6 @@ from .layout import (
     F_PCX,
     F_PCY,
     FLIGHT,
-    FORCE_OR_MOTOR,
     FORCE_RAMP,
     IQ,
     IQD,
@@ -232,8 +232,8 @@ def _exact_motors(z0, y, s, i_decay, ea, el, cmd, act, p):
     t0 = z0[T_INTERVAL]
     ramp = act == FORCE_RAMP
     for j in range(2):
-        if act == FORCE_OR_MOTOR and math.isnan(cmd[j]):
-            continue  # (a held motor velocity: its motor integrates with the rest)
+        if held_velocity(act, cmd, j):
+            continue  # (its motor integrates with the rest)
         if j == 0:
             k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[i_decay]
         else:
@@ -254,8 +254,8 @@ def _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p):
     dq = 0.0
     dex = 0.0
     for j in range(2):
-        if act == FORCE_OR_MOTOR and math.isnan(cmd[j]):
-            continue  # (a held motor velocity: the stages' quadrature books it)
+        if held_velocity(act, cmd, j):
+            continue  # (the stages' quadrature books its work)
         if j == 0:
             k, b, rest, e = p[P_KA], p[P_BA], p[P_ALPHA0], ea[4]
         else:
@@ -320,7 +320,7 @@ def dopri_step(z0, h, z1, contact, model, run, ws, k0_ready=False):
         zerr[i] = h * e
     if exact_u:
         for j in range(2):
-            if not (act == FORCE_OR_MOTOR and math.isnan(cmd[j])):
+            if not held_velocity(act, cmd, j):
                 zerr[IU + j] = 0.0
         _exact_accounts(z0, h, z1, K, ea, el, cmd, act, p)
     if contact != FLIGHT:

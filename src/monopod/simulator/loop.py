@@ -349,8 +349,8 @@ def apply_command(z, cmd, opts, p, fst):
     tick); the spring energy that jump stores or releases is booked as impulsive motor work,
     so the energy accounts stay closed. Force level: optional saturation at the limits;
     the force ramp runs from the last command delivered to this one over the interval;
-    force or motor holds the motor velocities that deliver the torques at the interval's
-    start where the command asks (its [2] > 0), the spring carrying the force from there.
+    force or motor holds, for each joint j whose [2 + j] > 0 asks, the motor velocity that
+    delivers its torque at the interval's start, the spring carrying the force from there.
     The state's interval clock restarts."""
     z[T_INTERVAL] = 0.0
     act = int(opts[O_ACT])
