@@ -249,6 +249,62 @@ def test_a_plain_policy_asked_at_a_higher_rate_spends_less_on_the_hold(tmp_path,
     assert not (tmp_path / "o").exists()
 
 
+def _decision_gaps(run):
+    """Ticks between the changes of a plain policy's held command (one log row per tick),
+    each with the hip's x at the change."""
+    tau = run.result.tau
+    k = np.flatnonzero(np.any(np.diff(tau, axis=0) != 0.0, axis=1)) + 1
+    return np.diff(k), run.result.q[k[1:], 0]
+
+
+def test_a_plain_policy_asked_faster_over_level_ground_only(tmp_path, capsys):
+    """`at_level_frame_skip` (`--level-frame-skip`): the network acts every 3 ms where the
+    ground within 10 cm of its foot is level and at its trained 10 ms elsewhere: on flat
+    ground every decision is 3 ticks apart and a stride costs less than at one rate; on
+    stepped ground the flat start is asked at 3 ms and the steps at 10 ms; None is the
+    policy's one rate bit for bit; bad values, a residual and a corrupt file field are
+    refused naming the field; the file keeps the rate; the summary and the CLI say it."""
+    from monopod.learning.evaluate import run_learned
+    from monopod.terrain_spec import make_terrain
+
+    pol = load_policy(shipped_policy_path("plain").with_name("hopper_plain_steps.npz"))
+    sched = pol.at_level_frame_skip(3)
+    assert (sched.level_frame_skip, sched.frame_skip, pol.level_frame_skip) == (3, 10, None)
+    flat = {p.level_frame_skip: run_learned(p, duration_s=20.0) for p in (pol, sched)}
+    gaps, _ = _decision_gaps(flat[3])
+    assert gaps.size > 5000 and set(np.unique(gaps)) == {3}, np.unique(gaps)
+    assert set(np.unique(_decision_gaps(flat[None])[0])) == {10}
+    e = {k: r.summary["steady_energy_per_stride_J"] for k, r in flat.items()}
+    assert not flat[3].summary["fell"] and e[3] < 0.8 * e[None], e
+    assert flat[3].summary["controller"]["level_action_rate_hz"] == pytest.approx(1000.0 / 3)
+    assert flat[None].summary["controller"]["level_action_rate_hz"] is None
+    # stepped ground: level only on the flat start (flat until 1 l0; each tread is another
+    # height), read from the map within 10 cm of the foot
+    ter = make_terrain("rough", sigma_cm=2.0, seed=5001, join="steps")
+    gaps, x = _decision_gaps(run_learned(sched, terrain=ter, duration_s=5.0))
+    assert set(np.unique(gaps[x < 0.3])) == {3} and set(np.unique(gaps[x > 1.5])) == {10}
+    # one rate again: the policy's own run, bit for bit
+    again = run_learned(sched.at_level_frame_skip(None), duration_s=2.0).result.log
+    np.testing.assert_array_equal(again, run_learned(pol, duration_s=2.0).result.log)
+    for bad in (0, True, 2.5, 1001):
+        with pytest.raises(ParameterError) as err:
+            pol.at_level_frame_skip(bad)
+        assert err.value.field == "level_frame_skip"
+    with pytest.raises(ParameterError, match="plain policy only") as err:
+        load_policy(shipped_policy_path("residual")).at_level_frame_skip(3)
+    f = sched.save(tmp_path / "sched.npz")
+    assert load_policy(f).level_frame_skip == 3
+    with pytest.raises(ParameterError) as err:
+        LearnedPolicy(pol.net, {**pol.meta, "level_frame_skip": 0})
+    assert err.value.field == "meta.level_frame_skip"
+    assert main(["scenario", "5", "--level-frame-skip", "3", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "error: --level-frame-skip = 3" in err and err.count("\n") == 1, err
+    assert main(["scenario", "5", "--controller", "learned", "--policy", str(f), "--duration",
+                 "0.5", "--no-plot", "--out", str(tmp_path / "o")]) == 0
+    assert "an action every 10 ms, 3 ms over level ground" in capsys.readouterr().out
+
+
 def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):
     out = tmp_path / "run"
     rc = main(["scenario", "5", "--controller", "learned", "--duration", "1.0", "--no-plot",

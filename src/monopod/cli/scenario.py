@@ -76,7 +76,8 @@ def cmd_scenario(a) -> int:
     if getattr(a, "controller", None) == "learned":
         return _cmd_learned(a)
     for opt, v in (("--policy", getattr(a, "policy", None)),
-                   ("--frame-skip", getattr(a, "frame_skip", None))):
+                   ("--frame-skip", getattr(a, "frame_skip", None)),
+                   ("--level-frame-skip", getattr(a, "level_frame_skip", None))):
         if v is not None:
             raise ParameterError(opt, v, "applies to --controller learned only")
     from ..reporting.scenario_plot import plot_scenario
@@ -257,6 +258,11 @@ def _add_learned(sp) -> None:
     sp.add_argument("--frame-skip", type=int_type("--frame-skip", 1, 1000), default=None,
                     help="--controller learned: a plain policy's action every N 1 ms ticks "
                     "(default: the rate it was trained at, its file's frame_skip)")
+    sp.add_argument("--level-frame-skip", type=int_type("--level-frame-skip", 1, 1000),
+                    default=None, metavar="N",
+                    help="--controller learned: a plain policy's action every N ticks where "
+                    "the ground within 10 cm of the foot is level, at its own rate elsewhere "
+                    "(default: its file's level_frame_skip, or one rate)")
 
 
 def _cmd_learned(a) -> int:
@@ -286,6 +292,11 @@ def _cmd_learned(a) -> int:
             pol = pol.at_frame_skip(a.frame_skip)
         except ParameterError as e:
             raise ParameterError("--frame-skip", a.frame_skip, e.allowed) from None
+    if a.level_frame_skip is not None:
+        try:
+            pol = pol.at_level_frame_skip(a.level_frame_skip)
+        except ParameterError as e:
+            raise ParameterError("--level-frame-skip", a.level_frame_skip, e.allowed) from None
     out = check_output_dir("--out", a.out, ("result.npz", "summary.json")
                            + (() if a.no_plot else ("plot.png",)))
     ter = terrain_spec.build(RobotParams.reference())
@@ -299,7 +310,9 @@ def _cmd_learned(a) -> int:
         plot_scenario(run, out / "plot.png")
     m = pol.meta
     print(f"monopod scenario 5 --controller learned ({pol.mode} {m['algorithm'].upper()}, "
-          f"seed {m['seed']}, {m['steps']} steps, an action every {pol.frame_skip} ms) on "
+          f"seed {m['seed']}, {m['steps']} steps, an action every {pol.frame_skip} ms"
+          + (f", {pol.level_frame_skip} ms over level ground" if pol.level_frame_skip else "")
+          + ") on "
           f"{run.summary['terrain']}, friction mu = {a.friction:g}")
     _print_summary(run.summary)
     print(f"wrote {out / 'result.npz'}, {out / 'summary.json'}"

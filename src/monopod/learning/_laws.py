@@ -55,11 +55,13 @@ _jitcache.guard(__file__, *(m.__file__ for m in (_fb, _ff, _mod, _paper, _reg, _
 
 # learned_step's parameter header (the array `prm`)
 (L_SKIP, L_RESIDUAL, L_SCALE0, L_SCALE1, L_NET, L_NNET, L_TER, L_NTER, L_PAPER, L_NPAPER,
- L_ROBOT, L_NLOOK, L_DXLOOK) = range(13)  # fmt: skip
-N_LHEAD = 13
-# learned_step's state: tick counter, held command (2), then the paper law's state
-LS_TICK, LS_CMD = 0, 1
-N_LSTATE = 3
+ L_ROBOT, L_NLOOK, L_DXLOOK, L_LEVELSKIP, L_LEVELSPAN, L_LEVELTAN, L_LEVELRISE,
+ ) = range(17)  # fmt: skip
+N_LHEAD = 17
+# learned_step's state: tick counter, held command (2), the tick of the next decision, then
+# the base law's state
+LS_TICK, LS_CMD, LS_NEXT = 0, 1, 3
+N_LSTATE = 4
 # network array header: n_layers, output squash (0: linear, 1: tanh), then n_layers + 1
 # sizes; then mean, std (n_in each), then per layer W (n_out x n_in, row-major) and b (n_out)
 MAX_WIDTH = 1024
@@ -139,10 +141,11 @@ def observe(q, qd, u, phase, xs, zs, tan, obs):
 
 @njit(cache=True)
 def _policy_tick(q, qd, u, phase, prm, state):
-    """Every `skip` ticks: the observation, the network, the action held (state[LS_CMD])."""
+    """At each decision tick: the observation, the network, the action held (state[LS_CMD])
+    until the next decision, `skip` ticks on, or `level_skip` where the ground around the
+    foot is level (`level_frame_skip`)."""
     k = int(state[LS_TICK])
-    skip = int(prm[L_SKIP])
-    if k % skip == 0:
+    if k >= state[LS_NEXT]:
         net = prm[int(prm[L_NET]):int(prm[L_NET]) + int(prm[L_NNET])]
         t0 = int(prm[L_TER])
         n = int(prm[L_NTER])
@@ -152,10 +155,18 @@ def _policy_tick(q, qd, u, phase, prm, state):
         n_look = int(prm[L_NLOOK])
         obs = np.empty(_ek.OB_LOOK + n_look)
         observe(q, qd, u, phase, xs, zs, tan, obs)
+        v = np.empty(2)
+        foot(q, prm[int(prm[L_ROBOT]):], v)
+        hold = prm[L_SKIP]
+        if prm[L_LEVELSKIP] > 0.0:
+            a = v[0] - prm[L_LEVELSPAN]
+            b = v[0] + prm[L_LEVELSPAN]
+            if (_tuned.steepest_in(a, b, xs, zs, tan) <= prm[L_LEVELTAN]
+                    and _tuned.highest_in(a, b, xs, zs, tan) - tr.height(v[0], xs, zs, tan)
+                    <= prm[L_LEVELRISE]):
+                hold = prm[L_LEVELSKIP]
+        state[LS_NEXT] = k + hold
         if n_look > 0:  # as envs._kernels.observe_one
-            v = np.empty(2)
-            r0 = int(prm[L_ROBOT])
-            foot(q, prm[r0:], v)
             h_hip = tr.height(q[0], xs, zs, tan)
             dx = prm[L_DXLOOK]
             for j in range(n_look):

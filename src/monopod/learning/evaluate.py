@@ -78,7 +78,10 @@ def run_learned(policy: LearnedPolicy | str | None = None, *, terrain=None,
             "mode", "algorithm", "seed", "steps", "wall_s", "command", "net_sha256")},
             "policy_file": pol.path, "action_rate_hz": 1000.0 / pol.frame_skip,
             "trained_action_rate_hz": 1000.0 / pol.meta.get("trained_frame_skip",
-                                                            pol.frame_skip)},
+                                                            pol.frame_skip),
+            # (`at_level_frame_skip`: the rate over level ground; None: one rate)
+            "level_action_rate_hz": (None if pol.level_frame_skip is None
+                                     else 1000.0 / pol.level_frame_skip)},
     })
     add_steady_energy(s, res, gait)
     return ScenarioRun(scenario(5), gait, base, res, s)

@@ -39,6 +39,9 @@ MODES = ("plain", "residual")
 BASES = ("paper", "tuned")  # the law a residual corrects (a file without `base`: the paper's)
 OBS_SIZE = 12  # the observation without terrain lookahead
 MAX_LOOKAHEAD = 64
+# `at_level_frame_skip`: the ground read for the level test, each side of the foot (about
+# two of the gait's strides)
+LEVEL_SPAN_CM = 10.0
 SHIPPED = "plain"  # the policy `monopod scenario 5 --controller learned` runs (docs/learning.md)
 # another policy file in its place wherever no file is named (a sweep's, reproduce's learned
 # column), as $MONOPOD_TUNED_FILE names the tuned controller's file
@@ -121,9 +124,16 @@ class LearnedPolicy:
             raise ParameterError("meta.format", m.get("format"), f"must be {FORMAT!r}")
         if m.get("mode") not in MODES:
             raise ParameterError("meta.mode", m.get("mode"), f"must be one of {MODES}")
-        fs = m.get("frame_skip")
-        if isinstance(fs, bool) or not isinstance(fs, int) or not 1 <= fs <= 1000:
-            raise ParameterError("meta.frame_skip", fs, "must be an integer in [1, 1000]")
+        for key in ("frame_skip", "level_frame_skip"):
+            fs = m.get(key)
+            if (fs is None and key == "level_frame_skip") or (
+                    not isinstance(fs, bool) and isinstance(fs, int) and 1 <= fs <= 1000):
+                continue
+            raise ParameterError(f"meta.{key}", fs, "must be an integer in [1, 1000]"
+                                 + (" or absent" if key == "level_frame_skip" else ""))
+        if m.get("level_frame_skip") is not None and m.get("mode") == "residual":
+            raise ParameterError("meta.level_frame_skip", m["level_frame_skip"],
+                                 "applies to a plain policy only")
         look = m.setdefault("lookahead", 0)
         if isinstance(look, bool) or not isinstance(look, int) or not 0 <= look <= MAX_LOOKAHEAD:
             raise ParameterError("meta.lookahead", look,
@@ -211,6 +221,30 @@ class LearnedPolicy:
         meta.setdefault("trained_frame_skip", self.frame_skip)
         return LearnedPolicy(self.net.copy(), meta, self.path)
 
+    @property
+    def level_frame_skip(self) -> int | None:
+        """The rate over level ground (`at_level_frame_skip`), or None: one rate."""
+        return self.meta.get("level_frame_skip")
+
+    def at_level_frame_skip(self, level_frame_skip: int | None) -> LearnedPolicy:
+        """The same plain policy acting every `level_frame_skip` 1 ms ticks where the ground
+        around its foot is level, at its own rate elsewhere: at each decision the ground
+        within LEVEL_SPAN_CM of the foot (the run's terrain map, which the law carries for
+        its observation) has no face steeper than `control.tuned.LEVEL_SLOPE_DEG` and
+        nothing higher than `LEVEL_RISE_CM` above the ground under the foot (the tuned
+        law's test for its level-ground levers). None: one rate. A residual is refused, as
+        by `at_frame_skip`."""
+        if level_frame_skip is not None:
+            level_frame_skip = check_int("level_frame_skip", level_frame_skip, 1, 1000)
+            if self.residual:
+                raise ParameterError("level_frame_skip", level_frame_skip,
+                                     "applies to a plain policy only (a residual's correction "
+                                     "was trained against the law at its own rate)")
+        meta = {k: v for k, v in self.meta.items() if k != "level_frame_skip"}
+        if level_frame_skip is not None:
+            meta["level_frame_skip"] = level_frame_skip
+        return LearnedPolicy(self.net.copy(), meta, self.path)
+
     def command_scale(self, params) -> np.ndarray:
         """Normalized hip torque and leg force that action +1 means."""
         return params.tau_limits * float(self.meta.get("residual_scale", 1.0)
@@ -266,6 +300,14 @@ class LearnedPolicy:
         parts.append(p.array())
         head[L.L_NLOOK] = self.lookahead
         head[L.L_DXLOOK] = self.meta["lookahead_spacing_cm"] / p.units.factor("length_cm")
+        if self.level_frame_skip is not None:
+            from ..control.tuned import LEVEL_RISE_CM, LEVEL_SLOPE_DEG
+
+            cm = p.units.factor("length_cm")
+            head[L.L_LEVELSKIP] = self.level_frame_skip
+            head[L.L_LEVELSPAN] = LEVEL_SPAN_CM / cm
+            head[L.L_LEVELTAN] = math.tan(math.radians(LEVEL_SLOPE_DEG))
+            head[L.L_LEVELRISE] = LEVEL_RISE_CM / cm
         state = np.zeros(L.N_LSTATE)
         info = {"policy": self.meta, "mode": self.mode}
         if self.residual:

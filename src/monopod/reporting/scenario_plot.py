@@ -90,7 +90,9 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
     ctl = "" if kind == "paper" else f", controller {kind}"  # the paper's law unless named
     c = s.get("controller")
     if isinstance(c, dict) and c.get("action_rate_hz"):  # a policy's rate decides its gait
-        ctl += f" (an action every {1000.0 / c['action_rate_hz']:.3g} ms)"
+        lv = c.get("level_action_rate_hz")
+        ctl += (f" (an action every {1000.0 / c['action_rate_hz']:.3g} ms"
+                + (f", {1000.0 / lv:.3g} ms over level ground" if lv else "") + ")")
     fig.suptitle(f"scenario {s['scenario']} ({s['scenario_feature']}) on {s['terrain']}{ctl}: "
                  f"{outcome}; gait {s['gait']['family']} {s['gait']['speed_cm_s']:.1f} cm/s "
                  "(grey: stance)", fontsize=10)
