@@ -257,6 +257,19 @@ def _decision_gaps(run):
     return np.diff(k), run.result.q[k[1:], 0]
 
 
+def test_the_packaged_level_policy_is_the_steps_network_asked_at_3_ms_over_level_ground():
+    """hopper_plain_steps_level.npz (issue 20's targets, docs/learning.md) is the packaged
+    steps policy's network, unchanged, with level_frame_skip 3: regenerating it from the
+    steps file gives the same network and meta."""
+    steps = load_policy(shipped_policy_path("plain").with_name("hopper_plain_steps.npz"))
+    level = load_policy(shipped_policy_path("plain").with_name("hopper_plain_steps_level.npz"))
+    np.testing.assert_array_equal(level.net, steps.net)
+    assert (level.level_frame_skip, level.frame_skip) == (3, steps.frame_skip)
+    again = steps.at_level_frame_skip(3).meta
+    assert {k: v for k, v in level.meta.items() if k != "derived_from"} == again
+    assert "at_level_frame_skip(3)" in level.meta["derived_from"]
+
+
 def test_a_plain_policy_asked_faster_over_level_ground_only(tmp_path, capsys):
     """`at_level_frame_skip` (`--level-frame-skip`): the network acts every 3 ms where the
     ground within 10 cm of its foot is level and at its trained 10 ms elsewhere: on flat
@@ -292,6 +305,12 @@ def test_a_plain_policy_asked_faster_over_level_ground_only(tmp_path, capsys):
         assert err.value.field == "level_frame_skip"
     with pytest.raises(ParameterError, match="plain policy only") as err:
         load_policy(shipped_policy_path("residual")).at_level_frame_skip(3)
+    from monopod.envs.hopper import MonopodHopperEnv
+    from monopod.learning.policy import learned_policy
+
+    with pytest.raises(ParameterError, match="one rate") as err:
+        learned_policy(MonopodHopperEnv(frame_skip=1, terrain_lookahead=8), sched)
+    assert err.value.field == "level_frame_skip"
     f = sched.save(tmp_path / "sched.npz")
     assert load_policy(f).level_frame_skip == 3
     with pytest.raises(ParameterError) as err:

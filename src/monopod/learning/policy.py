@@ -422,6 +422,10 @@ class LearnedEnvPolicy:
         self.policy = policy or load_policy()
         cfg = u.config
         self.policy.check_robot(cfg.params)
+        if self.policy.level_frame_skip is not None:
+            raise ParameterError("level_frame_skip", self.policy.level_frame_skip,
+                                 "applies in `simulate`'s loop only (the environment policy "
+                                 "asks at one rate): use policy.at_level_frame_skip(None)")
         fs = cfg.frame_skip
         if fs != 1 and (self.policy.residual or fs != self.policy.frame_skip):
             need = "1" if self.policy.residual else f"1 or {self.policy.frame_skip}"
