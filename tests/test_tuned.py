@@ -488,6 +488,58 @@ def test_the_level_motor_hold_stills_the_compressing_leg_only_over_level_ground(
     assert load_tuned(path)[0] == {4: lev, 5: hold}
 
 
+def test_the_flight_ends_hold_holds_the_motors_near_lift_off_and_touch_down_only():
+    """level_motor_hold "stride-ends": the stance's hold, and in flight the motors held only
+    on the FLIGHT_END_TICKS ticks after a lift-off and, past the apex, from that many ticks
+    before the foot reaches the ground at its vertical velocity: about the whole flight's
+    hold's work per metre at fewer integrator steps (rough-ground.md section 22)."""
+    from monopod.control import tuned as T
+    from monopod.simulator import core
+
+    lev = tuned_preset(scenario=5).replace(level_motor_hold=None)
+    runs = {h: run_scenario(5, duration_s=6.0, controller="tuned",
+                            tuned=lev.replace(level_motor_hold=h))
+            for h in ("stride", "stride-ends", None)}
+
+    def work_per_metre(r):
+        z = r.result.final_state
+        return (z[core.W_POS_A] + z[core.W_POS_L]) / (z[core.IQ] - r.result.q[0, 0])
+
+    w = {h: work_per_metre(r) for h, r in runs.items()}
+    assert not any(r.result.failed for r in runs.values())
+    assert w["stride-ends"] < 0.95 * w[None] and w["stride-ends"] < 1.02 * w["stride"], w
+    steps = {h: r.result.meta["integrator"]["steps"] for h, r in runs.items()}
+    assert steps["stride-ends"] < 0.9 * steps["stride"], steps
+    # the law's asks, tick by tick, over one steady flight of the run
+    run = runs["stride-ends"]
+    res, ctl = run.result, run.controller
+    ph = np.asarray(res.phase)
+    lo = np.flatnonzero((ph[1:] == 0) & (ph[:-1] == 1)) + 1
+    td = np.flatnonzero((ph[1:] == 1) & (ph[:-1] == 0)) + 1
+    k0 = lo[3]
+    k1 = td[td > k0][0]
+    t_apex = res.event_times("apex")
+    apex = t_apex[(t_apex > res.t[k0]) & (t_apex < res.t[k1])][0]
+    asks = []
+    for k in range(k0, k1):
+        st = ctl.state.copy()
+        st[T.S_INIT], st[T.S_LEVEL], st[T.S_PREV] = 1.0, 1.0, 0.0
+        st[T.S_TLO] = res.t[k0]
+        st[T.S_AFTER] = 1.0 if res.t[k] > apex else 0.0
+        st[T.S_RISING] = 0.0 if res.t[k] > apex else 1.0
+        cmd = np.zeros(4)
+        T.tuned_step(res.t[k], res.q[k].copy(), res.qd[k].copy(), res.u[k].copy(), 0,
+                     ctl.params, st, cmd)
+        assert cmd[2] == cmd[3]
+        asks.append(cmd[3])
+    asks = np.array(asks)
+    n = int(T.FLIGHT_END_TICKS)
+    # (the n-th tick after the lift-off lies on the boundary: either)
+    assert k1 - k0 > 100 and np.all(asks[:n] == 1.0)
+    assert np.all(asks[n + 1:-2 * n] == 0.0)  # (the middle of the flight: the force loop)
+    assert asks[-1] == 1.0 and 0 < asks[-2 * n:].sum() <= 2 * n  # (the touch-down's ticks)
+
+
 def test_the_perceptive_liftoff_clears_a_wall_just_ahead():
     """A 2 cm wall 3 mm ahead of the first foothold: the paper's swing strikes it after
     the lift-off; holding the foot until it is 0.5 cm above the ground ahead, it does not,

@@ -84,8 +84,14 @@ stands still and its spring takes the landing, as the gait's optimum's does, and
 lengthens the leg force is at least a still motor's (the motor never pulls back under
 load); "flight", the motors hold each tick the velocity that delivers the law's torque at
 the tick's start and the springs carry the force from there; "stride", both (None: off,
-the force loop everywhere). A force held over a tick makes the motor follow a compressing
-spring and push back at the next tick: work the optimum never does.
+the force loop everywhere); "flight-ends", the flight's hold on its first
+`FLIGHT_END_TICKS` ticks after the lift-off and, past the apex, from that many ticks
+before the foot reaches the ground at its vertical velocity; "stride-ends", the stance's
+and that. A force held over a tick makes the motor follow a compressing spring and push
+back at the next tick, and an ideal force loop answers a lift-off's or a touch-down's
+velocity jump at once: work the optimum never does. (A held motor couples the shank to its
+spring, a mode the integrator must follow: the flight's ends cost few steps, the whole
+flight many.)
 
 The parameters a tuning (`experiments.tune`) found are a JSON file (`save_tuned`,
 `load_tuned`: validated; a file that is corrupt or made for other robot parameters is one
@@ -141,8 +147,11 @@ SWING_LOOK_MS, SWING_RESTORE_MS, SWING_LEG_MIN = 20.0, 40.0, 0.6
 # level ground for the soft flight (`flat_flight_settle`): no face steeper, nothing higher
 # above the foothold, from a stride behind it to two ahead
 LEVEL_SLOPE_DEG, LEVEL_RISE_CM = 1.0, 0.2
-# the motor hold over level ground (`level_motor_hold`): the phases it holds, as bits
-MOTOR_HOLDS = {None: 0, "flight": 1, "stance": 2, "stride": 3}
+# the motor hold over level ground (`level_motor_hold`): the phases it holds, as bits (4:
+# the flight's ends only, the ticks after its lift-off and before its touch-down)
+MOTOR_HOLDS = {None: 0, "flight": 1, "stance": 2, "stride": 3, "flight-ends": 4,
+               "stride-ends": 6}
+FLIGHT_END_TICKS = 5.0
 TUNED_FORMAT = "monopod-tuned"
 TUNED_VERSION = 1
 TUNED_ENV = "MONOPOD_TUNED_FILE"
@@ -371,6 +380,24 @@ def _kalman_correct(q, qf, qdf, cov, prm, dt, impact):
         cov[3 * i] = (1.0 - k0) * pp
         cov[3 * i + 1] = (1.0 - k0) * pv
         cov[3 * i + 2] = vv - k1 * pv
+
+
+@njit(cache=True)
+def flight_end(t, q, qd, prm, st, ground):
+    """Whether a flight tick is at one of the flight's ends: within FLIGHT_END_TICKS of its
+    lift-off, or, past its apex, with the foot that close to the ground below it at its
+    vertical velocity (the ideal force loop answers a contact event's velocity jump at once,
+    a held motor does not)."""
+    horizon = FLIGHT_END_TICKS * prm[P_DT]
+    if t - st[S_TLO] < horizon:  # (NaN before the first lift-off: False)
+        return True
+    if st[S_AFTER] == 0.0:
+        return False
+    th = q[2] + q[3]
+    vy = qd[1] - qd[4] * math.cos(th) + q[4] * math.sin(th) * (qd[2] + qd[3])
+    xf = q[0] + q[4] * math.sin(th)
+    h = q[1] - q[4] * math.cos(th) - _ter.height(xf, ground[0], ground[1], ground[2])
+    return vy < 0.0 and h <= -vy * horizon
 
 
 @njit(cache=True)
@@ -677,7 +704,8 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if prm[P_MHOLD] > 0.0:
         m = int(prm[P_MHOLD])
         lv = st[S_LEVEL] > 0.0
-        fl = lv and m & 1 and phase == 0
+        fl = lv and phase == 0 and (m & 1 or (m & 4 and flight_end(t, qf, qdf, prm, st,
+                                                                      ground)))
         cmd[2] = 1.0 if fl else 0.0
         cmd[3] = 1.0 if fl else 0.0
         if lv and m & 2 and phase == 1:
