@@ -1068,7 +1068,7 @@ def packaged_tuned_path(name: str = "tuned") -> Path:
 
 
 # the tuned files shipped with the package, by name (`--tuned-file NAME`), each with what it
-# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18, 19, 20 and 21)
+# is (docs/rough-ground.md sections 3, 10, 11, 12, 15, 16, 17, 18, 19, 20, 21 and 22)
 PACKAGED_TUNED_ABOUT = {
     "tuned": "the blind CMA-ES preset",
     "reach": "the perceptive reach alone",
@@ -1090,6 +1090,9 @@ PACKAGED_TUNED_ABOUT = {
     "attitude-ahead-limits-cma-swing-5ms-soft-hold": "attitude-ahead-limits-cma-swing-5ms-soft "
                                                      "with scenario 5's motors held over "
                                                      "level ground",
+    "attitude-ahead-limits-cma-swing-5ms-soft-hold-ends": (
+        "the -hold file with scenario 5's flight held at its ends only, stride-ends: "
+        "cheaper on flat ground, not the default"),
 }
 PACKAGED_TUNED = tuple(PACKAGED_TUNED_ABOUT)
 # what `--controller tuned` runs without a file named: the packaged file picked on the
