@@ -31,6 +31,11 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
             ("leg length l [cm]", r.q[:, 4] * cm, qd_[:, 4] * cm),
             ("hip height above terrain [cm]", (r.q[:, 1] - terr) * cm,
              (qd_[:, 1] - (0.0 if run.scenario.open_loop else terr)) * cm)]
+    # a plain policy tracks no reference: its dashed line is the paper's law's, replayed on
+    # the policy's states, and says so
+    c = run.summary.get("controller")
+    plain = isinstance(c, dict) and (c.get("policy") or {}).get("mode") == "plain"
+    des_label = "the paper's law's desired (the policy tracks none)" if plain else "desired"
     t_end = t[-1] if t.size else 0.0
     windows = [(0.0, min(window_s, t_end))]
     if t_end > 2 * window_s:
@@ -47,7 +52,7 @@ def plot_scenario(run, path, *, window_s: float = 3.0) -> Path:
                 ax.plot(t[sel], act[sel], lw=1.0, label="actual")
             else:
                 ax.plot(t[sel], act[sel], lw=1.0, label="actual")
-                ax.plot(t[sel], des[sel], lw=1.0, ls="--", label="desired")
+                ax.plot(t[sel], des[sel], lw=1.0, ls="--", label=des_label)
             st = r.phase[sel] == 1
             ax.fill_between(t[sel], 0, 1, where=st, color="0.9", lw=0,
                             transform=ax.get_xaxis_transform())
