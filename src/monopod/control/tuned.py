@@ -383,7 +383,7 @@ def _kalman_correct(q, qf, qdf, cov, prm, dt, impact):
 
 
 @njit(cache=True)
-def flight_end(t, q, qd, prm, st, ground):
+def flight_end(t, q, qd, p, prm, st, ground):
     """Whether a flight tick is at one of the flight's ends: within FLIGHT_END_TICKS of its
     lift-off, or, past its apex, with the foot that close to the ground below it at its
     vertical velocity (the ideal force loop answers a contact event's velocity jump at once,
@@ -393,10 +393,14 @@ def flight_end(t, q, qd, prm, st, ground):
         return True
     if st[S_AFTER] == 0.0:
         return False
-    th = q[2] + q[3]
-    vy = qd[1] - qd[4] * math.cos(th) + q[4] * math.sin(th) * (qd[2] + qd[3])
-    xf = q[0] + q[4] * math.sin(th)
-    h = q[1] - q[4] * math.cos(th) - _ter.height(xf, ground[0], ground[1], ground[2])
+    xy = np.empty(2)
+    jac = np.empty((2, 5))
+    foot(q, p, xy)
+    _gen.contact_jacobian(q, p, jac)
+    vy = 0.0
+    for i in range(5):
+        vy += jac[1, i] * qd[i]
+    h = xy[1] - _ter.height(xy[0], ground[0], ground[1], ground[2])
     return vy < 0.0 and h <= -vy * horizon
 
 
@@ -704,7 +708,7 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     if prm[P_MHOLD] > 0.0:
         m = int(prm[P_MHOLD])
         lv = st[S_LEVEL] > 0.0
-        fl = lv and phase == 0 and (m & 1 or (m & 4 and flight_end(t, qf, qdf, prm, st,
+        fl = lv and phase == 0 and (m & 1 or (m & 4 and flight_end(t, qf, qdf, p, prm, st,
                                                                       ground)))
         cmd[2] = 1.0 if fl else 0.0
         cmd[3] = 1.0 if fl else 0.0
