@@ -322,6 +322,16 @@ def test_a_plain_policy_asked_faster_over_level_ground_only(tmp_path, capsys):
     assert main(["scenario", "5", "--controller", "learned", "--policy", str(f), "--duration",
                  "0.5", "--no-plot", "--out", str(tmp_path / "o")]) == 0
     assert "an action every 10 ms, 3 ms over level ground" in capsys.readouterr().out
+    # a packaged policy by its name, with or without .npz; an unknown name lists them
+    from monopod.learning.policy import packaged_policies
+
+    assert "hopper_plain_steps_level" in packaged_policies()
+    for name in ("hopper_plain_steps_level", "hopper_plain_steps_level.npz"):
+        named = load_policy(name)
+        assert (named.meta["net_sha256"], named.level_frame_skip) == (
+            sched.meta["net_sha256"], 3)
+    with pytest.raises(ParameterError, match="nor a packaged policy: hopper_plain,"):
+        load_policy("hopper_nothing")
 
 
 def test_shipped_policy_runs_in_monopod_scenario(tmp_path, capsys):

@@ -13,6 +13,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..control.tuned import packaged_tuned_help
+from ..learning.policy import packaged_policies
 from ._args import int_type, range_type
 
 
@@ -96,8 +97,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     sp.add_argument("--controller", choices=["paper", "tuned", "learned"], default="paper",
                     help="learned: a learned policy on scenario 5's task (--scenarios 5)")
     sp.add_argument("--policy", default=None, metavar="PATH",
-                    help="--controller learned: the policy file (default the shipped one, "
-                    "or $MONOPOD_POLICY_FILE)")
+                    help="--controller learned: a policy file or a packaged policy by name ("
+                    + ", ".join(packaged_policies()) + "; default hopper_plain or "
+                    "$MONOPOD_POLICY_FILE)")
     sp.add_argument("--tuned-file", default=None, metavar="PATH",
                     help="--controller tuned: the levers' file, or a packaged one by name: "
                     f"{packaged_tuned_help()}")

@@ -18,6 +18,7 @@ from pathlib import Path
 from ..control.tuned import packaged_tuned_help
 from ..errors import ParameterError
 from ..io import check_output_dir
+from ..learning.policy import packaged_policies
 from ..simulator.controller import LAW_ACTUATIONS as ACTUATIONS
 from . import options
 from ._args import UsageError, int_type, range_type, remove_stale, terrain_spec_from_args
@@ -254,7 +255,9 @@ def _add_learned(sp) -> None:
                         help="paper: the paper's controller (default); learned: the shipped "
                         "learned policy (scenario 5 only; docs/learning.md)")
     sp.add_argument("--policy", default=None, metavar="FILE",
-                    help="--controller learned: a policy file (default the shipped one)")
+                    help="--controller learned: a policy file or a packaged policy by name ("
+                    + ", ".join(packaged_policies()) + "; default hopper_plain or "
+                    "$MONOPOD_POLICY_FILE)")
     sp.add_argument("--frame-skip", type=int_type("--frame-skip", 1, 1000), default=None,
                     help="--controller learned: a plain policy's action every N 1 ms ticks "
                     "(default: the rate it was trained at, its file's frame_skip)")
@@ -286,7 +289,12 @@ def _cmd_learned(a) -> int:
         raise ParameterError("--control-rate", a.control_rate, "must be 1000 Hz with "
                              "--controller learned (the rate it was trained at)")
     terrain_spec = terrain_spec_from_args(a)  # checked before any work
-    pol = load_policy(a.policy)
+    try:
+        pol = load_policy(a.policy)
+    except ParameterError as e:
+        if e.field != "policy":  # (a field inside the file: named as it is)
+            raise
+        raise ParameterError("--policy", a.policy, e.allowed) from None
     if a.frame_skip is not None:
         try:
             pol = pol.at_frame_skip(a.frame_skip)

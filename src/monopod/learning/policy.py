@@ -369,6 +369,12 @@ def shipped_policy_path(mode: str = SHIPPED):
     return resources.files("monopod") / "data" / "policies" / f"hopper_{mode}.npz"
 
 
+def packaged_policies() -> list[str]:
+    """The names of the policies shipped in the package (`load_policy(NAME)` loads one)."""
+    d = Path(str(shipped_policy_path())).parent
+    return sorted(f.stem for f in d.glob("*.npz"))
+
+
 def policy_source(path=None) -> str:
     """Which file `load_policy(path)` reads, as a person would name it: `path`, else
     $MONOPOD_POLICY_FILE, else the shipped policy (`SHIPPED`) by its file name."""
@@ -386,8 +392,13 @@ def load_policy(path=None) -> LearnedPolicy:
     if path is None:
         path = shipped_policy_path()
     p = Path(str(path))
+    if not p.is_file() and p.name == str(path):  # a packaged policy by its name
+        packaged = Path(str(shipped_policy_path())).with_name(p.stem + ".npz")
+        if packaged.is_file():
+            p = packaged
     if not p.is_file():
-        raise ParameterError(field_name, str(p), "is not a file")
+        raise ParameterError(field_name, str(p), "is not a file (nor a packaged policy: "
+                             f"{', '.join(packaged_policies())})")
     try:
         with np.load(p, allow_pickle=False) as z:
             if set(z.files) != {"net", "meta"}:
