@@ -351,7 +351,7 @@ def test_learned_controller_refusals(tmp_path, capsys):
                        (["scenario", "5", "--controller", "learned", "--floquet"], "--floquet"),
                        (["scenario", "5", "--policy", "x.npz"], "--policy"),
                        (["scenario", "5", "--controller", "learned", "--policy",
-                         str(tmp_path / "none.npz")], "policy")):
+                         str(tmp_path / "none.npz")], "--policy")):
         assert main(argv + ["--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert f"error: {name} = " in err and err.count("\n") == 1, err
