@@ -405,15 +405,22 @@ def flight_end(t, q, qd, p, prm, st, ground):
 
 
 @njit(cache=True)
+def level_between(a, b, x, xs, zs, tan_slope, tan_max, rise_max):
+    """Whether the ground over [a, b] is level: no face steeper than tan_max, nothing
+    higher than rise_max above the ground at x (also the learned law's level rate's test)."""
+    return (steepest_in(a, b, xs, zs, tan_slope) <= tan_max
+            and highest_in(a, b, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
+            <= rise_max)
+
+
+@njit(cache=True)
 def level_ahead(x, prm, ground):
     """Whether the ground from a stride behind x to two strides ahead of it is level: no
     face steeper than P_LVTAN, nothing higher than P_LVRISE above the ground at x."""
     stride = abs(prm[P_STRIDE])
     xs, zs, tan_slope = ground
-    a, b = x - stride, x + 2.0 * stride
-    return (steepest_in(a, b, xs, zs, tan_slope) <= prm[P_LVTAN]
-            and highest_in(a, b, xs, zs, tan_slope) - _ter.height(x, xs, zs, tan_slope)
-            <= prm[P_LVRISE])
+    return level_between(x - stride, x + 2.0 * stride, x, xs, zs, tan_slope, prm[P_LVTAN],
+                         prm[P_LVRISE])
 
 
 @njit(cache=True)

@@ -158,13 +158,10 @@ def _policy_tick(q, qd, u, phase, prm, state):
         v = np.empty(2)
         foot(q, prm[int(prm[L_ROBOT]):], v)
         hold = prm[L_SKIP]
-        if prm[L_LEVELSKIP] > 0.0:
-            a = v[0] - prm[L_LEVELSPAN]
-            b = v[0] + prm[L_LEVELSPAN]
-            if (_tuned.steepest_in(a, b, xs, zs, tan) <= prm[L_LEVELTAN]
-                    and _tuned.highest_in(a, b, xs, zs, tan) - tr.height(v[0], xs, zs, tan)
-                    <= prm[L_LEVELRISE]):
-                hold = prm[L_LEVELSKIP]
+        if prm[L_LEVELSKIP] > 0.0 and _tuned.level_between(
+                v[0] - prm[L_LEVELSPAN], v[0] + prm[L_LEVELSPAN], v[0], xs, zs, tan,
+                prm[L_LEVELTAN], prm[L_LEVELRISE]):
+            hold = prm[L_LEVELSKIP]
         state[LS_NEXT] = k + hold
         if n_look > 0:  # as envs._kernels.observe_one
             h_hip = tr.height(q[0], xs, zs, tan)
