@@ -21,3 +21,14 @@ def quick_study(tmp_path_factory):
 
     return make_study(tmp_path_factory.mktemp("study") / "quick", seconds=8.0,
                       fig5_seconds=6.0)
+
+
+# numba's compile notices are tested by these modules; elsewhere a cold cache (after an
+# edit) would add lines to a command's stderr that a test counts
+_NOTICE_MODULES = ("test_compiling", "test_cli_compile", "test_cli_feedback")
+
+
+@pytest.fixture(autouse=True)
+def _quiet_compile_notices(request, monkeypatch):
+    if request.module.__name__.rsplit(".", 1)[-1] not in _NOTICE_MODULES:
+        monkeypatch.setenv("MONOPOD_COMPILE_NOTICE", "0")
