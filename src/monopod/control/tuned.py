@@ -120,7 +120,7 @@ from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import com, com_velocity, foot
 from ..model.dynamics import contact_projection, forward_dynamics
-from ..params import N_P, P_BL, P_KL, P_L0, RobotParams
+from ..params import N_P, RobotParams
 from ..simulator import layout as _sim_layout
 from ..simulator.controller import FORCE_ACTUATIONS, CompiledController
 from ..simulator.layout import Ground
@@ -708,10 +708,11 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
     # 12. the motor hold over level ground. Stance: while the leg shortens its motor stands
     #     still and the spring takes the landing, as the gait's optimum's does; while it
     #     lengthens the leg force is at least a still motor's, so the motor never pulls back
-    #     under load (a retraction is work lost, paid again by the push-off). Flight: the
-    #     motors hold the velocity that delivers this tick's torque at its start, the
-    #     springs carrying the force from there. (A force held over a tick makes the motor
-    #     follow a compressing spring and push back at the next: work the optimum never does)
+    #     under load (a retraction is work lost, paid again by the push-off). Flight (the
+    #     whole flight, or its ends only: `flight_end`): the motors hold the velocity that
+    #     delivers this tick's torque at its start, the springs carrying the force from
+    #     there. (A force held over a tick makes the motor follow a compressing spring and
+    #     push back at the next: work the optimum never does)
     if prm[P_MHOLD] > 0.0:
         m = int(prm[P_MHOLD])
         lv = st[S_LEVEL] > 0.0
@@ -720,7 +721,9 @@ def tuned_step(t, q, qd, u, phase, prm, st, cmd):
         cmd[2] = 1.0 if fl else 0.0
         cmd[3] = 1.0 if fl else 0.0
         if lv and m & 2 and phase == 1:
-            still = p[P_KL] * (p[P_L0] + u[1] - qf[4]) - p[P_BL] * qdf[4]  # a still motor's
+            sea = np.empty(2)
+            _dyn.sea_torque(qf, qdf, u, np.zeros(2), p, sea)  # the still motors' torques
+            still = sea[1]
             if qdf[4] < 0.0 or cmd[1] < still:
                 cmd[1] = still
                 cmd[3] = 1.0

@@ -156,7 +156,8 @@ def _policy_tick(q, qd, u, phase, prm, state):
         obs = np.empty(_ek.OB_LOOK + n_look)
         observe(q, qd, u, phase, xs, zs, tan, obs)
         v = np.empty(2)
-        foot(q, prm[int(prm[L_ROBOT]):], v)
+        if n_look > 0 or prm[L_LEVELSKIP] > 0.0:  # (both read the ground from the foot)
+            foot(q, prm[int(prm[L_ROBOT]):], v)
         hold = prm[L_SKIP]
         if prm[L_LEVELSKIP] > 0.0 and _tuned.level_between(
                 v[0] - prm[L_LEVELSPAN], v[0] + prm[L_LEVELSPAN], v[0], xs, zs, tan,

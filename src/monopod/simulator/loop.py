@@ -17,9 +17,10 @@ from ..model import _generated as _gen
 from ..model import dynamics as _dyn
 from ..model._generated import kinetic_energy, potential_energy
 from ..model.dynamics import (
+    sea_motor_velocity_for_torque,
     spring_energies,
 )
-from ..params import P_ALPHA0, P_BA, P_BL, P_KA, P_KL, P_L0
+from ..params import P_ALPHA0, P_KA, P_KL, P_L0
 from . import contact as _contact
 from . import events as _events
 from . import integrator as _integrator
@@ -369,10 +370,11 @@ def apply_command(z, cmd, opts, p, fst):
         cmd[1] = min(max(cmd[1], -opts[O_LIML]), opts[O_LIML])
     if act == FORCE_OR_MOTOR:  # per joint: asked, the motor velocity that delivers the
         # torque now, held (its own [2 + j] asks); else the force loop
-        for j, (kk, bb, rest) in enumerate(((P_KA, P_BA, P_ALPHA0), (P_KL, P_BL, P_L0))):
-            if cmd[2 + j] > 0.0:
-                d = p[rest] + z[IU + j] - z[IQ + 3 + j]
-                cmd[2 + j] = z[IQD + 3 + j] + (cmd[j] - p[kk] * d) / p[bb]
+        asked0, asked1 = cmd[2] > 0.0, cmd[3] > 0.0
+        sea_motor_velocity_for_torque(z[IQ:IQ + 5], z[IQD:IQD + 5], z[IU:IU + 2], cmd[0:2],
+                                      p, cmd[2:4])
+        for j, asked in enumerate((asked0, asked1)):
+            if asked:
                 cmd[j] = math.nan
             else:
                 cmd[2 + j] = 0.0
